@@ -16,6 +16,7 @@
 
 pub mod graph;
 pub mod matrix;
+pub mod repr;
 pub mod knn;
 
 pub use graph::{Graph, NodeId, NodeMask};

@@ -1,0 +1,5 @@
+//! Representations of configurations and their metrics (thesis Table "metrics").
+
+pub mod pose;
+
+pub use pose::{ParamKind, PoseParam};
