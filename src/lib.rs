@@ -17,6 +17,7 @@
 pub mod graph;
 pub mod matrix;
 pub mod repr;
+pub mod roadmap;
 pub mod knn;
 
 pub use graph::{Graph, NodeId, NodeMask};

@@ -1,5 +1,235 @@
 //! Representations of configurations and their metrics (thesis Table "metrics").
+//!
+//! A [`MetricSpec`] names a representation and its distance; the bake pipeline turns it
+//! into a [`crate::knn::Metric`] over the image set:
+//!
+//! | spec | representation | distance | thesis |
+//! |---|---|---|---|
+//! | `pixels` | raw pixels (u8, RGB or gray, optional downscale) | L2 | "Img L2" |
+//! | `projection:D` | Gaussian random projection of the pixels to D dims | L2 | "RP L2" |
+//! | `pose` | `poses.csv` parameters | circular for angles, summed; L2 for the rest | "theta-G" |
+//! | `a*pixels + b*pose` | several of the above | weighted sum of normalised terms | ch. 5 joint manifold |
+//!
+//! In a combination every term is divided by its *scale*, the mean distance between random
+//! pairs of images under that term (measured at bake time, recorded in the roadmap), so
+//! `1*pixels + 1*pose` weighs both equally on average and the weights mean what they say.
 
+pub mod combined;
 pub mod pose;
 
+pub use combined::{Combined, PoseMetric};
 pub use pose::{ParamKind, PoseParam};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Which pixels a pixel-based representation reads.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PixelSpec {
+    /// Views to use, by name (empty = all views, stitched in view order).
+    #[serde(default)]
+    pub views: Vec<String>,
+    /// Convert to one gray channel first.
+    #[serde(default)]
+    pub grayscale: bool,
+    /// Integer box-filter downscale factor (1 = none).
+    #[serde(default = "one")]
+    pub downscale: u32,
+}
+
+fn one() -> u32 {
+    1
+}
+
+impl Default for PixelSpec {
+    fn default() -> Self {
+        PixelSpec { views: Vec::new(), grayscale: false, downscale: 1 }
+    }
+}
+
+/// A representation and its metric, as written in a baked roadmap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum MetricSpec {
+    /// Raw pixels, L2 (thesis "Img L2").
+    Pixels(PixelSpec),
+    /// Gaussian random projection of the pixels to `dims` dimensions, L2 (thesis "RP L2").
+    Projection {
+        /// Which pixels.
+        pixels: PixelSpec,
+        /// Output dimensions.
+        dims: usize,
+        /// Seed of the projection matrix.
+        seed: u64,
+    },
+    /// Pose parameters (thesis "theta-G"): angles by shortest circular difference in radians,
+    /// summed; other parameters Euclidean. `params` empty = all columns.
+    Pose {
+        /// Columns to use, by name (empty = all).
+        #[serde(default)]
+        params: Vec<String>,
+    },
+    /// Weighted sum of normalised terms (thesis ch. 5, d = alpha d_images + gamma d_pose).
+    Combined(Vec<WeightedMetric>),
+}
+
+/// One term of a [`MetricSpec::Combined`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WeightedMetric {
+    /// Its weight (>= 0).
+    pub weight: f64,
+    /// The term (not itself combined).
+    pub metric: MetricSpec,
+}
+
+/// A metric description that cannot be parsed or used.
+#[derive(Debug, Error, PartialEq)]
+#[non_exhaustive]
+pub enum MetricSpecError {
+    /// The text is not a metric.
+    #[error("metric {text:?}: {why}. Write e.g. `pixels`, `projection:2000`, `pose`, or `1*pixels + 0.5*pose`")]
+    Syntax {
+        /// The text given.
+        text: String,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+impl MetricSpec {
+    /// Parses the command-line form: `pixels`, `projection[:D]`, `pose`, or a sum of
+    /// `[weight*]term`. `pixels` (every pixel term) takes `base` as its pixel options (views,
+    /// grayscale, downscale given separately on the command line); `seed` seeds projections.
+    pub fn parse(text: &str, base: &PixelSpec, seed: u64) -> Result<MetricSpec, MetricSpecError> {
+        let err = |why: String| MetricSpecError::Syntax { text: text.to_string(), why };
+        let terms: Vec<&str> = text.split('+').map(str::trim).collect();
+        let mut parsed = Vec::new();
+        for term in &terms {
+            let (weight, name) = match term.split_once('*') {
+                Some((w, n)) => {
+                    let w: f64 = w.trim().parse().map_err(|_| err(format!("weight {:?} is not a number", w.trim())))?;
+                    if !(w.is_finite() && w >= 0.0) {
+                        return Err(err(format!("weight {w} must be finite and >= 0")));
+                    }
+                    (w, n.trim())
+                }
+                None => (1.0, *term),
+            };
+            let (head, arg) = match name.split_once(':') {
+                Some((h, a)) => (h.trim(), Some(a.trim())),
+                None => (name, None),
+            };
+            let spec = match (head, arg) {
+                ("pixels" | "img", None) => MetricSpec::Pixels(base.clone()),
+                ("projection" | "rp", arg) => {
+                    let dims = match arg {
+                        None => 2000,
+                        Some(a) => a.parse().map_err(|_| err(format!("projection dimensions {a:?} is not a whole number")))?,
+                    };
+                    if dims == 0 {
+                        return Err(err("projection dimensions must be at least 1".into()));
+                    }
+                    MetricSpec::Projection { pixels: base.clone(), dims, seed }
+                }
+                ("pose" | "theta", None) => MetricSpec::Pose { params: Vec::new() },
+                ("pose" | "theta", Some(cols)) => {
+                    MetricSpec::Pose { params: cols.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect() }
+                }
+                ("", _) => return Err(err("an empty term".into())),
+                (h, Some(_)) if h == "pixels" => return Err(err("`pixels` takes no `:` argument".into())),
+                (h, _) => return Err(err(format!("unknown term {h:?} (known: pixels, projection[:D], pose[:col,col])"))),
+            };
+            parsed.push(WeightedMetric { weight, metric: spec });
+        }
+        if parsed.len() == 1 && parsed[0].weight == 1.0 && !terms[0].contains('*') {
+            return Ok(parsed.pop().unwrap().metric);
+        }
+        if parsed.iter().all(|t| t.weight == 0.0) {
+            return Err(err("all weights are 0".into()));
+        }
+        Ok(MetricSpec::Combined(parsed))
+    }
+
+    /// The terms of the metric as `(weight, spec)` (one term of weight 1 when not combined).
+    pub fn terms(&self) -> Vec<(f64, &MetricSpec)> {
+        match self {
+            MetricSpec::Combined(ts) => ts.iter().map(|t| (t.weight, &t.metric)).collect(),
+            m => vec![(1.0, m)],
+        }
+    }
+
+    /// Whether any term reads pixels.
+    pub fn uses_pixels(&self) -> bool {
+        self.terms().iter().any(|(_, m)| matches!(m, MetricSpec::Pixels(_) | MetricSpec::Projection { .. }))
+    }
+
+    /// Whether any term reads poses.
+    pub fn uses_poses(&self) -> bool {
+        self.terms().iter().any(|(_, m)| matches!(m, MetricSpec::Pose { .. }))
+    }
+
+    /// A short human-readable form (`pixels`, `0.5*pixels[gray,/2] + 1*pose`).
+    pub fn describe(&self) -> String {
+        fn px(p: &PixelSpec) -> String {
+            let mut opts = Vec::new();
+            if !p.views.is_empty() {
+                opts.push(p.views.join("|"));
+            }
+            if p.grayscale {
+                opts.push("gray".into());
+            }
+            if p.downscale > 1 {
+                opts.push(format!("/{}", p.downscale));
+            }
+            if opts.is_empty() { String::new() } else { format!("[{}]", opts.join(",")) }
+        }
+        match self {
+            MetricSpec::Pixels(p) => format!("pixels{} L2", px(p)),
+            MetricSpec::Projection { pixels, dims, seed } => format!("projection{}:{dims} (seed {seed}) L2", px(pixels)),
+            MetricSpec::Pose { params } if params.is_empty() => "pose (theta-G)".into(),
+            MetricSpec::Pose { params } => format!("pose[{}] (theta-G)", params.join(",")),
+            MetricSpec::Combined(ts) => ts.iter().map(|t| format!("{}*{}", t.weight, t.metric.describe())).collect::<Vec<_>>().join(" + "),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_single_and_combined_terms() {
+        let base = PixelSpec { views: vec!["head".into()], grayscale: true, downscale: 2 };
+        assert_eq!(MetricSpec::parse("pixels", &base, 1).unwrap(), MetricSpec::Pixels(base.clone()));
+        assert_eq!(
+            MetricSpec::parse("projection:256", &base, 9).unwrap(),
+            MetricSpec::Projection { pixels: base.clone(), dims: 256, seed: 9 }
+        );
+        assert_eq!(MetricSpec::parse("pose", &base, 1).unwrap(), MetricSpec::Pose { params: vec![] });
+        let c = MetricSpec::parse("2*pixels + 0.5 * pose:yaw_deg,pitch_deg", &base, 1).unwrap();
+        assert_eq!(
+            c,
+            MetricSpec::Combined(vec![
+                WeightedMetric { weight: 2.0, metric: MetricSpec::Pixels(base.clone()) },
+                WeightedMetric { weight: 0.5, metric: MetricSpec::Pose { params: vec!["yaw_deg".into(), "pitch_deg".into()] } },
+            ])
+        );
+        assert!(c.uses_pixels() && c.uses_poses());
+    }
+
+    #[test]
+    fn rejects_nonsense_naming_the_value() {
+        let base = PixelSpec::default();
+        for (text, needle) in [
+            ("pixel", "unknown term \"pixel\""),
+            ("x*pose", "weight \"x\""),
+            ("projection:abc", "\"abc\""),
+            ("projection:0", "at least 1"),
+            ("pose + ", "empty term"),
+            ("0*pose", "all weights are 0"),
+            ("-1*pose", "finite and >= 0"),
+        ] {
+            let e = MetricSpec::parse(text, &base, 0).unwrap_err().to_string();
+            assert!(e.contains(needle), "{text}: {e}");
+        }
+    }
+}

@@ -1,0 +1,421 @@
+//! The baked roadmap: what `roadmap bake` writes and the plugin loads (`*.roadmap.ron`).
+//!
+//! A baked roadmap records everything needed at runtime without the images: per node the
+//! image name and pose, the k-NN graph's edges with weights, and the parameters it was
+//! baked with (so a bake can be repeated or compared). The file is RON text, versioned:
+//!
+//! ```text
+//! (
+//!     format: "visual_roadmap",
+//!     version: 1,
+//!     image_set: "../assets/office/set",     // relative to the file's folder
+//!     bake: (k: 10, metric: ..., builder: Exact, ...),
+//!     views: [(name: "head", width: 48, height: 48), ...],
+//!     pose_params: [(name: "yaw_deg", kind: Degrees), ...],
+//!     nodes: [(name: "00000.png", pose: [12.5, -3.0]), ...],
+//!     edges: [(0, 17, 1234.5), ...],          // u < v, sorted
+//! )
+//! ```
+//!
+//! Same inputs and parameters give a byte-identical file; files are written atomically
+//! (temporary file in the same folder, then renamed), and [`Roadmap::load`] validates
+//! everything it reads, so a truncated, corrupted, wrong-version or hand-edited file gives a
+//! [`RoadmapFileError`] naming the problem, never a panic.
+
+use crate::graph::{Graph, GraphError, NodeId};
+use crate::repr::pose::PoseParam;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The `format` tag every baked roadmap starts with.
+pub const FORMAT_TAG: &str = "visual_roadmap";
+/// The file version this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// The file extension (a double extension) the plugin's asset loader claims.
+pub const FILE_EXTENSION: &str = "roadmap.ron";
+
+/// One camera view of the image set.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ViewInfo {
+    /// The view's folder name under `images/` (`""` for a flat one-view set).
+    pub name: String,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+/// One node: an image (all views of one configuration) and its pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NodeRecord {
+    /// The image file name, as in `images/<view>/`.
+    pub name: String,
+    /// Pose parameters in [`Roadmap::pose_params`] order (empty when the set has no poses).
+    #[serde(default)]
+    pub pose: Vec<f64>,
+}
+
+/// How the roadmap was baked: recorded in the file so a bake can be reproduced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BakeParams {
+    /// Neighbours per node.
+    pub k: usize,
+    /// The metric (representation and distance) the graph was built with.
+    pub metric: crate::repr::MetricSpec,
+    /// Normalisation scales of the metric's terms (see [`crate::repr::MetricSpec`]), as
+    /// measured at bake time.
+    #[serde(default)]
+    pub metric_scales: Vec<f64>,
+    /// Which k-NN builder made the graph.
+    pub builder: Builder,
+    /// Whether a disconnected graph was accepted.
+    #[serde(default)]
+    pub allow_disconnected: bool,
+}
+
+/// The k-NN builder used.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Builder {
+    /// Exact brute-force k-NN (blocked, parallel).
+    Exact,
+    /// Approximate: candidates from a random projection, exact re-rank.
+    Fast {
+        /// Dimensions of the candidate projection.
+        projection_dims: usize,
+        /// Candidates re-ranked per node.
+        candidates: usize,
+        /// Seed of the projection.
+        seed: u64,
+    },
+}
+
+/// The serialised twin of [`Roadmap`]: exactly what the file holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoadmapFile {
+    /// Always [`FORMAT_TAG`].
+    pub format: String,
+    /// [`FORMAT_VERSION`] when written by this build.
+    pub version: u32,
+    /// The image set the roadmap was baked from, relative to the file's folder, with `/`
+    /// separators (or absolute when no relative path exists, e.g. another drive).
+    pub image_set: String,
+    /// Bake parameters.
+    pub bake: BakeParams,
+    /// Camera views, in the order their images are stitched.
+    pub views: Vec<ViewInfo>,
+    /// Pose parameter columns (empty when the set has no `poses.csv`).
+    #[serde(default)]
+    pub pose_params: Vec<PoseParam>,
+    /// One record per node, in node-id order.
+    pub nodes: Vec<NodeRecord>,
+    /// Undirected edges `(u, v, weight)` with `u < v`, sorted.
+    pub edges: Vec<(NodeId, NodeId, f32)>,
+}
+
+/// A loaded, validated roadmap.
+#[derive(Debug, Clone)]
+pub struct Roadmap {
+    /// The file's contents except the edges (kept in [`Roadmap::graph`]).
+    meta: RoadmapFile,
+    graph: Graph,
+    /// Poses flattened row-major (`n x pose_params.len()`), empty without poses.
+    poses: Vec<f64>,
+    /// The folder the file was loaded from, to resolve `image_set`.
+    base_dir: Option<PathBuf>,
+}
+
+/// Problems reading or writing a baked roadmap.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum RoadmapFileError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not valid RON for a roadmap (truncated, corrupted, edited).
+    #[error("{path}: not a valid baked roadmap at {position}: {message}. The file may be truncated or edited by hand; re-bake it with `roadmap bake`")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// `line:column` of the problem.
+        position: String,
+        /// What the parser expected.
+        message: String,
+    },
+    /// The `format` tag is not [`FORMAT_TAG`].
+    #[error("{path}: format is {found:?}, expected {FORMAT_TAG:?}: this is not a baked visual roadmap")]
+    WrongFormat {
+        /// The file.
+        path: PathBuf,
+        /// The tag found.
+        found: String,
+    },
+    /// A version this build cannot read.
+    #[error("{path}: roadmap file version {found}, this build reads version {FORMAT_VERSION}: re-bake it with this version of `roadmap bake`")]
+    WrongVersion {
+        /// The file.
+        path: PathBuf,
+        /// The version found.
+        found: u32,
+    },
+    /// The contents parse but are inconsistent.
+    #[error("{path}: {what}. Re-bake the roadmap with `roadmap bake` instead of editing it")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the field and value.
+        what: String,
+    },
+    /// Serialising failed (should not happen for valid data).
+    #[error("could not serialise the roadmap: {0}")]
+    Serialize(String),
+}
+
+impl Roadmap {
+    /// Builds a roadmap from its file contents, validating them. `path` is only used in error
+    /// messages; `base_dir` is the folder `image_set` is relative to.
+    pub fn from_file(mut file: RoadmapFile, path: &Path, base_dir: Option<PathBuf>) -> Result<Roadmap, RoadmapFileError> {
+        let invalid = |what: String| RoadmapFileError::Invalid { path: path.to_path_buf(), what };
+        if file.format != FORMAT_TAG {
+            return Err(RoadmapFileError::WrongFormat { path: path.to_path_buf(), found: file.format });
+        }
+        if file.version != FORMAT_VERSION {
+            return Err(RoadmapFileError::WrongVersion { path: path.to_path_buf(), found: file.version });
+        }
+        let n = file.nodes.len();
+        if n == 0 {
+            return Err(invalid("the roadmap has no nodes".into()));
+        }
+        if n > NodeId::MAX as usize {
+            return Err(invalid(format!("{n} nodes is more than the {} a roadmap supports", NodeId::MAX)));
+        }
+        if file.views.is_empty() {
+            return Err(invalid("`views` is empty".into()));
+        }
+        for v in &file.views {
+            if v.width == 0 || v.height == 0 {
+                return Err(invalid(format!("view {:?} has size {}x{}", v.name, v.width, v.height)));
+            }
+        }
+        if file.bake.k == 0 {
+            return Err(invalid("bake.k is 0".into()));
+        }
+        let p = file.pose_params.len();
+        let mut poses = Vec::with_capacity(if p > 0 { n * p } else { 0 });
+        let mut names = std::collections::HashSet::with_capacity(n);
+        for (i, node) in file.nodes.iter().enumerate() {
+            if !names.insert(node.name.as_str()) {
+                return Err(invalid(format!("node {i} repeats the image name {:?}", node.name)));
+            }
+            if p > 0 && node.pose.len() != p {
+                return Err(invalid(format!(
+                    "node {i} ({:?}) has {} pose values, pose_params lists {p}",
+                    node.name,
+                    node.pose.len()
+                )));
+            }
+            if p == 0 && !node.pose.is_empty() {
+                return Err(invalid(format!("node {i} ({:?}) has pose values but pose_params is empty", node.name)));
+            }
+            if let Some(bad) = node.pose.iter().find(|v| !v.is_finite()) {
+                return Err(invalid(format!("node {i} ({:?}) has a non-finite pose value {bad}", node.name)));
+            }
+            poses.extend_from_slice(&node.pose);
+        }
+        for (i, &(u, v, _)) in file.edges.iter().enumerate() {
+            if u >= v {
+                return Err(invalid(format!("edge {i} is ({u}, {v}); edges must have u < v")));
+            }
+        }
+        let graph = Graph::from_edges(n, &file.edges).map_err(|e: GraphError| invalid(e.to_string()))?;
+        if graph.edge_count() != file.edges.len() {
+            return Err(invalid("`edges` lists the same edge twice".into()));
+        }
+        file.edges = Vec::new();
+        for node in &mut file.nodes {
+            node.pose = Vec::new();
+        }
+        Ok(Roadmap { meta: file, graph, poses, base_dir })
+    }
+
+    /// Parses and validates RON text. `path` names the source in errors.
+    pub fn from_ron_str(text: &str, path: &Path) -> Result<Roadmap, RoadmapFileError> {
+        let file: RoadmapFile = ron::from_str(text).map_err(|e| RoadmapFileError::Parse {
+            path: path.to_path_buf(),
+            position: format!("{}:{}", e.span.start.line, e.span.start.col),
+            message: e.code.to_string(),
+        })?;
+        let base = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
+        Roadmap::from_file(file, path, base)
+    }
+
+    /// Reads and validates a baked roadmap file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Roadmap, RoadmapFileError> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|source| RoadmapFileError::Io { path: path.to_path_buf(), source })?;
+        let text = String::from_utf8(bytes).map_err(|e| RoadmapFileError::Parse {
+            path: path.to_path_buf(),
+            position: format!("byte {}", e.utf8_error().valid_up_to()),
+            message: "the file is not UTF-8 text".into(),
+        })?;
+        Roadmap::from_ron_str(&text, path)
+    }
+
+    /// The file contents (edges included) for writing.
+    pub fn to_file(&self) -> RoadmapFile {
+        let mut file = self.meta.clone();
+        let p = file.pose_params.len();
+        if p > 0 {
+            for (i, node) in file.nodes.iter_mut().enumerate() {
+                node.pose = self.poses[i * p..(i + 1) * p].to_vec();
+            }
+        }
+        file.edges = self.graph.edges().collect();
+        file
+    }
+
+    /// The RON text of the file (deterministic).
+    pub fn to_ron_string(&self) -> Result<String, RoadmapFileError> {
+        let config = ron::ser::PrettyConfig::new().depth_limit(2).new_line("\n".to_string()).indentor("  ".to_string());
+        let mut s = ron::ser::to_string_pretty(&self.to_file(), config).map_err(|e| RoadmapFileError::Serialize(e.to_string()))?;
+        s.push('\n');
+        Ok(s)
+    }
+
+    /// Writes the file atomically: a temporary file in the same folder, then a rename, so a
+    /// reader never sees a half-written roadmap.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), RoadmapFileError> {
+        let path = path.as_ref();
+        let text = self.to_ron_string()?;
+        write_atomic(path, text.as_bytes()).map_err(|source| RoadmapFileError::Io { path: path.to_path_buf(), source })
+    }
+
+    /// The graph.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.meta.nodes.len()
+    }
+
+    /// Whether the roadmap has no nodes (never true for a loaded one).
+    pub fn is_empty(&self) -> bool {
+        self.meta.nodes.is_empty()
+    }
+
+    /// Image name of node `u`.
+    pub fn name(&self, u: NodeId) -> &str {
+        &self.meta.nodes[u as usize].name
+    }
+
+    /// Node with image name `name`, if any. O(n).
+    pub fn node_named(&self, name: &str) -> Option<NodeId> {
+        self.meta.nodes.iter().position(|n| n.name == name).map(|i| i as NodeId)
+    }
+
+    /// The camera views.
+    pub fn views(&self) -> &[ViewInfo] {
+        &self.meta.views
+    }
+
+    /// The pose parameters (empty without poses).
+    pub fn pose_params(&self) -> &[PoseParam] {
+        &self.meta.pose_params
+    }
+
+    /// Pose of node `u` (empty without poses).
+    pub fn pose(&self, u: NodeId) -> &[f64] {
+        let p = self.meta.pose_params.len();
+        &self.poses[u as usize * p..(u as usize + 1) * p]
+    }
+
+    /// All poses, row-major `n x pose_params().len()` (empty without poses).
+    pub fn poses(&self) -> Option<&[f64]> {
+        (!self.meta.pose_params.is_empty()).then_some(&self.poses[..])
+    }
+
+    /// The bake parameters.
+    pub fn bake_params(&self) -> &BakeParams {
+        &self.meta.bake
+    }
+
+    /// The image-set path as written in the file.
+    pub fn image_set_ref(&self) -> &str {
+        &self.meta.image_set
+    }
+
+    /// The image-set folder resolved against the file's folder.
+    pub fn image_set_path(&self) -> PathBuf {
+        let p = PathBuf::from(&self.meta.image_set);
+        match &self.base_dir {
+            Some(base) if p.is_relative() => base.join(p),
+            _ => p,
+        }
+    }
+
+    /// Assembles a roadmap from bake results (the bake pipeline's constructor).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        image_set: String,
+        bake: BakeParams,
+        views: Vec<ViewInfo>,
+        pose_params: Vec<PoseParam>,
+        names: Vec<String>,
+        poses: Option<&[f64]>,
+        graph: Graph,
+    ) -> Result<Roadmap, RoadmapFileError> {
+        let p = pose_params.len();
+        let nodes = names
+            .into_iter()
+            .enumerate()
+            .map(|(i, name)| NodeRecord { name, pose: poses.map(|ps| ps[i * p..(i + 1) * p].to_vec()).unwrap_or_default() })
+            .collect();
+        let edges = graph.edges().collect();
+        let file = RoadmapFile { format: FORMAT_TAG.into(), version: FORMAT_VERSION, image_set, bake, views, pose_params, nodes, edges };
+        Roadmap::from_file(file, Path::new("<new roadmap>"), None)
+    }
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same folder, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let file_name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// `target` relative to the folder `from_dir`, with `/` separators; absolute `target` when
+/// there is no relative path (different roots).
+pub fn relative_path(target: &Path, from_dir: &Path) -> String {
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let (t, f) = (abs(target), abs(from_dir));
+    let tc: Vec<_> = t.components().collect();
+    let fc: Vec<_> = f.components().collect();
+    let common = tc.iter().zip(&fc).take_while(|(a, b)| a == b).count();
+    if common == 0 {
+        return t.to_string_lossy().replace('\\', "/");
+    }
+    let mut parts: Vec<String> = std::iter::repeat_n("..".to_string(), fc.len() - common).collect();
+    parts.extend(tc[common..].iter().map(|c| c.as_os_str().to_string_lossy().into_owned()));
+    if parts.is_empty() { ".".into() } else { parts.join("/") }
+}
