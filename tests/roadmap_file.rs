@@ -83,3 +83,11 @@ fn damaged_files_give_clear_errors() {
     let e = load_text("\u{0}\u{1}garbage");
     assert!(matches!(e, RoadmapFileError::Parse { .. }), "{e}");
 }
+
+#[test]
+fn file_layout_is_readable() {
+    let text = sample().to_ron_string().unwrap();
+    // One node / edge per line, fields at the top level: readable and diffable.
+    assert!(text.contains("\n  edges: [\n    (0, 1, 1.5),\n"), "{text}");
+    assert!(text.contains("(name: \"00002.png\", pose: [3.25, 7.0])"), "{text}");
+}

@@ -1,0 +1,377 @@
+//! The bake pipeline: image set -> representation -> k-NN graph -> [`Roadmap`].
+//!
+//! `roadmap bake` is a thin shell over [`bake`]; tests and other tools call it directly.
+
+use crate::graph::Components;
+use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
+use crate::knn::{self, ApproxParams, KnnError, KnnLists, Metric};
+use crate::matrix::{F32Rows, U8Rows};
+use crate::repr::projection::{F32L2, GaussianProjection};
+use crate::repr::pixels::PixelL2;
+use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric, PoseParam};
+use crate::roadmap::{BakeParams, Builder, Roadmap, RoadmapFileError, ViewInfo};
+use std::path::Path;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// Pairs sampled to measure each combined-metric term's scale.
+const SCALE_PAIRS: usize = 4096;
+/// Seed of the scale sampling (fixed: bakes are deterministic).
+const SCALE_SEED: u64 = 0x5CA1E;
+
+/// Which k-NN builder to use.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BuilderChoice {
+    /// Exact k-NN.
+    Exact,
+    /// Approximate k-NN (random projection candidates, exact re-rank); with `measure_recall`
+    /// the exact graph is built too and the recall reported.
+    Fast {
+        /// Parameters of the approximate builder.
+        params: ApproxParams,
+        /// Dimensions of the candidate projection.
+        projection_dims: usize,
+        /// Seed of the candidate projection.
+        seed: u64,
+        /// Also build the exact graph and report recall against it.
+        measure_recall: bool,
+    },
+}
+
+/// Everything `bake` needs besides the image set.
+#[derive(Debug, Clone)]
+pub struct BakeOptions {
+    /// Neighbours per node (thesis: 10).
+    pub k: usize,
+    /// The representation and metric.
+    pub metric: MetricSpec,
+    /// The builder.
+    pub builder: BuilderChoice,
+    /// Accept a disconnected graph (a warning instead of an error).
+    pub allow_disconnected: bool,
+}
+
+/// Progress reporting for long stages (the CLI shows bars; tests pass [`NoProgress`]).
+pub trait Progress: Sync {
+    /// A stage of `total` units starts.
+    fn start(&self, stage: &str, total: u64);
+    /// `n` more units are done.
+    fn inc(&self, n: u64);
+    /// The current stage is done.
+    fn finish(&self);
+}
+
+/// Reports nothing.
+pub struct NoProgress;
+impl Progress for NoProgress {
+    fn start(&self, _: &str, _: u64) {}
+    fn inc(&self, _: u64) {}
+    fn finish(&self) {}
+}
+
+/// What a bake did, for the summary.
+#[derive(Debug, Clone)]
+pub struct BakeReport {
+    /// Nodes.
+    pub nodes: usize,
+    /// Undirected edges.
+    pub edges: usize,
+    /// Smallest and largest degree.
+    pub degree_range: (usize, usize),
+    /// Connected-component sizes, largest first.
+    pub components: Vec<usize>,
+    /// Wall time per stage.
+    pub stages: Vec<(String, Duration)>,
+    /// Recall@k of the fast builder against exact, when measured.
+    pub recall: Option<knn::Recall>,
+    /// Notes from reading the set (skipped files) and warnings.
+    pub notes: Vec<String>,
+}
+
+/// Why a bake failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum BakeError {
+    /// Reading the image set failed.
+    #[error(transparent)]
+    ImageSet(#[from] ImageSetError),
+    /// The k-NN search failed (e.g. k >= n).
+    #[error(transparent)]
+    Knn(#[from] KnnError),
+    /// The metric cannot be used with this set.
+    #[error("{0}")]
+    Metric(String),
+    /// The graph is disconnected.
+    #[error("the k = {k} roadmap is disconnected: {count} components of sizes {sizes}. Raise -k (e.g. -k {suggest}) so every image links to the rest, or pass --allow-disconnected to keep it")]
+    Disconnected {
+        /// k used.
+        k: usize,
+        /// Number of components.
+        count: usize,
+        /// Their sizes (abbreviated).
+        sizes: String,
+        /// A k to try.
+        suggest: usize,
+    },
+    /// Building the roadmap failed.
+    #[error(transparent)]
+    File(#[from] RoadmapFileError),
+}
+
+/// Bakes a roadmap of `set`. `out_dir` is the folder the roadmap will be written to (the
+/// image-set path is recorded relative to it).
+///
+/// # Complexity
+/// Dominated by the k-NN search: exact O(n^2 d) time, O(n d) memory for n images of d
+/// values; fast O(n d D + n^2 D + n c d) for projection dims D and c candidates.
+pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn Progress) -> Result<(Roadmap, BakeReport), BakeError> {
+    let n = set.len();
+    if opts.k == 0 {
+        return Err(BakeError::Metric("k must be at least 1".into()));
+    }
+    if opts.k >= n {
+        return Err(KnnError::KTooLarge { k: opts.k, n }.into());
+    }
+    let mut stages = Vec::new();
+    let mut notes: Vec<String> = set.notes().to_vec();
+    let t = Instant::now();
+    let built = build_metric(set, &opts.metric, None, progress)?;
+    stages.push(("load + represent".to_string(), t.elapsed()));
+
+    let inc = |d: u64| progress.inc(d);
+    let t = Instant::now();
+    let (lists, recall) = match &opts.builder {
+        BuilderChoice::Exact => {
+            progress.start("k-NN (exact)", n as u64);
+            let l = knn::exact(built.metric.as_ref(), opts.k, &inc)?;
+            progress.finish();
+            (l, None)
+        }
+        BuilderChoice::Fast { params, projection_dims, seed, measure_recall } => match coarse_space(&built, *projection_dims, *seed) {
+            None => {
+                notes.push("the metric has no pixel term: the fast builder has nothing to speed up, used the exact builder".into());
+                progress.start("k-NN (exact)", n as u64);
+                let l = knn::exact(built.metric.as_ref(), opts.k, &inc)?;
+                progress.finish();
+                (l, None)
+            }
+            Some(coarse) => {
+                progress.start("k-NN (fast)", n as u64);
+                let l = knn::approximate(built.metric.as_ref(), &coarse, opts.k, params, &inc)?;
+                progress.finish();
+                let recall = if *measure_recall {
+                    progress.start("k-NN (exact, for recall)", n as u64);
+                    let e = knn::exact(built.metric.as_ref(), opts.k, &inc)?;
+                    progress.finish();
+                    Some(knn::recall(&l, &e))
+                } else {
+                    None
+                };
+                (l, recall)
+            }
+        },
+    };
+    stages.push(("k-NN graph".to_string(), t.elapsed()));
+    let graph = lists.to_graph();
+    let comps = Components::compute(&graph, None);
+    if !comps.is_connected() {
+        let sizes = abbreviate(&comps.sizes);
+        if !opts.allow_disconnected {
+            return Err(BakeError::Disconnected { k: opts.k, count: comps.count(), sizes, suggest: (opts.k * 2).min(n - 1) });
+        }
+        notes.push(format!("warning: the roadmap is disconnected ({} components of sizes {sizes})", comps.count()));
+    }
+
+    let builder = match &opts.builder {
+        BuilderChoice::Exact => Builder::Exact,
+        BuilderChoice::Fast { params, projection_dims, seed, .. } => {
+            Builder::Fast { projection_dims: *projection_dims, candidates: params.candidates, seed: *seed }
+        }
+    };
+    let bake = BakeParams {
+        k: opts.k,
+        metric: opts.metric.clone(),
+        metric_scales: built.scales.clone(),
+        builder,
+        allow_disconnected: opts.allow_disconnected,
+    };
+    let views = set.views().iter().map(|v| ViewInfo { name: v.name.clone(), width: v.width, height: v.height }).collect();
+    let (params, poses): (Vec<PoseParam>, Option<&[f64]>) = match set.poses() {
+        Some(p) => (p.params().to_vec(), Some(p.values())),
+        None => (Vec::new(), None),
+    };
+    let rel = crate::roadmap::relative_path(set.root(), out_dir);
+    let report = BakeReport {
+        nodes: n,
+        edges: graph.edge_count(),
+        degree_range: graph.degree_range(),
+        components: comps.sizes.clone(),
+        stages,
+        recall,
+        notes,
+    };
+    let roadmap = Roadmap::new(rel, bake, views, params, set.names().to_vec(), poses, graph)?;
+    Ok((roadmap, report))
+}
+
+fn abbreviate(sizes: &[usize]) -> String {
+    let mut s: Vec<String> = sizes.iter().take(8).map(|x| x.to_string()).collect();
+    if sizes.len() > 8 {
+        s.push(format!("... ({} more)", sizes.len() - 8));
+    }
+    s.join(", ")
+}
+
+/// A metric built over an image set, with what the fast builder needs to make a coarse space.
+pub struct BuiltMetric {
+    /// The metric.
+    pub metric: Box<dyn Metric + Send>,
+    /// Per-term scales (empty for a single term).
+    pub scales: Vec<f64>,
+    /// Per term: weight / scale and the pixels it reads (for coarse projections), or the pose
+    /// table.
+    terms: Vec<TermData>,
+}
+
+enum TermData {
+    Pixels(f64, std::sync::Arc<U8Rows>),
+    Projected(f64, std::sync::Arc<F32Rows>),
+    Pose(f64, PoseMetric),
+}
+
+/// Builds the metric `spec` over the images of `set`. `scales` given (from a baked roadmap)
+/// are used as they are; otherwise they are measured.
+pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, progress: &dyn Progress) -> Result<BuiltMetric, BakeError> {
+    let terms = spec.terms();
+    let mut metrics: Vec<(f64, Box<dyn Metric + Send>)> = Vec::new();
+    let mut data = Vec::new();
+    let mut pixel_cache: Vec<(PixelSpec, std::sync::Arc<U8Rows>)> = Vec::new();
+    for (w, term) in &terms {
+        match term {
+            MetricSpec::Pixels(px) | MetricSpec::Projection { pixels: px, .. } => {
+                let rows = match pixel_cache.iter().find(|(p, _)| p == px) {
+                    Some((_, r)) => r.clone(),
+                    None => {
+                        let r = std::sync::Arc::new(load_pixels(set, px, progress)?);
+                        pixel_cache.push((px.clone(), r.clone()));
+                        r
+                    }
+                };
+                if let MetricSpec::Projection { dims, seed, .. } = term {
+                    progress.start("random projection", rows.len() as u64);
+                    let proj = GaussianProjection::new(rows.dim(), *dims, *seed);
+                    let p = std::sync::Arc::new(proj.project(&rows));
+                    progress.finish();
+                    metrics.push((*w, Box::new(F32L2::new(p.clone()))));
+                    data.push(TermData::Projected(*w, p));
+                } else {
+                    metrics.push((*w, Box::new(PixelL2::new(rows.clone()))));
+                    data.push(TermData::Pixels(*w, rows));
+                }
+            }
+            MetricSpec::Pose { params } => {
+                let m = pose_metric(set, params)?;
+                metrics.push((*w, Box::new(m.clone())));
+                data.push(TermData::Pose(*w, m));
+            }
+            MetricSpec::Combined(_) => return Err(BakeError::Metric("a combined metric cannot contain another combination".into())),
+        }
+    }
+    if metrics.len() == 1 && !matches!(spec, MetricSpec::Combined(_)) {
+        let (_, m) = metrics.pop().unwrap();
+        return Ok(BuiltMetric { metric: m, scales: Vec::new(), terms: data });
+    }
+    let scales: Vec<f64> = match scales {
+        Some(s) if s.len() == metrics.len() => s.to_vec(),
+        Some(s) => return Err(BakeError::Metric(format!("{} scales recorded for a metric of {} terms", s.len(), metrics.len()))),
+        None => metrics.iter().map(|(_, m)| Combined::measure_scale(m.as_ref(), SCALE_PAIRS, SCALE_SEED)).collect(),
+    };
+    for (t, s) in data.iter_mut().zip(&scales) {
+        match t {
+            TermData::Pixels(w, _) | TermData::Projected(w, _) | TermData::Pose(w, _) => *w /= s,
+        }
+    }
+    Ok(BuiltMetric { metric: Box::new(Combined::new(metrics, scales.clone())), scales, terms: data })
+}
+
+fn load_pixels(set: &ImageSet, px: &PixelSpec, progress: &dyn Progress) -> Result<U8Rows, BakeError> {
+    let opts = PixelOptions { views: px.views.clone(), grayscale: px.grayscale, downscale: px.downscale };
+    progress.start("decode images", set.len() as u64);
+    let inc = |d: u64| progress.inc(d);
+    let rows = set.load_pixels(&opts, &inc)?;
+    progress.finish();
+    Ok(rows)
+}
+
+fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeError> {
+    let poses = set.poses().ok_or_else(|| {
+        BakeError::Metric(format!("the pose metric needs {}, which this set does not have", set.root().join("poses.csv").display()))
+    })?;
+    let all = poses.params();
+    let cols: Vec<usize> = if params.is_empty() {
+        (0..all.len()).collect()
+    } else {
+        params
+            .iter()
+            .map(|name| {
+                poses.param_index(name).ok_or_else(|| {
+                    let known: Vec<&str> = all.iter().map(|p| p.name.as_str()).collect();
+                    BakeError::Metric(format!("pose column {name:?} is not in poses.csv (columns: {})", known.join(", ")))
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let mut values = Vec::with_capacity(set.len() * cols.len());
+    for i in 0..set.len() {
+        let row = poses.row(i);
+        values.extend(cols.iter().map(|&c| row[c]));
+    }
+    Ok(PoseMetric::new(cols.iter().map(|&c| all[c].clone()).collect(), values))
+}
+
+/// The cheap space the fast builder searches for candidates: every pixel term projected to
+/// `dims` dimensions, every term scaled by its weight / scale, poses embedded (angles as
+/// points on a circle of that radius, so small chords match arcs). `None` when no term reads
+/// pixels (then exact search is as cheap).
+fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Option<F32Rows> {
+    if !built.terms.iter().any(|t| matches!(t, TermData::Pixels(..))) {
+        return None;
+    }
+    let mut parts: Vec<(F32Rows, f64)> = Vec::new();
+    for t in &built.terms {
+        match t {
+            TermData::Pixels(w, rows) => parts.push((GaussianProjection::new(rows.dim(), dims, seed).project(rows), *w)),
+            TermData::Projected(w, p) => parts.push(((**p).clone(), *w)),
+            TermData::Pose(w, m) => {
+                let ps = m.params();
+                let dim: usize = ps.iter().map(|p| if p.is_angle() { 2 } else { 1 }).sum();
+                let mut v = Vec::with_capacity(m.len() * dim);
+                for i in 0..m.len() {
+                    for (p, &x) in ps.iter().zip(m.row(i)) {
+                        if p.is_angle() {
+                            let r = p.to_radians(x);
+                            v.extend([r.cos() as f32, r.sin() as f32]);
+                        } else {
+                            v.push(x as f32);
+                        }
+                    }
+                }
+                parts.push((F32Rows::new(m.len(), dim, v), *w));
+            }
+        }
+    }
+    let n = parts[0].0.len();
+    let dim: usize = parts.iter().map(|(p, _)| p.dim()).sum();
+    let mut out = Vec::with_capacity(n * dim);
+    for i in 0..n {
+        for (p, w) in &parts {
+            out.extend(p.row(i).iter().map(|&x| (x as f64 * w) as f32));
+        }
+    }
+    Some(F32Rows::new(n, dim, out))
+}
+
+/// Convenience: the exact k-NN lists of `metric` (used by evaluation tools).
+pub fn exact_lists(metric: &dyn Metric, k: usize) -> Result<KnnLists, KnnError> {
+    knn::exact(metric, k, &|_| {})
+}

@@ -1,0 +1,153 @@
+//! `roadmap bake`: image set in, baked k-NN roadmap out.
+
+use crate::progress::{Bars, peak_rss_bytes};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use visual_roadmap::bake::{BakeOptions, BuilderChoice, bake};
+use visual_roadmap::imageset::ImageSet;
+use visual_roadmap::knn::ApproxParams;
+use visual_roadmap::repr::{MetricSpec, PixelSpec};
+
+/// Bake a visual roadmap (k-NN graph of images) from an image set.
+#[derive(Debug, Args)]
+pub struct BakeArgs {
+    /// The image-set folder (see docs/imageset-format.md).
+    pub set: PathBuf,
+    /// Neighbours per image: edge i--j when i is among j's k nearest or vice versa.
+    #[arg(short, default_value_t = 10)]
+    pub k: usize,
+    /// The metric: `pixels`, `projection[:D]`, `pose[:col,..]`, or a weighted sum such as
+    /// `1*pixels + 0.5*pose` (terms are normalised by their mean pair distance).
+    #[arg(long, default_value = "pixels")]
+    pub metric: String,
+    /// Views the pixel terms read, comma-separated (default: all, stitched).
+    #[arg(long, value_delimiter = ',')]
+    pub views: Vec<String>,
+    /// Convert pixels to grayscale first.
+    #[arg(long)]
+    pub grayscale: bool,
+    /// Integer box-filter downscale of the images before comparing.
+    #[arg(long, default_value_t = 1)]
+    pub downscale: u32,
+    /// Seed of random projections.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Exact k-NN (the default).
+    #[arg(long, conflicts_with = "fast")]
+    pub exact: bool,
+    /// Approximate k-NN: random-projection candidates re-ranked exactly (several times faster).
+    #[arg(long)]
+    pub fast: bool,
+    /// With --fast: candidates re-ranked per image.
+    #[arg(long)]
+    pub candidates: Option<usize>,
+    /// With --fast: dimensions of the candidate projection.
+    #[arg(long, default_value_t = 256)]
+    pub projection_dims: usize,
+    /// With --fast: also build the exact graph and report the recall.
+    #[arg(long)]
+    pub recall: bool,
+    /// Keep a disconnected roadmap (a warning instead of an error).
+    #[arg(long)]
+    pub allow_disconnected: bool,
+    /// Output file (default: `<set name>.roadmap.ron` in the current folder).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+impl BakeArgs {
+    fn options(&self) -> Result<BakeOptions> {
+        if self.k == 0 {
+            bail!("-k 0: every image needs at least one neighbour; use -k 10 (the thesis's value)");
+        }
+        if self.downscale == 0 {
+            bail!("--downscale 0: use 1 for full size, 2 for half size, ...");
+        }
+        if (self.candidates.is_some() || self.recall) && !self.fast {
+            bail!("--candidates and --recall only apply with --fast");
+        }
+        let base = PixelSpec { views: self.views.clone(), grayscale: self.grayscale, downscale: self.downscale };
+        let metric = MetricSpec::parse(&self.metric, &base, self.seed)?;
+        let builder = if self.fast {
+            let mut params = ApproxParams::default();
+            if let Some(c) = self.candidates {
+                if c < self.k {
+                    bail!("--candidates {c} is fewer than -k {}: re-ranking needs at least k candidates", self.k);
+                }
+                params.candidates = c;
+            }
+            BuilderChoice::Fast { params, projection_dims: self.projection_dims, seed: self.seed, measure_recall: self.recall }
+        } else {
+            BuilderChoice::Exact
+        };
+        Ok(BakeOptions { k: self.k, metric, builder, allow_disconnected: self.allow_disconnected })
+    }
+
+    /// The output path.
+    pub fn output_path(&self) -> PathBuf {
+        self.output.clone().unwrap_or_else(|| {
+            let name = self.set.canonicalize().ok().and_then(|p| p.file_name().map(|s| s.to_string_lossy().into_owned()));
+            PathBuf::from(format!("{}.roadmap.ron", name.unwrap_or_else(|| "roadmap".into())))
+        })
+    }
+}
+
+/// Runs `roadmap bake`.
+pub fn run(args: &BakeArgs) -> Result<()> {
+    let opts = args.options()?;
+    let out = args.output_path();
+    let t0 = Instant::now();
+    let set = ImageSet::open(&args.set)?;
+    let out_dir = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !out_dir.is_dir() {
+        bail!("output folder {} does not exist: create it or choose another -o", out_dir.display());
+    }
+    let bars = Bars::new(args.quiet);
+    let (roadmap, report) = bake(&set, &opts, &out_dir, &bars)?;
+    roadmap.save(&out).with_context(|| format!("writing {}", out.display()))?;
+    for note in &report.notes {
+        eprintln!("note: {note}");
+    }
+    println!("baked {}", out.display());
+    println!("  image set    {} ({} views: {})", args.set.display(), set.views().len(), view_list(&set));
+    println!("  metric       {} (k = {})", opts.metric.describe(), opts.k);
+    println!("  nodes        {}", report.nodes);
+    println!("  edges        {} (degree {}..{}, mean {:.1})", report.edges, report.degree_range.0, report.degree_range.1, 2.0 * report.edges as f64 / report.nodes as f64);
+    println!("  components   {} (sizes {})", report.components.len(), sizes(&report.components));
+    if let Some(r) = &report.recall {
+        println!("  recall@{}    {r}", opts.k);
+    }
+    for (stage, d) in &report.stages {
+        println!("  {stage:<12} {:.2?}", d);
+    }
+    println!("  total time   {:.2?}", t0.elapsed());
+    if let Some(peak) = peak_rss_bytes() {
+        println!("  peak memory  {:.0} MiB", peak as f64 / (1024.0 * 1024.0));
+    }
+    Ok(())
+}
+
+pub(crate) fn view_list(set: &ImageSet) -> String {
+    set.views().iter().map(|v| format!("{} {}x{}", if v.name.is_empty() { "(flat)" } else { &v.name }, v.width, v.height)).collect::<Vec<_>>().join(", ")
+}
+
+pub(crate) fn sizes(s: &[usize]) -> String {
+    let mut parts: Vec<String> = s.iter().take(6).map(|x| x.to_string()).collect();
+    if s.len() > 6 {
+        parts.push(format!("... {} more", s.len() - 6));
+    }
+    parts.join(", ")
+}
+
+/// Whether `p` looks like a baked roadmap file name.
+pub fn is_roadmap_file(p: &Path) -> bool {
+    p.to_string_lossy().ends_with(".roadmap.ron")
+}

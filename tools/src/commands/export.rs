@@ -1,0 +1,46 @@
+//! `roadmap export`: take a baked roadmap to other tools as CSV.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::fmt::Write;
+use std::path::PathBuf;
+use visual_roadmap::roadmap::{Roadmap, write_atomic};
+
+/// Export parts of a baked roadmap as CSV files.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The baked roadmap (`*.roadmap.ron`).
+    pub roadmap: PathBuf,
+    /// Write the edges as `u,v,weight` (u, v = image names), one undirected edge per row.
+    #[arg(long)]
+    pub edges: Option<PathBuf>,
+}
+
+/// Runs `roadmap export`.
+pub fn run(args: &ExportArgs) -> Result<()> {
+    let r = Roadmap::load(&args.roadmap)?;
+    let mut wrote = false;
+    if let Some(path) = &args.edges {
+        write_atomic(path, edges_csv(&r).as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {} edges to {}", r.graph().edge_count(), path.display());
+        wrote = true;
+    }
+    if !wrote {
+        bail!("nothing to export: add --edges FILE");
+    }
+    Ok(())
+}
+
+/// CSV-quotes a field when needed.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+}
+
+/// The edge list as CSV.
+pub fn edges_csv(r: &Roadmap) -> String {
+    let mut s = String::from("u,v,weight\n");
+    for (u, v, w) in r.graph().edges() {
+        let _ = writeln!(s, "{},{},{w}", csv_field(r.name(u)), csv_field(r.name(v)));
+    }
+    s
+}
