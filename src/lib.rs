@@ -15,6 +15,7 @@
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 
 pub mod graph;
+pub mod imageset;
 pub mod matrix;
 pub mod repr;
 pub mod knn;

@@ -1,0 +1,176 @@
+//! `poses.csv`: the configuration parameters of each image (one row per image name), parsed
+//! and validated into a dense n x p matrix in the set's name order.
+
+use std::path::Path;
+
+use crate::repr::pose::PoseParam;
+
+use super::error::ImageSetError;
+
+/// The parameters of every configuration, from `poses.csv`, in the [`ImageSet`]'s name
+/// order (row `i` belongs to `names()[i]`, whatever the file's row order).
+///
+/// [`ImageSet`]: super::ImageSet
+#[derive(Debug, Clone, PartialEq)]
+pub struct Poses {
+    params: Vec<PoseParam>,
+    /// n x p, row-major.
+    values: Vec<f64>,
+    n: usize,
+}
+
+impl Poses {
+    /// The parameters (the header's columns after `image`), in file order; each one's kind
+    /// comes from its suffix (`_deg`, `_rad`, else linear).
+    pub fn params(&self) -> &[PoseParam] {
+        &self.params
+    }
+
+    /// The parameter values of configuration `i` (one per [`Poses::params`] entry).
+    ///
+    /// # Panics
+    /// If `i >= self.len()` (a programming error, like slice indexing).
+    pub fn row(&self, i: usize) -> &[f64] {
+        let p = self.params.len();
+        &self.values[i * p..(i + 1) * p]
+    }
+
+    /// Number of configurations (rows), equal to the set's `len()`.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether there are no rows (never true for a valid set).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The column index of parameter `name` (exact match), if present.
+    pub fn param_index(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p.name == name)
+    }
+
+    /// All values, n x p row-major.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+}
+
+/// Parses `poses.csv` at `path` against the sorted image `names`.
+///
+/// Fields are trimmed of surrounding blanks, a UTF-8 byte-order mark is ignored, blank lines
+/// are skipped; every image must have exactly one row, every value must be a finite number.
+///
+/// # Complexity
+/// O(n p + n log n) time for n rows of p parameters; O(n p) space.
+pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .map_err(|e| csv_error(path, e))?;
+    let mut records = reader.records();
+
+    let header = match records.next() {
+        None => {
+            return Err(ImageSetError::PosesHeader {
+                path: path.to_path_buf(),
+                problem: "the file is empty".into(),
+            });
+        }
+        Some(r) => r.map_err(|e| csv_error(path, e))?,
+    };
+    let first = header.get(0).unwrap_or("");
+    if first != "image" {
+        return Err(ImageSetError::PosesHeader {
+            path: path.to_path_buf(),
+            problem: format!("the first column is `{first}`, not `image`"),
+        });
+    }
+    let mut params: Vec<PoseParam> = Vec::with_capacity(header.len() - 1);
+    for (c, name) in header.iter().enumerate().skip(1) {
+        if name.is_empty() {
+            return Err(ImageSetError::PosesHeader {
+                path: path.to_path_buf(),
+                problem: format!("column {} has no name", c + 1),
+            });
+        }
+        if let Some(k) = params.iter().position(|p| p.name == name) {
+            return Err(ImageSetError::PosesDuplicateColumn {
+                path: path.to_path_buf(),
+                column: name.to_string(),
+                first: k + 2,
+                second: c + 1,
+            });
+        }
+        params.push(PoseParam::from_name(name));
+    }
+    let p = params.len();
+    let n = names.len();
+    let mut values = vec![0.0; n * p];
+    // Line of each image's row (0 = none yet).
+    let mut row_line = vec![0u64; n];
+
+    for record in records {
+        let record = record.map_err(|e| csv_error(path, e))?;
+        let line = record.position().map_or(0, |pos| pos.line());
+        if record.len() != p + 1 {
+            return Err(ImageSetError::PosesFieldCount {
+                path: path.to_path_buf(),
+                line,
+                expected: p + 1,
+                found: record.len(),
+            });
+        }
+        let name = record.get(0).unwrap_or("");
+        let Ok(i) = names.binary_search_by(|x| x.as_str().cmp(name)) else {
+            return Err(ImageSetError::PosesUnknownImage {
+                path: path.to_path_buf(),
+                line,
+                name: name.to_string(),
+            });
+        };
+        if row_line[i] != 0 {
+            return Err(ImageSetError::PosesDuplicateRow {
+                path: path.to_path_buf(),
+                name: name.to_string(),
+                first_line: row_line[i],
+                line,
+            });
+        }
+        row_line[i] = line;
+        for (j, field) in record.iter().skip(1).enumerate() {
+            match field.parse::<f64>() {
+                Ok(v) if v.is_finite() => values[i * p + j] = v,
+                _ => {
+                    return Err(ImageSetError::PosesValue {
+                        path: path.to_path_buf(),
+                        line,
+                        column: params[j].name.clone(),
+                        value: field.to_string(),
+                    });
+                }
+            }
+        }
+    }
+
+    let missing = row_line.iter().filter(|&&l| l == 0).count();
+    if let Some(i) = row_line.iter().position(|&l| l == 0) {
+        return Err(ImageSetError::PosesMissingRows {
+            path: path.to_path_buf(),
+            name: names[i].clone(),
+            count: missing,
+        });
+    }
+    Ok(Poses { params, values, n })
+}
+
+fn csv_error(path: &Path, e: csv::Error) -> ImageSetError {
+    let line = e.position().map_or(0, |p| p.line());
+    let message = e.to_string();
+    match e.into_kind() {
+        csv::ErrorKind::Io(source) => ImageSetError::Io { path: path.to_path_buf(), source },
+        _ => ImageSetError::PosesCsv { path: path.to_path_buf(), line, message },
+    }
+}
