@@ -64,12 +64,14 @@ impl Poses {
 /// # Complexity
 /// O(n p + n log n) time for n rows of p parameters; O(n p) space.
 pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetError> {
+    let text = std::fs::read(path)
+        .map_err(|source| ImageSetError::Io { path: path.to_path_buf(), source })?;
+    let lines = Lines::new(&text);
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| csv_error(path, e))?;
+        .from_reader(text.as_slice());
     let mut records = reader.records();
 
     let header = match records.next() {
@@ -79,7 +81,7 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetErro
                 problem: "the file is empty".into(),
             });
         }
-        Some(r) => r.map_err(|e| csv_error(path, e))?,
+        Some(r) => r.map_err(|e| csv_error(path, &lines, e))?,
     };
     let first = header.get(0).unwrap_or("");
     if first != "image" {
@@ -113,8 +115,8 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetErro
     let mut row_line = vec![0u64; n];
 
     for record in records {
-        let record = record.map_err(|e| csv_error(path, e))?;
-        let line = record.position().map_or(0, |pos| pos.line());
+        let record = record.map_err(|e| csv_error(path, &lines, e))?;
+        let line = record.position().map_or(0, |pos| lines.line_at(pos.byte()));
         if record.len() != p + 1 {
             return Err(ImageSetError::PosesFieldCount {
                 path: path.to_path_buf(),
@@ -166,8 +168,32 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetErro
     Ok(Poses { params, values, n })
 }
 
-fn csv_error(path: &Path, e: csv::Error) -> ImageSetError {
-    let line = e.position().map_or(0, |p| p.line());
+/// Maps byte offsets to 1-based line numbers. csv's own line count points at the blank lines
+/// it skips before a record, so a record's line is taken from its byte offset, past those.
+struct Lines<'a> {
+    text: &'a [u8],
+    /// Byte offsets of every `\n`.
+    newlines: Vec<usize>,
+}
+
+impl<'a> Lines<'a> {
+    fn new(text: &'a [u8]) -> Self {
+        let newlines = text.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i).collect();
+        Lines { text, newlines }
+    }
+
+    /// The line of the first character at or after `byte` that is not a line break.
+    fn line_at(&self, byte: u64) -> u64 {
+        let mut at = (byte as usize).min(self.text.len());
+        while at < self.text.len() && matches!(self.text[at], b'\n' | b'\r') {
+            at += 1;
+        }
+        self.newlines.partition_point(|&n| n < at) as u64 + 1
+    }
+}
+
+fn csv_error(path: &Path, lines: &Lines<'_>, e: csv::Error) -> ImageSetError {
+    let line = e.position().map_or(0, |p| lines.line_at(p.byte()));
     let message = e.to_string();
     match e.into_kind() {
         csv::ErrorKind::Io(source) => ImageSetError::Io { path: path.to_path_buf(), source },
