@@ -25,4 +25,16 @@ pub trait Metric: Sync {
             }
         }
     }
+
+    /// Distances between every item in `rows` and every item in `cols` (index lists, not
+    /// ranges), written row-major into `out` (`out.len() == rows.len() * cols.len()`).
+    /// The approximate builder re-ranks candidate sets with it.
+    fn block_indexed(&self, rows: &[u32], cols: &[u32], out: &mut [f32]) {
+        let w = cols.len();
+        for (a, &i) in rows.iter().enumerate() {
+            for (b, &j) in cols.iter().enumerate() {
+                out[a * w + b] = self.distance(i as usize, j as usize);
+            }
+        }
+    }
 }

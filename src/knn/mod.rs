@@ -1,5 +1,29 @@
 //! k-nearest-neighbour search and the k-NN graph (thesis ch. 4 "Visual Roadmap" and
 //! Algorithm "Constructing k-NN Graph", ch. 6).
+//!
+//! - [`brute_force`]: the oracle, every pair sorted.
+//! - [`exact`]: blocked, symmetric, parallel; the same lists as [`brute_force`].
+//! - [`approximate`]: candidates from exact search in a cheap coarse space (a random
+//!   projection), then exact re-ranking under the full metric.
+//!
+//! Every builder orders neighbours by `(distance, index)` (distance by `f32::total_cmp`), so
+//! ties, duplicates and results are deterministic.
 
+mod approx;
+mod brute;
+mod error;
+mod exact;
+mod kernel;
+mod lists;
 mod metric;
+pub(crate) mod simd_f32;
+pub(crate) mod simd_u8;
+mod topk;
+
+pub use approx::{ApproxParams, approximate};
+pub use brute::brute_force;
+pub use error::KnnError;
+pub use exact::{exact, exact_progress_total};
+pub use kernel::Kernel;
+pub use lists::{KnnLists, Recall, recall};
 pub use metric::Metric;

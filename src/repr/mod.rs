@@ -1,5 +1,9 @@
 //! Representations of configurations and their metrics (thesis Table "metrics").
 
+pub mod pixels;
 pub mod pose;
+pub mod projection;
 
+pub use pixels::PixelL2;
 pub use pose::{ParamKind, PoseParam};
+pub use projection::{F32L2, GaussianProjection, ProjectionError};
