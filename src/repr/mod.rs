@@ -15,10 +15,14 @@
 //! `1*pixels + 1*pose` weighs both equally on average and the weights mean what they say.
 
 pub mod combined;
+pub mod pixels;
 pub mod pose;
+pub mod projection;
 
 pub use combined::{Combined, PoseMetric};
 pub use pose::{ParamKind, PoseParam};
+pub use pixels::PixelL2;
+pub use projection::{F32L2, GaussianProjection, ProjectionError};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
