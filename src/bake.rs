@@ -136,32 +136,33 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
     let mut notes: Vec<String> = set.notes().to_vec();
     let t = Instant::now();
     let built = build_metric(set, &opts.metric, None, progress)?;
+    let metric = built.metric()?;
     stages.push(("load + represent".to_string(), t.elapsed()));
 
     let inc = |d: u64| progress.inc(d);
     let t = Instant::now();
     let (lists, recall) = match &opts.builder {
         BuilderChoice::Exact => {
-            progress.start("k-NN (exact)", n as u64);
-            let l = knn::exact(built.metric.as_ref(), opts.k, &inc)?;
+            progress.start("k-NN (exact)", knn::exact_progress_total(n));
+            let l = knn::exact(metric.as_ref(), opts.k, &inc)?;
             progress.finish();
             (l, None)
         }
-        BuilderChoice::Fast { params, projection_dims, seed, measure_recall } => match coarse_space(&built, *projection_dims, *seed) {
+        BuilderChoice::Fast { params, projection_dims, seed, measure_recall } => match coarse_space(&built, *projection_dims, *seed)? {
             None => {
                 notes.push("the metric has no pixel term: the fast builder has nothing to speed up, used the exact builder".into());
-                progress.start("k-NN (exact)", n as u64);
-                let l = knn::exact(built.metric.as_ref(), opts.k, &inc)?;
+                progress.start("k-NN (exact)", knn::exact_progress_total(n));
+                let l = knn::exact(metric.as_ref(), opts.k, &inc)?;
                 progress.finish();
                 (l, None)
             }
             Some(coarse) => {
-                progress.start("k-NN (fast)", n as u64);
-                let l = knn::approximate(built.metric.as_ref(), &coarse, opts.k, params, &inc)?;
+                progress.start("k-NN (fast)", 2 * n as u64);
+                let l = knn::approximate(metric.as_ref(), &coarse, opts.k, params, &inc)?;
                 progress.finish();
                 let recall = if *measure_recall {
-                    progress.start("k-NN (exact, for recall)", n as u64);
-                    let e = knn::exact(built.metric.as_ref(), opts.k, &inc)?;
+                    progress.start("k-NN (exact, for recall)", knn::exact_progress_total(n));
+                    let e = knn::exact(metric.as_ref(), opts.k, &inc)?;
                     progress.finish();
                     Some(knn::recall(&l, &e))
                 } else {
@@ -191,7 +192,7 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
     let bake = BakeParams {
         k: opts.k,
         metric: opts.metric.clone(),
-        metric_scales: built.scales.clone(),
+        metric_scales: built.scales().to_vec(),
         builder,
         allow_disconnected: opts.allow_disconnected,
     };
@@ -222,32 +223,53 @@ fn abbreviate(sizes: &[usize]) -> String {
     s.join(", ")
 }
 
-/// A metric built over an image set, with what the fast builder needs to make a coarse space.
+/// A metric's data built over an image set (pixels, projections, pose tables); the
+/// [`Metric`] itself borrows it ([`BuiltMetric::metric`]).
 pub struct BuiltMetric {
-    /// The metric.
-    pub metric: Box<dyn Metric + Send>,
-    /// Per-term scales (empty for a single term).
-    pub scales: Vec<f64>,
-    /// Per term: weight / scale and the pixels it reads (for coarse projections), or the pose
-    /// table.
-    terms: Vec<TermData>,
+    terms: Vec<(f64, TermData)>,
+    /// Per-term scales (empty for a single, uncombined term).
+    scales: Vec<f64>,
 }
 
 enum TermData {
-    Pixels(f64, std::sync::Arc<U8Rows>),
-    Projected(f64, std::sync::Arc<F32Rows>),
-    Pose(f64, PoseMetric),
+    Pixels(std::sync::Arc<U8Rows>),
+    Projected(F32Rows),
+    Pose(PoseMetric),
+}
+
+impl TermData {
+    fn metric(&self) -> Result<Box<dyn Metric + Send + '_>, BakeError> {
+        Ok(match self {
+            TermData::Pixels(rows) => Box::new(PixelL2::new(rows)),
+            TermData::Projected(rows) => Box::new(F32L2::new(rows).map_err(|e| BakeError::Metric(e.to_string()))?),
+            TermData::Pose(m) => Box::new(m.clone()),
+        })
+    }
+}
+
+impl BuiltMetric {
+    /// The metric over the built data.
+    pub fn metric(&self) -> Result<Box<dyn Metric + Send + '_>, BakeError> {
+        if self.scales.is_empty() {
+            return self.terms[0].1.metric();
+        }
+        let terms = self.terms.iter().map(|(w, t)| Ok((*w, t.metric()?))).collect::<Result<Vec<_>, BakeError>>()?;
+        Ok(Box::new(Combined::new(terms, self.scales.clone())))
+    }
+
+    /// Per-term scales (empty for a single term).
+    pub fn scales(&self) -> &[f64] {
+        &self.scales
+    }
 }
 
 /// Builds the metric `spec` over the images of `set`. `scales` given (from a baked roadmap)
 /// are used as they are; otherwise they are measured.
 pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, progress: &dyn Progress) -> Result<BuiltMetric, BakeError> {
-    let terms = spec.terms();
-    let mut metrics: Vec<(f64, Box<dyn Metric + Send>)> = Vec::new();
-    let mut data = Vec::new();
+    let mut terms = Vec::new();
     let mut pixel_cache: Vec<(PixelSpec, std::sync::Arc<U8Rows>)> = Vec::new();
-    for (w, term) in &terms {
-        match term {
+    for (w, term) in spec.terms() {
+        let data = match term {
             MetricSpec::Pixels(px) | MetricSpec::Projection { pixels: px, .. } => {
                 let rows = match pixel_cache.iter().find(|(p, _)| p == px) {
                     Some((_, r)) => r.clone(),
@@ -258,47 +280,56 @@ pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, p
                     }
                 };
                 if let MetricSpec::Projection { dims, seed, .. } = term {
-                    progress.start("random projection", rows.len() as u64);
-                    let proj = GaussianProjection::new(rows.dim(), *dims, *seed);
-                    let p = std::sync::Arc::new(proj.project(&rows));
+                    progress.start("random projection", 1);
+                    let p = project(&rows, *dims, *seed)?;
                     progress.finish();
-                    metrics.push((*w, Box::new(F32L2::new(p.clone()))));
-                    data.push(TermData::Projected(*w, p));
+                    TermData::Projected(p)
                 } else {
-                    metrics.push((*w, Box::new(PixelL2::new(rows.clone()))));
-                    data.push(TermData::Pixels(*w, rows));
+                    TermData::Pixels(rows)
                 }
             }
-            MetricSpec::Pose { params } => {
-                let m = pose_metric(set, params)?;
-                metrics.push((*w, Box::new(m.clone())));
-                data.push(TermData::Pose(*w, m));
-            }
+            MetricSpec::Pose { params } => TermData::Pose(pose_metric(set, params)?),
             MetricSpec::Combined(_) => return Err(BakeError::Metric("a combined metric cannot contain another combination".into())),
-        }
+        };
+        terms.push((w, data));
     }
-    if metrics.len() == 1 && !matches!(spec, MetricSpec::Combined(_)) {
-        let (_, m) = metrics.pop().unwrap();
-        return Ok(BuiltMetric { metric: m, scales: Vec::new(), terms: data });
+    if !matches!(spec, MetricSpec::Combined(_)) {
+        return Ok(BuiltMetric { terms, scales: Vec::new() });
     }
     let scales: Vec<f64> = match scales {
-        Some(s) if s.len() == metrics.len() => s.to_vec(),
-        Some(s) => return Err(BakeError::Metric(format!("{} scales recorded for a metric of {} terms", s.len(), metrics.len()))),
-        None => metrics.iter().map(|(_, m)| Combined::measure_scale(m.as_ref(), SCALE_PAIRS, SCALE_SEED)).collect(),
+        Some(s) if s.len() == terms.len() => s.to_vec(),
+        Some(s) => return Err(BakeError::Metric(format!("{} scales recorded for a metric of {} terms", s.len(), terms.len()))),
+        None => terms
+            .iter()
+            .map(|(_, t)| Ok(Combined::measure_scale(t.metric()?.as_ref(), SCALE_PAIRS, SCALE_SEED)))
+            .collect::<Result<_, BakeError>>()?,
     };
-    for (t, s) in data.iter_mut().zip(&scales) {
-        match t {
-            TermData::Pixels(w, _) | TermData::Projected(w, _) | TermData::Pose(w, _) => *w /= s,
-        }
-    }
-    Ok(BuiltMetric { metric: Box::new(Combined::new(metrics, scales.clone())), scales, terms: data })
+    Ok(BuiltMetric { terms, scales })
+}
+
+fn project(rows: &U8Rows, dims: usize, seed: u64) -> Result<F32Rows, BakeError> {
+    let e = |e: crate::repr::ProjectionError| BakeError::Metric(e.to_string());
+    GaussianProjection::new(rows.dim(), dims, seed).map_err(e)?.project(rows).map_err(e)
 }
 
 fn load_pixels(set: &ImageSet, px: &PixelSpec, progress: &dyn Progress) -> Result<U8Rows, BakeError> {
-    let opts = PixelOptions { views: px.views.clone(), grayscale: px.grayscale, downscale: px.downscale };
+    let opts = PixelOptions { grayscale: px.grayscale, downscale: px.downscale };
+    let views: Vec<usize> = if px.views.is_empty() {
+        (0..set.views().len()).collect()
+    } else {
+        px.views
+            .iter()
+            .map(|name| {
+                set.view_index(name).ok_or_else(|| {
+                    let known: Vec<String> = set.views().iter().map(|v| format!("{:?}", v.name)).collect();
+                    BakeError::Metric(format!("view {name:?} is not in {} (views: {})", set.root().display(), known.join(", ")))
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
     progress.start("decode images", set.len() as u64);
     let inc = |d: u64| progress.inc(d);
-    let rows = set.load_pixels(&opts, &inc)?;
+    let rows = set.load_pixels_of(&views, &opts, &inc)?;
     progress.finish();
     Ok(rows)
 }
@@ -333,16 +364,17 @@ fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeErro
 /// `dims` dimensions, every term scaled by its weight / scale, poses embedded (angles as
 /// points on a circle of that radius, so small chords match arcs). `None` when no term reads
 /// pixels (then exact search is as cheap).
-fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Option<F32Rows> {
-    if !built.terms.iter().any(|t| matches!(t, TermData::Pixels(..))) {
-        return None;
+fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Result<Option<F32Rows>, BakeError> {
+    if !built.terms.iter().any(|(_, t)| matches!(t, TermData::Pixels(..))) {
+        return Ok(None);
     }
     let mut parts: Vec<(F32Rows, f64)> = Vec::new();
-    for t in &built.terms {
+    for (i, (w, t)) in built.terms.iter().enumerate() {
+        let w = w / built.scales.get(i).copied().unwrap_or(1.0);
         match t {
-            TermData::Pixels(w, rows) => parts.push((GaussianProjection::new(rows.dim(), dims, seed).project(rows), *w)),
-            TermData::Projected(w, p) => parts.push(((**p).clone(), *w)),
-            TermData::Pose(w, m) => {
+            TermData::Pixels(rows) => parts.push((project(rows, dims, seed)?, w)),
+            TermData::Projected(p) => parts.push((p.clone(), w)),
+            TermData::Pose(m) => {
                 let ps = m.params();
                 let dim: usize = ps.iter().map(|p| if p.is_angle() { 2 } else { 1 }).sum();
                 let mut v = Vec::with_capacity(m.len() * dim);
@@ -356,9 +388,12 @@ fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Option<F32Rows> 
                         }
                     }
                 }
-                parts.push((F32Rows::new(m.len(), dim, v), *w));
+                parts.push((F32Rows::new(m.len(), dim, v), w));
             }
         }
+    }
+    if parts.len() == 1 && parts[0].1 == 1.0 {
+        return Ok(parts.pop().map(|p| p.0));
     }
     let n = parts[0].0.len();
     let dim: usize = parts.iter().map(|(p, _)| p.dim()).sum();
@@ -368,7 +403,7 @@ fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Option<F32Rows> 
             out.extend(p.row(i).iter().map(|&x| (x as f64 * w) as f32));
         }
     }
-    Some(F32Rows::new(n, dim, out))
+    Ok(Some(F32Rows::new(n, dim, out)))
 }
 
 /// Convenience: the exact k-NN lists of `metric` (used by evaluation tools).

@@ -20,5 +20,6 @@ pub mod matrix;
 pub mod repr;
 pub mod roadmap;
 pub mod knn;
+pub mod bake;
 
 pub use graph::{Graph, NodeId, NodeMask};

@@ -301,8 +301,24 @@ impl ImageSet {
         opts: &PixelOptions,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<U8Rows, ImageSetError> {
-        opts.validate(&self.views)?;
-        let row_len = opts.row_len(&self.views);
+        let all: Vec<usize> = (0..self.views.len()).collect();
+        self.load_pixels_of(&all, opts, progress)
+    }
+
+    /// [`ImageSet::load_pixels`] restricted to the views with indices `views` (in that
+    /// order), e.g. only the `head` view of a set that also has `gaze` images.
+    ///
+    /// # Panics
+    /// If a view index is out of range (resolve names with [`ImageSet::view_index`]).
+    pub fn load_pixels_of(
+        &self,
+        views: &[usize],
+        opts: &PixelOptions,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<U8Rows, ImageSetError> {
+        let views: Vec<View> = views.iter().map(|&v| self.views[v].clone()).collect();
+        opts.validate(&views)?;
+        let row_len = opts.row_len(&views);
         let n = self.names.len();
         let total = n.checked_mul(row_len).ok_or(ImageSetError::OutOfMemory {
             bytes: n as u128 * row_len as u128,
@@ -314,7 +330,7 @@ impl ImageSet {
         if total > 0 {
             data.par_chunks_mut(row_len).enumerate().try_for_each(|(i, row)| {
                 let mut offset = 0;
-                for view in &self.views {
+                for view in &views {
                     let len = opts.view_len(view);
                     let img = self.decode_checked(view, i)?;
                     pixels::write_view(&img, opts, &mut row[offset..offset + len]);
@@ -325,6 +341,11 @@ impl ImageSet {
             })?;
         }
         Ok(U8Rows::new(n, row_len, data))
+    }
+
+    /// Index of the view named `name`, if any.
+    pub fn view_index(&self, name: &str) -> Option<usize> {
+        self.views.iter().position(|v| v.name == name)
     }
 
     /// Decodes image `index` of view `view` as 8-bit RGB (alpha dropped, gray replicated).

@@ -50,18 +50,18 @@ impl Metric for PoseMetric {
 ///
 /// The sum is taken in a fixed order in `f64` and rounded once, so `distance` and `block`
 /// agree exactly.
-pub struct Combined {
-    terms: Vec<(f64, Box<dyn Metric + Send>)>,
+pub struct Combined<'a> {
+    terms: Vec<(f64, Box<dyn Metric + Send + 'a>)>,
     scales: Vec<f64>,
 }
 
-impl Combined {
+impl<'a> Combined<'a> {
     /// Combines `terms` (weight, metric) with the given per-term `scales` (from
     /// [`Combined::measure_scale`] at bake time, or from a baked roadmap).
     ///
     /// # Panics
     /// If the terms disagree on `len()` or `scales.len() != terms.len()`.
-    pub fn new(terms: Vec<(f64, Box<dyn Metric + Send>)>, scales: Vec<f64>) -> Combined {
+    pub fn new(terms: Vec<(f64, Box<dyn Metric + Send + 'a>)>, scales: Vec<f64>) -> Combined<'a> {
         assert_eq!(terms.len(), scales.len(), "one scale per term");
         assert!(terms.windows(2).all(|w| w[0].1.len() == w[1].1.len()), "terms over different node counts");
         Combined { terms, scales }
@@ -97,7 +97,7 @@ impl Combined {
     }
 }
 
-impl Metric for Combined {
+impl Metric for Combined<'_> {
     fn len(&self) -> usize {
         self.terms[0].1.len()
     }

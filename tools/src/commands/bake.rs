@@ -123,7 +123,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     println!("  edges        {} (degree {}..{}, mean {:.1})", report.edges, report.degree_range.0, report.degree_range.1, 2.0 * report.edges as f64 / report.nodes as f64);
     println!("  components   {} (sizes {})", report.components.len(), sizes(&report.components));
     if let Some(r) = &report.recall {
-        println!("  recall@{}    {r}", opts.k);
+        println!("  recall@{}    {:.4} (worst node {} at {:.2})", opts.k, r.mean, r.worst_item, r.worst);
     }
     for (stage, d) in &report.stages {
         println!("  {stage:<12} {:.2?}", d);
