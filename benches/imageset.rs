@@ -3,7 +3,7 @@
 //!
 //! `cargo bench --bench imageset` runs the criterion groups. With `IMAGESET_PEAK=<n>` it
 //! instead builds one set of n images, loads it once and prints the time and the peak
-//! resident memory of the load (`VmHWM`, reset after the set is written).
+//! resident memory of open + load (`VmHWM`, reset after the set is written).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -27,7 +27,8 @@ fn make_set(dir: &Path, n: usize) {
                 ((x + y + s * 7) % 256) as u8,
             ])
         });
-        img.save(dir.join("images").join(format!("{i:05}.png"))).unwrap();
+        img.save(dir.join("images").join(format!("{i:05}.png")))
+            .unwrap();
     });
 }
 
@@ -38,6 +39,20 @@ fn peak_kib() -> u64 {
         .find_map(|l| l.strip_prefix("VmHWM:"))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         .unwrap_or(0)
+}
+
+/// User + system CPU seconds of this process so far (`/proc/self/stat`, 100 ticks/s).
+fn cpu_secs() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    f.get(11)
+        .zip(f.get(12))
+        .map_or(0.0, |(u, s)| (u + s) / 100.0)
 }
 
 fn peak_run(n: usize) {
@@ -52,12 +67,15 @@ fn peak_run(n: usize) {
     let set = ImageSet::open(dir.path()).unwrap();
     let t_open = t.elapsed().as_secs_f64();
     let t = Instant::now();
+    let cpu = cpu_secs();
     let rows = set.load_pixels(&PixelOptions::default(), &|_| {}).unwrap();
     let t_load = t.elapsed().as_secs_f64();
-    let mb = (rows.len() * rows.dim()) as f64 / 1e6;
+    let cpu_ms = (cpu_secs() - cpu) * 1e3 / n as f64;
+    let mib = (rows.len() * rows.dim()) as f64 / (1024.0 * 1024.0);
     println!(
-        "n={n} open {t_open:.3} s, load_pixels {t_load:.2} s ({:.0} images/s, {} threads), \
-         matrix {mb:.0} MB, peak RSS {:.0} MB (before open {:.0} MB)",
+        "n={n} open {t_open:.3} s, load_pixels {t_load:.2} s ({:.0} images/s, {} threads, \
+         {cpu_ms:.3} CPU ms/image), \
+         matrix {mib:.0} MiB, peak RSS {:.0} MiB (before open {:.0} MiB)",
         n as f64 / t_load,
         rayon::current_num_threads(),
         peak_kib() as f64 / 1024.0,
@@ -78,7 +96,13 @@ fn benches(c: &mut Criterion) {
         let set = ImageSet::open(dir.path()).unwrap();
         for (label, opts) in [
             ("load_rgb", PixelOptions::default()),
-            ("load_gray_down2", PixelOptions { grayscale: true, downscale: 2 }),
+            (
+                "load_gray_down2",
+                PixelOptions {
+                    grayscale: true,
+                    downscale: 2,
+                },
+            ),
         ] {
             group.bench_with_input(BenchmarkId::new(label, n), &n, |b, _| {
                 b.iter(|| black_box(set.load_pixels(&opts, &|_| {}).unwrap()))
@@ -89,7 +113,10 @@ fn benches(c: &mut Criterion) {
 }
 
 fn main() {
-    if let Some(n) = std::env::var("IMAGESET_PEAK").ok().and_then(|v| v.parse().ok()) {
+    if let Some(n) = std::env::var("IMAGESET_PEAK")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
         peak_run(n);
         return;
     }

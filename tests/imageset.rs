@@ -70,7 +70,10 @@ fn assert_names(e: &ImageSetError, parts: &[&str]) {
     for p in parts {
         assert!(msg.contains(p), "message {msg:?} should contain {p:?}");
     }
-    assert!(msg.contains("to fix this"), "message {msg:?} should say how to fix it");
+    assert!(
+        msg.contains("to fix this"),
+        "message {msg:?} should say how to fix it"
+    );
 }
 
 fn no_progress(_: u64) {}
@@ -100,7 +103,10 @@ fn no_images_folder() {
     mkdirs(&dir.path().join("imgs"));
     let e = open_err(dir.path());
     assert!(matches!(e, ImageSetError::NoImagesFolder { .. }), "{e:?}");
-    assert_names(&e, &["no `images/` folder", &dir.path().display().to_string()]);
+    assert_names(
+        &e,
+        &["no `images/` folder", &dir.path().display().to_string()],
+    );
 }
 
 #[test]
@@ -142,11 +148,24 @@ fn corrupt_image_header_on_open() {
 fn non_png_format_is_unsupported_at_open() {
     let dir = flat_set(&["a.png"]);
     // A JPEG start-of-image and JFIF marker.
-    let jpeg = [0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x10, b'J', b'F', b'I', b'F', 0, 1, 1, 0, 0, 1, 0, 1];
+    let jpeg = [
+        0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x10, b'J', b'F', b'I', b'F', 0, 1, 1, 0, 0, 1, 0, 1,
+    ];
     fs::write(dir.path().join("images/b.jpg"), jpeg).unwrap();
     let e = open_err(dir.path());
-    assert!(matches!(e, ImageSetError::UnsupportedFormat { .. }), "{e:?}");
-    assert_names(&e, &["images/b.jpg", "Jpeg", "not supported in this build", "*.jpg"]);
+    assert!(
+        matches!(e, ImageSetError::UnsupportedFormat { .. }),
+        "{e:?}"
+    );
+    assert_names(
+        &e,
+        &[
+            "images/b.jpg",
+            "Jpeg",
+            "not supported in this build",
+            "*.jpg",
+        ],
+    );
 }
 
 /// A valid PNG whose compressed pixel data is overwritten: the header reads, decoding fails.
@@ -165,7 +184,9 @@ fn corrupt_pixel_data_fails_on_load_naming_the_file() {
     let dir = two_view_set(3);
     corrupt_idat(&dir.path().join("images/cam1/00001.png"));
     let set = ImageSet::open(dir.path()).expect("headers are intact");
-    let e = set.load_pixels(&PixelOptions::default(), &no_progress).unwrap_err();
+    let e = set
+        .load_pixels(&PixelOptions::default(), &no_progress)
+        .unwrap_err();
     assert!(matches!(e, ImageSetError::DecodeFailed { .. }), "{e:?}");
     assert_names(&e, &["images/cam1/00001.png", "cannot decode"]);
     let e = set.load_image(1, 1).unwrap_err();
@@ -205,7 +226,16 @@ fn name_missing_from_a_view() {
         }
         other => panic!("{other:?}"),
     }
-    assert_names(&e, &["`00001.png`", "images/cam0", "missing from", "images/cam1", "2 name(s)"]);
+    assert_names(
+        &e,
+        &[
+            "`00001.png`",
+            "images/cam0",
+            "missing from",
+            "images/cam1",
+            "2 name(s)",
+        ],
+    );
 
     // Missing from the first view, present in the second.
     let dir = two_view_set(2);
@@ -213,7 +243,10 @@ fn name_missing_from_a_view() {
     let e = open_err(dir.path());
     let msg = e.to_string();
     let (in_part, from_part) = msg.split_once("missing from").unwrap();
-    assert!(in_part.contains("images/cam1") && from_part.contains("images/cam0"), "{msg}");
+    assert!(
+        in_part.contains("images/cam1") && from_part.contains("images/cam0"),
+        "{msg}"
+    );
 }
 
 // ---------------------------------------------------------------- poses.csv errors
@@ -240,7 +273,12 @@ fn poses_missing_header() {
 fn poses_duplicate_column() {
     let e = poses_err("image,x,y_deg,x\n");
     match &e {
-        ImageSetError::PosesDuplicateColumn { column, first, second, .. } => {
+        ImageSetError::PosesDuplicateColumn {
+            column,
+            first,
+            second,
+            ..
+        } => {
             assert_eq!((column.as_str(), *first, *second), ("x", 2, 4));
         }
         other => panic!("{other:?}"),
@@ -252,7 +290,12 @@ fn poses_duplicate_column() {
 fn poses_duplicate_row() {
     let e = poses_err("image,x\na.png,1\nb.png,2\n\na.png,3\nc.png,4\n");
     match &e {
-        ImageSetError::PosesDuplicateRow { name, first_line, line, .. } => {
+        ImageSetError::PosesDuplicateRow {
+            name,
+            first_line,
+            line,
+            ..
+        } => {
             assert_eq!((name.as_str(), *first_line, *line), ("a.png", 2, 5));
         }
         other => panic!("{other:?}"),
@@ -260,13 +303,26 @@ fn poses_duplicate_row() {
     assert_names(&e, &["poses.csv line 5", "`a.png`", "line 2"]);
     // CRLF line ends, a byte-order mark and several blank lines count the same way.
     let e = poses_err("\u{feff}image,x\r\n\r\na.png,1\r\nb.png,2\r\n\r\n\r\na.png,3\r\n");
-    assert!(matches!(e, ImageSetError::PosesDuplicateRow { first_line: 3, line: 7, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            ImageSetError::PosesDuplicateRow {
+                first_line: 3,
+                line: 7,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn poses_unknown_image() {
     let e = poses_err("image,x\na.png,1\nA.png,2\n");
-    assert!(matches!(e, ImageSetError::PosesUnknownImage { line: 3, .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::PosesUnknownImage { line: 3, .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["poses.csv line 3", "`A.png`"]);
 }
 
@@ -286,7 +342,15 @@ fn poses_missing_rows() {
 fn poses_wrong_field_count() {
     let e = poses_err("image,x,y\na.png,1,2\nb.png,1\n");
     assert!(
-        matches!(e, ImageSetError::PosesFieldCount { line: 3, expected: 3, found: 2, .. }),
+        matches!(
+            e,
+            ImageSetError::PosesFieldCount {
+                line: 3,
+                expected: 3,
+                found: 2,
+                ..
+            }
+        ),
         "{e:?}"
     );
     assert_names(&e, &["poses.csv line 3", "2 field(s)", "has 3"]);
@@ -294,11 +358,26 @@ fn poses_wrong_field_count() {
 
 #[test]
 fn poses_non_numeric_and_non_finite_values() {
-    for (bad, shown) in [("1.5x", "`1.5x`"), ("inf", "`inf`"), ("NaN", "`NaN`"), ("", "``")] {
-        let e = poses_err(&format!("image,x,elbow_deg\na.png,1,2\nb.png,3,{bad}\nc.png,5,6\n"));
+    for (bad, shown) in [
+        ("1.5x", "`1.5x`"),
+        ("inf", "`inf`"),
+        ("NaN", "`NaN`"),
+        ("", "``"),
+    ] {
+        let e = poses_err(&format!(
+            "image,x,elbow_deg\na.png,1,2\nb.png,3,{bad}\nc.png,5,6\n"
+        ));
         match &e {
-            ImageSetError::PosesValue { line, column, value, .. } => {
-                assert_eq!((*line, column.as_str(), value.as_str()), (3, "elbow_deg", bad));
+            ImageSetError::PosesValue {
+                line,
+                column,
+                value,
+                ..
+            } => {
+                assert_eq!(
+                    (*line, column.as_str(), value.as_str()),
+                    (3, "elbow_deg", bad)
+                );
             }
             other => panic!("{other:?}"),
         }
@@ -311,7 +390,10 @@ fn poses_invalid_utf8() {
     let dir = flat_set(&["a.png"]);
     fs::write(dir.path().join("poses.csv"), b"image,x\na.png,\xff\xfe\n").unwrap();
     let e = open_err(dir.path());
-    assert!(matches!(e, ImageSetError::PosesCsv { line: 2, .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::PosesCsv { line: 2, .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["poses.csv line 2", "UTF-8"]);
 }
 
@@ -336,13 +418,19 @@ fn exemplars_syntax_error_has_line_and_column() {
     assert_names(&e, &["exemplars.ron:3:"]);
     // Right syntax, wrong shape.
     let e = exemplars_err("[\"a.png\"]");
-    assert!(matches!(e, ImageSetError::ExemplarsSyntax { line: 1, .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::ExemplarsSyntax { line: 1, .. }),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn exemplars_unknown_image() {
     let e = exemplars_err(r#"{"screen": ["a.png", "z.png"]}"#);
-    assert!(matches!(e, ImageSetError::ExemplarsUnknownImage { .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::ExemplarsUnknownImage { .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["exemplars.ron", "`screen`", "`z.png`"]);
 }
 
@@ -350,8 +438,16 @@ fn exemplars_unknown_image() {
 fn exemplars_image_in_two_categories() {
     let e = exemplars_err(r#"{"screen": ["a.png"], "mouse": ["b.png", "a.png"]}"#);
     match &e {
-        ImageSetError::ExemplarsTwoCategories { name, first, second, .. } => {
-            assert_eq!((name.as_str(), first.as_str(), second.as_str()), ("a.png", "screen", "mouse"));
+        ImageSetError::ExemplarsTwoCategories {
+            name,
+            first,
+            second,
+            ..
+        } => {
+            assert_eq!(
+                (name.as_str(), first.as_str(), second.as_str()),
+                ("a.png", "screen", "mouse")
+            );
         }
         other => panic!("{other:?}"),
     }
@@ -361,21 +457,30 @@ fn exemplars_image_in_two_categories() {
 #[test]
 fn exemplars_repeated_in_one_category() {
     let e = exemplars_err(r#"{"screen": ["a.png", "a.png"]}"#);
-    assert!(matches!(e, ImageSetError::ExemplarsRepeated { .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::ExemplarsRepeated { .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["`screen`", "`a.png`", "twice"]);
 }
 
 #[test]
 fn exemplars_empty_category() {
     let e = exemplars_err(r#"{"screen": ["a.png"], "wall": []}"#);
-    assert!(matches!(e, ImageSetError::ExemplarsEmptyCategory { .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::ExemplarsEmptyCategory { .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["`wall`", "no exemplars"]);
 }
 
 #[test]
 fn exemplars_duplicate_category() {
     let e = exemplars_err(r#"{"screen": ["a.png"], "pen": ["b.png"], "screen": ["c.png"]}"#);
-    assert!(matches!(e, ImageSetError::ExemplarsDuplicateCategory { .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::ExemplarsDuplicateCategory { .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["`screen`", "appears twice"]);
 }
 
@@ -389,7 +494,14 @@ fn background_and_obstacle_scene_size_must_match_the_view() {
         png(&dir.path().join(folder).join("cam1.png"), 3, 3, 0);
         let e = open_err(dir.path());
         assert!(matches!(e, ImageSetError::SceneSize { .. }), "{e:?}");
-        assert_names(&e, &[&format!("{folder}/cam1.png is 3x3"), "images/cam1/", "are 2x2"]);
+        assert_names(
+            &e,
+            &[
+                &format!("{folder}/cam1.png is 3x3"),
+                "images/cam1/",
+                "are 2x2",
+            ],
+        );
     }
 }
 
@@ -441,13 +553,22 @@ fn two_backgrounds_for_one_view_are_ambiguous() {
 fn bad_downscale_factors() {
     let dir = two_view_set(1);
     let set = ImageSet::open(dir.path()).unwrap();
-    let opts = PixelOptions { grayscale: false, downscale: 0 };
+    let opts = PixelOptions {
+        grayscale: false,
+        downscale: 0,
+    };
     let e = set.load_pixels(&opts, &no_progress).unwrap_err();
     assert!(matches!(e, ImageSetError::BadDownscale), "{e:?}");
     assert_names(&e, &["factor 0"]);
-    let opts = PixelOptions { grayscale: false, downscale: 3 };
+    let opts = PixelOptions {
+        grayscale: false,
+        downscale: 3,
+    };
     let e = set.load_pixels(&opts, &no_progress).unwrap_err();
-    assert!(matches!(e, ImageSetError::DownscaleTooLarge { max: 2, .. }), "{e:?}");
+    assert!(
+        matches!(e, ImageSetError::DownscaleTooLarge { max: 2, .. }),
+        "{e:?}"
+    );
     assert_names(&e, &["factor 3", "images/cam1/", "2x2", "at most 2"]);
     assert_eq!(opts.row_len(set.views()), 3); // cam0 -> 1x1 RGB, cam1 -> 0x0
 }
@@ -457,7 +578,17 @@ fn out_of_range_indices_are_errors() {
     let dir = two_view_set(2);
     let set = ImageSet::open(dir.path()).unwrap();
     let e = set.load_image(2, 0).unwrap_err();
-    assert!(matches!(e, ImageSetError::NoSuchImage { views: 2, len: 2, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            ImageSetError::NoSuchImage {
+                views: 2,
+                len: 2,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     assert!(set.load_image(0, 2).is_err());
     assert!(set.load_mask(0, 5).is_err());
     assert!(set.load_background(9).is_err());
@@ -491,7 +622,9 @@ fn full_set() -> tempfile::TempDir {
     png(&r.join("obstacle_scene/cam1.png"), 2, 2, 902);
     for i in 0..4u32 {
         let name = format!("{i:05}.png");
-        let mask = GrayImage::from_fn(4, 3, |x, y| Luma([if (x + y + i) % 2 == 0 { 255 } else { 0 }]));
+        let mask = GrayImage::from_fn(4, 3, |x, y| {
+            Luma([if (x + y + i) % 2 == 0 { 255 } else { 0 }])
+        });
         mkdirs(&r.join("masks/cam0"));
         mask.save(r.join("masks/cam0").join(&name)).unwrap();
     }
@@ -504,17 +637,32 @@ fn full_multi_view_set_parses_to_exact_values() {
     let set = ImageSet::open(dir.path()).unwrap();
     assert_eq!(set.root(), fs::canonicalize(dir.path()).unwrap());
     assert_eq!(set.len(), 4);
-    assert_eq!(set.names(), ["00000.png", "00001.png", "00002.png", "00003.png"]);
+    assert_eq!(
+        set.names(),
+        ["00000.png", "00001.png", "00002.png", "00003.png"]
+    );
     assert_eq!(set.index_of("00002.png"), Some(2));
     assert_eq!(set.index_of("00002.PNG"), None);
 
     let views = set.views();
     assert_eq!(views.len(), 2);
-    assert_eq!((views[0].name.as_str(), views[0].width, views[0].height), ("cam0", 4, 3));
-    assert_eq!((views[1].name.as_str(), views[1].width, views[1].height), ("cam1", 2, 2));
-    assert_eq!(views[1].image_path("00003.png"), set.root().join("images/cam1/00003.png"));
+    assert_eq!(
+        (views[0].name.as_str(), views[0].width, views[0].height),
+        ("cam0", 4, 3)
+    );
+    assert_eq!(
+        (views[1].name.as_str(), views[1].width, views[1].height),
+        ("cam1", 2, 2)
+    );
+    assert_eq!(
+        views[1].image_path("00003.png"),
+        set.root().join("images/cam1/00003.png")
+    );
     assert!(views[0].has_masks() && !views[1].has_masks());
-    assert_eq!(views[0].background_path(), Some(set.root().join("background/cam0.png").as_path()));
+    assert_eq!(
+        views[0].background_path(),
+        Some(set.root().join("background/cam0.png").as_path())
+    );
     assert_eq!(views[0].obstacle_scene_path(), None);
     assert!(views[1].obstacle_scene_path().is_some());
 
@@ -523,7 +671,15 @@ fn full_multi_view_set_parses_to_exact_values() {
     let names: Vec<&str> = poses.params().iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["shoulder_deg", "x", "q_rad", "extra"]);
     let kinds: Vec<ParamKind> = poses.params().iter().map(|p| p.kind).collect();
-    assert_eq!(kinds, [ParamKind::Degrees, ParamKind::Linear, ParamKind::Radians, ParamKind::Linear]);
+    assert_eq!(
+        kinds,
+        [
+            ParamKind::Degrees,
+            ParamKind::Linear,
+            ParamKind::Radians,
+            ParamKind::Linear
+        ]
+    );
     assert_eq!(poses.param_index("q_rad"), Some(2));
     assert_eq!(poses.param_index("Q_rad"), None);
     // Rows in name order, not file order.
@@ -536,8 +692,11 @@ fn full_multi_view_set_parses_to_exact_values() {
 
     // Categories in file order ("screen" before "keyboard"), nodes in listed order.
     let ex = set.exemplars().unwrap();
-    let cats: Vec<(&str, &[usize])> =
-        ex.categories().iter().map(|c| (c.name.as_str(), c.nodes.as_slice())).collect();
+    let cats: Vec<(&str, &[usize])> = ex
+        .categories()
+        .iter()
+        .map(|c| (c.name.as_str(), c.nodes.as_slice()))
+        .collect();
     assert_eq!(cats, [("screen", &[3usize, 1][..]), ("keyboard", &[0][..])]);
     assert_eq!(ex.category_of(1), Some(0));
     assert_eq!(ex.category_of(2), None);
@@ -558,7 +717,10 @@ fn full_multi_view_set_parses_to_exact_values() {
     assert_eq!(set.load_background(0).unwrap().unwrap(), pattern(4, 3, 900));
     assert_eq!(set.load_background(1).unwrap().unwrap(), pattern(2, 2, 901));
     assert_eq!(set.load_obstacle_scene(0).unwrap(), None);
-    assert_eq!(set.load_obstacle_scene(1).unwrap().unwrap(), pattern(2, 2, 902));
+    assert_eq!(
+        set.load_obstacle_scene(1).unwrap().unwrap(),
+        pattern(2, 2, 902)
+    );
     let mask = set.load_mask(0, 1).unwrap().unwrap();
     assert_eq!((mask.width(), mask.height()), (4, 3));
     for (x, y, p) in mask.enumerate_pixels() {
@@ -578,7 +740,10 @@ fn flat_set_with_background_and_masks() {
     let set = ImageSet::open(r).unwrap();
     assert_eq!(set.views().len(), 1);
     assert_eq!(set.views()[0].name, "");
-    assert_eq!(set.views()[0].image_path("a.png"), set.root().join("images/a.png"));
+    assert_eq!(
+        set.views()[0].image_path("a.png"),
+        set.root().join("images/a.png")
+    );
     assert!(set.views()[0].has_masks());
     assert_eq!(set.load_background(0).unwrap().unwrap(), pattern(4, 3, 7));
     assert!(set.poses().is_none() && set.exemplars().is_none());
@@ -589,7 +754,10 @@ fn flat_set_with_background_and_masks() {
 fn names_are_sorted_in_byte_order() {
     let dir = flat_set(&["b.png", "a2.png", "a10.png", "B.png", "_x.png"]);
     let set = ImageSet::open(dir.path()).unwrap();
-    assert_eq!(set.names(), ["B.png", "_x.png", "a10.png", "a2.png", "b.png"]);
+    assert_eq!(
+        set.names(),
+        ["B.png", "_x.png", "a10.png", "a2.png", "b.png"]
+    );
     for (i, n) in set.names().iter().enumerate() {
         assert_eq!(set.index_of(n), Some(i));
     }
@@ -624,7 +792,11 @@ fn opened_from_a_sub_path() {
         let set = ImageSet::open(dir.path().join(sub)).unwrap();
         assert_eq!(set.root(), root, "{sub}");
         assert_eq!(set.views().len(), 2);
-        assert!(set.notes()[0].starts_with("opened the image set"), "{:?}", set.notes());
+        assert!(
+            set.notes()[0].starts_with("opened the image set"),
+            "{:?}",
+            set.notes()
+        );
     }
     // A folder that merely contains a set is not one.
     let outer = tempfile::tempdir().unwrap();
@@ -652,7 +824,9 @@ fn load_pixels_stitches_views_pixel_by_pixel() {
         let row = rows.row(i);
         let mut k = 0;
         for view in ["cam0", "cam1"] {
-            let img = image::open(dir.path().join("images").join(view).join(name)).unwrap().to_rgb8();
+            let img = image::open(dir.path().join("images").join(view).join(name))
+                .unwrap()
+                .to_rgb8();
             for y in 0..img.height() {
                 for x in 0..img.width() {
                     let p = img.get_pixel(x, y).0;
@@ -670,22 +844,46 @@ fn grayscale_and_downscale_match_hand_computation() {
     let dir = tempfile::tempdir().unwrap();
     // A 5x2 image (the 5th column is dropped by a factor of 2).
     let px: [[u8; 3]; 10] = [
-        [10, 20, 30], [12, 22, 32], [0, 0, 0], [255, 255, 255], [1, 2, 3],
-        [14, 24, 34], [17, 27, 37], [255, 0, 0], [0, 0, 255], [4, 5, 6],
+        [10, 20, 30],
+        [12, 22, 32],
+        [0, 0, 0],
+        [255, 255, 255],
+        [1, 2, 3],
+        [14, 24, 34],
+        [17, 27, 37],
+        [255, 0, 0],
+        [0, 0, 255],
+        [4, 5, 6],
     ];
     let img = RgbImage::from_fn(5, 2, |x, y| Rgb(px[(y * 5 + x) as usize]));
     mkdirs(&dir.path().join("images"));
     img.save(dir.path().join("images/a.png")).unwrap();
     let set = ImageSet::open(dir.path()).unwrap();
 
-    let rgb2 = set.load_pixels(&PixelOptions { grayscale: false, downscale: 2 }, &no_progress).unwrap();
+    let rgb2 = set
+        .load_pixels(
+            &PixelOptions {
+                grayscale: false,
+                downscale: 2,
+            },
+            &no_progress,
+        )
+        .unwrap();
     // Block 0: R (10+12+14+17)/4 = 13.25 -> 13; G 93/4 = 23.25 -> 23; B 133/4 = 33.25 -> 33.
     // Block 1: R (0+255+255+0)/4 = 127.5 -> 128 (half up); G 255/4 = 63.75 -> 64;
     //          B (0+255+0+255)/4 = 127.5 -> 128.
     assert_eq!(rgb2.dim(), 6);
     assert_eq!(rgb2.row(0), [13, 23, 33, 128, 64, 128]);
 
-    let gray1 = set.load_pixels(&PixelOptions { grayscale: true, downscale: 1 }, &no_progress).unwrap();
+    let gray1 = set
+        .load_pixels(
+            &PixelOptions {
+                grayscale: true,
+                downscale: 1,
+            },
+            &no_progress,
+        )
+        .unwrap();
     // Luma = round((2126 R + 7152 G + 722 B) / 10000):
     // (10,20,30): 21260+143040+21660 = 185960 -> 18.596 -> 19
     // (255,0,0): 542130 -> 54.213 -> 54; (0,0,255): 184110 -> 18.411 -> 18
@@ -696,7 +894,15 @@ fn grayscale_and_downscale_match_hand_computation() {
     assert_eq!(gray1.row(0)[7], 54);
     assert_eq!(gray1.row(0)[8], 18);
 
-    let gray2 = set.load_pixels(&PixelOptions { grayscale: true, downscale: 2 }, &no_progress).unwrap();
+    let gray2 = set
+        .load_pixels(
+            &PixelOptions {
+                grayscale: true,
+                downscale: 2,
+            },
+            &no_progress,
+        )
+        .unwrap();
     // Luma per pixel first: (12,22,32) -> 25492+157344+23104 = 205940 -> 21;
     // (14,24,34) -> 29764+171648+24548 = 225960 -> 23; (17,27,37) -> 36142+193104+26714
     // = 255960 -> 26. Block 0: (19+21+23+26)/4 = 22.25 -> 22.
@@ -709,23 +915,45 @@ fn grayscale_and_downscale_match_hand_computation() {
 fn gray_and_alpha_sources_load_as_rgb() {
     let dir = tempfile::tempdir().unwrap();
     mkdirs(&dir.path().join("images/v"));
-    GrayImage::from_fn(3, 1, |x, _| Luma([x as u8 * 100])).save(dir.path().join("images/v/a.png")).unwrap();
+    GrayImage::from_fn(3, 1, |x, _| Luma([x as u8 * 100]))
+        .save(dir.path().join("images/v/a.png"))
+        .unwrap();
     image::RgbaImage::from_fn(3, 1, |x, _| image::Rgba([x as u8, 9, 8, 0]))
         .save(dir.path().join("images/v/b.png"))
         .unwrap();
     let set = ImageSet::open(dir.path()).unwrap();
-    let rows = set.load_pixels(&PixelOptions::default(), &no_progress).unwrap();
+    let rows = set
+        .load_pixels(&PixelOptions::default(), &no_progress)
+        .unwrap();
     assert_eq!(rows.row(0), [0, 0, 0, 100, 100, 100, 200, 200, 200]);
     assert_eq!(rows.row(1), [0, 9, 8, 1, 9, 8, 2, 9, 8]);
-    let gray = set.load_pixels(&PixelOptions { grayscale: true, downscale: 1 }, &no_progress).unwrap();
+    let gray = set
+        .load_pixels(
+            &PixelOptions {
+                grayscale: true,
+                downscale: 1,
+            },
+            &no_progress,
+        )
+        .unwrap();
     assert_eq!(gray.row(0), [0, 100, 200], "a gray image keeps its values");
 }
 
 #[test]
 fn pixel_options_round_trip_through_serde_with_defaults() {
     let o: PixelOptions = ron::from_str("(grayscale: true)").unwrap();
-    assert_eq!(o, PixelOptions { grayscale: true, downscale: 1 });
-    let s = ron::to_string(&PixelOptions { grayscale: false, downscale: 4 }).unwrap();
+    assert_eq!(
+        o,
+        PixelOptions {
+            grayscale: true,
+            downscale: 1
+        }
+    );
+    let s = ron::to_string(&PixelOptions {
+        grayscale: false,
+        downscale: 4,
+    })
+    .unwrap();
     assert_eq!(ron::from_str::<PixelOptions>(&s).unwrap().downscale, 4);
 }
 
@@ -733,8 +961,14 @@ fn pixel_options_round_trip_through_serde_with_defaults() {
 fn loading_twice_is_identical() {
     let dir = full_set();
     let set = ImageSet::open(dir.path()).unwrap();
-    let opts = PixelOptions { grayscale: false, downscale: 2 };
+    let opts = PixelOptions {
+        grayscale: false,
+        downscale: 2,
+    };
     let a = set.load_pixels(&opts, &no_progress).unwrap();
-    let b = ImageSet::open(dir.path()).unwrap().load_pixels(&opts, &no_progress).unwrap();
+    let b = ImageSet::open(dir.path())
+        .unwrap()
+        .load_pixels(&opts, &no_progress)
+        .unwrap();
     assert_eq!(a, b);
 }

@@ -74,17 +74,20 @@ impl<'de> Deserialize<'de> for OrderedMap {
 /// # Complexity
 /// O(b + e log n) time for a b-byte file of e exemplar names; O(b + n) space.
 pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Exemplars, ImageSetError> {
-    let bytes = std::fs::read(path)
-        .map_err(|source| ImageSetError::Io { path: path.to_path_buf(), source })?;
-    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
-    let map: OrderedMap = ron::Options::default().from_bytes(bytes).map_err(|e| {
-        ImageSetError::ExemplarsSyntax {
-            path: path.to_path_buf(),
-            line: e.span.start.line,
-            col: e.span.start.col,
-            message: e.code.to_string(),
-        }
+    let bytes = std::fs::read(path).map_err(|source| ImageSetError::Io {
+        path: path.to_path_buf(),
+        source,
     })?;
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
+    let map: OrderedMap =
+        ron::Options::default()
+            .from_bytes(bytes)
+            .map_err(|e| ImageSetError::ExemplarsSyntax {
+                path: path.to_path_buf(),
+                line: e.span.start.line,
+                col: e.span.start.col,
+                message: e.code.to_string(),
+            })?;
 
     // Category index of each image's first listing, or usize::MAX.
     let mut owner = vec![usize::MAX; names.len()];

@@ -84,7 +84,11 @@ impl View {
 
     /// The view as shown in messages: `images/cam0/`, or `images/` for a flat set.
     pub(crate) fn label(&self) -> String {
-        if self.name.is_empty() { "images/".into() } else { format!("images/{}/", self.name) }
+        if self.name.is_empty() {
+            "images/".into()
+        } else {
+            format!("images/{}/", self.name)
+        }
     }
 }
 
@@ -161,8 +165,10 @@ impl ImageSet {
             }
         }
 
-        let union: BTreeSet<&str> =
-            view_names.iter().flat_map(|(_, ns)| ns.iter().map(String::as_str)).collect();
+        let union: BTreeSet<&str> = view_names
+            .iter()
+            .flat_map(|(_, ns)| ns.iter().map(String::as_str))
+            .collect();
         if union.is_empty() {
             return Err(ImageSetError::EmptySet {
                 dir: images_dir,
@@ -171,7 +177,9 @@ impl ImageSet {
         }
         for (view, ns) in &view_names {
             if ns.len() < union.len() {
-                let missing = union.iter().find(|u| ns.binary_search_by(|n| n.as_str().cmp(u)).is_err());
+                let missing = union
+                    .iter()
+                    .find(|u| ns.binary_search_by(|n| n.as_str().cmp(u)).is_err());
                 let name = missing.map(|s| s.to_string()).unwrap_or_default();
                 let present_in = view_names
                     .iter()
@@ -224,7 +232,14 @@ impl ImageSet {
             None
         };
 
-        Ok(ImageSet { root, names, views, poses, exemplars, notes })
+        Ok(ImageSet {
+            root,
+            names,
+            views,
+            poses,
+            exemplars,
+            notes,
+        })
     }
 
     /// The set folder (absolute, symbolic links resolved).
@@ -309,20 +324,24 @@ impl ImageSet {
         })?;
         let mut data: Vec<u8> = Vec::new();
         data.try_reserve_exact(total)
-            .map_err(|_| ImageSetError::OutOfMemory { bytes: total as u128 })?;
+            .map_err(|_| ImageSetError::OutOfMemory {
+                bytes: total as u128,
+            })?;
         data.resize(total, 0);
         if total > 0 {
-            data.par_chunks_mut(row_len).enumerate().try_for_each(|(i, row)| {
-                let mut offset = 0;
-                for view in &self.views {
-                    let len = opts.view_len(view);
-                    let img = self.decode_checked(view, i)?;
-                    pixels::write_view(&img, opts, &mut row[offset..offset + len]);
-                    offset += len;
-                }
-                progress(1);
-                Ok::<(), ImageSetError>(())
-            })?;
+            data.par_chunks_mut(row_len)
+                .enumerate()
+                .try_for_each(|(i, row)| {
+                    let mut offset = 0;
+                    for view in &self.views {
+                        let len = opts.view_len(view);
+                        let img = self.decode_checked(view, i)?;
+                        pixels::write_view(&img, opts, &mut row[offset..offset + len]);
+                        offset += len;
+                    }
+                    progress(1);
+                    Ok::<(), ImageSetError>(())
+                })?;
         }
         Ok(U8Rows::new(n, row_len, data))
     }
@@ -344,7 +363,9 @@ impl ImageSet {
     /// As [`ImageSet::load_image`].
     pub fn load_mask(&self, view: usize, index: usize) -> Result<Option<GrayImage>, ImageSetError> {
         let v = self.view_at(view, index)?;
-        let Some(path) = v.mask_path(&self.names[index]) else { return Ok(None) };
+        let Some(path) = v.mask_path(&self.names[index]) else {
+            return Ok(None);
+        };
         Ok(Some(decode_gray_checked(&path, v)?))
     }
 
@@ -354,7 +375,10 @@ impl ImageSet {
     /// As [`ImageSet::load_image`].
     pub fn load_background(&self, view: usize) -> Result<Option<RgbImage>, ImageSetError> {
         let v = self.view_at(view, 0)?;
-        v.background.as_deref().map(|p| decode_rgb_checked(p, v)).transpose()
+        v.background
+            .as_deref()
+            .map(|p| decode_rgb_checked(p, v))
+            .transpose()
     }
 
     /// Decodes the obstacle-scene image of view `view` (`obstacle_scene/<view>.png`), if
@@ -364,7 +388,10 @@ impl ImageSet {
     /// As [`ImageSet::load_image`].
     pub fn load_obstacle_scene(&self, view: usize) -> Result<Option<RgbImage>, ImageSetError> {
         let v = self.view_at(view, 0)?;
-        v.obstacle_scene.as_deref().map(|p| decode_rgb_checked(p, v)).transpose()
+        v.obstacle_scene
+            .as_deref()
+            .map(|p| decode_rgb_checked(p, v))
+            .transpose()
     }
 
     fn view_at(&self, view: usize, index: usize) -> Result<&View, ImageSetError> {
@@ -385,14 +412,26 @@ impl ImageSet {
 }
 
 fn new_view(name: String, dir: PathBuf) -> View {
-    View { name, width: 0, height: 0, dir, masks: None, background: None, obstacle_scene: None }
+    View {
+        name,
+        width: 0,
+        height: 0,
+        dir,
+        masks: None,
+        background: None,
+        obstacle_scene: None,
+    }
 }
 
 fn check_changed(path: &Path, view: &View, w: u32, h: u32) -> Result<(), ImageSetError> {
     let expected = Size::new(view.width, view.height);
     let found = Size::new(w, h);
     if expected != found {
-        return Err(ImageSetError::ImageChanged { path: path.to_path_buf(), expected, found });
+        return Err(ImageSetError::ImageChanged {
+            path: path.to_path_buf(),
+            expected,
+            found,
+        });
     }
     Ok(())
 }
@@ -413,20 +452,31 @@ fn decode_gray_checked(path: &Path, view: &View) -> Result<GrayImage, ImageSetEr
 /// `given` is its `images/` folder or a view folder in it.
 fn locate_root(given: &Path, notes: &mut Vec<String>) -> Result<PathBuf, ImageSetError> {
     let meta = std::fs::metadata(given).map_err(|source| match source.kind() {
-        std::io::ErrorKind::NotFound => ImageSetError::MissingFolder { path: given.to_path_buf() },
-        _ => ImageSetError::Io { path: given.to_path_buf(), source },
+        std::io::ErrorKind::NotFound => ImageSetError::MissingFolder {
+            path: given.to_path_buf(),
+        },
+        _ => ImageSetError::Io {
+            path: given.to_path_buf(),
+            source,
+        },
     })?;
     if !meta.is_dir() {
-        return Err(ImageSetError::NotAFolder { path: given.to_path_buf() });
+        return Err(ImageSetError::NotAFolder {
+            path: given.to_path_buf(),
+        });
     }
-    let root = std::fs::canonicalize(given)
-        .map_err(|source| ImageSetError::Io { path: given.to_path_buf(), source })?;
+    let root = std::fs::canonicalize(given).map_err(|source| ImageSetError::Io {
+        path: given.to_path_buf(),
+        source,
+    })?;
     if root.join("images").is_dir() {
         return Ok(root);
     }
     // Opened from a sub-path: <set>/images (up 1) or <set>/images/<view> (up 2).
     for up in 1..=2 {
-        let Some(set) = root.ancestors().nth(up) else { break };
+        let Some(set) = root.ancestors().nth(up) else {
+            break;
+        };
         let images = set.join("images");
         let inside = root.ancestors().nth(up - 1) == Some(images.as_path());
         if inside && images.is_dir() {
@@ -438,5 +488,7 @@ fn locate_root(given: &Path, notes: &mut Vec<String>) -> Result<PathBuf, ImageSe
             return Ok(set.to_path_buf());
         }
     }
-    Err(ImageSetError::NoImagesFolder { root: given.to_path_buf() })
+    Err(ImageSetError::NoImagesFolder {
+        root: given.to_path_buf(),
+    })
 }

@@ -27,7 +27,10 @@ pub struct PixelOptions {
 
 impl Default for PixelOptions {
     fn default() -> Self {
-        PixelOptions { grayscale: false, downscale: 1 }
+        PixelOptions {
+            grayscale: false,
+            downscale: 1,
+        }
     }
 }
 
@@ -40,7 +43,10 @@ impl PixelOptions {
     /// The output size of `view`: floor(w/f) x floor(h/f) (0 x 0 for f = 0).
     pub fn view_size(&self, view: &View) -> (u32, u32) {
         let f = self.downscale;
-        (view.width.checked_div(f).unwrap_or(0), view.height.checked_div(f).unwrap_or(0))
+        (
+            view.width.checked_div(f).unwrap_or(0),
+            view.height.checked_div(f).unwrap_or(0),
+        )
     }
 
     /// Bytes of one view's part of a row.
@@ -78,7 +84,10 @@ impl PixelOptions {
 /// Decodes `path`; the format is guessed from the content, falling back to the extension,
 /// as at open time.
 pub(crate) fn decode_dynamic(path: &Path) -> Result<DynamicImage, ImageSetError> {
-    let io = |source| ImageSetError::Io { path: path.to_path_buf(), source };
+    let io = |source| ImageSetError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     ImageReader::open(path)
         .map_err(io)?
         .with_guessed_format()

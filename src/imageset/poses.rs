@@ -64,8 +64,10 @@ impl Poses {
 /// # Complexity
 /// O(n p + n log n) time for n rows of p parameters; O(n p) space.
 pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetError> {
-    let text = std::fs::read(path)
-        .map_err(|source| ImageSetError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read(path).map_err(|source| ImageSetError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let lines = Lines::new(&text);
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -178,7 +180,12 @@ struct Lines<'a> {
 
 impl<'a> Lines<'a> {
     fn new(text: &'a [u8]) -> Self {
-        let newlines = text.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i).collect();
+        let newlines = text
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| **b == b'\n')
+            .map(|(i, _)| i)
+            .collect();
         Lines { text, newlines }
     }
 
@@ -196,7 +203,14 @@ fn csv_error(path: &Path, lines: &Lines<'_>, e: csv::Error) -> ImageSetError {
     let line = e.position().map_or(0, |p| lines.line_at(p.byte()));
     let message = e.to_string();
     match e.into_kind() {
-        csv::ErrorKind::Io(source) => ImageSetError::Io { path: path.to_path_buf(), source },
-        _ => ImageSetError::PosesCsv { path: path.to_path_buf(), line, message },
+        csv::ErrorKind::Io(source) => ImageSetError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        _ => ImageSetError::PosesCsv {
+            path: path.to_path_buf(),
+            line,
+            message,
+        },
     }
 }

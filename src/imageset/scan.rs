@@ -37,12 +37,18 @@ pub(crate) struct Listing {
 /// `path` relative to `root`, with `/` separators, for notes.
 pub(crate) fn rel(root: &Path, path: &Path) -> String {
     let p = path.strip_prefix(root).unwrap_or(path);
-    let parts: Vec<String> = p.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect();
+    let parts: Vec<String> = p
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
     parts.join("/")
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ImageSetError + '_ {
-    move |source| ImageSetError::Io { path: path.to_path_buf(), source }
+    move |source| ImageSetError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Lists `dir`: hidden entries (`.` prefix) and non-image files are skipped with a note
@@ -93,7 +99,11 @@ pub(crate) fn image_error(path: &Path, e: ImageError, at_open: bool) -> ImageSet
                 .extension()
                 .map(|e| e.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            ImageSetError::UnsupportedFormat { format: u.format_hint().to_string(), path, ext }
+            ImageSetError::UnsupportedFormat {
+                format: u.format_hint().to_string(),
+                path,
+                ext,
+            }
         }
         ImageError::IoError(source) => ImageSetError::Io { path, source },
         source if at_open => ImageSetError::UnreadableImage { path, source },
@@ -108,7 +118,9 @@ pub(crate) fn read_size(path: &Path) -> Result<Size, ImageSetError> {
         .map_err(io_err(path))?
         .with_guessed_format()
         .map_err(io_err(path))?;
-    let (w, h) = reader.into_dimensions().map_err(|e| image_error(path, e, true))?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| image_error(path, e, true))?;
     Ok(Size::new(w, h))
 }
 
@@ -117,7 +129,8 @@ pub(crate) fn read_size(path: &Path) -> Result<Size, ImageSetError> {
 /// # Complexity
 /// O(m) header reads for m paths, spread over the rayon pool.
 pub(crate) fn read_sizes(paths: &[PathBuf]) -> Result<Vec<Size>, ImageSetError> {
-    let results: Vec<Result<Size, ImageSetError>> = paths.par_iter().map(|p| read_size(p)).collect();
+    let results: Vec<Result<Size, ImageSetError>> =
+        paths.par_iter().map(|p| read_size(p)).collect();
     results.into_iter().collect()
 }
 

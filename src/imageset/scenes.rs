@@ -42,15 +42,25 @@ pub(crate) fn find_scene_images(
         let mut images = listing.images.into_iter();
         if let Some((_, first)) = images.next() {
             if let Some((_, second)) = images.next() {
-                return Err(ImageSetError::SceneAmbiguous { view: views[0].label(), first, second });
+                return Err(ImageSetError::SceneAmbiguous {
+                    view: views[0].label(),
+                    first,
+                    second,
+                });
             }
             found[0] = Some(first);
         }
     } else {
         for (name, path) in listing.images {
-            let stem = Path::new(&name).file_stem().and_then(|s| s.to_str()).unwrap_or("");
+            let stem = Path::new(&name)
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("");
             let Some(v) = views.iter().position(|v| v.name == stem) else {
-                notes.push(format!("skipped {}: no view named `{stem}`", rel(root, &path)));
+                notes.push(format!(
+                    "skipped {}: no view named `{stem}`",
+                    rel(root, &path)
+                ));
                 continue;
             };
             if let Some(first) = found[v].take() {
@@ -118,7 +128,10 @@ pub(crate) fn find_mask_dirs(
         for (name, path) in listing.folders {
             match views.iter().position(|v| v.name == name) {
                 Some(v) => found[v] = Some(path),
-                None => notes.push(format!("skipped {}: no view named `{name}`", rel(root, &path))),
+                None => notes.push(format!(
+                    "skipped {}: no view named `{name}`",
+                    rel(root, &path)
+                )),
             }
         }
     }
@@ -144,10 +157,14 @@ fn check_masks(
         notes.push(format!("skipped folder {}", rel(root, path)));
     }
     let masks = &listing.images;
-    if let Some((_, path)) =
-        masks.iter().find(|(m, _)| names.binary_search_by(|n| n.as_str().cmp(m)).is_err())
+    if let Some((_, path)) = masks
+        .iter()
+        .find(|(m, _)| names.binary_search_by(|n| n.as_str().cmp(m)).is_err())
     {
-        return Err(ImageSetError::MaskUnknown { path: path.clone(), view: view.label() });
+        return Err(ImageSetError::MaskUnknown {
+            path: path.clone(),
+            view: view.label(),
+        });
     }
     // Every mask names an image and mask names are unique, so equal counts mean equal sets.
     if masks.len() < names.len() {
