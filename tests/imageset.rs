@@ -972,3 +972,103 @@ fn loading_twice_is_identical() {
         .unwrap();
     assert_eq!(a, b);
 }
+
+#[cfg(unix)]
+#[test]
+fn non_utf8_names_are_errors() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = flat_set(&["a.png"]);
+    let bad = std::ffi::OsStr::from_bytes(b"caf\xe9.png");
+    png(&dir.path().join("images").join(bad), 4, 3, 0);
+    let e = open_err(dir.path());
+    assert!(matches!(e, ImageSetError::NonUtf8Name { .. }), "{e:?}");
+    assert_names(&e, &["images/caf", "not valid UTF-8"]);
+}
+
+/// A PNG with a header (IHDR) but almost no pixel data: `open` reads it, decoding fails.
+fn png_header_only(width: u32, height: u32) -> Vec<u8> {
+    let chunk = |out: &mut Vec<u8>, kind: &[u8], data: &[u8]| {
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        out.extend_from_slice(&body);
+        out.extend_from_slice(&crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&width.to_be_bytes());
+    ihdr.extend_from_slice(&height.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]); // 8-bit RGB, no interlace
+    let mut bytes = b"\x89PNG\r\n\x1a\n".to_vec();
+    chunk(&mut bytes, b"IHDR", &ihdr);
+    chunk(&mut bytes, b"IDAT", &[0x78, 0x9c, 0x03, 0x00]); // a zlib stream far too short
+    chunk(&mut bytes, b"IEND", &[]);
+    bytes
+}
+
+/// CRC-32 (IEEE), bitwise: the check value of hand-made PNG chunks.
+fn crc32(data: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in data {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
+#[test]
+fn an_image_over_the_decoder_limit_is_too_large() {
+    // 100000 x 100000 RGB (30 GB decoded): the header reads, decoding is refused.
+    let dir = tempfile::tempdir().unwrap();
+    mkdirs(&dir.path().join("images"));
+    fs::write(
+        dir.path().join("images/huge.png"),
+        png_header_only(100_000, 100_000),
+    )
+    .unwrap();
+    let set = ImageSet::open(dir.path()).unwrap();
+    let e = set.load_image(0, 0).unwrap_err();
+    assert!(matches!(e, ImageSetError::ImageTooLarge { .. }), "{e:?}");
+    assert_names(&e, &["images/huge.png", "too large"]);
+    // At the format's maximum the header itself is refused at open.
+    fs::write(
+        dir.path().join("images/huge.png"),
+        png_header_only(0x7fff_ffff, 0x7fff_ffff),
+    )
+    .unwrap();
+    let e = open_err(dir.path());
+    assert!(matches!(e, ImageSetError::ImageTooLarge { .. }), "{e:?}");
+    assert_names(&e, &["images/huge.png", "too large"]);
+}
+
+#[test]
+fn an_impossible_pixel_matrix_is_an_error_not_an_abort() {
+    // 200 headers of 13000x13000 RGB (507 MB each, under the decoder limit): the matrix is
+    // about 101 GB. On a kernel with heuristic overcommit (Linux's default) the allocation is
+    // refused -> OutOfMemory; where it is granted lazily, decoding the first (header-only)
+    // image fails first. Either way a clean error, never an abort.
+    let dir = tempfile::tempdir().unwrap();
+    mkdirs(&dir.path().join("images"));
+    let bytes = png_header_only(13_000, 13_000);
+    for i in 0..200 {
+        fs::write(dir.path().join(format!("images/{i:03}.png")), &bytes).unwrap();
+    }
+    let set = ImageSet::open(dir.path()).unwrap();
+    assert_eq!((set.len(), set.views()[0].width), (200, 13_000));
+    let e = set
+        .load_pixels(&PixelOptions::default(), &no_progress)
+        .unwrap_err();
+    match &e {
+        ImageSetError::OutOfMemory { bytes } => {
+            assert_eq!(*bytes, 200 * 13_000 * 13_000 * 3);
+            assert_names(&e, &["cannot allocate 101400000000 bytes"]);
+        }
+        ImageSetError::DecodeFailed { .. } => assert_names(&e, &["images/"]),
+        other => panic!("{other:?}"),
+    }
+}

@@ -129,6 +129,20 @@ pub enum ImageSetError {
         source: image::ImageError,
     },
 
+    /// An image is larger than the decoder's memory limit (512 MiB decoded per image).
+    #[error(
+        "image {} is too large to decode ({source}); to fix this, downscale the images before \
+         use (at most 512 MiB decoded per image)",
+        path.display()
+    )]
+    ImageTooLarge {
+        /// The image file.
+        path: PathBuf,
+        /// The decoder's error.
+        #[source]
+        source: image::ImageError,
+    },
+
     /// An image is in a format whose decoder is not compiled into this build (only PNG is).
     #[error(
         "{}: image format {format} is not supported in this build (only PNG decoding is compiled \

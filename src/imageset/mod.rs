@@ -322,12 +322,17 @@ impl ImageSet {
         let total = n.checked_mul(row_len).ok_or(ImageSetError::OutOfMemory {
             bytes: n as u128 * row_len as u128,
         })?;
-        let mut data: Vec<u8> = Vec::new();
-        data.try_reserve_exact(total)
+        // A fallible probe turns an impossible size into an error instead of an abort; the
+        // real buffer is then zero-allocated (calloc: pages are mapped lazily, no memset), so
+        // a set whose first image fails to decode never touches the whole matrix.
+        let mut probe: Vec<u8> = Vec::new();
+        probe
+            .try_reserve_exact(total)
             .map_err(|_| ImageSetError::OutOfMemory {
                 bytes: total as u128,
             })?;
-        data.resize(total, 0);
+        drop(probe);
+        let mut data = vec![0u8; total];
         if total > 0 {
             data.par_chunks_mut(row_len)
                 .enumerate()

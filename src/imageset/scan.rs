@@ -106,6 +106,7 @@ pub(crate) fn image_error(path: &Path, e: ImageError, at_open: bool) -> ImageSet
             }
         }
         ImageError::IoError(source) => ImageSetError::Io { path, source },
+        source @ ImageError::Limits(_) => ImageSetError::ImageTooLarge { path, source },
         source if at_open => ImageSetError::UnreadableImage { path, source },
         source => ImageSetError::DecodeFailed { path, source },
     }
