@@ -18,5 +18,7 @@ pub mod graph;
 pub mod matrix;
 pub mod repr;
 pub mod knn;
+pub mod semantics;
+pub mod idle;
 
 pub use graph::{Graph, NodeId, NodeMask};
