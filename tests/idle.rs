@@ -325,6 +325,7 @@ fn look_at_turns_holds_and_resumes() {
         if s.looking_at && s.phase == Phase::Dwelling {
             held += 1;
             assert_eq!(w.labels.category(s.node as usize), w.labels.category(want as usize));
+            assert_eq!(s.category as usize, w.labels.category(want as usize));
         }
         if held > 0 && !s.looking_at {
             resumed = true;
@@ -440,7 +441,8 @@ fn config_round_trips_and_errors_name_the_field() {
 #[test]
 fn flip_book_sets_without_poses_play_too() {
     let w = office();
-    let m = IdleModel::new(&w.graph, &[], None, &w.labels, &BehaviourConfig::default()).unwrap();
+    // Pose columns without pose values: flip-book only, no pose output.
+    let m = IdleModel::new(&w.graph, &w.params, None, &w.labels, &BehaviourConfig::default()).unwrap();
     let s = run(&m, 1, 6000);
     assert!(s.iter().all(|x| x.pose.is_none()));
     let cap = m.config().shift.peak_hops_per_sec * DT;

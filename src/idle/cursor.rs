@@ -3,10 +3,9 @@
 
 use super::config::Personality;
 use super::markov::draw;
-use super::model::{IdleModel, Inner, wrap};
+use super::model::{IdleModel, Inner, wrap, wrapped_delta, wrapped_distance};
 use super::{IdleError, MAX_POSE_PARAMS};
 use crate::graph::NodeId;
-use crate::repr::pose::pose_distance;
 use rand::rand_core::impls::fill_bytes_via_next;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -292,7 +291,7 @@ impl IdleCursor {
         } else {
             (s.base_secs + s.secs_per_hop * total, s.peak_hops_per_sec)
         };
-        let wanted = if state == State::Micro { min_secs } else { main } / speed.max(1e-6);
+        let wanted = (if state == State::Micro { min_secs } else { main }) / speed.max(1e-6);
         self.duration = wanted.max(PEAK_OVER_MEAN * total / peak).max(MIN_SECS);
         self.elapsed = 0.0;
         self.state = state;
@@ -300,7 +299,7 @@ impl IdleCursor {
 
     fn origin_len(&self, m: &Inner, first: NodeId) -> f64 {
         if m.poses.is_some() {
-            pose_distance(&m.params, &self.origin[..m.p], m.pose(first))
+            wrapped_distance(&m.params, &self.origin[..m.p], m.pose(first))
         } else if first == self.origin_node {
             0.0
         } else {
@@ -366,7 +365,7 @@ impl IdleCursor {
                     break;
                 }
                 let d = if m.poses.is_some() {
-                    pose_distance(&m.params, m.pose(u), m.pose(root))
+                    wrapped_distance(&m.params, m.pose(u), m.pose(root))
                 } else {
                     self.rng.random::<f64>()
                 };
@@ -433,7 +432,10 @@ impl IdleCursor {
         self.set_pose_at(m, self.goal);
         match was {
             State::Shift => self.start_dwell(m, None),
-            State::LookShift => self.start_dwell(m, Some(self.hold_secs)),
+            State::LookShift => {
+                self.category = m.node_cat[self.goal as usize];
+                self.start_dwell(m, Some(self.hold_secs))
+            }
             State::Micro => {
                 self.state = State::Dwell;
                 let mean = m.config.micro.interval_mean_secs;
@@ -518,8 +520,8 @@ impl IdleCursor {
         };
         let p = m.p;
         if matches!(self.state, State::Dwell) {
+            // last_pose already holds the node's pose (set when the motion finished).
             self.shown = self.node;
-            self.set_pose_at(m, self.node);
         } else {
             let s = self.total * ease(self.elapsed / self.duration);
             let mut k = match self.route {
@@ -545,7 +547,7 @@ impl IdleCursor {
                 let mut out = [0.0; MAX_POSE_PARAMS];
                 for j in 0..p {
                     let prm = &m.params[j];
-                    out[j] = wrap(prm.kind, from[j] + f * prm.delta(from[j], to[j]));
+                    out[j] = wrap(prm.kind, from[j] + f * wrapped_delta(prm.kind, from[j], to[j]));
                 }
                 self.last_pose = out;
             }

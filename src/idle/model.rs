@@ -146,7 +146,8 @@ impl IdleModel {
         if max_deg > MAX_DEGREE {
             return Err(IdleError::DegreeTooLarge { degree: max_deg, max: MAX_DEGREE });
         }
-        let p = pose_params.len();
+        let p = if poses.is_some() { pose_params.len() } else { 0 };
+        let pose_params = if poses.is_some() { pose_params } else { &[] };
         let poses = match poses {
             None => None,
             Some(v) => {
@@ -459,9 +460,44 @@ impl Inner {
         if u == v {
             0.0
         } else if self.poses.is_some() {
-            pose_distance(&self.params, self.pose(u), self.pose(v))
+            wrapped_distance(&self.params, self.pose(u), self.pose(v))
         } else {
             1.0
         }
     }
+}
+
+/// Shortest signed difference `b - a` for values already wrapped to [-half turn, half turn)
+/// (one compare instead of `rem_euclid`: the playback hot path).
+#[inline]
+pub(crate) fn wrapped_delta(kind: ParamKind, a: f64, b: f64) -> f64 {
+    let half = match kind {
+        ParamKind::Degrees => 180.0,
+        ParamKind::Radians => std::f64::consts::PI,
+        ParamKind::Linear => return b - a,
+    };
+    let d = b - a;
+    if d >= half {
+        d - 2.0 * half
+    } else if d < -half {
+        d + 2.0 * half
+    } else {
+        d
+    }
+}
+
+/// [`pose_distance`] for wrapped values (equal up to rounding).
+#[inline]
+pub(crate) fn wrapped_distance(params: &[PoseParam], a: &[f64], b: &[f64]) -> f64 {
+    let mut angular = 0.0;
+    let mut linear_sq = 0.0;
+    for (prm, (&x, &y)) in params.iter().zip(a.iter().zip(b)) {
+        let d = wrapped_delta(prm.kind, x, y);
+        match prm.kind {
+            ParamKind::Degrees => angular += d.abs().to_radians(),
+            ParamKind::Radians => angular += d.abs(),
+            ParamKind::Linear => linear_sq += d * d,
+        }
+    }
+    if linear_sq > 0.0 { angular + linear_sq.sqrt() } else { angular }
 }
