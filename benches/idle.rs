@@ -22,27 +22,44 @@ const DT: f64 = 1.0 / 60.0;
 /// neighbour graph under the pose metric (brute force), labelled by gaze region with the
 /// thesis's seven office categories.
 fn roadmap(n: usize, seed: u64) -> (Graph, Vec<PoseParam>, Vec<f64>, Labels) {
-    let params = vec![PoseParam::from_name("yaw_deg"), PoseParam::from_name("pitch_deg")];
+    let params = vec![
+        PoseParam::from_name("yaw_deg"),
+        PoseParam::from_name("pitch_deg"),
+    ];
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let poses: Vec<f64> =
-        (0..n).flat_map(|_| [rng.random_range(-70.0..70.0), rng.random_range(-35.0..35.0)]).collect();
+    let poses: Vec<f64> = (0..n)
+        .flat_map(|_| [rng.random_range(-70.0..70.0), rng.random_range(-35.0..35.0)])
+        .collect();
     let k = 10;
     let rows: Vec<Vec<(f32, NodeId)>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let mut d: Vec<(f32, NodeId)> = (0..n)
                 .filter(|&j| j != i)
-                .map(|j| (pose_distance(&params, &poses[2 * i..2 * i + 2], &poses[2 * j..2 * j + 2]) as f32, j as NodeId))
+                .map(|j| {
+                    (
+                        pose_distance(&params, &poses[2 * i..2 * i + 2], &poses[2 * j..2 * j + 2])
+                            as f32,
+                        j as NodeId,
+                    )
+                })
                 .collect();
             d.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             d.truncate(k);
             d
         })
         .collect();
-    let edges: Vec<(NodeId, NodeId, f32)> =
-        rows.iter().enumerate().flat_map(|(i, r)| r.iter().map(move |&(w, j)| (i as NodeId, j, w))).collect();
+    let edges: Vec<(NodeId, NodeId, f32)> = rows
+        .iter()
+        .enumerate()
+        .flat_map(|(i, r)| r.iter().map(move |&(w, j)| (i as NodeId, j, w)))
+        .collect();
     let graph = Graph::from_edges(n, &edges).unwrap();
-    let names = ["mouse", "keyboard", "screen", "pen", "wall", "floor", "space"].map(String::from).to_vec();
+    let names = [
+        "mouse", "keyboard", "screen", "pen", "wall", "floor", "space",
+    ]
+    .map(String::from)
+    .to_vec();
     let cats: Vec<u16> = poses
         .chunks_exact(2)
         .map(|p| {
@@ -62,14 +79,23 @@ fn roadmap(n: usize, seed: u64) -> (Graph, Vec<PoseParam>, Vec<f64>, Labels) {
             }
         })
         .collect();
-    (graph, params, poses, Labels::from_assignment(names, cats).unwrap())
+    (
+        graph,
+        params,
+        poses,
+        Labels::from_assignment(names, cats).unwrap(),
+    )
 }
 
 /// CPU time of the calling thread, seconds (Linux `/proc/thread-self/schedstat`: ns on CPU).
 fn thread_cpu_secs() -> f64 {
     std::fs::read_to_string("/proc/thread-self/schedstat")
         .ok()
-        .and_then(|s| s.split_whitespace().next().and_then(|x| x.parse::<f64>().ok()))
+        .and_then(|s| {
+            s.split_whitespace()
+                .next()
+                .and_then(|x| x.parse::<f64>().ok())
+        })
         .map_or(f64::NAN, |ns| ns * 1e-9)
 }
 
@@ -80,7 +106,10 @@ fn process_cpu_secs() -> f64 {
     let after = s.rsplit(')').next().unwrap_or("");
     let f: Vec<&str> = after.split_whitespace().collect();
     // Fields after the command: state is index 0, utime 11, stime 12.
-    match (f.get(11).and_then(|x| x.parse::<f64>().ok()), f.get(12).and_then(|x| x.parse::<f64>().ok())) {
+    match (
+        f.get(11).and_then(|x| x.parse::<f64>().ok()),
+        f.get(12).and_then(|x| x.parse::<f64>().ok()),
+    ) {
         (Some(u), Some(k)) => (u + k) / 100.0,
         _ => f64::NAN,
     }
@@ -94,7 +123,9 @@ fn build(n: usize) -> (IdleModel, f64) {
 }
 
 fn cursors(m: &IdleModel) -> Vec<IdleCursor> {
-    (0..AVATARS as u64).map(|s| IdleCursor::new(m, s, Personality::from_seed(s))).collect()
+    (0..AVATARS as u64)
+        .map(|s| IdleCursor::new(m, s, Personality::from_seed(s)))
+        .collect()
 }
 
 fn bench(c: &mut Criterion) {
@@ -139,7 +170,10 @@ fn bench(c: &mut Criterion) {
     }
     let (wall, cpu) = (w0.elapsed().as_secs_f64(), process_cpu_secs() - c0);
     let shifts: u64 = cs.iter().map(|c| c.stats().shifts as u64).sum();
-    let unreachable: u64 = cs.iter().map(|c| c.stats().unreachable_targets as u64).sum();
+    let unreachable: u64 = cs
+        .iter()
+        .map(|c| c.stats().unreachable_targets as u64)
+        .sum();
     eprintln!(
         "10,000 avatars x 3,600 frames, rayon ({} threads): {:.3} ms CPU/frame (all threads), {:.3} ms wall/frame; {} shifts, {} unreachable",
         rayon::current_num_threads(),

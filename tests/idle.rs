@@ -4,8 +4,8 @@
 
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::idle::{
-    BehaviourConfig, IdleCursor, IdleError, IdleModel, LookAt, Personality, Phase,
-    SequenceModel, evaluate_idle, learn_transitions, stationary,
+    BehaviourConfig, IdleCursor, IdleError, IdleModel, LookAt, Personality, Phase, SequenceModel,
+    evaluate_idle, learn_transitions, stationary,
 };
 use visual_roadmap::repr::pose::{PoseParam, pose_distance};
 use visual_roadmap::semantics::Labels;
@@ -23,7 +23,10 @@ struct World {
 }
 
 fn grid(yaw_lo: f64, yaw_hi: f64, step: f64, offset: f64, gap_at: Option<f64>) -> World {
-    let params = vec![PoseParam::from_name("yaw_deg"), PoseParam::from_name("pitch_deg")];
+    let params = vec![
+        PoseParam::from_name("yaw_deg"),
+        PoseParam::from_name("pitch_deg"),
+    ];
     let ny = ((yaw_hi - yaw_lo) / step).round() as usize + 1;
     let np = (60.0 / step).round() as usize + 1;
     let mut poses = Vec::new();
@@ -54,18 +57,24 @@ fn grid(yaw_lo: f64, yaw_hi: f64, step: f64, offset: f64, gap_at: Option<f64>) -
                 }
                 let ya = yaw_lo + i as f64 * step;
                 let yb = yaw_lo + a as f64 * step;
-                if let Some(g) = gap_at {
-                    if (ya < g) != (yb < g) {
-                        continue;
-                    }
+                if let Some(g) = gap_at
+                    && (ya < g) != (yb < g)
+                {
+                    continue;
                 }
                 let (u, v) = (id(i, j), id(a, b));
-                let w = pose_distance(&params, &poses[u as usize * 2..][..2], &poses[v as usize * 2..][..2]);
+                let w = pose_distance(
+                    &params,
+                    &poses[u as usize * 2..][..2],
+                    &poses[v as usize * 2..][..2],
+                );
                 edges.push((u, v, w as f32));
             }
         }
     }
-    let names = ["screen", "keyboard", "mouse", "wall", "space"].map(String::from).to_vec();
+    let names = ["screen", "keyboard", "mouse", "wall", "space"]
+        .map(String::from)
+        .to_vec();
     World {
         graph: Graph::from_edges(ny * np, &edges).unwrap(),
         params,
@@ -95,7 +104,10 @@ fn path_trees_match_plain_dijkstra() {
     cfg.targets.pool_per_category = 5;
     let m = model(&w, &cfg);
     let trees = m.path_trees();
-    assert_eq!(trees.len(), (0..5).map(|c| m.targets_of(c).len()).sum::<usize>());
+    assert_eq!(
+        trees.len(),
+        (0..5).map(|c| m.targets_of(c).len()).sum::<usize>()
+    );
     for t in 0..trees.len() {
         let root = trees.root(t);
         for u in 0..w.graph.node_count() as NodeId {
@@ -105,8 +117,15 @@ fn path_trees_match_plain_dijkstra() {
                 (None, None) => assert!(!trees.reaches(t, u)),
                 (Some(p), Some(q)) => {
                     assert_eq!((q[0], *q.last().unwrap()), (u, root));
-                    let len: f32 = q.windows(2).map(|e| w.graph.edge_weight(e[0], e[1]).unwrap()).sum();
-                    assert!((len - p.length).abs() <= 1e-4 * p.length.max(1.0), "{u}->{root}: {len} vs {}", p.length);
+                    let len: f32 = q
+                        .windows(2)
+                        .map(|e| w.graph.edge_weight(e[0], e[1]).unwrap())
+                        .sum();
+                    assert!(
+                        (len - p.length).abs() <= 1e-4 * p.length.max(1.0),
+                        "{u}->{root}: {len} vs {}",
+                        p.length
+                    );
                 }
                 (a, b) => panic!("reachability differs for {u} -> {root}: {a:?} vs {b:?}"),
             }
@@ -132,7 +151,10 @@ fn same_seed_same_motion_different_seeds_uncorrelated() {
     let mut c1 = IdleCursor::new(&m, 3, Personality::default());
     let mut c2 = c1.clone();
     for i in 0..600 {
-        assert_eq!(c1.advance(&m, DT), c2.advance(if i % 2 == 0 { &m } else { &m2 }, DT));
+        assert_eq!(
+            c1.advance(&m, DT),
+            c2.advance(if i % 2 == 0 { &m } else { &m2 }, DT)
+        );
     }
     assert_eq!(c2.stats().rebinds, 0);
 }
@@ -155,7 +177,10 @@ fn realism_bars_hold_on_the_synthetic_office() {
     let mut slow = BehaviourConfig::default();
     slow.shift.peak_speed_rad_per_sec = 0.8;
     let r2 = evaluate_idle(&model(&w, &slow), 4, 3.0, 1, None);
-    assert!(r2.steps_pass() && r2.max_pose_step.unwrap() < r.max_pose_step.unwrap(), "{r2}");
+    assert!(
+        r2.steps_pass() && r2.max_pose_step.unwrap() < r.max_pose_step.unwrap(),
+        "{r2}"
+    );
 }
 
 #[test]
@@ -165,7 +190,9 @@ fn shifts_are_eased_monotone_and_never_overshoot_on_a_chain() {
     let n = 120;
     let params = vec![PoseParam::from_name("yaw_deg")];
     let poses: Vec<f64> = (0..n).map(|i| -170.0 + i as f64 * 2.5).collect();
-    let edges: Vec<_> = (0..n as u32 - 1).map(|i| (i, i + 1, 2.5f32.to_radians())).collect();
+    let edges: Vec<_> = (0..n as u32 - 1)
+        .map(|i| (i, i + 1, 2.5f32.to_radians()))
+        .collect();
     let g = Graph::from_edges(n, &edges).unwrap();
     let cats: Vec<u16> = (0..n).map(|i| (i * 3 / n) as u16).collect();
     let labels = Labels::from_assignment(vec!["a".into(), "b".into(), "c".into()], cats).unwrap();
@@ -192,12 +219,18 @@ fn shifts_are_eased_monotone_and_never_overshoot_on_a_chain() {
         let seg = &yaw[start..=end];
         let (a, b) = (seg[0], *seg.last().unwrap());
         let (lo, hi) = (a.min(b), a.max(b));
-        assert!(seg.iter().all(|&y| y >= lo - 1e-9 && y <= hi + 1e-9), "overshoot {seg:?}");
+        assert!(
+            seg.iter().all(|&y| y >= lo - 1e-9 && y <= hi + 1e-9),
+            "overshoot {seg:?}"
+        );
         let d: Vec<f64> = seg.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(d.iter().all(|&x| x * (b - a) >= -1e-12), "reversal {seg:?}");
         let peak = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         if d.len() >= 12 && peak > 0.0 {
-            assert!(d[0].abs() < 0.3 * peak && d[d.len() - 1].abs() < 0.3 * peak, "not eased {d:?}");
+            assert!(
+                d[0].abs() < 0.3 * peak && d[d.len() - 1].abs() < 0.3 * peak,
+                "not eased {d:?}"
+            );
             shifts += 1;
         }
         i = end;
@@ -222,8 +255,16 @@ fn shifts_are_eased_monotone_and_never_overshoot_on_a_chain() {
             y0 = y;
         }
     }
-    let small: Vec<usize> = durations.iter().filter(|d| d.0 < 30.0).map(|d| d.1).collect();
-    let big: Vec<usize> = durations.iter().filter(|d| d.0 > 120.0).map(|d| d.1).collect();
+    let small: Vec<usize> = durations
+        .iter()
+        .filter(|d| d.0 < 30.0)
+        .map(|d| d.1)
+        .collect();
+    let big: Vec<usize> = durations
+        .iter()
+        .filter(|d| d.0 > 120.0)
+        .map(|d| d.1)
+        .collect();
     let mean = |v: &[usize]| v.iter().sum::<usize>() as f64 / v.len().max(1) as f64;
     assert!(!small.is_empty() && !big.is_empty() && mean(&big) > 1.5 * mean(&small));
 }
@@ -234,21 +275,39 @@ fn yaw_interpolates_the_short_way_round() {
     let n = 72;
     let params = vec![PoseParam::from_name("yaw_deg")];
     let poses: Vec<f64> = (0..n).map(|i| i as f64 * 5.0).collect(); // 0..355, stored unwrapped
-    let edges: Vec<_> = (0..n as u32).map(|i| (i, (i + 1) % n as u32, 5f32.to_radians())).collect();
+    let edges: Vec<_> = (0..n as u32)
+        .map(|i| (i, (i + 1) % n as u32, 5f32.to_radians()))
+        .collect();
     let g = Graph::from_edges(n, &edges).unwrap();
     let cats: Vec<u16> = (0..n).map(|i| (i / 18) as u16).collect();
     let labels = Labels::from_assignment((0..4).map(|c| format!("q{c}")).collect(), cats).unwrap();
-    let m = IdleModel::new(&g, &params, Some(&poses), &labels, &BehaviourConfig::default()).unwrap();
+    let m = IdleModel::new(
+        &g,
+        &params,
+        Some(&poses),
+        &labels,
+        &BehaviourConfig::default(),
+    )
+    .unwrap();
     let s = run(&m, 2, 30_000);
     let bar = m.config().shift.peak_speed_rad_per_sec * DT;
     let mut crossed = 0;
     for w in s.windows(2) {
-        let (a, b) = (w[0].pose.unwrap().as_slice()[0], w[1].pose.unwrap().as_slice()[0]);
+        let (a, b) = (
+            w[0].pose.unwrap().as_slice()[0],
+            w[1].pose.unwrap().as_slice()[0],
+        );
         assert!((-180.0..180.0).contains(&b), "{b}");
-        assert!(pose_distance(&params, &[a], &[b]) <= bar * (1.0 + 1e-9), "{a} -> {b}");
+        assert!(
+            pose_distance(&params, &[a], &[b]) <= bar * (1.0 + 1e-9),
+            "{a} -> {b}"
+        );
         crossed += ((a - b).abs() > 180.0) as usize;
     }
-    assert!(crossed > 0, "the run never crossed +-180, the test proves nothing");
+    assert!(
+        crossed > 0,
+        "the run never crossed +-180, the test proves nothing"
+    );
 }
 
 #[test]
@@ -261,7 +320,10 @@ fn unreachable_targets_are_skipped_and_counted() {
     assert!(r.steps_pass(), "{r}");
     // Every dwell happens on a node of the dwell's category.
     let s = run(&m, 11, 10_000);
-    for x in s.iter().filter(|x| x.phase == Phase::Dwelling && !x.looking_at) {
+    for x in s
+        .iter()
+        .filter(|x| x.phase == Phase::Dwelling && !x.looking_at)
+    {
         assert_eq!(m.category_of(x.node), x.category as usize);
     }
 }
@@ -281,11 +343,22 @@ fn markov_learned_from_a_sequence_equals_counted_transitions() {
 
     // Through the config: target shares = stationary distribution x mean dwell.
     let w = office();
-    let names = ["screen", "keyboard", "screen", "mouse", "screen", "wall", "screen", "keyboard", "space", "screen"];
-    let mut cfg = BehaviourConfig::default();
-    cfg.sequence = SequenceModel::Observed { sequence: names.map(String::from).to_vec(), smoothing: 0.0 };
+    let names = [
+        "screen", "keyboard", "screen", "mouse", "screen", "wall", "screen", "keyboard", "space",
+        "screen",
+    ];
+    let cfg = BehaviourConfig {
+        sequence: SequenceModel::Observed {
+            sequence: names.map(String::from).to_vec(),
+            smoothing: 0.0,
+        },
+        ..BehaviourConfig::default()
+    };
     let model = model(&w, &cfg);
-    let idx: Vec<usize> = names.iter().map(|n| w.labels.category_index(n).unwrap()).collect();
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| w.labels.category_index(n).unwrap())
+        .collect();
     let t = learn_transitions(5, &idx, 0.0);
     let mu = stationary(&t, &[0.2; 5]);
     let d = model.mean_dwell_secs();
@@ -297,7 +370,11 @@ fn markov_learned_from_a_sequence_equals_counted_transitions() {
     assert!(r.shares_pass(), "{r}");
     // The sequence follows the chain: keyboard is never followed by mouse.
     let s = run(&model, 1, 30_000);
-    let mut cats: Vec<u16> = s.iter().filter(|x| x.phase == Phase::Dwelling).map(|x| x.category).collect();
+    let mut cats: Vec<u16> = s
+        .iter()
+        .filter(|x| x.phase == Phase::Dwelling)
+        .map(|x| x.category)
+        .collect();
     cats.dedup();
     let (kb, mouse) = (1u16, 2u16);
     assert!(cats.windows(2).all(|w| !(w[0] == kb && w[1] == mouse)));
@@ -313,7 +390,10 @@ fn look_at_turns_holds_and_resumes() {
     }
     let target = [-45.0, 10.0];
     let want = m.nearest_node(&target).unwrap();
-    assert_eq!(c.look_at_pose(&m, &target, 2.0).unwrap(), LookAt::Started { node: want });
+    assert_eq!(
+        c.look_at_pose(&m, &target, 2.0).unwrap(),
+        LookAt::Started { node: want }
+    );
     let bar = m.config().shift.peak_speed_rad_per_sec * DT;
     let mut prev = c.advance(&m, 0.0).pose.unwrap();
     let (mut held, mut resumed) = (0, false);
@@ -324,33 +404,58 @@ fn look_at_turns_holds_and_resumes() {
         prev = p;
         if s.looking_at && s.phase == Phase::Dwelling {
             held += 1;
-            assert_eq!(w.labels.category(s.node as usize), w.labels.category(want as usize));
+            assert_eq!(
+                w.labels.category(s.node as usize),
+                w.labels.category(want as usize)
+            );
             assert_eq!(s.category as usize, w.labels.category(want as usize));
         }
         if held > 0 && !s.looking_at {
             resumed = true;
         }
     }
-    assert!((100..=140).contains(&held), "held {held} frames for a 2 s hold");
+    assert!(
+        (100..=140).contains(&held),
+        "held {held} frames for a 2 s hold"
+    );
     assert!(resumed);
-    assert!(matches!(c.look_at_pose(&m, &[1.0], 1.0), Err(IdleError::PoseLength { .. })));
-    assert!(matches!(c.look_at_pose(&m, &[f64::NAN, 0.0], 1.0), Err(IdleError::BadLookAt { .. })));
-    assert!(matches!(c.look_at_pose(&m, &[0.0, 0.0], -1.0), Err(IdleError::BadHold { .. })));
+    assert!(matches!(
+        c.look_at_pose(&m, &[1.0], 1.0),
+        Err(IdleError::PoseLength { .. })
+    ));
+    assert!(matches!(
+        c.look_at_pose(&m, &[f64::NAN, 0.0], 1.0),
+        Err(IdleError::BadLookAt { .. })
+    ));
+    assert!(matches!(
+        c.look_at_pose(&m, &[0.0, 0.0], -1.0),
+        Err(IdleError::BadHold { .. })
+    ));
     // Unreachable look-at on a two-component world is counted, not a panic.
     let w2 = grid(-60.0, 60.0, 4.0, 0.0, Some(0.0));
     let m2 = model(&w2, &BehaviourConfig::default());
     let mut c2 = IdleCursor::new(&m2, 1, Personality::default());
     c2.advance(&m2, DT);
     let here = c2.advance(&m2, 0.0).pose.unwrap().as_slice()[0];
-    let other = if here < 0.0 { [40.0, 0.0] } else { [-40.0, 0.0] };
-    assert!(matches!(c2.look_at_pose(&m2, &other, 1.0).unwrap(), LookAt::Unreachable { .. }));
+    let other = if here < 0.0 {
+        [40.0, 0.0]
+    } else {
+        [-40.0, 0.0]
+    };
+    assert!(matches!(
+        c2.look_at_pose(&m2, &other, 1.0).unwrap(),
+        LookAt::Unreachable { .. }
+    ));
 }
 
 #[test]
 fn rebind_to_another_roadmap_continues_without_a_jump() {
     let a = office();
     let b = grid(-60.0, 60.0, 2.5, 1.0, None); // finer, shifted: a different roadmap
-    let (ma, mb) = (model(&a, &BehaviourConfig::default()), model(&b, &BehaviourConfig::default()));
+    let (ma, mb) = (
+        model(&a, &BehaviourConfig::default()),
+        model(&b, &BehaviourConfig::default()),
+    );
     assert_ne!(ma.fingerprint(), mb.fingerprint());
     let mut c = IdleCursor::new(&ma, 4, Personality::default());
     for _ in 0..100 {
@@ -399,7 +504,11 @@ fn a_still_head_is_never_frozen() {
     let mut longest = 0;
     let mut run_len = 0;
     for x in s.windows(2) {
-        run_len = if x[0].pose == x[1].pose { run_len + 1 } else { 0 };
+        run_len = if x[0].pose == x[1].pose {
+            run_len + 1
+        } else {
+            0
+        };
         longest = longest.max(run_len);
     }
     assert!(longest < 5 * 60, "pose frozen for {longest} frames");
@@ -408,9 +517,15 @@ fn a_still_head_is_never_frozen() {
 #[test]
 fn config_round_trips_and_errors_name_the_field() {
     let c = BehaviourConfig::default();
-    assert_eq!(BehaviourConfig::from_ron_str(&c.to_ron_string()).unwrap(), c);
+    assert_eq!(
+        BehaviourConfig::from_ron_str(&c.to_ron_string()).unwrap(),
+        c
+    );
     let e = BehaviourConfig::from_ron_str("(shift: (base_secs: -1.0))").unwrap_err();
-    assert!(matches!(&e, IdleError::ConfigValue { field, .. } if field == "shift.base_secs"), "{e}");
+    assert!(
+        matches!(&e, IdleError::ConfigValue { field, .. } if field == "shift.base_secs"),
+        "{e}"
+    );
     let e = BehaviourConfig::from_ron_str("(\n  shiftt: ())").unwrap_err();
     assert!(matches!(&e, IdleError::ConfigSyntax { line: 2, .. }), "{e}");
     assert!(e.to_string().contains("shiftt"), "{e}");
@@ -427,14 +542,29 @@ fn config_round_trips_and_errors_name_the_field() {
     let mut bad = c.clone();
     bad.pair_speed[0].to = "desk".into();
     let e = IdleModel::new(&w.graph, &w.params, Some(&w.poses), &w.labels, &bad).unwrap_err();
-    assert!(matches!(&e, IdleError::UnknownCategory { name, .. } if name == "desk"), "{e}");
-    let mut dead = BehaviourConfig::default();
-    dead.sequence = SequenceModel::Markov {
-        transitions: [("screen".to_string(), [("keyboard".to_string(), 1.0)].into())].into(),
+    assert!(
+        matches!(&e, IdleError::UnknownCategory { name, .. } if name == "desk"),
+        "{e}"
+    );
+    let dead = BehaviourConfig {
+        sequence: SequenceModel::Markov {
+            transitions: [("screen".to_string(), [("keyboard".to_string(), 1.0)].into())].into(),
+        },
+        ..BehaviourConfig::default()
     };
     let e = IdleModel::new(&w.graph, &w.params, Some(&w.poses), &w.labels, &dead).unwrap_err();
-    assert!(matches!(&e, IdleError::DeadEndCategory { category } if category == "keyboard"), "{e}");
-    let e = IdleModel::new(&w.graph, &w.params, Some(&w.poses[1..]), &w.labels, &BehaviourConfig::default()).unwrap_err();
+    assert!(
+        matches!(&e, IdleError::DeadEndCategory { category } if category == "keyboard"),
+        "{e}"
+    );
+    let e = IdleModel::new(
+        &w.graph,
+        &w.params,
+        Some(&w.poses[1..]),
+        &w.labels,
+        &BehaviourConfig::default(),
+    )
+    .unwrap_err();
     assert!(matches!(e, IdleError::PoseCount { .. }));
 }
 
@@ -442,7 +572,14 @@ fn config_round_trips_and_errors_name_the_field() {
 fn flip_book_sets_without_poses_play_too() {
     let w = office();
     // Pose columns without pose values: flip-book only, no pose output.
-    let m = IdleModel::new(&w.graph, &w.params, None, &w.labels, &BehaviourConfig::default()).unwrap();
+    let m = IdleModel::new(
+        &w.graph,
+        &w.params,
+        None,
+        &w.labels,
+        &BehaviourConfig::default(),
+    )
+    .unwrap();
     let s = run(&m, 1, 6000);
     assert!(s.iter().all(|x| x.pose.is_none()));
     let cap = m.config().shift.peak_hops_per_sec * DT;
@@ -464,5 +601,7 @@ fn model_and_cursor_are_shareable_and_small() {
     fn send_sync<T: Send + Sync>() {}
     send_sync::<IdleModel>();
     send_sync::<IdleCursor>();
-    assert!(IdleCursor::STATE_BYTES <= 384, "{}", IdleCursor::STATE_BYTES);
+    let bytes = std::hint::black_box(IdleCursor::STATE_BYTES);
+    assert_eq!(bytes, std::mem::size_of::<IdleCursor>());
+    assert!(bytes <= 384, "{bytes}");
 }

@@ -43,7 +43,12 @@ fn oracle(m: &Points, ex: &[(String, Vec<usize>)], k: usize) -> Vec<(usize, f32)
             }
             let best = t
                 .iter()
-                .max_by(|a, b| a.1.0.cmp(&b.1.0).then(b.1.1.total_cmp(&a.1.1)).then(b.0.cmp(a.0)))
+                .max_by(|a, b| {
+                    a.1.0
+                        .cmp(&b.1.0)
+                        .then(b.1.1.total_cmp(&a.1.1))
+                        .then(b.0.cmp(a.0))
+                })
                 .unwrap();
             (*best.0, best.1.0 as f32 / kk as f32)
         })
@@ -57,7 +62,12 @@ fn labels_match_brute_force_oracle_on_random_sets() {
         let n = rng.random_range(5..300);
         // Integer coordinates make distance ties common, exercising the tie rule.
         let pts: Vec<[f32; 2]> = (0..n)
-            .map(|_| [rng.random_range(0..12) as f32, rng.random_range(0..12) as f32])
+            .map(|_| {
+                [
+                    rng.random_range(0..12) as f32,
+                    rng.random_range(0..12) as f32,
+                ]
+            })
             .collect();
         let m = Points(pts);
         let cats = rng.random_range(1..6).min(n);
@@ -65,15 +75,20 @@ fn labels_match_brute_force_oracle_on_random_sets() {
         let mut ex = Vec::new();
         for c in 0..cats {
             let take = rng.random_range(1..5).min(pool.len() - (cats - c - 1));
-            let nodes: Vec<usize> =
-                (0..take).map(|_| pool.swap_remove(rng.random_range(0..pool.len()))).collect();
+            let nodes: Vec<usize> = (0..take)
+                .map(|_| pool.swap_remove(rng.random_range(0..pool.len())))
+                .collect();
             ex.push((format!("cat{c}"), nodes));
         }
         let k = rng.random_range(1..9);
         let got = learn_labels(&m, &ex, k).unwrap();
         let want = oracle(&m, &ex, k);
-        for i in 0..n {
-            assert_eq!((got.category(i), got.confidence(i)), want[i], "round {round} node {i}");
+        for (i, w) in want.iter().enumerate() {
+            assert_eq!(
+                (got.category(i), got.confidence(i)),
+                *w,
+                "round {round} node {i}"
+            );
         }
         let p = got.probabilities();
         assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -87,10 +102,14 @@ fn labels_match_brute_force_oracle_on_random_sets() {
 #[test]
 fn two_clusters_are_labelled_exactly_and_ties_follow_the_documented_rule() {
     // Cluster A around x = 0, cluster B around x = 100.
-    let pts: Vec<[f32; 2]> =
-        (0..20).map(|i| [if i < 10 { i as f32 } else { 100.0 + i as f32 }, 0.0]).collect();
+    let pts: Vec<[f32; 2]> = (0..20)
+        .map(|i| [if i < 10 { i as f32 } else { 100.0 + i as f32 }, 0.0])
+        .collect();
     let m = Points(pts);
-    let ex = vec![("a".to_string(), vec![0, 1]), ("b".to_string(), vec![18, 19])];
+    let ex = vec![
+        ("a".to_string(), vec![0, 1]),
+        ("b".to_string(), vec![18, 19]),
+    ];
     let l = learn_labels(&m, &ex, 3).unwrap();
     for i in 0..20 {
         assert_eq!(l.category_name(i), if i < 10 { "a" } else { "b" });
@@ -98,10 +117,15 @@ fn two_clusters_are_labelled_exactly_and_ties_follow_the_documented_rule() {
     assert_eq!(l.confidence(5), 2.0 / 3.0);
     assert!(l.is_exemplar(0) && !l.is_exemplar(5));
     let truth = TruthLabels {
-        per_node: (0..20).map(|i| Some(if i < 10 { "a" } else { "b" }.to_string())).collect(),
+        per_node: (0..20)
+            .map(|i| Some(if i < 10 { "a" } else { "b" }.to_string()))
+            .collect(),
     };
     let acc = l.accuracy_against(&truth).unwrap();
-    assert_eq!((acc.accuracy, acc.non_exemplar_accuracy, acc.compared), (1.0, 1.0, 20));
+    assert_eq!(
+        (acc.accuracy, acc.non_exemplar_accuracy, acc.compared),
+        (1.0, 1.0, 20)
+    );
     assert_eq!(acc.truth_probabilities, vec![0.5, 0.5]);
     let mut wrong = truth.clone();
     wrong.per_node[5] = Some("b".to_string());
@@ -125,18 +149,34 @@ fn two_clusters_are_labelled_exactly_and_ties_follow_the_documented_rule() {
 fn bad_exemplars_are_errors_naming_the_entry() {
     let m = Points(vec![[0.0, 0.0]; 5]);
     let e = |v: Vec<(&str, Vec<usize>)>| {
-        v.into_iter().map(|(s, n)| (s.to_string(), n)).collect::<Vec<_>>()
+        v.into_iter()
+            .map(|(s, n)| (s.to_string(), n))
+            .collect::<Vec<_>>()
     };
     let err = learn_labels(&m, &e(vec![("a", vec![0]), ("b", vec![])]), 1).unwrap_err();
-    assert!(matches!(&err, SemanticsError::EmptyCategory { category } if category == "b"), "{err}");
+    assert!(
+        matches!(&err, SemanticsError::EmptyCategory { category } if category == "b"),
+        "{err}"
+    );
     let err = learn_labels(&m, &e(vec![("a", vec![0, 3]), ("b", vec![3])]), 1).unwrap_err();
-    assert!(matches!(&err, SemanticsError::NodeInTwoCategories { node: 3, first, second }
-        if first == "a" && second == "b"));
+    assert!(
+        matches!(&err, SemanticsError::NodeInTwoCategories { node: 3, first, second }
+        if first == "a" && second == "b")
+    );
     assert!(err.to_string().contains("image 3"), "{err}");
     let err = learn_labels(&m, &e(vec![("a", vec![7])]), 1).unwrap_err();
-    assert!(matches!(err, SemanticsError::NodeOutOfRange { node: 7, n: 5, .. }));
-    assert!(matches!(learn_labels(&m, &e(vec![("a", vec![0])]), 0), Err(SemanticsError::ZeroK)));
-    assert!(matches!(learn_labels(&m, &e(vec![]), 1), Err(SemanticsError::NoCategories)));
+    assert!(matches!(
+        err,
+        SemanticsError::NodeOutOfRange { node: 7, n: 5, .. }
+    ));
+    assert!(matches!(
+        learn_labels(&m, &e(vec![("a", vec![0])]), 0),
+        Err(SemanticsError::ZeroK)
+    ));
+    assert!(matches!(
+        learn_labels(&m, &e(vec![]), 1),
+        Err(SemanticsError::NoCategories)
+    ));
     assert!(matches!(
         learn_labels(&m, &e(vec![("a", vec![0]), ("a", vec![1])]), 1),
         Err(SemanticsError::DuplicateCategory { .. })
@@ -150,7 +190,10 @@ fn bad_exemplars_are_errors_naming_the_entry() {
 #[test]
 fn csv_table_and_serde_round_trip() {
     let m = Points(vec![[0.0, 0.0], [1.0, 0.0], [9.0, 0.0], [10.0, 0.0]]);
-    let ex = vec![("screen".to_string(), vec![0]), ("desk".to_string(), vec![3])];
+    let ex = vec![
+        ("screen".to_string(), vec![0]),
+        ("desk".to_string(), vec![3]),
+    ];
     let l = learn_labels(&m, &ex, 2).unwrap();
     let names: Vec<String> = (0..4).map(|i| format!("{i:04}.png")).collect();
     let mut out = Vec::new();
@@ -162,7 +205,10 @@ fn csv_table_and_serde_round_trip() {
     );
     assert!(l.write_csv(&names[..2], Vec::new()).is_err());
     let table = l.probability_table();
-    assert!(table.contains("screen") && table.contains("0.454308") && table.contains("0.500000"), "{table}");
+    assert!(
+        table.contains("screen") && table.contains("0.454308") && table.contains("0.500000"),
+        "{table}"
+    );
     let text = ron::to_string(&l).unwrap();
     let back: Labels = ron::from_str(&text).unwrap();
     assert_eq!(back, l);

@@ -38,7 +38,9 @@ pub enum SequenceModel {
 
 impl Default for SequenceModel {
     fn default() -> Self {
-        SequenceModel::Probabilities { weights: BTreeMap::new() }
+        SequenceModel::Probabilities {
+            weights: BTreeMap::new(),
+        }
     }
 }
 
@@ -60,13 +62,21 @@ pub struct Dwell {
 
 impl Default for Dwell {
     fn default() -> Self {
-        Dwell { mean_secs: 1.5, cv: 0.6, min_secs: 0.2, max_secs: 15.0 }
+        Dwell {
+            mean_secs: 1.5,
+            cv: 0.6,
+            min_secs: 0.2,
+            max_secs: 15.0,
+        }
     }
 }
 
 impl Dwell {
     fn with_mean(mean_secs: f64) -> Dwell {
-        Dwell { mean_secs, ..Dwell::default() }
+        Dwell {
+            mean_secs,
+            ..Dwell::default()
+        }
     }
 }
 
@@ -119,7 +129,11 @@ pub struct MicroMotion {
 
 impl Default for MicroMotion {
     fn default() -> Self {
-        MicroMotion { enabled: true, interval_mean_secs: 0.7, move_secs: 0.3 }
+        MicroMotion {
+            enabled: true,
+            interval_mean_secs: 0.7,
+            move_secs: 0.3,
+        }
     }
 }
 
@@ -142,7 +156,12 @@ pub struct TargetChoice {
 
 impl Default for TargetChoice {
     fn default() -> Self {
-        TargetChoice { min_confidence: 0.5, pool_per_category: 48, pool_seed: 0, anti_repeat: 4 }
+        TargetChoice {
+            min_confidence: 0.5,
+            pool_per_category: 48,
+            pool_seed: 0,
+            anti_repeat: 4,
+        }
     }
 }
 
@@ -228,7 +247,11 @@ fn check(ok: bool, field: &str, value: f64, rule: &str) -> Result<(), IdleError>
     if ok {
         Ok(())
     } else {
-        Err(IdleError::ConfigValue { field: field.to_string(), value, rule: rule.to_string() })
+        Err(IdleError::ConfigValue {
+            field: field.to_string(),
+            value,
+            rule: rule.to_string(),
+        })
     }
 }
 
@@ -255,48 +278,149 @@ impl BehaviourConfig {
 
     /// Checks every number's range; errors name the field.
     pub fn validate(&self) -> Result<(), IdleError> {
-        let mut dwells: Vec<(String, &Dwell)> =
-            self.dwell.iter().map(|(k, d)| (format!("dwell[{k:?}]"), d)).collect();
+        let mut dwells: Vec<(String, &Dwell)> = self
+            .dwell
+            .iter()
+            .map(|(k, d)| (format!("dwell[{k:?}]"), d))
+            .collect();
         dwells.push(("default_dwell".to_string(), &self.default_dwell));
         for (name, d) in dwells {
             let f = |x: &str| format!("{name}.{x}");
-            check(d.mean_secs.is_finite() && d.mean_secs > 0.0, &f("mean_secs"), d.mean_secs, "must be > 0 seconds")?;
-            check(d.cv.is_finite() && d.cv >= 0.0 && d.cv <= 10.0, &f("cv"), d.cv, "must be in [0, 10]")?;
-            check(d.min_secs.is_finite() && d.min_secs >= 0.0, &f("min_secs"), d.min_secs, "must be >= 0 seconds")?;
-            check(d.max_secs.is_finite() && d.max_secs >= d.min_secs, &f("max_secs"), d.max_secs, "must be finite and >= min_secs")?;
+            check(
+                d.mean_secs.is_finite() && d.mean_secs > 0.0,
+                &f("mean_secs"),
+                d.mean_secs,
+                "must be > 0 seconds",
+            )?;
+            check(
+                d.cv.is_finite() && d.cv >= 0.0 && d.cv <= 10.0,
+                &f("cv"),
+                d.cv,
+                "must be in [0, 10]",
+            )?;
+            check(
+                d.min_secs.is_finite() && d.min_secs >= 0.0,
+                &f("min_secs"),
+                d.min_secs,
+                "must be >= 0 seconds",
+            )?;
+            check(
+                d.max_secs.is_finite() && d.max_secs >= d.min_secs,
+                &f("max_secs"),
+                d.max_secs,
+                "must be finite and >= min_secs",
+            )?;
         }
         let s = &self.shift;
-        check(s.base_secs.is_finite() && s.base_secs >= 0.0, "shift.base_secs", s.base_secs, "must be >= 0")?;
-        check(s.secs_per_rad.is_finite() && s.secs_per_rad >= 0.0, "shift.secs_per_rad", s.secs_per_rad, "must be >= 0")?;
-        check(s.peak_speed_rad_per_sec.is_finite() && s.peak_speed_rad_per_sec > 0.0, "shift.peak_speed_rad_per_sec", s.peak_speed_rad_per_sec, "must be > 0")?;
-        check(s.secs_per_hop.is_finite() && s.secs_per_hop >= 0.0, "shift.secs_per_hop", s.secs_per_hop, "must be >= 0")?;
-        check(s.peak_hops_per_sec.is_finite() && s.peak_hops_per_sec > 0.0, "shift.peak_hops_per_sec", s.peak_hops_per_sec, "must be > 0")?;
+        check(
+            s.base_secs.is_finite() && s.base_secs >= 0.0,
+            "shift.base_secs",
+            s.base_secs,
+            "must be >= 0",
+        )?;
+        check(
+            s.secs_per_rad.is_finite() && s.secs_per_rad >= 0.0,
+            "shift.secs_per_rad",
+            s.secs_per_rad,
+            "must be >= 0",
+        )?;
+        check(
+            s.peak_speed_rad_per_sec.is_finite() && s.peak_speed_rad_per_sec > 0.0,
+            "shift.peak_speed_rad_per_sec",
+            s.peak_speed_rad_per_sec,
+            "must be > 0",
+        )?;
+        check(
+            s.secs_per_hop.is_finite() && s.secs_per_hop >= 0.0,
+            "shift.secs_per_hop",
+            s.secs_per_hop,
+            "must be >= 0",
+        )?;
+        check(
+            s.peak_hops_per_sec.is_finite() && s.peak_hops_per_sec > 0.0,
+            "shift.peak_hops_per_sec",
+            s.peak_hops_per_sec,
+            "must be > 0",
+        )?;
         let m = &self.micro;
-        check(m.interval_mean_secs.is_finite() && m.interval_mean_secs > 0.0, "micro.interval_mean_secs", m.interval_mean_secs, "must be > 0")?;
-        check(m.move_secs.is_finite() && m.move_secs > 0.0, "micro.move_secs", m.move_secs, "must be > 0")?;
+        check(
+            m.interval_mean_secs.is_finite() && m.interval_mean_secs > 0.0,
+            "micro.interval_mean_secs",
+            m.interval_mean_secs,
+            "must be > 0",
+        )?;
+        check(
+            m.move_secs.is_finite() && m.move_secs > 0.0,
+            "micro.move_secs",
+            m.move_secs,
+            "must be > 0",
+        )?;
         let t = &self.targets;
-        check((0.0..=1.0).contains(&t.min_confidence), "targets.min_confidence", t.min_confidence as f64, "must be in [0, 1]")?;
-        check((1..=4096).contains(&t.pool_per_category), "targets.pool_per_category", t.pool_per_category as f64, "must be in 1..=4096")?;
-        check(t.anti_repeat <= super::cursor::MAX_ANTI_REPEAT, "targets.anti_repeat", t.anti_repeat as f64, "must be in 0..=8")?;
+        check(
+            (0.0..=1.0).contains(&t.min_confidence),
+            "targets.min_confidence",
+            t.min_confidence as f64,
+            "must be in [0, 1]",
+        )?;
+        check(
+            (1..=4096).contains(&t.pool_per_category),
+            "targets.pool_per_category",
+            t.pool_per_category as f64,
+            "must be in 1..=4096",
+        )?;
+        check(
+            t.anti_repeat <= super::cursor::MAX_ANTI_REPEAT,
+            "targets.anti_repeat",
+            t.anti_repeat as f64,
+            "must be in 0..=8",
+        )?;
         for (i, p) in self.pair_speed.iter().enumerate() {
-            check(p.speed_scale.is_finite() && p.speed_scale > 0.0, &format!("pair_speed[{i}].speed_scale"), p.speed_scale, "must be > 0")?;
+            check(
+                p.speed_scale.is_finite() && p.speed_scale > 0.0,
+                &format!("pair_speed[{i}].speed_scale"),
+                p.speed_scale,
+                "must be > 0",
+            )?;
         }
         match &self.sequence {
             SequenceModel::Probabilities { weights } => {
                 for (k, &w) in weights {
-                    check(w.is_finite() && w >= 0.0, &format!("sequence.weights[{k:?}]"), w, "must be >= 0")?;
+                    check(
+                        w.is_finite() && w >= 0.0,
+                        &format!("sequence.weights[{k:?}]"),
+                        w,
+                        "must be >= 0",
+                    )?;
                 }
             }
             SequenceModel::Markov { transitions } => {
                 for (from, row) in transitions {
                     for (to, &p) in row {
-                        check(p.is_finite() && p >= 0.0, &format!("sequence.transitions[{from:?}][{to:?}]"), p, "must be >= 0")?;
+                        check(
+                            p.is_finite() && p >= 0.0,
+                            &format!("sequence.transitions[{from:?}][{to:?}]"),
+                            p,
+                            "must be >= 0",
+                        )?;
                     }
                 }
             }
-            SequenceModel::Observed { sequence, smoothing } => {
-                check(smoothing.is_finite() && *smoothing >= 0.0, "sequence.smoothing", *smoothing, "must be >= 0")?;
-                check(sequence.len() >= 2, "sequence.sequence", sequence.len() as f64, "needs at least 2 observed categories")?;
+            SequenceModel::Observed {
+                sequence,
+                smoothing,
+            } => {
+                check(
+                    smoothing.is_finite() && *smoothing >= 0.0,
+                    "sequence.smoothing",
+                    *smoothing,
+                    "must be >= 0",
+                )?;
+                check(
+                    sequence.len() >= 2,
+                    "sequence.sequence",
+                    sequence.len() as f64,
+                    "needs at least 2 observed categories",
+                )?;
             }
         }
         Ok(())
@@ -320,7 +444,11 @@ pub struct Personality {
 
 impl Default for Personality {
     fn default() -> Self {
-        Personality { speed_scale: 1.0, dwell_scale: 1.0, amplitude_scale: 1.0 }
+        Personality {
+            speed_scale: 1.0,
+            dwell_scale: 1.0,
+            amplitude_scale: 1.0,
+        }
     }
 }
 
@@ -338,7 +466,13 @@ impl Personality {
     }
 
     pub(crate) fn sanitised(self) -> Personality {
-        let fix = |x: f32| if x.is_finite() && x > 0.0 { x.clamp(0.01, 100.0) } else { 1.0 };
+        let fix = |x: f32| {
+            if x.is_finite() && x > 0.0 {
+                x.clamp(0.01, 100.0)
+            } else {
+                1.0
+            }
+        };
         Personality {
             speed_scale: fix(self.speed_scale),
             dwell_scale: fix(self.dwell_scale),

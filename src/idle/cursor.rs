@@ -182,7 +182,11 @@ impl IdleCursor {
         let mut rng = SplitMix64(rand_chacha::ChaCha8Rng::seed_from_u64(seed).next_u64());
         let c = draw(&m.first_cdf, rng.random::<f64>());
         let (lo, hi) = (m.pool_start[c], m.pool_start[c + 1]);
-        let node = if hi > lo { m.trees.root(rng.random_range(lo..hi)) } else { 0 };
+        let node = if hi > lo {
+            m.trees.root(rng.random_range(lo..hi))
+        } else {
+            0
+        };
         let mut cur = IdleCursor {
             rng,
             fingerprint: m.fingerprint,
@@ -256,7 +260,8 @@ impl IdleCursor {
             Some(h) => h.max(MIN_SECS),
             None => {
                 let z = self.normal();
-                let d = m.dwell[self.category as usize].sample(z) * self.personality.dwell_scale as f64;
+                let d =
+                    m.dwell[self.category as usize].sample(z) * self.personality.dwell_scale as f64;
                 d.max(MIN_SECS)
             }
         };
@@ -266,7 +271,17 @@ impl IdleCursor {
 
     /// Starts a polyline motion from the current pose along `route`, whose first waypoint is
     /// `first` and last `goal`, timed from its amplitude (`min_secs` for micro-moves).
-    fn begin(&mut self, m: &Inner, route: Route, first: NodeId, goal: NodeId, state: State, min_secs: f64, speed: f64) {
+    #[allow(clippy::too_many_arguments)] // one private constructor of a motion, all fields needed
+    fn begin(
+        &mut self,
+        m: &Inner,
+        route: Route,
+        first: NodeId,
+        goal: NodeId,
+        state: State,
+        min_secs: f64,
+        speed: f64,
+    ) {
         self.origin = self.last_pose;
         self.origin_node = self.shown;
         self.route = route;
@@ -287,11 +302,18 @@ impl IdleCursor {
         self.total = total;
         let s = &m.config.shift;
         let (main, peak) = if m.poses.is_some() {
-            (s.base_secs + s.secs_per_rad * total, s.peak_speed_rad_per_sec)
+            (
+                s.base_secs + s.secs_per_rad * total,
+                s.peak_speed_rad_per_sec,
+            )
         } else {
             (s.base_secs + s.secs_per_hop * total, s.peak_hops_per_sec)
         };
-        let wanted = (if state == State::Micro { min_secs } else { main }) / speed.max(1e-6);
+        let wanted = (if state == State::Micro {
+            min_secs
+        } else {
+            main
+        }) / speed.max(1e-6);
         self.duration = wanted.max(PEAK_OVER_MEAN * total / peak).max(MIN_SECS);
         self.elapsed = 0.0;
         self.state = state;
@@ -340,7 +362,10 @@ impl IdleCursor {
         let prev = self.category as usize;
         let amp = self.personality.amplitude_scale;
         for attempt in 0..6 {
-            let c = draw(&m.next_cdf[prev.min(m.next_cdf.len() - 1)], self.rng.random::<f64>());
+            let c = draw(
+                &m.next_cdf[prev.min(m.next_cdf.len() - 1)],
+                self.rng.random::<f64>(),
+            );
             let (lo, hi) = (m.pool_start[c], m.pool_start[c + 1]);
             if hi == lo {
                 continue;
@@ -382,7 +407,8 @@ impl IdleCursor {
             }
             if let Some((t, _)) = best {
                 let root = m.trees.root(t);
-                let speed = self.personality.speed_scale as f64 * m.pair_scale[prev * m.categories.len() + c];
+                let speed = self.personality.speed_scale as f64
+                    * m.pair_scale[prev * m.categories.len() + c];
                 self.category = c as u16;
                 self.looking = false;
                 self.holding = false;
@@ -419,7 +445,15 @@ impl IdleCursor {
             Some(v) => {
                 self.stats.micro_moves += 1;
                 let secs = m.config.micro.move_secs;
-                self.begin(m, Route::Edge(v), v, v, State::Micro, secs, self.personality.speed_scale as f64);
+                self.begin(
+                    m,
+                    Route::Edge(v),
+                    v,
+                    v,
+                    State::Micro,
+                    secs,
+                    self.personality.speed_scale as f64,
+                );
             }
             None => self.next_micro = self.exp_draw(mean),
         }
@@ -465,7 +499,11 @@ impl IdleCursor {
             self.rebind(model);
         }
         let m = &*model.inner;
-        let mut left = if dt_secs.is_finite() && dt_secs > 0.0 { dt_secs } else { 0.0 };
+        let mut left = if dt_secs.is_finite() && dt_secs > 0.0 {
+            dt_secs
+        } else {
+            0.0
+        };
         let mut events = 0;
         loop {
             if events == MAX_EVENTS_PER_ADVANCE {
@@ -490,7 +528,11 @@ impl IdleCursor {
                 }
                 State::Dwell => {
                     let micro = m.config.micro.enabled;
-                    let until = if micro { self.dwell_left.min(self.next_micro) } else { self.dwell_left };
+                    let until = if micro {
+                        self.dwell_left.min(self.next_micro)
+                    } else {
+                        self.dwell_left
+                    };
                     if left < until {
                         self.dwell_left -= left;
                         self.next_micro -= left;
@@ -529,7 +571,9 @@ impl IdleCursor {
                 _ => 0,
             };
             while s > self.seg_start + self.seg_len {
-                let Some(next) = self.next_waypoint(m, self.to_node, &mut k) else { break };
+                let Some(next) = self.next_waypoint(m, self.to_node, &mut k) else {
+                    break;
+                };
                 self.seg_start += self.seg_len;
                 self.seg_len = m.hop_len(self.to_node, next);
                 self.from_node = self.to_node;
@@ -539,15 +583,30 @@ impl IdleCursor {
             if let Route::Explicit(_) = self.route {
                 self.route = Route::Explicit(k);
             }
-            let f = if self.seg_len > 0.0 { ((s - self.seg_start) / self.seg_len).clamp(0.0, 1.0) } else { 1.0 };
-            self.shown = if f < 0.5 { self.from_node } else { self.to_node };
+            let f = if self.seg_len > 0.0 {
+                ((s - self.seg_start) / self.seg_len).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            self.shown = if f < 0.5 {
+                self.from_node
+            } else {
+                self.to_node
+            };
             if p > 0 {
                 let to = m.pose(self.to_node);
-                let from: &[f64] = if self.first_segment { &self.origin[..p] } else { m.pose(self.from_node) };
+                let from: &[f64] = if self.first_segment {
+                    &self.origin[..p]
+                } else {
+                    m.pose(self.from_node)
+                };
                 let mut out = [0.0; MAX_POSE_PARAMS];
                 for j in 0..p {
                     let prm = &m.params[j];
-                    out[j] = wrap(prm.kind, from[j] + f * wrapped_delta(prm.kind, from[j], to[j]));
+                    out[j] = wrap(
+                        prm.kind,
+                        from[j] + f * wrapped_delta(prm.kind, from[j], to[j]),
+                    );
                 }
                 self.last_pose = out;
             }
@@ -559,7 +618,10 @@ impl IdleCursor {
         };
         Sample {
             node: self.shown,
-            pose: (p > 0).then_some(PoseValues { len: p as u8, values: self.last_pose }),
+            pose: (p > 0).then_some(PoseValues {
+                len: p as u8,
+                values: self.last_pose,
+            }),
             category,
             phase,
             looking_at: self.looking,
@@ -574,12 +636,20 @@ impl IdleCursor {
     ///
     /// # Complexity
     /// O(n p) to find the node plus one Dijkstra, O((n + m) log n); allocates the path.
-    pub fn look_at_pose(&mut self, model: &IdleModel, pose: &[f64], hold_secs: f64) -> Result<LookAt, IdleError> {
+    pub fn look_at_pose(
+        &mut self,
+        model: &IdleModel,
+        pose: &[f64],
+        hold_secs: f64,
+    ) -> Result<LookAt, IdleError> {
         if !model.has_poses() {
             return Err(IdleError::NoPoses);
         }
         if pose.len() != model.inner.p {
-            return Err(IdleError::PoseLength { got: pose.len(), want: model.inner.p });
+            return Err(IdleError::PoseLength {
+                got: pose.len(),
+                want: model.inner.p,
+            });
         }
         if let Some(x) = pose.iter().find(|x| !x.is_finite()) {
             return Err(IdleError::BadLookAt { value: *x });
@@ -589,12 +659,20 @@ impl IdleCursor {
     }
 
     /// Like [`IdleCursor::look_at_pose`] with the node given (works without poses).
-    pub fn look_at_node(&mut self, model: &IdleModel, node: NodeId, hold_secs: f64) -> Result<LookAt, IdleError> {
+    pub fn look_at_node(
+        &mut self,
+        model: &IdleModel,
+        node: NodeId,
+        hold_secs: f64,
+    ) -> Result<LookAt, IdleError> {
         if !(hold_secs.is_finite() && hold_secs >= 0.0) {
             return Err(IdleError::BadHold { value: hold_secs });
         }
         if node as usize >= model.node_count() {
-            return Err(IdleError::NodeOutOfRange { node, n: model.node_count() });
+            return Err(IdleError::NodeOutOfRange {
+                node,
+                n: model.node_count(),
+            });
         }
         if model.inner.fingerprint != self.fingerprint {
             self.rebind(model);
@@ -607,15 +685,27 @@ impl IdleCursor {
             return Ok(LookAt::Unreachable { node });
         };
         self.path_buf.clear();
-        let skip = moving && !self.first_segment && path.nodes.len() >= 2 && path.nodes[1] == self.from_node;
+        let skip = moving
+            && !self.first_segment
+            && path.nodes.len() >= 2
+            && path.nodes[1] == self.from_node;
         // Route::Explicit(k): the current segment ends at path_buf[k].
-        self.path_buf.extend_from_slice(&path.nodes[skip as usize..]);
+        self.path_buf
+            .extend_from_slice(&path.nodes[skip as usize..]);
         let first = self.path_buf[0];
         self.hold_secs = hold_secs;
         self.looking = true;
         self.holding = false;
         let speed = self.personality.speed_scale as f64;
-        self.begin(m, Route::Explicit(0), first, node, State::LookShift, 0.0, speed);
+        self.begin(
+            m,
+            Route::Explicit(0),
+            first,
+            node,
+            State::LookShift,
+            0.0,
+            speed,
+        );
         Ok(LookAt::Started { node })
     }
 
@@ -652,6 +742,14 @@ impl IdleCursor {
         self.shown = target;
         self.node = target;
         let speed = self.personality.speed_scale as f64;
-        self.begin(m, Route::Edge(target), target, target, State::Shift, 0.0, speed);
+        self.begin(
+            m,
+            Route::Edge(target),
+            target,
+            target,
+            State::Shift,
+            0.0,
+            speed,
+        );
     }
 }

@@ -109,8 +109,14 @@ struct AvatarRun {
     series: Vec<Vec<f32>>,
 }
 
+/// The runs of one avatar pair and, for a full pair, the centred sums per pose column.
+type PairRun = (Vec<AvatarRun>, Option<Vec<(f64, f64, f64)>>);
+
 fn avatar_seed(seed: u64, i: usize) -> u64 {
-    let mut z = seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0xD1B5_4A32_D192_ED03);
+    let mut z = seed
+        ^ (i as u64)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0xD1B5_4A32_D192_ED03);
     z = (z ^ (z >> 31)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z ^ (z >> 29)
 }
@@ -176,7 +182,9 @@ fn pearson(a: &[f32], b: &[f32], wrap_turn: Option<f64>) -> (f64, f64, f64) {
             }
             Some(turn) => {
                 let k = std::f64::consts::TAU / turn;
-                let (s, c) = x.iter().fold((0.0, 0.0), |(s, c), &v| (s + (v as f64 * k).sin(), c + (v as f64 * k).cos()));
+                let (s, c) = x.iter().fold((0.0, 0.0), |(s, c), &v| {
+                    (s + (v as f64 * k).sin(), c + (v as f64 * k).cos())
+                });
                 let mean = s.atan2(c) / k;
                 x.iter()
                     .map(|&v| {
@@ -195,7 +203,11 @@ fn pearson(a: &[f32], b: &[f32], wrap_turn: Option<f64>) -> (f64, f64, f64) {
 }
 
 fn r_of((sxy, sxx, syy): (f64, f64, f64)) -> f64 {
-    if sxx <= 0.0 || syy <= 0.0 { 0.0 } else { sxy / (sxx * syy).sqrt() }
+    if sxx <= 0.0 || syy <= 0.0 {
+        0.0
+    } else {
+        sxy / (sxx * syy).sqrt()
+    }
 }
 
 /// Simulates `avatars` avatars (seeds derived from `seed`, personalities from their seeds)
@@ -217,7 +229,7 @@ pub fn evaluate_idle(
     let p = params.len() * model.has_poses() as usize;
     let pairs: Vec<usize> = (0..avatars.div_ceil(2)).collect();
     // Each pair yields (runs with series dropped, per-column r).
-    let results: Vec<(Vec<AvatarRun>, Option<Vec<(f64, f64, f64)>>)> = pairs
+    let results: Vec<PairRun> = pairs
         .par_iter()
         .map(|&k| {
             let a = run_avatar(model, avatar_seed(seed, 2 * k), frames);
@@ -271,7 +283,9 @@ pub fn evaluate_idle(
     }
     let share = |v: &[u64]| {
         let t: u64 = v.iter().sum();
-        v.iter().map(|&x| if t == 0 { 0.0 } else { x as f64 / t as f64 }).collect::<Vec<f64>>()
+        v.iter()
+            .map(|&x| if t == 0 { 0.0 } else { x as f64 / t as f64 })
+            .collect::<Vec<f64>>()
     };
     let (dwell_share, time_share) = (share(&dwell), share(&all));
     let n = model.node_count();
@@ -294,7 +308,12 @@ pub fn evaluate_idle(
         }
         if compared > 0 {
             label_accuracy = Some(right as f64 / compared as f64);
-            truth_p = Some(counts.iter().map(|&c| c as f64 / compared as f64).collect::<Vec<_>>());
+            truth_p = Some(
+                counts
+                    .iter()
+                    .map(|&c| c as f64 / compared as f64)
+                    .collect::<Vec<_>>(),
+            );
         }
     }
     let targets = model.target_shares();
@@ -308,24 +327,36 @@ pub fn evaluate_idle(
             time_share: time_share[c],
         })
         .collect();
-    let max_share_error_points =
-        categories.iter().map(|c| (c.dwell_share - c.target_share).abs() * 100.0).fold(0.0, f64::max);
+    let max_share_error_points = categories
+        .iter()
+        .map(|c| (c.dwell_share - c.target_share).abs() * 100.0)
+        .fold(0.0, f64::max);
     let (max_pose_step, p99_pose_step, pose_step_bar) = if p > 0 && !steps.is_empty() {
         let max = steps.iter().copied().fold(0.0f32, f32::max) as f64;
         let idx = ((steps.len() as f64 * 0.99).ceil() as usize).clamp(1, steps.len()) - 1;
         let (_, p99, _) = steps.select_nth_unstable_by(idx, |a, b| a.total_cmp(b));
-        (Some(max), Some(*p99 as f64), Some(model.config().shift.peak_speed_rad_per_sec / FRAME_HZ))
+        (
+            Some(max),
+            Some(*p99 as f64),
+            Some(model.config().shift.peak_speed_rad_per_sec / FRAME_HZ),
+        )
     } else {
         (None, None, None)
     };
     let correlations = (0..p)
         .map(|j| {
             let v: Vec<f64> = rs.iter().map(|r| r_of(r[j]).abs()).collect();
-            let sum = rs.iter().fold((0.0, 0.0, 0.0), |a, r| (a.0 + r[j].0, a.1 + r[j].1, a.2 + r[j].2));
+            let sum = rs.iter().fold((0.0, 0.0, 0.0), |a, r| {
+                (a.0 + r[j].0, a.1 + r[j].1, a.2 + r[j].2)
+            });
             ColumnCorrelation {
                 param: params[j].name.clone(),
                 pooled: r_of(sum),
-                mean_abs: if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 },
+                mean_abs: if v.is_empty() {
+                    0.0
+                } else {
+                    v.iter().sum::<f64>() / v.len() as f64
+                },
                 max_abs: v.iter().copied().fold(0.0, f64::max),
             }
         })
@@ -371,7 +402,9 @@ impl IdleReport {
     /// Whether the pooled |r| of every pose column is below 0.1 (true with fewer than 2
     /// avatars or no poses).
     pub fn correlation_pass(&self) -> bool {
-        self.correlations.iter().all(|c| c.pooled.abs() < CORRELATION_BAR)
+        self.correlations
+            .iter()
+            .all(|c| c.pooled.abs() < CORRELATION_BAR)
     }
     /// Whether every bar holds.
     pub fn pass(&self) -> bool {
@@ -385,32 +418,99 @@ fn verdict(ok: bool) -> &'static str {
 
 impl fmt::Display for IdleReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "idle motion: {} avatars x {} min at {} Hz on {} nodes", self.avatars, self.minutes, self.frame_hz, self.nodes)?;
+        writeln!(
+            f,
+            "idle motion: {} avatars x {} min at {} Hz on {} nodes",
+            self.avatars, self.minutes, self.frame_hz, self.nodes
+        )?;
         if let Some(a) = self.label_accuracy {
             writeln!(f, "label accuracy against truth: {:.2} %", a * 100.0)?;
         }
-        writeln!(f, "{:<12} {:>8} {:>8} {:>8} {:>8} {:>8}", "category", "P", "P truth", "target", "dwell", "all time")?;
+        writeln!(
+            f,
+            "{:<12} {:>8} {:>8} {:>8} {:>8} {:>8}",
+            "category", "P", "P truth", "target", "dwell", "all time"
+        )?;
         for c in &self.categories {
             let t = c.p_truth.map_or("-".to_string(), |v| format!("{v:.4}"));
-            writeln!(f, "{:<12} {:>8.4} {:>8} {:>8.4} {:>8.4} {:>8.4}", c.name, c.p_learned, t, c.target_share, c.dwell_share, c.time_share)?;
+            writeln!(
+                f,
+                "{:<12} {:>8.4} {:>8} {:>8.4} {:>8.4} {:>8.4}",
+                c.name, c.p_learned, t, c.target_share, c.dwell_share, c.time_share
+            )?;
         }
-        writeln!(f, "{:<44} {:>12} {:>14}  verdict", "measure", "value", "bar")?;
+        writeln!(
+            f,
+            "{:<44} {:>12} {:>14}  verdict",
+            "measure", "value", "bar"
+        )?;
         let row = |f: &mut fmt::Formatter<'_>, m: &str, v: String, b: String, ok: bool| {
             writeln!(f, "{m:<44} {v:>12} {b:>14}  {}", verdict(ok))
         };
-        if let (Some(m), Some(p), Some(b)) = (self.max_pose_step, self.p99_pose_step, self.pose_step_bar) {
-            row(f, "largest pose step per frame (rad)", format!("{m:.5}"), format!("<= {b:.5}"), self.steps_pass())?;
-            writeln!(f, "{:<44} {:>12}", "99th-percentile pose step per frame (rad)", format!("{p:.5}"))?;
+        if let (Some(m), Some(p), Some(b)) =
+            (self.max_pose_step, self.p99_pose_step, self.pose_step_bar)
+        {
+            row(
+                f,
+                "largest pose step per frame (rad)",
+                format!("{m:.5}"),
+                format!("<= {b:.5}"),
+                self.steps_pass(),
+            )?;
+            writeln!(
+                f,
+                "{:<44} {:>12}",
+                "99th-percentile pose step per frame (rad)",
+                format!("{p:.5}")
+            )?;
         }
-        row(f, "largest |dwell share - target| (points)", format!("{:.2}", self.max_share_error_points), format!("<= {SHARE_BAR_POINTS:.1}"), self.shares_pass())?;
-        row(f, "avatars repeating a 10 s window in 10 min", format!("{}", self.avatars_with_repeated_window), "0".to_string(), self.repetition_pass())?;
-        writeln!(f, "{:<44} {:>12}", "longest repeated stretch (visits)", format!("{} of {:.0}", self.longest_repeat_visits, self.mean_visits))?;
+        row(
+            f,
+            "largest |dwell share - target| (points)",
+            format!("{:.2}", self.max_share_error_points),
+            format!("<= {SHARE_BAR_POINTS:.1}"),
+            self.shares_pass(),
+        )?;
+        row(
+            f,
+            "avatars repeating a 10 s window in 10 min",
+            format!("{}", self.avatars_with_repeated_window),
+            "0".to_string(),
+            self.repetition_pass(),
+        )?;
+        writeln!(
+            f,
+            "{:<44} {:>12}",
+            "longest repeated stretch (visits)",
+            format!("{} of {:.0}", self.longest_repeat_visits, self.mean_visits)
+        )?;
         for c in &self.correlations {
-            row(f, &format!("|corr| between avatars (pooled), {}", c.param), format!("{:.4}", c.pooled.abs()), format!("< {CORRELATION_BAR}"), c.pooled.abs() < CORRELATION_BAR)?;
-            writeln!(f, "{:<44} {:>12}", format!("  per pair: mean / max |corr|, {}", c.param), format!("{:.4} / {:.4}", c.mean_abs, c.max_abs))?;
+            row(
+                f,
+                &format!("|corr| between avatars (pooled), {}", c.param),
+                format!("{:.4}", c.pooled.abs()),
+                format!("< {CORRELATION_BAR}"),
+                c.pooled.abs() < CORRELATION_BAR,
+            )?;
+            writeln!(
+                f,
+                "{:<44} {:>12}",
+                format!("  per pair: mean / max |corr|, {}", c.param),
+                format!("{:.4} / {:.4}", c.mean_abs, c.max_abs)
+            )?;
         }
-        writeln!(f, "{:<44} {:>12}", "unreachable targets skipped", format!("{} of {} shifts", self.unreachable_targets, self.shifts))?;
-        writeln!(f, "{:<44} {:>12}", "bytes per avatar / shared model", format!("{} / {}", self.cursor_bytes, self.model_bytes))?;
+        writeln!(
+            f,
+            "{:<44} {:>12}",
+            "unreachable targets skipped",
+            format!("{} of {} shifts", self.unreachable_targets, self.shifts)
+        )?;
+        writeln!(
+            f,
+            "{:<44} {:>12}",
+            "bytes per avatar / shared model",
+            format!("{} / {}", self.cursor_bytes, self.model_bytes)
+        )?;
         write!(f, "overall: {}", verdict(self.pass()))
     }
 }

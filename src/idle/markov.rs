@@ -24,8 +24,11 @@ pub fn learn_transitions(n: usize, sequence: &[usize], smoothing: f64) -> Vec<Ve
     counts
         .into_iter()
         .map(|row| {
-            let row: Vec<f64> =
-                row.iter().zip(&occurs).map(|(&c, &o)| if o { c + smoothing } else { 0.0 }).collect();
+            let row: Vec<f64> = row
+                .iter()
+                .zip(&occurs)
+                .map(|(&c, &o)| if o { c + smoothing } else { 0.0 })
+                .collect();
             let total: f64 = row.iter().sum();
             if total > 0.0 {
                 row.iter().map(|c| c / total).collect()
@@ -92,7 +95,8 @@ pub fn stationary(m: &[Vec<f64>], start: &[f64]) -> Vec<f64> {
 pub(crate) fn draw(cdf: &[f64], u: f64) -> usize {
     let total = *cdf.last().unwrap_or(&0.0);
     let x = u * total;
-    cdf.partition_point(|&c| c <= x).min(cdf.len().saturating_sub(1))
+    cdf.partition_point(|&c| c <= x)
+        .min(cdf.len().saturating_sub(1))
 }
 
 /// Cumulative sums of `w`.
@@ -114,7 +118,10 @@ mod tests {
         // pi = (b, a) / (a + b) for [[1-a, a], [b, 1-b]].
         let (a, b) = (0.3, 0.1);
         let pi = stationary(&[vec![1.0 - a, a], vec![b, 1.0 - b]], &[0.5, 0.5]);
-        assert!((pi[0] - b / (a + b)).abs() < 1e-9 && (pi[1] - a / (a + b)).abs() < 1e-9, "{pi:?}");
+        assert!(
+            (pi[0] - b / (a + b)).abs() < 1e-9 && (pi[1] - a / (a + b)).abs() < 1e-9,
+            "{pi:?}"
+        );
         // Periodic chain: uniform.
         let pi = stationary(&[vec![0.0, 1.0], vec![1.0, 0.0]], &[1.0, 0.0]);
         assert!((pi[0] - 0.5).abs() < 1e-3, "{pi:?}");

@@ -26,7 +26,9 @@ pub use cursor::{
     CursorStats, IdleCursor, LookAt, MAX_ANTI_REPEAT, MAX_EVENTS_PER_ADVANCE, Phase, PoseValues,
     Sample,
 };
-pub use evaluate::{CategoryShare, ColumnCorrelation, IdleReport, evaluate_idle, longest_repeat, repeated_window};
+pub use evaluate::{
+    CategoryShare, ColumnCorrelation, IdleReport, evaluate_idle, longest_repeat, repeated_window,
+};
 pub use markov::{learn_transitions, stationary};
 pub use model::IdleModel;
 pub use paths::PathTrees;
@@ -42,7 +44,9 @@ pub const MAX_POSE_PARAMS: usize = 8;
 #[non_exhaustive]
 pub enum IdleError {
     /// The RON text does not parse (or names an unknown field).
-    #[error("behaviour config, line {line}, column {col}: {message}; see docs/idle-motion.md for the fields")]
+    #[error(
+        "behaviour config, line {line}, column {col}: {message}; see docs/idle-motion.md for the fields"
+    )]
     ConfigSyntax {
         /// Line (1-based).
         line: usize,
@@ -62,7 +66,9 @@ pub enum IdleError {
         rule: String,
     },
     /// The config names a category the roadmap's labels lack.
-    #[error("behaviour config field `{field}` names category {name:?}, which the roadmap does not have (it has: {known})")]
+    #[error(
+        "behaviour config field `{field}` names category {name:?}, which the roadmap does not have (it has: {known})"
+    )]
     UnknownCategory {
         /// The field.
         field: String,
@@ -72,19 +78,25 @@ pub enum IdleError {
         known: String,
     },
     /// A Markov chain can enter a category it cannot leave.
-    #[error("the category sequence can enter {category:?} but has no transitions out of it; give it a row in sequence.transitions")]
+    #[error(
+        "the category sequence can enter {category:?} but has no transitions out of it; give it a row in sequence.transitions"
+    )]
     DeadEndCategory {
         /// The category.
         category: String,
     },
     /// No category can be looked at (all weights zero).
-    #[error("no category has both a non-zero weight and target images; check sequence weights and labels")]
+    #[error(
+        "no category has both a non-zero weight and target images; check sequence weights and labels"
+    )]
     NoTargets,
     /// The roadmap has no nodes.
     #[error("the roadmap has no nodes")]
     EmptyRoadmap,
     /// Labels and graph disagree in size.
-    #[error("{labels} labels for a roadmap of {nodes} nodes; re-run the semantics step on this roadmap")]
+    #[error(
+        "{labels} labels for a roadmap of {nodes} nodes; re-run the semantics step on this roadmap"
+    )]
     LabelCount {
         /// Labels given.
         labels: usize,
@@ -95,7 +107,9 @@ pub enum IdleError {
     #[error("labels: {0}")]
     Labels(crate::semantics::SemanticsError),
     /// Poses do not match nodes x parameters.
-    #[error("{values} pose values given for {nodes} nodes x {params} parameters; pass n x p row-major values")]
+    #[error(
+        "{values} pose values given for {nodes} nodes x {params} parameters; pass n x p row-major values"
+    )]
     PoseCount {
         /// Values given.
         values: usize,
@@ -123,7 +137,9 @@ pub enum IdleError {
         value: f64,
     },
     /// A node's degree exceeds what the path trees can index.
-    #[error("a node has degree {degree}, above the supported {max}; rebuild the roadmap with a smaller k")]
+    #[error(
+        "a node has degree {degree}, above the supported {max}; rebuild the roadmap with a smaller k"
+    )]
     DegreeTooLarge {
         /// The degree.
         degree: usize,

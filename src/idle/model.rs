@@ -37,7 +37,13 @@ impl DwellDist {
             let phi = (-z * z / 2.0).exp() / (2.0 * std::f64::consts::PI).sqrt();
             mean += w * h * phi * (mu + sigma * z).exp().clamp(d.min_secs, d.max_secs);
         }
-        DwellDist { mu, sigma, min: d.min_secs, max: d.max_secs, mean }
+        DwellDist {
+            mu,
+            sigma,
+            min: d.min_secs,
+            max: d.max_secs,
+            mean,
+        }
     }
 
     #[inline]
@@ -139,28 +145,49 @@ impl IdleModel {
             return Err(IdleError::EmptyRoadmap);
         }
         if labels.len() != n {
-            return Err(IdleError::LabelCount { labels: labels.len(), nodes: n });
+            return Err(IdleError::LabelCount {
+                labels: labels.len(),
+                nodes: n,
+            });
         }
         labels.validate().map_err(IdleError::Labels)?;
         let (_, max_deg) = graph.degree_range();
         if max_deg > MAX_DEGREE {
-            return Err(IdleError::DegreeTooLarge { degree: max_deg, max: MAX_DEGREE });
+            return Err(IdleError::DegreeTooLarge {
+                degree: max_deg,
+                max: MAX_DEGREE,
+            });
         }
-        let p = if poses.is_some() { pose_params.len() } else { 0 };
+        let p = if poses.is_some() {
+            pose_params.len()
+        } else {
+            0
+        };
         let pose_params = if poses.is_some() { pose_params } else { &[] };
         let poses = match poses {
             None => None,
             Some(v) => {
                 if p > MAX_POSE_PARAMS {
-                    return Err(IdleError::TooManyPoseParams { count: p, max: MAX_POSE_PARAMS });
+                    return Err(IdleError::TooManyPoseParams {
+                        count: p,
+                        max: MAX_POSE_PARAMS,
+                    });
                 }
                 if p == 0 || v.len() != n * p {
-                    return Err(IdleError::PoseCount { values: v.len(), nodes: n, params: p });
+                    return Err(IdleError::PoseCount {
+                        values: v.len(),
+                        nodes: n,
+                        params: p,
+                    });
                 }
                 let mut w = v.to_vec();
                 for (i, x) in w.iter_mut().enumerate() {
                     if !x.is_finite() {
-                        return Err(IdleError::BadPose { node: i / p, param: pose_params[i % p].name.clone(), value: *x });
+                        return Err(IdleError::BadPose {
+                            node: i / p,
+                            param: pose_params[i % p].name.clone(),
+                            value: *x,
+                        });
                     }
                     *x = wrap(pose_params[i % p].kind, *x);
                 }
@@ -170,11 +197,14 @@ impl IdleModel {
         let categories = labels.categories().to_vec();
         let nc = categories.len();
         let index_of = |field: &str, name: &str| {
-            categories.iter().position(|c| c == name).ok_or_else(|| IdleError::UnknownCategory {
-                field: field.to_string(),
-                name: name.to_string(),
-                known: categories.join(", "),
-            })
+            categories
+                .iter()
+                .position(|c| c == name)
+                .ok_or_else(|| IdleError::UnknownCategory {
+                    field: field.to_string(),
+                    name: name.to_string(),
+                    known: categories.join(", "),
+                })
         };
 
         // Target pools.
@@ -186,10 +216,14 @@ impl IdleModel {
             if eligible.is_empty() {
                 eligible = labels.nodes_in(c, 0.0);
             }
-            let mut rng = ChaCha8Rng::seed_from_u64(t.pool_seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let mut rng = ChaCha8Rng::seed_from_u64(
+                t.pool_seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
             let take = t.pool_per_category.min(eligible.len());
-            let mut pick: Vec<u32> =
-                rand::seq::index::sample(&mut rng, eligible.len(), take).iter().map(|i| eligible[i]).collect();
+            let mut pick: Vec<u32> = rand::seq::index::sample(&mut rng, eligible.len(), take)
+                .iter()
+                .map(|i| eligible[i])
+                .collect();
             pick.sort_unstable();
             roots.extend(pick);
             pool_start.push(roots.len());
@@ -246,7 +280,10 @@ impl IdleModel {
                             }
                         }
                     }
-                    SequenceModel::Observed { sequence, smoothing } => {
+                    SequenceModel::Observed {
+                        sequence,
+                        smoothing,
+                    } => {
                         let idx: Vec<usize> = sequence
                             .iter()
                             .enumerate()
@@ -271,12 +308,22 @@ impl IdleModel {
                 for a in 0..nc {
                     for b in 0..nc {
                         if m[a][b] > 0.0 && m[b].iter().sum::<f64>() <= 0.0 {
-                            return Err(IdleError::DeadEndCategory { category: categories[b].clone() });
+                            return Err(IdleError::DeadEndCategory {
+                                category: categories[b].clone(),
+                            });
                         }
                     }
                 }
-                let live: Vec<f64> =
-                    m.iter().map(|r| if r.iter().sum::<f64>() > 0.0 { 1.0 } else { 0.0 }).collect();
+                let live: Vec<f64> = m
+                    .iter()
+                    .map(|r| {
+                        if r.iter().sum::<f64>() > 0.0 {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
                 let live_total: f64 = live.iter().sum();
                 if live_total <= 0.0 {
                     return Err(IdleError::NoTargets);
@@ -309,7 +356,10 @@ impl IdleModel {
         off.iter().for_each(|x| h.eat(&x.to_le_bytes()));
         tg.iter().for_each(|x| h.eat(&x.to_le_bytes()));
         wt.iter().for_each(|x| h.eat(&x.to_bits().to_le_bytes()));
-        labels.node_categories().iter().for_each(|x| h.eat(&x.to_le_bytes()));
+        labels
+            .node_categories()
+            .iter()
+            .for_each(|x| h.eat(&x.to_le_bytes()));
         categories.iter().for_each(|c| h.eat(c.as_bytes()));
         pose_params.iter().for_each(|c| h.eat(c.name.as_bytes()));
         if let Some(v) = &poses {
@@ -372,7 +422,10 @@ impl IdleModel {
     /// The pose of `node` (angles wrapped to [-half turn, half turn)), if the set has poses.
     pub fn pose(&self, node: NodeId) -> Option<&[f64]> {
         let p = self.inner.p;
-        self.inner.poses.as_ref().map(|v| &v[node as usize * p..node as usize * p + p])
+        self.inner
+            .poses
+            .as_ref()
+            .map(|v| &v[node as usize * p..node as usize * p + p])
     }
 
     /// The share of dwell time each category should get (aligned with
@@ -400,7 +453,9 @@ impl IdleModel {
     /// The target pool of category `c`: nodes that gaze shifts go to.
     pub fn targets_of(&self, c: usize) -> Vec<NodeId> {
         let i = &self.inner;
-        (i.pool_start[c]..i.pool_start[c + 1]).map(|t| i.trees.root(t)).collect()
+        (i.pool_start[c]..i.pool_start[c + 1])
+            .map(|t| i.trees.root(t))
+            .collect()
     }
 
     /// The path trees (for inspection and tests).
@@ -412,7 +467,9 @@ impl IdleModel {
     pub fn memory_bytes(&self) -> usize {
         let i = &self.inner;
         let (o, t, w) = i.graph.as_csr();
-        o.len() * 4 + t.len() * 4 + w.len() * 4
+        o.len() * 4
+            + t.len() * 4
+            + w.len() * 4
             + i.poses.as_ref().map_or(0, |v| v.len() * 8)
             + i.node_cat.len() * 2
             + i.trees.memory_bytes()
@@ -499,5 +556,9 @@ pub(crate) fn wrapped_distance(params: &[PoseParam], a: &[f64], b: &[f64]) -> f6
             ParamKind::Linear => linear_sq += d * d,
         }
     }
-    if linear_sq > 0.0 { angular + linear_sq.sqrt() } else { angular }
+    if linear_sq > 0.0 {
+        angular + linear_sq.sqrt()
+    } else {
+        angular
+    }
 }

@@ -82,19 +82,28 @@ impl PathTrees {
     pub fn build(graph: &Graph, roots: &[NodeId]) -> PathTrees {
         let n = graph.node_count();
         let mut slot = vec![NONE; roots.len() * n];
-        slot.par_chunks_mut(n.max(1)).zip(roots.par_iter()).for_each(|(row, &r)| {
-            let pred = tree_from(graph, r);
-            for u in 0..n {
-                row[u] = if u as NodeId == r {
-                    ROOT
-                } else if pred[u] == NodeId::MAX {
-                    NONE
-                } else {
-                    graph.neighbor_ids(u as NodeId).binary_search(&pred[u]).map_or(NONE, |i| i as u16)
-                };
-            }
-        });
-        PathTrees { n, roots: roots.to_vec(), slot }
+        slot.par_chunks_mut(n.max(1))
+            .zip(roots.par_iter())
+            .for_each(|(row, &r)| {
+                let pred = tree_from(graph, r);
+                for u in 0..n {
+                    row[u] = if u as NodeId == r {
+                        ROOT
+                    } else if pred[u] == NodeId::MAX {
+                        NONE
+                    } else {
+                        graph
+                            .neighbor_ids(u as NodeId)
+                            .binary_search(&pred[u])
+                            .map_or(NONE, |i| i as u16)
+                    };
+                }
+            });
+        PathTrees {
+            n,
+            roots: roots.to_vec(),
+            slot,
+        }
     }
 
     /// Number of trees.

@@ -26,7 +26,9 @@ pub const THESIS_PROBABILITIES: [(&str, f64); 7] = [
 #[non_exhaustive]
 pub enum SemanticsError {
     /// No category was given.
-    #[error("no semantic categories were given; to fix this, list at least one category with exemplar images (exemplars.ron)")]
+    #[error(
+        "no semantic categories were given; to fix this, list at least one category with exemplar images (exemplars.ron)"
+    )]
     NoCategories,
     /// A category has an empty or blank name.
     #[error("category #{index} has an empty name; give every category a non-empty name")]
@@ -47,7 +49,9 @@ pub enum SemanticsError {
         category: String,
     },
     /// An exemplar names a node that does not exist.
-    #[error("category {category:?} names exemplar node {node}, but there are only {n} images (valid: 0..{n})")]
+    #[error(
+        "category {category:?} names exemplar node {node}, but there are only {n} images (valid: 0..{n})"
+    )]
     NodeOutOfRange {
         /// The category.
         category: String,
@@ -57,7 +61,9 @@ pub enum SemanticsError {
         n: usize,
     },
     /// One image is an exemplar of two categories.
-    #[error("image {node} is an exemplar of both {first:?} and {second:?}; an image can show only one object, keep it in one category")]
+    #[error(
+        "image {node} is an exemplar of both {first:?} and {second:?}; an image can show only one object, keep it in one category"
+    )]
     NodeInTwoCategories {
         /// The image index.
         node: usize,
@@ -67,7 +73,9 @@ pub enum SemanticsError {
         second: String,
     },
     /// One image is listed twice within the same category.
-    #[error("image {node} is listed twice among the exemplars of {category:?}; remove the duplicate")]
+    #[error(
+        "image {node} is listed twice among the exemplars of {category:?}; remove the duplicate"
+    )]
     DuplicateExemplar {
         /// The image index.
         node: usize,
@@ -75,7 +83,9 @@ pub enum SemanticsError {
         category: String,
     },
     /// `k` was zero.
-    #[error("k = 0 nearest exemplars cannot vote; use k >= 1 (the thesis uses a small odd k such as 5)")]
+    #[error(
+        "k = 0 nearest exemplars cannot vote; use k >= 1 (the thesis uses a small odd k such as 5)"
+    )]
     ZeroK,
     /// More categories than a label can index.
     #[error("{count} categories given; at most 65535 are supported")]
@@ -84,7 +94,9 @@ pub enum SemanticsError {
         count: usize,
     },
     /// Truth labels cover a different number of images.
-    #[error("truth labels cover {truth} images but the labels cover {n}; give one truth entry per image (None where unknown)")]
+    #[error(
+        "truth labels cover {truth} images but the labels cover {n}; give one truth entry per image (None where unknown)"
+    )]
     TruthLength {
         /// Entries in the truth.
         truth: usize,
@@ -92,7 +104,9 @@ pub enum SemanticsError {
         n: usize,
     },
     /// Image names given for CSV export do not match the labels.
-    #[error("{names} image names given for {n} labelled images; pass the roadmap's image names in node order")]
+    #[error(
+        "{names} image names given for {n} labelled images; pass the roadmap's image names in node order"
+    )]
     NameCount {
         /// Names given.
         names: usize,
@@ -149,7 +163,6 @@ pub struct LabelAccuracy {
     pub truth_probabilities: Vec<f64>,
 }
 
-
 /// Labels every image with the category most frequent among its `k` nearest exemplars
 /// (thesis Algorithm "Learning Probabilities of Semantic Categories"). Exemplars keep their
 /// own category with confidence 1.
@@ -200,7 +213,9 @@ pub fn learn_labels<M: Metric + ?Sized>(
         return Err(SemanticsError::NoCategories);
     }
     if exemplars.len() > u16::MAX as usize {
-        return Err(SemanticsError::TooManyCategories { count: exemplars.len() });
+        return Err(SemanticsError::TooManyCategories {
+            count: exemplars.len(),
+        });
     }
     // owner[node] = category index of an exemplar node.
     let mut owner: Vec<Option<u16>> = vec![None; n];
@@ -210,18 +225,29 @@ pub fn learn_labels<M: Metric + ?Sized>(
             return Err(SemanticsError::EmptyCategoryName { index: ci });
         }
         if exemplars[..ci].iter().any(|(other, _)| other == name) {
-            return Err(SemanticsError::DuplicateCategory { category: name.clone() });
+            return Err(SemanticsError::DuplicateCategory {
+                category: name.clone(),
+            });
         }
         if nodes.is_empty() {
-            return Err(SemanticsError::EmptyCategory { category: name.clone() });
+            return Err(SemanticsError::EmptyCategory {
+                category: name.clone(),
+            });
         }
         for &node in nodes {
             if node >= n {
-                return Err(SemanticsError::NodeOutOfRange { category: name.clone(), node, n });
+                return Err(SemanticsError::NodeOutOfRange {
+                    category: name.clone(),
+                    node,
+                    n,
+                });
             }
             match owner[node] {
                 Some(o) if o as usize == ci => {
-                    return Err(SemanticsError::DuplicateExemplar { node, category: name.clone() });
+                    return Err(SemanticsError::DuplicateExemplar {
+                        node,
+                        category: name.clone(),
+                    });
                 }
                 Some(o) => {
                     return Err(SemanticsError::NodeInTwoCategories {
@@ -314,13 +340,22 @@ impl Labels {
                 self.exemplar.len()
             ));
         }
-        if let Some((i, &c)) =
-            self.node_category.iter().enumerate().find(|(_, c)| **c as usize >= self.categories.len())
+        if let Some((i, &c)) = self
+            .node_category
+            .iter()
+            .enumerate()
+            .find(|(_, c)| **c as usize >= self.categories.len())
         {
-            return bad(format!("node {i} has category index {c} of {}", self.categories.len()));
+            return bad(format!(
+                "node {i} has category index {c} of {}",
+                self.categories.len()
+            ));
         }
-        if let Some((i, c)) =
-            self.confidence.iter().enumerate().find(|(_, c)| !(0.0..=1.0).contains(*c))
+        if let Some((i, c)) = self
+            .confidence
+            .iter()
+            .enumerate()
+            .find(|(_, c)| !(0.0..=1.0).contains(*c))
         {
             return bad(format!("node {i} has confidence {c}, outside [0, 1]"));
         }
@@ -408,7 +443,10 @@ impl Labels {
     /// Compares with ground truth.
     pub fn accuracy_against(&self, truth: &TruthLabels) -> Result<LabelAccuracy, SemanticsError> {
         if truth.per_node.len() != self.len() {
-            return Err(SemanticsError::TruthLength { truth: truth.per_node.len(), n: self.len() });
+            return Err(SemanticsError::TruthLength {
+                truth: truth.per_node.len(),
+                n: self.len(),
+            });
         }
         let (mut compared, mut right, mut ne_compared, mut ne_right) = (0usize, 0usize, 0, 0);
         let mut truth_counts = vec![0usize; self.categories.len()];
@@ -438,14 +476,19 @@ impl Labels {
     /// order, `names[i]` being node i's image name. Confidence is printed with 4 decimals.
     pub fn write_csv<W: Write>(&self, names: &[String], mut out: W) -> Result<(), SemanticsError> {
         if names.len() != self.len() {
-            return Err(SemanticsError::NameCount { names: names.len(), n: self.len() });
+            return Err(SemanticsError::NameCount {
+                names: names.len(),
+                n: self.len(),
+            });
         }
         let mut w = csv::Writer::from_writer(&mut out);
         let io = |e: csv::Error| SemanticsError::Io(std::io::Error::other(e));
-        w.write_record(["image", "category", "confidence"]).map_err(io)?;
+        w.write_record(["image", "category", "confidence"])
+            .map_err(io)?;
         for (i, name) in names.iter().enumerate() {
             let conf = format!("{:.4}", self.confidence[i]);
-            w.write_record([name.as_str(), self.category_name(i), conf.as_str()]).map_err(io)?;
+            w.write_record([name.as_str(), self.category_name(i), conf.as_str()])
+                .map_err(io)?;
         }
         w.flush()?;
         Ok(())
@@ -457,15 +500,29 @@ impl Labels {
     pub fn probability_table(&self) -> String {
         let p = self.probabilities();
         let counts = self.counts();
-        let width = self.categories.iter().map(|c| c.len()).max().unwrap_or(8).max(17);
+        let width = self
+            .categories
+            .iter()
+            .map(|c| c.len())
+            .max()
+            .unwrap_or(8)
+            .max(17);
         let mut s = String::new();
-        let _ = writeln!(s, "{:<width$}  {:>7}  {:>11}  {:>8}", "Semantic Category", "images", "Probability", "thesis");
+        let _ = writeln!(
+            s,
+            "{:<width$}  {:>7}  {:>11}  {:>8}",
+            "Semantic Category", "images", "Probability", "thesis"
+        );
         for (i, c) in self.categories.iter().enumerate() {
             let thesis = THESIS_PROBABILITIES
                 .iter()
                 .find(|(t, _)| t.eq_ignore_ascii_case(c))
                 .map_or("-".to_string(), |(_, v)| format!("{v:.6}"));
-            let _ = writeln!(s, "{c:<width$}  {:>7}  {:>11.6}  {thesis:>8}", counts[i], p[i]);
+            let _ = writeln!(
+                s,
+                "{c:<width$}  {:>7}  {:>11.6}  {thesis:>8}",
+                counts[i], p[i]
+            );
         }
         s
     }
