@@ -303,6 +303,14 @@ fn yaw_interpolates_the_short_way_round() {
             "{a} -> {b}"
         );
         crossed += ((a - b).abs() > 180.0) as usize;
+        // The pose lies on the 5 degree edge between its waypoints, the nearer of which is
+        // shown: within 2.5 degrees of the shown node's yaw (the long way round would put it
+        // up to 180 degrees away).
+        let node_yaw = m.pose(w[1].node).unwrap()[0];
+        assert!(
+            params[0].delta(node_yaw, b).abs() <= 2.5 + 1e-9,
+            "{b} vs node {node_yaw}"
+        );
     }
     assert!(
         crossed > 0,

@@ -14,6 +14,9 @@ use std::fmt;
 pub const FRAME_HZ: f64 = 60.0;
 const WINDOW_FRAMES: usize = 600; // 10 s at 60 Hz
 const REPEAT_HORIZON_FRAMES: usize = 36_000; // 10 min at 60 Hz
+/// Longest evaluation, simulated minutes per avatar (memory grows with it: about 20 bytes per
+/// frame per avatar in flight).
+pub const MAX_MINUTES: f64 = 600.0;
 /// Largest allowed |share - target|, in percentage points.
 pub const SHARE_BAR_POINTS: f64 = 3.0;
 /// Largest allowed |correlation| between two avatars' pose series.
@@ -211,7 +214,8 @@ fn r_of((sxy, sxx, syy): (f64, f64, f64)) -> f64 {
 }
 
 /// Simulates `avatars` avatars (seeds derived from `seed`, personalities from their seeds)
-/// for `minutes` at 60 Hz and measures realism against the bars.
+/// for `minutes` at 60 Hz and measures realism against the bars. `minutes` is clamped to
+/// [0, [`MAX_MINUTES`]] (not finite: 0); `avatars` to at least 1.
 ///
 /// # Complexity
 /// O(avatars x frames) time (parallel over avatar pairs); O(frames x (p + 1)) memory per
@@ -224,7 +228,12 @@ pub fn evaluate_idle(
     truth: Option<&TruthLabels>,
 ) -> IdleReport {
     let avatars = avatars.max(1);
-    let frames = (minutes.max(0.0) * 60.0 * FRAME_HZ).round() as usize;
+    let minutes = if minutes.is_finite() {
+        minutes.clamp(0.0, MAX_MINUTES)
+    } else {
+        0.0
+    };
+    let frames = (minutes * 60.0 * FRAME_HZ).round() as usize;
     let params = model.pose_params();
     let p = params.len() * model.has_poses() as usize;
     let pairs: Vec<usize> = (0..avatars.div_ceil(2)).collect();
