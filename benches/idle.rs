@@ -12,8 +12,9 @@ use std::hint::black_box;
 use std::time::Instant;
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::idle::{BehaviourConfig, IdleCursor, IdleModel, Personality, evaluate_idle};
+use visual_roadmap::knn::Metric;
 use visual_roadmap::repr::pose::{PoseParam, pose_distance};
-use visual_roadmap::semantics::Labels;
+use visual_roadmap::semantics::{Labels, learn_labels};
 
 const AVATARS: usize = 10_000;
 const DT: f64 = 1.0 / 60.0;
@@ -128,7 +129,45 @@ fn cursors(m: &IdleModel) -> Vec<IdleCursor> {
         .collect()
 }
 
+/// Gaze-view stand-in for timing `learn_labels`: `n` random 256-dimensional feature rows.
+struct Features(Vec<f32>, usize);
+impl Metric for Features {
+    fn len(&self) -> usize {
+        self.0.len() / self.1
+    }
+    fn distance(&self, i: usize, j: usize) -> f32 {
+        let (a, b) = (
+            &self.0[i * self.1..][..self.1],
+            &self.0[j * self.1..][..self.1],
+        );
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f32>()
+            .sqrt()
+    }
+}
+
+fn time_labels() {
+    let (n, dim) = (4_500, 256);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let m = Features((0..n * dim).map(|_| rng.random::<f32>()).collect(), dim);
+    // 7 categories x 7 exemplars, as in the thesis's Table "exemplars".
+    let ex: Vec<(String, Vec<usize>)> = (0..7)
+        .map(|c| (format!("c{c}"), (0..7).map(|e| c * 7 + e).collect()))
+        .collect();
+    let (w0, c0) = (Instant::now(), process_cpu_secs());
+    let labels = learn_labels(&m, &ex, 5).unwrap();
+    eprintln!(
+        "learn_labels: 4,500 images x 49 exemplars, 256-dim L2, k = 5: {:.1} ms wall, {:.2} s CPU ({} categories)",
+        w0.elapsed().as_secs_f64() * 1000.0,
+        process_cpu_secs() - c0,
+        labels.categories().len()
+    );
+}
+
 fn bench(c: &mut Criterion) {
+    time_labels();
     let (m20, t20) = build(20_000);
     eprintln!(
         "model 20,000 nodes: build {:.2} s, {} trees, {:.1} MiB shared",
