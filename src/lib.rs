@@ -21,5 +21,7 @@ pub mod repr;
 pub mod roadmap;
 pub mod knn;
 pub mod bake;
+pub mod semantics;
+pub mod idle;
 
 pub use graph::{Graph, NodeId, NodeMask};
