@@ -49,6 +49,24 @@ pub struct BakeOptions {
     pub builder: BuilderChoice,
     /// Accept a disconnected graph (a warning instead of an error).
     pub allow_disconnected: bool,
+    /// Semantic labelling from the set's `exemplars.ron` (thesis Algorithm "Learning
+    /// Probabilities of Semantic Categories"); `None` skips it.
+    pub labels: Option<LabelOptions>,
+}
+
+/// How images are labelled from exemplars.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelOptions {
+    /// Exemplar votes per image (the k nearest exemplars).
+    pub k: usize,
+    /// The metric for finding exemplars; `None` = the roadmap's own metric (the thesis).
+    pub metric: Option<MetricSpec>,
+}
+
+impl Default for LabelOptions {
+    fn default() -> Self {
+        LabelOptions { k: 5, metric: None }
+    }
 }
 
 /// Progress reporting for long stages (the CLI shows bars; tests pass [`NoProgress`]).
@@ -116,6 +134,14 @@ pub enum BakeError {
     /// Building the roadmap failed.
     #[error(transparent)]
     File(#[from] RoadmapFileError),
+    /// Labelling from exemplars failed.
+    #[error("labelling from {}: {source}", .path.display())]
+    Semantics {
+        /// The exemplars file.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        source: crate::semantics::SemanticsError,
+    },
 }
 
 /// Bakes a roadmap of `set`. `out_dir` is the folder the roadmap will be written to (the
@@ -211,7 +237,25 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
         recall,
         notes,
     };
-    let roadmap = Roadmap::new(rel, bake, views, params, set.names().to_vec(), poses, graph)?;
+    let mut roadmap = Roadmap::new(rel, bake, views, params, set.names().to_vec(), poses, graph)?;
+    let mut report = report;
+    if let (Some(lo), Some(ex)) = (&opts.labels, set.exemplars()) {
+        let t = Instant::now();
+        let exemplars: Vec<(String, Vec<usize>)> = ex.categories().iter().map(|c| (c.name.clone(), c.nodes.clone())).collect();
+        let err = |source| BakeError::Semantics { path: set.root().join("exemplars.ron"), source };
+        progress.start("labels from exemplars", 1);
+        let labels = match &lo.metric {
+            None => crate::semantics::learn_labels(metric.as_ref(), &exemplars, lo.k).map_err(err)?,
+            Some(spec) => {
+                let built = build_metric(set, spec, None, progress)?;
+                let m = built.metric()?;
+                crate::semantics::learn_labels(m.as_ref(), &exemplars, lo.k).map_err(err)?
+            }
+        };
+        progress.finish();
+        roadmap.set_semantics(labels)?;
+        report.stages.push(("labels".to_string(), t.elapsed()));
+    }
     Ok((roadmap, report))
 }
 

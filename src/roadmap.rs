@@ -24,6 +24,7 @@
 
 use crate::graph::{Graph, GraphError, NodeId};
 use crate::repr::pose::PoseParam;
+use crate::semantics::Labels;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -112,6 +113,9 @@ pub struct RoadmapFile {
     pub nodes: Vec<NodeRecord>,
     /// Undirected edges `(u, v, weight)` with `u < v`, sorted.
     pub edges: Vec<(NodeId, NodeId, f32)>,
+    /// Semantic labels (what each image looks at), learned from `exemplars.ron` at bake time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub semantics: Option<Labels>,
 }
 
 /// A loaded, validated roadmap.
@@ -233,6 +237,12 @@ impl Roadmap {
                 return Err(invalid(format!("edge {i} is ({u}, {v}); edges must have u < v")));
             }
         }
+        if let Some(labels) = &file.semantics {
+            labels.validate().map_err(|e| invalid(format!("semantics: {e}")))?;
+            if labels.len() != n {
+                return Err(invalid(format!("semantics labels {} images, the roadmap has {n} nodes", labels.len())));
+            }
+        }
         let graph = Graph::from_edges(n, &file.edges).map_err(|e: GraphError| invalid(e.to_string()))?;
         if graph.edge_count() != file.edges.len() {
             return Err(invalid("`edges` lists the same edge twice".into()));
@@ -347,6 +357,23 @@ impl Roadmap {
         &self.meta.bake
     }
 
+    /// The semantic labels, when the set had exemplars.
+    pub fn semantics(&self) -> Option<&Labels> {
+        self.meta.semantics.as_ref()
+    }
+
+    /// Attaches semantic labels (one per node).
+    pub fn set_semantics(&mut self, labels: Labels) -> Result<(), RoadmapFileError> {
+        if labels.len() != self.len() {
+            return Err(RoadmapFileError::Invalid {
+                path: PathBuf::from("<new roadmap>"),
+                what: format!("semantics labels {} images, the roadmap has {} nodes", labels.len(), self.len()),
+            });
+        }
+        self.meta.semantics = Some(labels);
+        Ok(())
+    }
+
     /// The image-set path as written in the file.
     pub fn image_set_ref(&self) -> &str {
         &self.meta.image_set
@@ -379,7 +406,7 @@ impl Roadmap {
             .map(|(i, name)| NodeRecord { name, pose: poses.map(|ps| ps[i * p..(i + 1) * p].to_vec()).unwrap_or_default() })
             .collect();
         let edges = graph.edges().collect();
-        let file = RoadmapFile { format: FORMAT_TAG.into(), version: FORMAT_VERSION, image_set, bake, views, pose_params, nodes, edges };
+        let file = RoadmapFile { format: FORMAT_TAG.into(), version: FORMAT_VERSION, image_set, bake, views, pose_params, nodes, edges, semantics: None };
         Roadmap::from_file(file, Path::new("<new roadmap>"), None)
     }
 }

@@ -49,6 +49,7 @@ fn options(k: usize, metric: &str) -> BakeOptions {
         metric: MetricSpec::parse(metric, &PixelSpec::default(), 0).unwrap(),
         builder: BuilderChoice::Exact,
         allow_disconnected: false,
+        labels: None,
     }
 }
 

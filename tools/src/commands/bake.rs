@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use visual_roadmap::bake::{BakeOptions, BuilderChoice, bake};
+use visual_roadmap::bake::{BakeOptions, BuilderChoice, LabelOptions, bake};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::knn::ApproxParams;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
@@ -52,6 +52,16 @@ pub struct BakeArgs {
     /// Keep a disconnected roadmap (a warning instead of an error).
     #[arg(long)]
     pub allow_disconnected: bool,
+    /// Skip labelling images from the set's `exemplars.ron`.
+    #[arg(long)]
+    pub no_labels: bool,
+    /// Exemplar votes per image when labelling (the k nearest exemplars).
+    #[arg(long, default_value_t = 5)]
+    pub label_k: usize,
+    /// Views whose pixels find each image's nearest exemplars (default: the roadmap's own
+    /// metric, as the thesis). E.g. `--label-views gaze`: label by what the avatar sees.
+    #[arg(long, value_delimiter = ',')]
+    pub label_views: Vec<String>,
     /// Output file (default: `<set name>.roadmap.ron` in the current folder).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -85,7 +95,16 @@ impl BakeArgs {
         } else {
             BuilderChoice::Exact
         };
-        Ok(BakeOptions { k: self.k, metric, builder, allow_disconnected: self.allow_disconnected })
+        if self.label_k == 0 {
+            bail!("--label-k 0: each image needs at least one exemplar vote; use e.g. --label-k 5");
+        }
+        let labels = (!self.no_labels).then(|| LabelOptions {
+            k: self.label_k,
+            metric: (!self.label_views.is_empty()).then(|| {
+                MetricSpec::Pixels(PixelSpec { views: self.label_views.clone(), grayscale: self.grayscale, downscale: self.downscale })
+            }),
+        });
+        Ok(BakeOptions { k: self.k, metric, builder, allow_disconnected: self.allow_disconnected, labels })
     }
 
     /// The output path.
@@ -127,6 +146,12 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     }
     for (stage, d) in &report.stages {
         println!("  {stage:<12} {:.2?}", d);
+    }
+    if let Some(labels) = roadmap.semantics() {
+        println!("  semantics    {} categories from exemplars.ron:", labels.categories().len());
+        for line in labels.probability_table().lines() {
+            println!("    {line}");
+        }
     }
     println!("  total time   {:.2?}", t0.elapsed());
     if let Some(peak) = peak_rss_bytes() {

@@ -14,6 +14,9 @@ pub struct ExportArgs {
     /// Write the edges as `u,v,weight` (u, v = image names), one undirected edge per row.
     #[arg(long)]
     pub edges: Option<PathBuf>,
+    /// Write the semantic labels as `image,category,confidence`.
+    #[arg(long)]
+    pub labels: Option<PathBuf>,
 }
 
 /// Runs `roadmap export`.
@@ -25,8 +28,19 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         println!("wrote {} edges to {}", r.graph().edge_count(), path.display());
         wrote = true;
     }
+    if let Some(path) = &args.labels {
+        let Some(labels) = r.semantics() else {
+            bail!("{} has no semantic labels: bake it from an image set with exemplars.ron", args.roadmap.display());
+        };
+        let names: Vec<String> = (0..r.len() as u32).map(|u| r.name(u).to_string()).collect();
+        let mut buf = Vec::new();
+        labels.write_csv(&names, &mut buf)?;
+        write_atomic(path, &buf).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {} labels to {}", r.len(), path.display());
+        wrote = true;
+    }
     if !wrote {
-        bail!("nothing to export: add --edges FILE");
+        bail!("nothing to export: add --edges FILE and/or --labels FILE");
     }
     Ok(())
 }

@@ -50,6 +50,12 @@ pub fn summary(r: &Roadmap, label: &str) -> String {
         let _ = writeln!(s, "  edge weight  {lo:.4} .. {hi:.4} (mean {mean:.4})");
     }
     let _ = writeln!(s, "  components   {} (sizes {}){}", comps.count(), sizes(&comps.sizes), if comps.is_connected() { "" } else { "  DISCONNECTED" });
+    if let Some(labels) = r.semantics() {
+        let _ = writeln!(s, "  semantics    {} categories (k = {} exemplar votes); P beside the thesis's:", labels.categories().len(), labels.k());
+        for line in labels.probability_table().lines() {
+            let _ = writeln!(s, "    {line}");
+        }
+    }
     if let Some(poses) = r.poses() {
         let p = r.pose_params().len();
         for (c, param) in r.pose_params().iter().enumerate() {
