@@ -1,0 +1,3 @@
+//! Synthetic worlds with known ground truth (robots, office) written as image sets.
+
+pub mod writer;
