@@ -304,6 +304,30 @@ impl ImageSetWriter {
         self.write_bytes(&self.tmp.join(rel), contents.as_bytes())
     }
 
+    /// Writes a greyscale PNG at `rel_path` inside the set (e.g. a truth mask).
+    pub fn write_gray_png(&self, rel_path: &str, img: &image::GrayImage) -> Result<(), WriteError> {
+        let path = self.rel(rel_path)?;
+        let bytes =
+            encode_png(&path, img.as_raw(), img.width(), img.height(), ExtendedColorType::L8)?;
+        self.write_bytes(&path, &bytes)
+    }
+
+    /// Writes an RGB PNG at `rel_path` inside the set.
+    pub fn write_rgb_png(&self, rel_path: &str, img: &image::RgbImage) -> Result<(), WriteError> {
+        let path = self.rel(rel_path)?;
+        self.write_rgb(path, img)
+    }
+
+    fn rel(&self, rel_path: &str) -> Result<PathBuf, WriteError> {
+        let rel = Path::new(rel_path);
+        let ok =
+            !rel_path.is_empty() && rel.components().all(|c| matches!(c, Component::Normal(_)));
+        if !ok {
+            return Err(WriteError::BadRelPath(rel_path.to_string()));
+        }
+        Ok(self.tmp.join(rel))
+    }
+
     /// Renames the partial folder into place and returns the final path. With `overwrite`, an
     /// existing `<out>` is first moved aside and removed after the rename succeeds.
     pub fn finish(mut self) -> Result<PathBuf, WriteError> {

@@ -1,0 +1,84 @@
+//! Synthetic robot worlds with known ground truth (thesis ch. 4): a circular mobile robot,
+//! planar 2- and 3-link arms, a SCARA-like arm and a 3-DOF spatial arm seen by two cameras,
+//! written as image sets with exact masks, tracked points, named obstacle scenes and a
+//! `truth/` folder (collisions per scene, gold-standard edge and path checkers).
+//!
+//! See `docs/worlds.md` for the worlds, the files written and measured figures.
+
+pub mod cli;
+pub mod generate;
+pub mod geom2;
+pub mod geom3;
+pub mod render;
+pub mod sheet;
+pub mod truth;
+pub mod world;
+
+pub use generate::{GenerateConfig, GenerateReport, generate};
+pub use render::Renderer;
+pub use truth::{CheckMode, EdgeVerdict, PathVerdict, TruthSet};
+pub use world::{RobotKind, World};
+
+use std::path::PathBuf;
+
+/// Errors of the robot worlds.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RobotError {
+    /// A generation parameter out of range.
+    #[error("invalid {what} {value}: {hint}")]
+    BadParam {
+        /// The parameter.
+        what: &'static str,
+        /// Its value.
+        value: String,
+        /// How to fix it.
+        hint: &'static str,
+    },
+    /// Writing the set failed.
+    #[error(transparent)]
+    Write(#[from] crate::worlds::writer::WriteError),
+    /// A file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// `world.ron` could not be parsed.
+    #[error("cannot parse {}: {msg}; to fix this, regenerate the set with `roadmap generate robot`", path.display())]
+    BadWorld {
+        /// The file.
+        path: PathBuf,
+        /// Parser message.
+        msg: String,
+    },
+    /// A malformed line in `poses.csv` or a path file.
+    #[error("{}:{line}: {msg}", path.display())]
+    BadLine {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong and how to fix it.
+        msg: String,
+    },
+    /// An image name not in the set.
+    #[error("image `{name}` is not in {} (names look like `00042.png`)", set.display())]
+    UnknownImage {
+        /// The set folder.
+        set: PathBuf,
+        /// The name asked for.
+        name: String,
+    },
+    /// A scene name not in the world.
+    #[error("scene `{name}` is not in this world; available: {available:?}")]
+    UnknownScene {
+        /// The name asked for.
+        name: String,
+        /// The world's scenes.
+        available: Vec<String>,
+    },
+}
