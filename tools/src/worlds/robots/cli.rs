@@ -166,7 +166,7 @@ pub struct ContactSheetArgs {
 pub fn run_contact_sheet(args: &ContactSheetArgs) -> anyhow::Result<()> {
     let img = contact_sheet(&args.set, args.tiles, args.scale)?;
     let tmp = args.out.with_extension("png.partial");
-    img.save(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+    img.save_with_format(&tmp, image::ImageFormat::Png).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &args.out).with_context(|| format!("renaming to {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())

@@ -250,7 +250,8 @@ impl World {
             joints,
             body,
             cameras,
-            obstacle_color: (60, 64, 80),
+            // Darker on the flat top view; lighter in 3-D so shaded faces stay readable.
+            obstacle_color: if kind == RobotKind::Spatial3 { (112, 118, 138) } else { (60, 64, 80) },
             scenes,
         }
     }
