@@ -11,11 +11,19 @@ use roadmap_tools::worlds::robots::{
 };
 
 fn scene(name: &str, obstacles: Vec<Obstacle>) -> Scene {
-    Scene { name: name.into(), description: String::new(), obstacles }
+    Scene {
+        name: name.into(),
+        description: String::new(),
+        obstacles,
+    }
 }
 
 fn planar_box(cx: f64, cy: f64, hx: f64, hy: f64) -> Obstacle {
-    Obstacle::Planar(Shape2::Box { center: [cx, cy], half: [hx, hy], angle_deg: 0.0 })
+    Obstacle::Planar(Shape2::Box {
+        center: [cx, cy],
+        half: [hx, hy],
+        angle_deg: 0.0,
+    })
 }
 
 /// arm2 with two test scenes: a box the stretched-out arm along +x certainly touches, and
@@ -75,14 +83,20 @@ fn mask_matches_pixel_by_pixel_oracle() {
             set += hit as usize;
             // Background pixels are exactly the background image.
             if !hit {
-                assert_eq!(out.image.get_pixel(px, py), r.background(0).get_pixel(px, py));
+                assert_eq!(
+                    out.image.get_pixel(px, py),
+                    r.background(0).get_pixel(px, py)
+                );
             }
         }
     }
     assert!(set > 30, "the arm covers pixels ({set})");
     // Fully covered interior pixels carry the link colour exactly.
     let c = w.links()[0].1;
-    let p = r.world_to_pixel([0.1 * 33.3f64.to_radians().cos(), 0.1 * 33.3f64.to_radians().sin()]);
+    let p = r.world_to_pixel([
+        0.1 * 33.3f64.to_radians().cos(),
+        0.1 * 33.3f64.to_radians().sin(),
+    ]);
     let px = out.image.get_pixel(p[0] as u32, p[1] as u32);
     assert_eq!((px[0], px[1], px[2]), c);
 }
@@ -100,7 +114,11 @@ fn image_overlap_equals_mask_and_oracle() {
                     let mask = r.render(&q, v).mask;
                     let obst = &r.scenes()[sc].masks[v];
                     let oracle = mask.as_raw().iter().zip(obst).any(|(&m, &o)| m > 0 && o);
-                    assert_eq!(r.overlaps_in_view(&q, sc, v), oracle, "{kind:?} {i} scene {sc} view {v}");
+                    assert_eq!(
+                        r.overlaps_in_view(&q, sc, v),
+                        oracle,
+                        "{kind:?} {i} scene {sc} view {v}"
+                    );
                 }
             }
         }
@@ -113,8 +131,14 @@ fn spatial_analytic_and_occluder() {
     // Arm pointing along +x: shoulder at z 0.4, upper arm horizontal to x 0.5, forearm to
     // x 0.95. A box at x 0.7..0.8 around the arm's height touches; one behind the base (-x)
     // misses.
-    let touch = Obstacle::Box3 { min: [0.7, -0.1, 0.0], max: [0.8, 0.1, 0.45] };
-    let miss = Obstacle::Box3 { min: [-0.8, -0.1, 0.0], max: [-0.7, 0.1, 0.45] };
+    let touch = Obstacle::Box3 {
+        min: [0.7, -0.1, 0.0],
+        max: [0.8, 0.1, 0.45],
+    };
+    let miss = Obstacle::Box3 {
+        min: [-0.8, -0.1, 0.0],
+        max: [-0.7, 0.1, 0.45],
+    };
     w.scenes.push(scene("touch", vec![touch]));
     w.scenes.push(scene("miss", vec![miss]));
     let r = Renderer::new(&w);
@@ -131,13 +155,25 @@ fn spatial_analytic_and_occluder() {
     let occ = w.scene_index("occluder").unwrap();
     let mut cam0 = 0;
     for i in 0..80 {
-        let q = roadmap_tools::worlds::robots::generate::sample_pose(&World { seed: 9, ..w.clone() }, i);
+        let q = roadmap_tools::worlds::robots::generate::sample_pose(
+            &World {
+                seed: 9,
+                ..w.clone()
+            },
+            i,
+        );
         assert!(!r.collides_geometric(&q, occ));
-        assert!(!r.overlaps_in_view(&q, occ, 1), "pose {i} overlaps the occluder in cam1");
+        assert!(
+            !r.overlaps_in_view(&q, occ, 1),
+            "pose {i} overlaps the occluder in cam1"
+        );
         assert!(!r.collides_image(&q, occ));
         cam0 += r.overlaps_in_view(&q, occ, 0) as usize;
     }
-    assert!(cam0 > 40, "the occluder hides the arm in cam0 in most poses ({cam0}/80)");
+    assert!(
+        cam0 > 40,
+        "the occluder hides the arm in cam0 in most poses ({cam0}/80)"
+    );
 }
 
 #[test]
@@ -145,7 +181,11 @@ fn interpolation_wraps_or_stays_within_limits() {
     let arm2 = World::standard(RobotKind::Arm2, 32, 1, 0);
     let steps = arm2.interpolate(&[170.0, 0.0], &[-170.0, 0.5]);
     assert_eq!(steps.len(), 21); // 20 degrees the short way, 1 degree steps
-    assert!(steps.iter().all(|q| q[0] >= 170.0 - 1e-9 || q[0] <= -170.0 + 1e-9));
+    assert!(
+        steps
+            .iter()
+            .all(|q| q[0] >= 170.0 - 1e-9 || q[0] <= -170.0 + 1e-9)
+    );
     assert_eq!(steps[20], vec![-170.0, 0.5]);
     let scara = World::standard(RobotKind::Scara, 32, 1, 0);
     let steps = scara.interpolate(&[120.0, 0.0], &[-120.0, 0.0]);
@@ -159,7 +199,15 @@ fn interpolation_wraps_or_stays_within_limits() {
 }
 
 fn make_set(kind: RobotKind, n: usize, size: u32, seed: u64, out: &Path) {
-    generate(&GenerateConfig { kind, count: n, size, seed, out: out.to_path_buf(), overwrite: true }).unwrap();
+    generate(&GenerateConfig {
+        kind,
+        count: n,
+        size,
+        seed,
+        out: out.to_path_buf(),
+        overwrite: true,
+    })
+    .unwrap();
 }
 
 #[test]
@@ -221,7 +269,11 @@ fn set_layout_truth_and_checkers() {
     for line in csv.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         let q = set.pose(f[0]).unwrap();
-        assert_eq!(f[1] == "1", set.collides(q, sc, CheckMode::Geometric), "{line}");
+        assert_eq!(
+            f[1] == "1",
+            set.collides(q, sc, CheckMode::Geometric),
+            "{line}"
+        );
         assert_eq!(f[2] == "1", set.collides(q, sc, CheckMode::Image), "{line}");
     }
     // Edge check of a pose with itself is its own collision test; a path of free poses
@@ -232,7 +284,9 @@ fn set_layout_truth_and_checkers() {
         .filter(|l| l.split(',').nth(1) == Some("0"))
         .map(|l| l.split(',').next().unwrap().to_string())
         .collect();
-    let v = set.edge_check_names(&free[0], &free[0], sc, CheckMode::Geometric).unwrap();
+    let v = set
+        .edge_check_names(&free[0], &free[0], sc, CheckMode::Geometric)
+        .unwrap();
     assert!(v.safe());
     let verdict = set.path_check(&free, sc, CheckMode::Geometric).unwrap();
     assert!(verdict.colliding_nodes.is_empty());
@@ -249,38 +303,75 @@ fn set_layout_truth_and_checkers() {
                 r.sin().atan2(r.cos()).to_degrees()
             })
             .collect();
-        let n = 4 * d.iter().map(|v| v.abs().ceil() as usize).max().unwrap().max(1);
-        (0..=n).map(|i| a.iter().zip(&d).map(|(x, dv)| x + dv * i as f64 / n as f64).collect()).collect()
+        let n = 4 * d
+            .iter()
+            .map(|v| v.abs().ceil() as usize)
+            .max()
+            .unwrap()
+            .max(1);
+        (0..=n)
+            .map(|i| {
+                a.iter()
+                    .zip(&d)
+                    .map(|(x, dv)| x + dv * i as f64 / n as f64)
+                    .collect()
+            })
+            .collect()
     };
     let (mut bad, mut grazes) = (0, 0);
     for w2 in free.windows(2) {
         let (a, b) = (set.pose(&w2[0]).unwrap(), set.pose(&w2[1]).unwrap());
         let v = set.edge_check(a, b, sc, CheckMode::Geometric);
-        let brute = dense(a, b).iter().any(|q| set.collides(q, sc, CheckMode::Geometric));
+        let brute = dense(a, b)
+            .iter()
+            .any(|q| set.collides(q, sc, CheckMode::Geometric));
         if let Some((i, q)) = &v.first_collision {
             assert!(brute, "{w2:?}");
             assert!(set.collides(q, sc, CheckMode::Geometric));
             let steps = set.world().interpolate(a, b);
-            assert!(steps[..*i].iter().all(|q| !set.collides(q, sc, CheckMode::Geometric)));
+            assert!(
+                steps[..*i]
+                    .iter()
+                    .all(|q| !set.collides(q, sc, CheckMode::Geometric))
+            );
             bad += 1;
         } else {
             grazes += brute as usize;
         }
     }
     assert_eq!(bad, verdict.bad_edges.len());
-    assert!(bad > 0, "random free poses of the narrow scene are joined through obstacles");
-    assert!(grazes * 10 <= bad, "1-degree steps miss few collisions ({grazes} of {bad})");
+    assert!(
+        bad > 0,
+        "random free poses of the narrow scene are joined through obstacles"
+    );
+    assert!(
+        grazes * 10 <= bad,
+        "1-degree steps miss few collisions ({grazes} of {bad})"
+    );
     // Path files: lines or JSON.
     let p = dir.path().join("path.txt");
     std::fs::write(&p, format!("# a path\n{}\n\n{}\n", free[0], free[1])).unwrap();
-    assert_eq!(roadmap_tools::worlds::robots::truth::read_path_file(&p).unwrap(), free[..2].to_vec());
+    assert_eq!(
+        roadmap_tools::worlds::robots::truth::read_path_file(&p).unwrap(),
+        free[..2].to_vec()
+    );
     std::fs::write(&p, format!("[\"{}\", \"{}\"]", free[0], free[1])).unwrap();
-    assert_eq!(roadmap_tools::worlds::robots::truth::read_path_file(&p).unwrap(), free[..2].to_vec());
+    assert_eq!(
+        roadmap_tools::worlds::robots::truth::read_path_file(&p).unwrap(),
+        free[..2].to_vec()
+    );
     // Errors name what is wrong.
     let e = set.pose("nope.png").unwrap_err();
     assert!(matches!(e, RobotError::UnknownImage { .. }) && e.to_string().contains("nope.png"));
-    assert!(matches!(set.scene(Some("moon")), Err(RobotError::UnknownScene { .. })));
-    std::fs::write(out.join("poses.csv"), "image,q1_deg,q2_deg,q3_deg\n00000.png,1,x,3\n").unwrap();
+    assert!(matches!(
+        set.scene(Some("moon")),
+        Err(RobotError::UnknownScene { .. })
+    ));
+    std::fs::write(
+        out.join("poses.csv"),
+        "image,q1_deg,q2_deg,q3_deg\n00000.png,1,x,3\n",
+    )
+    .unwrap();
     let e = TruthSet::open(&out).unwrap_err().to_string();
     assert!(e.contains("poses.csv:2") && e.contains("`x`"), "{e}");
 }
@@ -296,8 +387,14 @@ fn bad_parameters_are_errors() {
         out: dir.path().join("x"),
         overwrite: false,
     };
-    assert!(matches!(generate(&cfg(0, 64)), Err(RobotError::BadParam { .. })));
-    assert!(matches!(generate(&cfg(3, 8)), Err(RobotError::BadParam { .. })));
+    assert!(matches!(
+        generate(&cfg(0, 64)),
+        Err(RobotError::BadParam { .. })
+    ));
+    assert!(matches!(
+        generate(&cfg(3, 8)),
+        Err(RobotError::BadParam { .. })
+    ));
     assert!(!dir.path().join("x").exists());
     generate(&cfg(2, 16)).unwrap();
     // A second run refuses to overwrite.
@@ -327,7 +424,10 @@ fn generation_is_deterministic_across_thread_counts() {
     let mut trees = Vec::new();
     for (k, threads) in [1usize, 3].into_iter().enumerate() {
         let out = dir.path().join(format!("s{k}"));
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| make_set(RobotKind::Spatial3, 12, 32, 4, &out));
         trees.push(read_tree(&out));
     }
@@ -347,6 +447,9 @@ fn bundled_arm3_assets_regenerate_byte_for_byte() {
     let (a, b) = (read_tree(&assets), read_tree(&out));
     assert_eq!(a.len(), b.len(), "file count");
     for (name, bytes) in &b {
-        assert!(a.get(name) == Some(bytes), "{name} differs from the bundled asset");
+        assert!(
+            a.get(name) == Some(bytes),
+            "{name} differs from the bundled asset"
+        );
     }
 }

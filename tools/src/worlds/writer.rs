@@ -307,8 +307,13 @@ impl ImageSetWriter {
     /// Writes a greyscale PNG at `rel_path` inside the set (e.g. a truth mask).
     pub fn write_gray_png(&self, rel_path: &str, img: &image::GrayImage) -> Result<(), WriteError> {
         let path = self.rel(rel_path)?;
-        let bytes =
-            encode_png(&path, img.as_raw(), img.width(), img.height(), ExtendedColorType::L8)?;
+        let bytes = encode_png(
+            &path,
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            ExtendedColorType::L8,
+        )?;
         self.write_bytes(&path, &bytes)
     }
 

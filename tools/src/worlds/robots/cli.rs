@@ -44,8 +44,19 @@ pub fn run_generate(args: &GenerateRobotArgs) -> anyhow::Result<()> {
         overwrite: args.overwrite,
     };
     let t = std::time::Instant::now();
-    let rep = generate(&cfg).with_context(|| format!("generating the {} set in {}", args.kind.name(), args.out.display()))?;
-    println!("wrote {} configurations to {} in {:.2} s", rep.count, rep.out.display(), t.elapsed().as_secs_f64());
+    let rep = generate(&cfg).with_context(|| {
+        format!(
+            "generating the {} set in {}",
+            args.kind.name(),
+            args.out.display()
+        )
+    })?;
+    println!(
+        "wrote {} configurations to {} in {:.2} s",
+        rep.count,
+        rep.out.display(),
+        t.elapsed().as_secs_f64()
+    );
     for (name, g, i, a) in &rep.scenes {
         println!(
             "scene {name}: {g} geometric collisions, {i} image-overlap collisions, tests agree on {:.2} %",
@@ -87,15 +98,21 @@ fn mode_name(m: CheckMode) -> &'static str {
 
 /// Runs `roadmap truth edge-check`: prints `<test>: safe|collides ...` per test.
 pub fn run_edge_check(args: &EdgeCheckArgs) -> anyhow::Result<()> {
-    let set = TruthSet::open(&args.set).with_context(|| format!("opening {}", args.set.display()))?;
+    let set =
+        TruthSet::open(&args.set).with_context(|| format!("opening {}", args.set.display()))?;
     let scene = set.scene(args.scene.as_deref())?;
     for m in modes(args.test) {
         let v = set.edge_check_names(&args.from, &args.to, scene, m)?;
         match &v.first_collision {
             None => println!("{}: safe ({} poses tested)", mode_name(m), v.poses_tested),
             Some((i, q)) => {
-                let q: Vec<String> =
-                    set.world().joints.iter().zip(q).map(|(j, v)| format!("{}={v:.2}", j.name)).collect();
+                let q: Vec<String> = set
+                    .world()
+                    .joints
+                    .iter()
+                    .zip(q)
+                    .map(|(j, v)| format!("{}={v:.2}", j.name))
+                    .collect();
                 println!("{}: collides at step {i} ({})", mode_name(m), q.join(", "));
             }
         }
@@ -121,7 +138,8 @@ pub struct PathCheckArgs {
 
 /// Runs `roadmap truth path-check`: prints the verdict per test.
 pub fn run_path_check(args: &PathCheckArgs) -> anyhow::Result<()> {
-    let set = TruthSet::open(&args.set).with_context(|| format!("opening {}", args.set.display()))?;
+    let set =
+        TruthSet::open(&args.set).with_context(|| format!("opening {}", args.set.display()))?;
     let scene = set.scene(args.scene.as_deref())?;
     let path = read_path_file(&args.path)?;
     for m in modes(args.test) {
@@ -166,8 +184,10 @@ pub struct ContactSheetArgs {
 pub fn run_contact_sheet(args: &ContactSheetArgs) -> anyhow::Result<()> {
     let img = contact_sheet(&args.set, args.tiles, args.scale)?;
     let tmp = args.out.with_extension("png.partial");
-    img.save_with_format(&tmp, image::ImageFormat::Png).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &args.out).with_context(|| format!("renaming to {}", args.out.display()))?;
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &args.out)
+        .with_context(|| format!("renaming to {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

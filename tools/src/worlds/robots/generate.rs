@@ -54,7 +54,11 @@ pub fn image_name(i: usize, count: usize) -> String {
 pub fn sample_pose(world: &World, i: usize) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(world.seed);
     rng.set_stream(i as u64);
-    world.joints.iter().map(|j| (rng.random_range(j.min..j.max) * 1e4).round() / 1e4).collect()
+    world
+        .joints
+        .iter()
+        .map(|j| (rng.random_range(j.min..j.max) * 1e4).round() / 1e4)
+        .collect()
 }
 
 /// Per-configuration output gathered for the CSV files.
@@ -74,7 +78,11 @@ struct Row {
 /// O obstacles per scene; parallel over configurations.
 pub fn generate(cfg: &GenerateConfig) -> Result<GenerateReport, RobotError> {
     if cfg.count == 0 {
-        return Err(RobotError::BadParam { what: "count", value: "0".into(), hint: "ask for at least 1 image (-n 1000)" });
+        return Err(RobotError::BadParam {
+            what: "count",
+            value: "0".into(),
+            hint: "ask for at least 1 image (-n 1000)",
+        });
     }
     if !(16..=1024).contains(&cfg.size) {
         return Err(RobotError::BadParam {
@@ -110,7 +118,9 @@ pub fn generate(cfg: &GenerateConfig) -> Result<GenerateReport, RobotError> {
             }
             let truth = (0..world.scenes.len())
                 .map(|sc| {
-                    let overlaps = (0..views.len()).map(|v| renderer.overlaps_in_view(&q, sc, v)).collect();
+                    let overlaps = (0..views.len())
+                        .map(|v| renderer.overlaps_in_view(&q, sc, v))
+                        .collect();
                     (renderer.collides_geometric(&q, sc), overlaps)
                 })
                 .collect();
@@ -162,20 +172,31 @@ pub fn generate(cfg: &GenerateConfig) -> Result<GenerateReport, RobotError> {
         writer.write_text(&format!("truth/scenes/{}/collisions.csv", scene.name), &s)?;
         summary.push((scene.name.clone(), geo, img, agree));
     }
-    let mut text = String::from("scene,configurations,geometric_collisions,image_collisions,agreement\n");
+    let mut text =
+        String::from("scene,configurations,geometric_collisions,image_collisions,agreement\n");
     for (name, g, i, a) in &summary {
-        let _ = writeln!(text, "{name},{},{g},{i},{:.4}", cfg.count, *a as f64 / cfg.count as f64);
+        let _ = writeln!(
+            text,
+            "{name},{},{g},{i},{:.4}",
+            cfg.count,
+            *a as f64 / cfg.count as f64
+        );
     }
     writer.write_text("truth/summary.csv", &text)?;
     let out = writer.finish()?;
-    Ok(GenerateReport { out, count: cfg.count, scenes: summary })
+    Ok(GenerateReport {
+        out,
+        count: cfg.count,
+        scenes: summary,
+    })
 }
 
 /// world.ron, links.ron, backgrounds, obstacle scenes and the scenes' obstacle masks.
 fn write_static_files(writer: &ImageSetWriter, r: &Renderer) -> Result<(), RobotError> {
     let world = r.world();
     let ron_cfg = ron::ser::PrettyConfig::new().depth_limit(6);
-    let world_ron = ron::ser::to_string_pretty(world, ron_cfg.clone()).expect("a World always serialises");
+    let world_ron =
+        ron::ser::to_string_pretty(world, ron_cfg.clone()).expect("a World always serialises");
     writer.write_text("world.ron", &(world_ron + "\n"))?;
     let links: Vec<String> = world
         .links()
@@ -194,10 +215,16 @@ fn write_static_files(writer: &ImageSetWriter, r: &Renderer) -> Result<(), Robot
             let mask = image::GrayImage::from_raw(
                 size,
                 size,
-                sc.masks[v].iter().map(|&m| if m { 255 } else { 0 }).collect(),
+                sc.masks[v]
+                    .iter()
+                    .map(|&m| if m { 255 } else { 0 })
+                    .collect(),
             )
             .expect("mask has size*size pixels");
-            writer.write_gray_png(&format!("truth/scenes/{}/obstacle_mask/{view}.png", sc.name), &mask)?;
+            writer.write_gray_png(
+                &format!("truth/scenes/{}/obstacle_mask/{view}.png", sc.name),
+                &mask,
+            )?;
         }
     }
     Ok(())

@@ -24,7 +24,11 @@ fn norm(a: P2) -> f64 {
 pub fn point_segment_distance(p: P2, a: P2, b: P2) -> f64 {
     let ab = sub(b, a);
     let len2 = dot(ab, ab);
-    let t = if len2 > 0.0 { (dot(sub(p, a), ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        (dot(sub(p, a), ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     norm(sub(p, [a[0] + t * ab[0], a[1] + t * ab[1]]))
 }
 
@@ -56,7 +60,11 @@ pub enum Shape2 {
 impl Shape2 {
     /// A disc of `radius` at `center` (a capsule of zero length).
     pub fn disc(center: P2, radius: f64) -> Shape2 {
-        Shape2::Capsule { a: center, b: center, radius }
+        Shape2::Capsule {
+            a: center,
+            b: center,
+            radius,
+        }
     }
 
     /// Point `p` in the box's own frame (box axis-aligned, centred at the origin).
@@ -73,7 +81,11 @@ impl Shape2 {
     pub fn sdf(&self, p: P2) -> f64 {
         match *self {
             Shape2::Capsule { a, b, radius } => point_segment_distance(p, a, b) - radius,
-            Shape2::Box { center, half, angle_deg } => {
+            Shape2::Box {
+                center,
+                half,
+                angle_deg,
+            } => {
                 let q = Self::to_box_frame(center, angle_deg, p);
                 let dx = q[0].abs() - half[0];
                 let dy = q[1].abs() - half[1];
@@ -96,7 +108,12 @@ impl Shape2 {
                 let c = self.box_corners();
                 let mut bb = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
                 for p in c {
-                    bb = [bb[0].min(p[0]), bb[1].min(p[1]), bb[2].max(p[0]), bb[3].max(p[1])];
+                    bb = [
+                        bb[0].min(p[0]),
+                        bb[1].min(p[1]),
+                        bb[2].max(p[0]),
+                        bb[3].max(p[1]),
+                    ];
                 }
                 bb
             }
@@ -107,12 +124,24 @@ impl Shape2 {
     pub fn box_corners(&self) -> [P2; 4] {
         match *self {
             Shape2::Capsule { a, b, .. } => [a, b, b, a],
-            Shape2::Box { center, half, angle_deg } => {
+            Shape2::Box {
+                center,
+                half,
+                angle_deg,
+            } => {
                 let (s, c) = angle_deg.to_radians().sin_cos();
-                let local = [[-half[0], -half[1]], [half[0], -half[1]], [half[0], half[1]], [
-                    -half[0], half[1],
-                ]];
-                local.map(|l| [center[0] + c * l[0] - s * l[1], center[1] + s * l[0] + c * l[1]])
+                let local = [
+                    [-half[0], -half[1]],
+                    [half[0], -half[1]],
+                    [half[0], half[1]],
+                    [-half[0], half[1]],
+                ];
+                local.map(|l| {
+                    [
+                        center[0] + c * l[0] - s * l[1],
+                        center[1] + s * l[0] + c * l[1],
+                    ]
+                })
             }
         }
     }
@@ -121,10 +150,16 @@ impl Shape2 {
     /// `map` is applied to the points, `scale` (> 0) to lengths; `flip_y` mirrors angles.
     pub fn transformed(&self, map: impl Fn(P2) -> P2, scale: f64, flip_y: bool) -> Shape2 {
         match *self {
-            Shape2::Capsule { a, b, radius } => {
-                Shape2::Capsule { a: map(a), b: map(b), radius: radius * scale }
-            }
-            Shape2::Box { center, half, angle_deg } => Shape2::Box {
+            Shape2::Capsule { a, b, radius } => Shape2::Capsule {
+                a: map(a),
+                b: map(b),
+                radius: radius * scale,
+            },
+            Shape2::Box {
+                center,
+                half,
+                angle_deg,
+            } => Shape2::Box {
                 center: map(center),
                 half: [half[0] * scale, half[1] * scale],
                 angle_deg: if flip_y { -angle_deg } else { angle_deg },
@@ -170,10 +205,18 @@ fn segment_box_distance(p0: P2, p1: P2, center: P2, half: P2, angle_deg: f64) ->
         return 0.0;
     }
     // Disjoint convex sets: the closest pair involves a vertex of one of them.
-    let bx = Shape2::Box { center: [0.0, 0.0], half, angle_deg: 0.0 };
+    let bx = Shape2::Box {
+        center: [0.0, 0.0],
+        half,
+        angle_deg: 0.0,
+    };
     let mut best = bx.sdf(a).min(bx.sdf(b));
-    for c in [[-half[0], -half[1]], [half[0], -half[1]], [half[0], half[1]], [-half[0], half[1]]]
-    {
+    for c in [
+        [-half[0], -half[1]],
+        [half[0], -half[1]],
+        [half[0], half[1]],
+        [-half[0], half[1]],
+    ] {
         best = best.min(point_segment_distance(c, a, b));
     }
     best.max(0.0)
@@ -203,13 +246,30 @@ fn segment_segment_distance(a0: P2, a1: P2, b0: P2, b1: P2) -> f64 {
 /// O(1).
 pub fn shapes_intersect(s: &Shape2, t: &Shape2) -> bool {
     match (*s, *t) {
-        (Shape2::Capsule { a, b, radius: r }, Shape2::Capsule { a: c, b: d, radius: q }) => {
-            segment_segment_distance(a, b, c, d) <= r + q
-        }
-        (Shape2::Capsule { a, b, radius }, Shape2::Box { center, half, angle_deg })
-        | (Shape2::Box { center, half, angle_deg }, Shape2::Capsule { a, b, radius }) => {
-            segment_box_distance(a, b, center, half, angle_deg) <= radius
-        }
+        (
+            Shape2::Capsule { a, b, radius: r },
+            Shape2::Capsule {
+                a: c,
+                b: d,
+                radius: q,
+            },
+        ) => segment_segment_distance(a, b, c, d) <= r + q,
+        (
+            Shape2::Capsule { a, b, radius },
+            Shape2::Box {
+                center,
+                half,
+                angle_deg,
+            },
+        )
+        | (
+            Shape2::Box {
+                center,
+                half,
+                angle_deg,
+            },
+            Shape2::Capsule { a, b, radius },
+        ) => segment_box_distance(a, b, center, half, angle_deg) <= radius,
         (Shape2::Box { .. }, Shape2::Box { .. }) => {
             // Separating axis test over the four edge normals.
             let (pa, pb) = (s.box_corners(), t.box_corners());
@@ -237,7 +297,11 @@ mod tests {
 
     #[test]
     fn box_sdf_analytic() {
-        let b = Shape2::Box { center: [1.0, 1.0], half: [0.5, 0.25], angle_deg: 90.0 };
+        let b = Shape2::Box {
+            center: [1.0, 1.0],
+            half: [0.5, 0.25],
+            angle_deg: 90.0,
+        };
         // Rotated by 90 deg: extends 0.25 in x and 0.5 in y.
         assert!((b.sdf([1.0, 1.0]) + 0.25).abs() < 1e-12);
         assert!((b.sdf([1.5, 1.0]) - 0.25).abs() < 1e-12);
@@ -247,18 +311,46 @@ mod tests {
 
     #[test]
     fn capsule_box_touch_and_miss() {
-        let bx = Shape2::Box { center: [0.0, 0.0], half: [1.0, 1.0], angle_deg: 0.0 };
-        let touching = Shape2::Capsule { a: [1.5, -3.0], b: [1.5, 3.0], radius: 0.5 };
-        let missing = Shape2::Capsule { a: [1.5, -3.0], b: [1.5, 3.0], radius: 0.499 };
-        let crossing = Shape2::Capsule { a: [-3.0, 0.1], b: [3.0, -0.1], radius: 0.01 };
+        let bx = Shape2::Box {
+            center: [0.0, 0.0],
+            half: [1.0, 1.0],
+            angle_deg: 0.0,
+        };
+        let touching = Shape2::Capsule {
+            a: [1.5, -3.0],
+            b: [1.5, 3.0],
+            radius: 0.5,
+        };
+        let missing = Shape2::Capsule {
+            a: [1.5, -3.0],
+            b: [1.5, 3.0],
+            radius: 0.499,
+        };
+        let crossing = Shape2::Capsule {
+            a: [-3.0, 0.1],
+            b: [3.0, -0.1],
+            radius: 0.01,
+        };
         assert!(shapes_intersect(&touching, &bx));
         assert!(!shapes_intersect(&missing, &bx));
         assert!(shapes_intersect(&crossing, &bx));
         // Rotated 45 deg: a corner at distance sqrt(2) on the x axis.
-        let diamond = Shape2::Box { center: [0.0, 0.0], half: [1.0, 1.0], angle_deg: 45.0 };
+        let diamond = Shape2::Box {
+            center: [0.0, 0.0],
+            half: [1.0, 1.0],
+            angle_deg: 45.0,
+        };
         let s2 = 2f64.sqrt();
-        let near = Shape2::Capsule { a: [s2 + 0.3, -1.0], b: [s2 + 0.3, 1.0], radius: 0.31 };
-        let far = Shape2::Capsule { a: [s2 + 0.3, -1.0], b: [s2 + 0.3, 1.0], radius: 0.29 };
+        let near = Shape2::Capsule {
+            a: [s2 + 0.3, -1.0],
+            b: [s2 + 0.3, 1.0],
+            radius: 0.31,
+        };
+        let far = Shape2::Capsule {
+            a: [s2 + 0.3, -1.0],
+            b: [s2 + 0.3, 1.0],
+            radius: 0.29,
+        };
         assert!(shapes_intersect(&near, &diamond));
         assert!(!shapes_intersect(&far, &diamond));
     }
@@ -293,7 +385,10 @@ mod tests {
             let mut both = false;
             for i in 0..n {
                 for j in 0..n {
-                    let p = [-1.5 + 3.0 * i as f64 / n as f64, -1.5 + 3.0 * j as f64 / n as f64];
+                    let p = [
+                        -1.5 + 3.0 * i as f64 / n as f64,
+                        -1.5 + 3.0 * j as f64 / n as f64,
+                    ];
                     let (a, b) = (s.sdf(p), t.sdf(p));
                     both |= a <= 0.0 && b <= 0.0;
                     min_sum = min_sum.min(a.max(b));

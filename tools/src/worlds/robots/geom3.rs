@@ -25,13 +25,21 @@ pub fn dot(a: V3, b: V3) -> f64 {
 /// Cross product.
 #[inline]
 pub fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 /// `a / |a|` (zero stays zero).
 #[inline]
 pub fn normalize(a: V3) -> V3 {
     let n = dot(a, a).sqrt();
-    if n > 0.0 { [a[0] / n, a[1] / n, a[2] / n] } else { a }
+    if n > 0.0 {
+        [a[0] / n, a[1] / n, a[2] / n]
+    } else {
+        a
+    }
 }
 
 /// An oriented box: centre, three orthonormal axes and half extents along them.
@@ -54,15 +62,27 @@ impl Obb {
         let u = normalize(d);
         let w = normalize(cross(u, side));
         let v = cross(w, u);
-        Obb { center: add_scaled(a, 0.5, d), axes: [u, v, w], half: [len / 2.0, half_w, half_h] }
+        Obb {
+            center: add_scaled(a, 0.5, d),
+            axes: [u, v, w],
+            half: [len / 2.0, half_w, half_h],
+        }
     }
 
     /// The axis-aligned box between `min` and `max`.
     pub fn aabb(min: V3, max: V3) -> Obb {
         Obb {
-            center: [(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0, (min[2] + max[2]) / 2.0],
+            center: [
+                (min[0] + max[0]) / 2.0,
+                (min[1] + max[1]) / 2.0,
+                (min[2] + max[2]) / 2.0,
+            ],
             axes: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-            half: [(max[0] - min[0]) / 2.0, (max[1] - min[1]) / 2.0, (max[2] - min[2]) / 2.0],
+            half: [
+                (max[0] - min[0]) / 2.0,
+                (max[1] - min[1]) / 2.0,
+                (max[2] - min[2]) / 2.0,
+            ],
         }
     }
 
@@ -71,7 +91,11 @@ impl Obb {
         std::array::from_fn(|i| {
             let mut p = self.center;
             for k in 0..3 {
-                let s = if i >> k & 1 == 1 { self.half[k] } else { -self.half[k] };
+                let s = if i >> k & 1 == 1 {
+                    self.half[k]
+                } else {
+                    -self.half[k]
+                };
                 p = add_scaled(p, s, self.axes[k]);
             }
             p
@@ -81,7 +105,9 @@ impl Obb {
     /// Half the extent of the box's projection on `axis`.
     #[inline]
     fn radius_on(&self, axis: V3) -> f64 {
-        (0..3).map(|k| self.half[k] * dot(self.axes[k], axis).abs()).sum()
+        (0..3)
+            .map(|k| self.half[k] * dot(self.axes[k], axis).abs())
+            .sum()
     }
 
     /// Whether two boxes intersect (touching counts): the separating axis theorem over the
@@ -103,7 +129,8 @@ impl Obb {
                 }
             }
         }
-        axes.iter().all(|&ax| dot(t, ax).abs() <= self.radius_on(ax) + other.radius_on(ax) + 1e-12)
+        axes.iter()
+            .all(|&ax| dot(t, ax).abs() <= self.radius_on(ax) + other.radius_on(ax) + 1e-12)
     }
 
     /// The six faces as quads of corner indices (counter-clockwise seen from outside) with
@@ -154,7 +181,14 @@ pub struct PinholeCamera {
 
 impl PinholeCamera {
     /// A camera at `eye` looking at `target` with +z up.
-    pub fn look_at(name: &str, eye: V3, target: V3, fov_y_deg: f64, width: u32, height: u32) -> Self {
+    pub fn look_at(
+        name: &str,
+        eye: V3,
+        target: V3,
+        fov_y_deg: f64,
+        width: u32,
+        height: u32,
+    ) -> Self {
         let f = normalize(sub(target, eye));
         let r = normalize(cross(f, [0.0, 0.0, 1.0]));
         let d = cross(f, r);
@@ -178,14 +212,22 @@ impl PinholeCamera {
     #[inline]
     pub fn to_camera(&self, p: V3) -> V3 {
         let q = sub(p, self.eye);
-        [dot(self.rotation[0], q), dot(self.rotation[1], q), dot(self.rotation[2], q)]
+        [
+            dot(self.rotation[0], q),
+            dot(self.rotation[1], q),
+            dot(self.rotation[2], q),
+        ]
     }
 
     /// Pixel coordinates `(u, v)` and depth of a world point (depth <= 0: behind the camera).
     #[inline]
     pub fn project(&self, p: V3) -> (f64, f64, f64) {
         let c = self.to_camera(p);
-        (self.fx * c[0] / c[2] + self.cx, self.fy * c[1] / c[2] + self.cy, c[2])
+        (
+            self.fx * c[0] / c[2] + self.cx,
+            self.fy * c[1] / c[2] + self.cy,
+            c[2],
+        )
     }
 
     /// Direction (world, not normalised) of the ray through pixel position `(u, v)`.
@@ -194,7 +236,11 @@ impl PinholeCamera {
         let x = (u - self.cx) / self.fx;
         let y = (v - self.cy) / self.fy;
         let [r, d, f] = self.rotation;
-        [r[0] * x + d[0] * y + f[0], r[1] * x + d[1] * y + f[1], r[2] * x + d[2] * y + f[2]]
+        [
+            r[0] * x + d[0] * y + f[0],
+            r[1] * x + d[1] * y + f[1],
+            r[2] * x + d[2] * y + f[2],
+        ]
     }
 }
 
@@ -219,8 +265,19 @@ pub struct SampleBuffer {
 impl SampleBuffer {
     /// An empty buffer for a `width x height` image.
     pub fn new(width: u32, height: u32, scale: u32) -> SampleBuffer {
-        let (w, h, s) = (width as usize * scale as usize, height as usize * scale as usize, scale as usize);
-        SampleBuffer { w, h, scale: s, color: vec![[0.0; 3]; w * h], inv_z: vec![0.0; w * h], id: vec![0; w * h] }
+        let (w, h, s) = (
+            width as usize * scale as usize,
+            height as usize * scale as usize,
+            scale as usize,
+        );
+        SampleBuffer {
+            w,
+            h,
+            scale: s,
+            color: vec![[0.0; 3]; w * h],
+            inv_z: vec![0.0; w * h],
+            id: vec![0; w * h],
+        }
     }
 
     /// Rasterizes a box, flat-shaded: each visible face gets `color * (0.35 + 0.65 max(0,
@@ -254,10 +311,22 @@ impl SampleBuffer {
         if area.abs() < 1e-12 {
             return;
         }
-        let minx = p.iter().map(|q| q.0).fold(f64::MAX, f64::min).floor().max(0.0) as usize;
-        let maxx = (p.iter().map(|q| q.0).fold(f64::MIN, f64::max).ceil() as isize).min(self.w as isize);
-        let miny = p.iter().map(|q| q.1).fold(f64::MAX, f64::min).floor().max(0.0) as usize;
-        let maxy = (p.iter().map(|q| q.1).fold(f64::MIN, f64::max).ceil() as isize).min(self.h as isize);
+        let minx = p
+            .iter()
+            .map(|q| q.0)
+            .fold(f64::MAX, f64::min)
+            .floor()
+            .max(0.0) as usize;
+        let maxx =
+            (p.iter().map(|q| q.0).fold(f64::MIN, f64::max).ceil() as isize).min(self.w as isize);
+        let miny = p
+            .iter()
+            .map(|q| q.1)
+            .fold(f64::MAX, f64::min)
+            .floor()
+            .max(0.0) as usize;
+        let maxy =
+            (p.iter().map(|q| q.1).fold(f64::MIN, f64::max).ceil() as isize).min(self.h as isize);
         if maxx <= 0 || maxy <= 0 {
             return;
         }
@@ -332,7 +401,13 @@ mod tests {
         let d = normalize([1.0, -1.0, 0.0]);
         let c = [1.0 + 0.1 / 2f64.sqrt(), 1.0 + 0.1 / 2f64.sqrt(), 0.5];
         let rod = |half_w: f64| {
-            Obb::along(add_scaled(c, -1.0, d), add_scaled(c, 1.0, d), normalize([1.0, 1.0, 0.0]), half_w, 0.05)
+            Obb::along(
+                add_scaled(c, -1.0, d),
+                add_scaled(c, 1.0, d),
+                normalize([1.0, 1.0, 0.0]),
+                half_w,
+                0.05,
+            )
         };
         assert!(rod(0.11).intersects(&a));
         assert!(!rod(0.09).intersects(&a));

@@ -86,7 +86,12 @@ impl Renderer {
     /// Prepares a renderer: backgrounds and every scene's image and mask.
     pub fn new(world: &World) -> Renderer {
         let size = world.size;
-        let mut r = Renderer { world: world.clone(), backgrounds: Vec::new(), bg_samples: Vec::new(), scenes: Vec::new() };
+        let mut r = Renderer {
+            world: world.clone(),
+            backgrounds: Vec::new(),
+            bg_samples: Vec::new(),
+            scenes: Vec::new(),
+        };
         match &world.cameras {
             Cameras::Top { .. } => {
                 r.backgrounds.push(RgbImage::from_fn(size, size, |x, y| {
@@ -100,7 +105,8 @@ impl Renderer {
                     let s = buf.scale as f64;
                     for y in 0..buf.h {
                         for x in 0..buf.w {
-                            buf.color[y * buf.w + x] = ground_color(cam, (x as f64 + 0.5) / s, (y as f64 + 0.5) / s);
+                            buf.color[y * buf.w + x] =
+                                ground_color(cam, (x as f64 + 0.5) / s, (y as f64 + 0.5) / s);
                         }
                     }
                     r.backgrounds.push(buf.resolve());
@@ -108,7 +114,11 @@ impl Renderer {
                 }
             }
         }
-        r.scenes = world.scenes.iter().map(|s| r.prepare_scene(&s.name, &s.obstacles)).collect();
+        r.scenes = world
+            .scenes
+            .iter()
+            .map(|s| r.prepare_scene(&s.name, &s.obstacles))
+            .collect();
         r
     }
 
@@ -157,17 +167,31 @@ impl Renderer {
     fn prepare_scene(&self, name: &str, obstacles: &[Obstacle]) -> PreparedScene {
         let planar: Vec<Shape2> = obstacles
             .iter()
-            .filter_map(|o| if let Obstacle::Planar(s) = o { Some(*s) } else { None })
+            .filter_map(|o| {
+                if let Obstacle::Planar(s) = o {
+                    Some(*s)
+                } else {
+                    None
+                }
+            })
             .collect();
         let boxes: Vec<Obb> = obstacles
             .iter()
-            .filter_map(|o| if let Obstacle::Box3 { min, max } = o { Some(Obb::aabb(*min, *max)) } else { None })
+            .filter_map(|o| {
+                if let Obstacle::Box3 { min, max } = o {
+                    Some(Obb::aabb(*min, *max))
+                } else {
+                    None
+                }
+            })
             .collect();
         let (mut masks, mut images) = (Vec::new(), Vec::new());
         match &self.world.cameras {
             Cameras::Top { .. } => {
-                let px: Vec<(Shape2, Rgb8)> =
-                    planar.iter().map(|s| (self.shape_to_pixels(s), self.world.obstacle_color)).collect();
+                let px: Vec<(Shape2, Rgb8)> = planar
+                    .iter()
+                    .map(|s| (self.shape_to_pixels(s), self.world.obstacle_color))
+                    .collect();
                 let (img, mask) = self.paint_planar(&px);
                 images.push(img);
                 masks.push(mask);
@@ -183,7 +207,13 @@ impl Renderer {
                 }
             }
         }
-        PreparedScene { name: name.to_string(), planar, boxes, masks, images }
+        PreparedScene {
+            name: name.to_string(),
+            planar,
+            boxes,
+            masks,
+            images,
+        }
     }
 
     /// Paints pixel-space shapes (later over earlier) onto the top-view background; returns
@@ -220,8 +250,13 @@ impl Renderer {
                     let mut any = false;
                     for j in 0..ss {
                         for i in 0..ss {
-                            let p = [px as f64 + (i as f64 + 0.5) / ss as f64, py as f64 + (j as f64 + 0.5) / ss as f64];
-                            let hit = (0..shapes.len()).rev().find(|&k| d[k] <= HALF_DIAG && shapes[k].0.sdf(p) <= 0.0);
+                            let p = [
+                                px as f64 + (i as f64 + 0.5) / ss as f64,
+                                py as f64 + (j as f64 + 0.5) / ss as f64,
+                            ];
+                            let hit = (0..shapes.len())
+                                .rev()
+                                .find(|&k| d[k] <= HALF_DIAG && shapes[k].0.sdf(p) <= 0.0);
                             let col = match hit {
                                 Some(k) => {
                                     any = true;
@@ -256,7 +291,9 @@ impl Renderer {
     }
 
     fn spatial_buffer(&self, q: &[f64], view: usize) -> SampleBuffer {
-        let Cameras::Pinhole(cams) = &self.world.cameras else { unreachable!("spatial worlds have pinhole cameras") };
+        let Cameras::Pinhole(cams) = &self.world.cameras else {
+            unreachable!("spatial worlds have pinhole cameras")
+        };
         let mut buf = self.bg_samples[view].clone();
         let links = self.world.links();
         for (k, (b, _, _)) in self.world.spatial_boxes(q).iter().enumerate() {
@@ -277,11 +314,18 @@ impl Renderer {
             Cameras::Top { .. } => self.paint_planar(&self.planar_pixel_shapes(q)),
             Cameras::Pinhole(_) => {
                 let buf = self.spatial_buffer(q, view);
-                (buf.resolve(), buf.pixel_mask(|id| id > 0 && id != OBSTACLE_ID))
+                (
+                    buf.resolve(),
+                    buf.pixel_mask(|id| id > 0 && id != OBSTACLE_ID),
+                )
             }
         };
-        let mask = GrayImage::from_raw(size, size, mask.iter().map(|&m| if m { 255 } else { 0 }).collect())
-            .expect("mask has size*size pixels");
+        let mask = GrayImage::from_raw(
+            size,
+            size,
+            mask.iter().map(|&m| if m { 255 } else { 0 }).collect(),
+        )
+        .expect("mask has size*size pixels");
         ViewRender { image, mask }
     }
 
@@ -294,42 +338,72 @@ impl Renderer {
             Body::Disc { radius, .. } => {
                 let c = [q[0], q[1]];
                 let r = *radius;
-                vec![[c, [c[0] + r, c[1]], [c[0], c[1] + r], [c[0] - r, c[1]], [c[0], c[1] - r]]
+                vec![
+                    [
+                        c,
+                        [c[0] + r, c[1]],
+                        [c[0], c[1] + r],
+                        [c[0] - r, c[1]],
+                        [c[0], c[1] - r],
+                    ]
                     .iter()
                     .map(|&p| self.world_to_pixel(p))
-                    .collect()]
+                    .collect(),
+                ]
             }
             Body::PlanarArm { .. } => self
                 .world
                 .planar_shapes(q)
                 .iter()
                 .map(|s| {
-                    let Shape2::Capsule { a, b, radius } = *s else { unreachable!("links are capsules") };
+                    let Shape2::Capsule { a, b, radius } = *s else {
+                        unreachable!("links are capsules")
+                    };
                     let m = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
-                    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt().max(1e-12);
+                    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2))
+                        .sqrt()
+                        .max(1e-12);
                     let n = [-(b[1] - a[1]) / len * radius, (b[0] - a[0]) / len * radius];
-                    [a, m, b, [m[0] + n[0], m[1] + n[1]], [m[0] - n[0], m[1] - n[1]]]
-                        .iter()
-                        .map(|&p| self.world_to_pixel(p))
-                        .collect()
+                    [
+                        a,
+                        m,
+                        b,
+                        [m[0] + n[0], m[1] + n[1]],
+                        [m[0] - n[0], m[1] - n[1]],
+                    ]
+                    .iter()
+                    .map(|&p| self.world_to_pixel(p))
+                    .collect()
                 })
                 .collect(),
             Body::SpatialArm { .. } => {
-                let Cameras::Pinhole(cams) = &self.world.cameras else { unreachable!("spatial worlds have pinhole cameras") };
+                let Cameras::Pinhole(cams) = &self.world.cameras else {
+                    unreachable!("spatial worlds have pinhole cameras")
+                };
                 let cam = &cams[view];
                 self.world
                     .spatial_boxes(q)
                     .iter()
                     .map(|(b, a, e)| {
-                        let m = [(a[0] + e[0]) / 2.0, (a[1] + e[1]) / 2.0, (a[2] + e[2]) / 2.0];
+                        let m = [
+                            (a[0] + e[0]) / 2.0,
+                            (a[1] + e[1]) / 2.0,
+                            (a[2] + e[2]) / 2.0,
+                        ];
                         let side = b.axes[1];
-                        [*a, m, *e, add_scaled(m, b.half[1], side), add_scaled(m, -b.half[1], side)]
-                            .iter()
-                            .map(|&p| {
-                                let (u, v, _) = cam.project(p);
-                                [u, v]
-                            })
-                            .collect()
+                        [
+                            *a,
+                            m,
+                            *e,
+                            add_scaled(m, b.half[1], side),
+                            add_scaled(m, -b.half[1], side),
+                        ]
+                        .iter()
+                        .map(|&p| {
+                            let (u, v, _) = cam.project(p);
+                            [u, v]
+                        })
+                        .collect()
                     })
                     .collect()
             }
@@ -344,10 +418,16 @@ impl Renderer {
     pub fn collides_geometric(&self, q: &[f64], scene: usize) -> bool {
         let sc = &self.scenes[scene];
         match self.world.body {
-            Body::SpatialArm { .. } => {
-                self.world.spatial_boxes(q).iter().any(|(b, _, _)| sc.boxes.iter().any(|o| b.intersects(o)))
-            }
-            _ => self.world.planar_shapes(q).iter().any(|s| sc.planar.iter().any(|o| shapes_intersect(s, o))),
+            Body::SpatialArm { .. } => self
+                .world
+                .spatial_boxes(q)
+                .iter()
+                .any(|(b, _, _)| sc.boxes.iter().any(|o| b.intersects(o))),
+            _ => self
+                .world
+                .planar_shapes(q)
+                .iter()
+                .any(|s| sc.planar.iter().any(|o| shapes_intersect(s, o))),
         }
     }
 
@@ -364,7 +444,9 @@ impl Renderer {
                 let size = self.world.size as usize;
                 let ss = self.world.supersample as usize;
                 self.planar_pixel_shapes(q).iter().any(|(s, _)| {
-                    let Some((x0, y0, x1, y1)) = pixel_range(std::iter::once(s), size) else { return false };
+                    let Some((x0, y0, x1, y1)) = pixel_range(std::iter::once(s), size) else {
+                        return false;
+                    };
                     (y0..y1).any(|py| {
                         (x0..x1).any(|px| obstacle[py * size + px] && pixel_touched(s, px, py, ss))
                     })
@@ -397,22 +479,39 @@ fn pixel_touched(s: &Shape2, px: usize, py: usize, ss: usize) -> bool {
         return true;
     }
     (0..ss).any(|j| {
-        (0..ss).any(|i| s.sdf([px as f64 + (i as f64 + 0.5) / ss as f64, py as f64 + (j as f64 + 0.5) / ss as f64]) <= 0.0)
+        (0..ss).any(|i| {
+            s.sdf([
+                px as f64 + (i as f64 + 0.5) / ss as f64,
+                py as f64 + (j as f64 + 0.5) / ss as f64,
+            ]) <= 0.0
+        })
     })
 }
 
 /// Pixel rectangle `[x0, x1) x [y0, y1)` covering the shapes' bounds, clamped to the image.
-fn pixel_range<'a>(shapes: impl Iterator<Item = &'a Shape2>, size: usize) -> Option<(usize, usize, usize, usize)> {
+fn pixel_range<'a>(
+    shapes: impl Iterator<Item = &'a Shape2>,
+    size: usize,
+) -> Option<(usize, usize, usize, usize)> {
     let mut bb = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
     for s in shapes {
         let b = s.bounds();
-        bb = [bb[0].min(b[0]), bb[1].min(b[1]), bb[2].max(b[2]), bb[3].max(b[3])];
+        bb = [
+            bb[0].min(b[0]),
+            bb[1].min(b[1]),
+            bb[2].max(b[2]),
+            bb[3].max(b[3]),
+        ];
     }
     if bb[0] > bb[2] {
         return None;
     }
     let clamp = |v: f64| v.max(0.0).min(size as f64) as usize;
-    let (x0, y0, x1, y1) = (clamp(bb[0].floor()), clamp(bb[1].floor()), clamp(bb[2].ceil() + 1.0), clamp(bb[3].ceil() + 1.0));
+    let (x0, y0, x1, y1) = (
+        clamp(bb[0].floor()),
+        clamp(bb[1].floor()),
+        clamp(bb[2].ceil() + 1.0),
+        clamp(bb[3].ceil() + 1.0),
+    );
     (x0 < x1 && y0 < y1).then_some((x0, y0, x1, y1))
 }
-

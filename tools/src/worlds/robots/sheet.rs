@@ -8,10 +8,12 @@ use super::RobotError;
 use super::truth::TruthSet;
 
 fn load(path: &Path) -> Result<RgbImage, RobotError> {
-    image::open(path).map(|i| i.to_rgb8()).map_err(|e| RobotError::Read {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
-    })
+    image::open(path)
+        .map(|i| i.to_rgb8())
+        .map_err(|e| RobotError::Read {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e.to_string()),
+        })
 }
 
 /// Builds a contact sheet of the set at `dir`: per view, the obstacle scene of every scene,
@@ -26,7 +28,11 @@ pub fn contact_sheet(dir: &Path, tiles: usize, scale: u32) -> Result<RgbImage, R
     let mut list: Vec<(RgbImage, Option<bool>)> = Vec::new();
     for view in &views {
         for sc in &world.scenes {
-            let p = dir.join("scenes").join(&sc.name).join("obstacle_scene").join(format!("{view}.png"));
+            let p = dir
+                .join("scenes")
+                .join(&sc.name)
+                .join("obstacle_scene")
+                .join(format!("{view}.png"));
             list.push((load(&p)?, None));
         }
         let scene_img = load(&dir.join("obstacle_scene").join(format!("{view}.png")))?;
@@ -36,9 +42,16 @@ pub fn contact_sheet(dir: &Path, tiles: usize, scale: u32) -> Result<RgbImage, R
             let img = load(&dir.join("images").join(view).join(&name))?;
             let mask = load(&dir.join("masks").join(view).join(&name))?;
             let comp = RgbImage::from_fn(img.width(), img.height(), |x, y| {
-                if mask.get_pixel(x, y)[0] > 0 { *img.get_pixel(x, y) } else { *scene_img.get_pixel(x, y) }
+                if mask.get_pixel(x, y)[0] > 0 {
+                    *img.get_pixel(x, y)
+                } else {
+                    *scene_img.get_pixel(x, y)
+                }
             });
-            list.push((comp, Some(set.collides(&set.poses()[i], 0, super::CheckMode::Geometric))));
+            list.push((
+                comp,
+                Some(set.collides(&set.poses()[i], 0, super::CheckMode::Geometric)),
+            ));
         }
     }
     let cols = 6usize;
@@ -51,7 +64,10 @@ pub fn contact_sheet(dir: &Path, tiles: usize, scale: u32) -> Result<RgbImage, R
         Rgb([40, 40, 40]),
     );
     for (k, (img, verdict)) in list.iter().enumerate() {
-        let (x, y) = (pad + (k % cols) as u32 * (tw + pad), pad + (k / cols) as u32 * (th + pad));
+        let (x, y) = (
+            pad + (k % cols) as u32 * (tw + pad),
+            pad + (k / cols) as u32 * (th + pad),
+        );
         let frame = match verdict {
             None => Rgb([250, 250, 250]),
             Some(true) => Rgb([220, 30, 30]),

@@ -69,16 +69,24 @@ impl TruthSet {
     /// Missing or malformed files, with the file and line.
     pub fn open(dir: &Path) -> Result<TruthSet, RobotError> {
         let world_path = dir.join("world.ron");
-        let text = std::fs::read_to_string(&world_path)
-            .map_err(|source| RobotError::Read { path: world_path.clone(), source })?;
-        let world: World = ron::from_str(&text)
-            .map_err(|e| RobotError::BadWorld { path: world_path.clone(), msg: e.to_string() })?;
+        let text = std::fs::read_to_string(&world_path).map_err(|source| RobotError::Read {
+            path: world_path.clone(),
+            source,
+        })?;
+        let world: World = ron::from_str(&text).map_err(|e| RobotError::BadWorld {
+            path: world_path.clone(),
+            msg: e.to_string(),
+        })?;
         let poses_path = dir.join("poses.csv");
-        let text = std::fs::read_to_string(&poses_path)
-            .map_err(|source| RobotError::Read { path: poses_path.clone(), source })?;
+        let text = std::fs::read_to_string(&poses_path).map_err(|source| RobotError::Read {
+            path: poses_path.clone(),
+            source,
+        })?;
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-        let expected: Vec<&str> = std::iter::once("image").chain(world.joints.iter().map(|j| j.name.as_str())).collect();
+        let expected: Vec<&str> = std::iter::once("image")
+            .chain(world.joints.iter().map(|j| j.name.as_str()))
+            .collect();
         if header != expected {
             return Err(RobotError::BadLine {
                 path: poses_path,
@@ -89,21 +97,38 @@ impl TruthSet {
         let mut names = BTreeMap::new();
         let mut poses = Vec::new();
         for (k, line) in lines.enumerate() {
-            let bad = |msg: String| RobotError::BadLine { path: poses_path.clone(), line: k + 2, msg };
+            let bad = |msg: String| RobotError::BadLine {
+                path: poses_path.clone(),
+                line: k + 2,
+                msg,
+            };
             let mut f = line.split(',');
             let name = f.next().unwrap_or("").to_string();
             let q: Vec<f64> = f
-                .map(|v| v.trim().parse::<f64>().map_err(|_| bad(format!("`{v}` is not a number"))))
+                .map(|v| {
+                    v.trim()
+                        .parse::<f64>()
+                        .map_err(|_| bad(format!("`{v}` is not a number")))
+                })
                 .collect::<Result<_, _>>()?;
             if q.len() != world.joints.len() {
-                return Err(bad(format!("expected {} values, found {}", world.joints.len(), q.len())));
+                return Err(bad(format!(
+                    "expected {} values, found {}",
+                    world.joints.len(),
+                    q.len()
+                )));
             }
             if names.insert(name.clone(), poses.len()).is_some() {
                 return Err(bad(format!("duplicate image `{name}`")));
             }
             poses.push(q);
         }
-        Ok(TruthSet { dir: dir.to_path_buf(), renderer: Renderer::new(&world), names, poses })
+        Ok(TruthSet {
+            dir: dir.to_path_buf(),
+            renderer: Renderer::new(&world),
+            names,
+            poses,
+        })
     }
 
     /// The world.
@@ -120,10 +145,13 @@ impl TruthSet {
     pub fn scene(&self, name: Option<&str>) -> Result<usize, RobotError> {
         match name {
             None => Ok(0),
-            Some(n) => self.world().scene_index(n).ok_or_else(|| RobotError::UnknownScene {
-                name: n.to_string(),
-                available: self.world().scenes.iter().map(|s| s.name.clone()).collect(),
-            }),
+            Some(n) => self
+                .world()
+                .scene_index(n)
+                .ok_or_else(|| RobotError::UnknownScene {
+                    name: n.to_string(),
+                    available: self.world().scenes.iter().map(|s| s.name.clone()).collect(),
+                }),
         }
     }
 
@@ -132,7 +160,10 @@ impl TruthSet {
         self.names
             .get(name)
             .map(|&i| self.poses[i].as_slice())
-            .ok_or_else(|| RobotError::UnknownImage { set: self.dir.clone(), name: name.to_string() })
+            .ok_or_else(|| RobotError::UnknownImage {
+                set: self.dir.clone(),
+                name: name.to_string(),
+            })
     }
 
     /// All configurations, in `poses.csv` order.
@@ -158,17 +189,35 @@ impl TruthSet {
     pub fn edge_check(&self, a: &[f64], b: &[f64], scene: usize, mode: CheckMode) -> EdgeVerdict {
         let steps = self.world().interpolate(a, b);
         let first = steps.iter().position(|q| self.collides(q, scene, mode));
-        EdgeVerdict { poses_tested: first.map_or(steps.len(), |i| i + 1), first_collision: first.map(|i| (i, steps[i].clone())) }
+        EdgeVerdict {
+            poses_tested: first.map_or(steps.len(), |i| i + 1),
+            first_collision: first.map(|i| (i, steps[i].clone())),
+        }
     }
 
     /// Edge check between two images of the set, by name.
-    pub fn edge_check_names(&self, from: &str, to: &str, scene: usize, mode: CheckMode) -> Result<EdgeVerdict, RobotError> {
+    pub fn edge_check_names(
+        &self,
+        from: &str,
+        to: &str,
+        scene: usize,
+        mode: CheckMode,
+    ) -> Result<EdgeVerdict, RobotError> {
         Ok(self.edge_check(self.pose(from)?, self.pose(to)?, scene, mode))
     }
 
     /// Checks a path of image names: every waypoint and every consecutive motion.
-    pub fn path_check(&self, path: &[String], scene: usize, mode: CheckMode) -> Result<PathVerdict, RobotError> {
-        let mut v = PathVerdict { colliding_nodes: Vec::new(), bad_edges: Vec::new(), edges: 0 };
+    pub fn path_check(
+        &self,
+        path: &[String],
+        scene: usize,
+        mode: CheckMode,
+    ) -> Result<PathVerdict, RobotError> {
+        let mut v = PathVerdict {
+            colliding_nodes: Vec::new(),
+            bad_edges: Vec::new(),
+            edges: 0,
+        };
         for n in path {
             if self.collides(self.pose(n)?, scene, mode) {
                 v.colliding_nodes.push(n.clone());
@@ -176,7 +225,10 @@ impl TruthSet {
         }
         for w in path.windows(2) {
             v.edges += 1;
-            if let Some((i, _)) = self.edge_check_names(&w[0], &w[1], scene, mode)?.first_collision {
+            if let Some((i, _)) = self
+                .edge_check_names(&w[0], &w[1], scene, mode)?
+                .first_collision
+            {
                 v.bad_edges.push((w[0].clone(), w[1].clone(), i));
             }
         }
@@ -187,14 +239,24 @@ impl TruthSet {
 /// Reads a path file: a JSON array of image names, or one name per line (blank lines and
 /// lines starting with `#` skipped).
 pub fn read_path_file(path: &Path) -> Result<Vec<String>, RobotError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RobotError::Read { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| RobotError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let t = text.trim_start();
     if t.starts_with('[') {
         return serde_json::from_str::<Vec<String>>(t).map_err(|e| RobotError::BadLine {
             path: path.to_path_buf(),
             line: e.line(),
-            msg: format!("{e}; expected a JSON array of image names like [\"00001.png\", \"00042.png\"]"),
+            msg: format!(
+                "{e}; expected a JSON array of image names like [\"00001.png\", \"00042.png\"]"
+            ),
         });
     }
-    Ok(text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(String::from).collect())
+    Ok(text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(String::from)
+        .collect())
 }

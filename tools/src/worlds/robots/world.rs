@@ -174,7 +174,13 @@ pub struct World {
 pub const LINK_COLORS: [Rgb; 3] = [(230, 57, 70), (42, 157, 143), (69, 123, 220)];
 
 fn angle_joint(i: usize, min: f64, max: f64, wraps: bool) -> Joint {
-    Joint { name: format!("q{i}_deg"), min, max, wraps, gold_step: 1.0 }
+    Joint {
+        name: format!("q{i}_deg"),
+        min,
+        max,
+        wraps,
+        gold_step: 1.0,
+    }
 }
 
 impl World {
@@ -198,14 +204,26 @@ impl World {
                     wraps: false,
                     gold_step: 0.01,
                 };
-                (vec![j("x"), j("y")], Body::Disc { radius: r, color: LINK_COLORS[0] })
+                (
+                    vec![j("x"), j("y")],
+                    Body::Disc {
+                        radius: r,
+                        color: LINK_COLORS[0],
+                    },
+                )
             }
             RobotKind::Arm2 => (
-                (1..=2).map(|i| angle_joint(i, -180.0, 180.0, true)).collect(),
-                Body::PlanarArm { links: vec![planar_link(0, 0.45, 0.05), planar_link(1, 0.4, 0.05)] },
+                (1..=2)
+                    .map(|i| angle_joint(i, -180.0, 180.0, true))
+                    .collect(),
+                Body::PlanarArm {
+                    links: vec![planar_link(0, 0.45, 0.05), planar_link(1, 0.4, 0.05)],
+                },
             ),
             RobotKind::Arm3 => (
-                (1..=3).map(|i| angle_joint(i, -180.0, 180.0, true)).collect(),
+                (1..=3)
+                    .map(|i| angle_joint(i, -180.0, 180.0, true))
+                    .collect(),
                 Body::PlanarArm {
                     links: vec![
                         planar_link(0, 0.36, 0.045),
@@ -215,8 +233,12 @@ impl World {
                 },
             ),
             RobotKind::Scara => (
-                (1..=2).map(|i| angle_joint(i, -125.0, 125.0, false)).collect(),
-                Body::PlanarArm { links: vec![planar_link(0, 0.45, 0.06), planar_link(1, 0.45, 0.05)] },
+                (1..=2)
+                    .map(|i| angle_joint(i, -125.0, 125.0, false))
+                    .collect(),
+                Body::PlanarArm {
+                    links: vec![planar_link(0, 0.45, 0.06), planar_link(1, 0.45, 0.05)],
+                },
             ),
             RobotKind::Spatial3 => (
                 vec![
@@ -226,9 +248,27 @@ impl World {
                 ],
                 Body::SpatialArm {
                     links: vec![
-                        BoxLink { name: "turret".into(), length: 0.4, width: 0.22, height: 0.22, color: LINK_COLORS[0] },
-                        BoxLink { name: "upper_arm".into(), length: 0.5, width: 0.1, height: 0.1, color: LINK_COLORS[1] },
-                        BoxLink { name: "forearm".into(), length: 0.45, width: 0.08, height: 0.08, color: LINK_COLORS[2] },
+                        BoxLink {
+                            name: "turret".into(),
+                            length: 0.4,
+                            width: 0.22,
+                            height: 0.22,
+                            color: LINK_COLORS[0],
+                        },
+                        BoxLink {
+                            name: "upper_arm".into(),
+                            length: 0.5,
+                            width: 0.1,
+                            height: 0.1,
+                            color: LINK_COLORS[1],
+                        },
+                        BoxLink {
+                            name: "forearm".into(),
+                            length: 0.45,
+                            width: 0.08,
+                            height: 0.08,
+                            color: LINK_COLORS[2],
+                        },
                     ],
                 },
             ),
@@ -236,7 +276,14 @@ impl World {
         let cameras = match kind {
             RobotKind::Spatial3 => Cameras::Pinhole(vec![
                 PinholeCamera::look_at("cam0", [2.6, 0.0, 1.4], [0.0, 0.0, 0.45], 50.0, size, size),
-                PinholeCamera::look_at("cam1", [0.0, -2.6, 1.4], [0.0, 0.0, 0.45], 50.0, size, size),
+                PinholeCamera::look_at(
+                    "cam1",
+                    [0.0, -2.6, 1.4],
+                    [0.0, 0.0, 0.45],
+                    50.0,
+                    size,
+                    size,
+                ),
             ]),
             _ => Cameras::Top { half_extent: 1.0 },
         };
@@ -251,7 +298,11 @@ impl World {
             body,
             cameras,
             // Darker on the flat top view; lighter in 3-D so shaded faces stay readable.
-            obstacle_color: if kind == RobotKind::Spatial3 { (112, 118, 138) } else { (60, 64, 80) },
+            obstacle_color: if kind == RobotKind::Spatial3 {
+                (112, 118, 138)
+            } else {
+                (60, 64, 80)
+            },
             scenes,
         }
     }
@@ -292,7 +343,11 @@ impl World {
                     .map(|(l, &qi)| {
                         angle += qi.to_radians();
                         let b = [p[0] + l.length * angle.cos(), p[1] + l.length * angle.sin()];
-                        let s = Shape2::Capsule { a: p, b, radius: l.radius };
+                        let s = Shape2::Capsule {
+                            a: p,
+                            b,
+                            radius: l.radius,
+                        };
                         p = b;
                         s
                     })
@@ -305,7 +360,9 @@ impl World {
     /// The spatial arm's link boxes at configuration `q` (metres), link order; empty for
     /// planar bodies. Also returns each link's axis start and end.
     pub fn spatial_boxes(&self, q: &[f64]) -> Vec<(Obb, V3, V3)> {
-        let Body::SpatialArm { links } = &self.body else { return Vec::new() };
+        let Body::SpatialArm { links } = &self.body else {
+            return Vec::new();
+        };
         let (sy, cy) = q[0].to_radians().sin_cos();
         let side = [-sy, cy, 0.0];
         let mut out = Vec::with_capacity(3);
@@ -324,8 +381,16 @@ impl World {
             elev += qi.to_radians();
             let (se, ce) = elev.sin_cos();
             let dir = [ce * cy, ce * sy, se];
-            let end = [start[0] + l.length * dir[0], start[1] + l.length * dir[1], start[2] + l.length * dir[2]];
-            out.push((Obb::along(start, end, side, l.width / 2.0, l.height / 2.0), start, end));
+            let end = [
+                start[0] + l.length * dir[0],
+                start[1] + l.length * dir[1],
+                start[2] + l.length * dir[2],
+            ];
+            out.push((
+                Obb::along(start, end, side, l.width / 2.0, l.height / 2.0),
+                start,
+                end,
+            ));
             start = end;
         }
         out
@@ -368,7 +433,11 @@ impl World {
                     .zip(&self.joints)
                     .map(|((&x, d), j)| {
                         let v = x + t * d;
-                        if j.wraps { (v + 180.0).rem_euclid(360.0) - 180.0 } else { v }
+                        if j.wraps {
+                            (v + 180.0).rem_euclid(360.0) - 180.0
+                        } else {
+                            v
+                        }
                     })
                     .collect()
             })
@@ -379,12 +448,18 @@ impl World {
 /// The named scenes of each kind (first = the default `obstacle_scene/`).
 fn standard_scenes(kind: RobotKind, body: &Body) -> Vec<Scene> {
     let bx = |cx: f64, cy: f64, hx: f64, hy: f64, ang: f64| {
-        Obstacle::Planar(Shape2::Box { center: [cx, cy], half: [hx, hy], angle_deg: ang })
+        Obstacle::Planar(Shape2::Box {
+            center: [cx, cy],
+            half: [hx, hy],
+            angle_deg: ang,
+        })
     };
     let disc = |cx: f64, cy: f64, r: f64| Obstacle::Planar(Shape2::disc([cx, cy], r));
     match kind {
         RobotKind::Mobile => {
-            let Body::Disc { radius, .. } = body else { unreachable!("mobile has a disc body") };
+            let Body::Disc { radius, .. } = body else {
+                unreachable!("mobile has a disc body")
+            };
             let gap = 2.0 * radius + 0.06;
             vec![
                 Scene {
@@ -405,14 +480,28 @@ fn standard_scenes(kind: RobotKind, body: &Body) -> Vec<Scene> {
                         2.0 * radius
                     ),
                     obstacles: vec![
-                        bx(0.0, (1.0 + gap / 2.0) / 2.0 + 0.05, 0.06, (1.0 - gap / 2.0) / 2.0 + 0.05, 0.0),
-                        bx(0.0, -(1.0 + gap / 2.0) / 2.0 - 0.05, 0.06, (1.0 - gap / 2.0) / 2.0 + 0.05, 0.0),
+                        bx(
+                            0.0,
+                            (1.0 + gap / 2.0) / 2.0 + 0.05,
+                            0.06,
+                            (1.0 - gap / 2.0) / 2.0 + 0.05,
+                            0.0,
+                        ),
+                        bx(
+                            0.0,
+                            -(1.0 + gap / 2.0) / 2.0 - 0.05,
+                            0.06,
+                            (1.0 - gap / 2.0) / 2.0 + 0.05,
+                            0.0,
+                        ),
                     ],
                 },
             ]
         }
         RobotKind::Arm2 | RobotKind::Arm3 | RobotKind::Scara => {
-            let Body::PlanarArm { links } = body else { unreachable!("arms have links") };
+            let Body::PlanarArm { links } = body else {
+                unreachable!("arms have links")
+            };
             let r = links.iter().map(|l| l.radius).fold(0.0, f64::max);
             let gap = 2.0 * r + 0.06;
             let hy = 0.18;
