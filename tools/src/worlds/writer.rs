@@ -19,8 +19,8 @@ use image::{ExtendedColorType, ImageEncoder};
 pub enum WriteError {
     /// The output folder exists and is not empty.
     #[error(
-        "output folder {} exists and is not empty; to fix this, choose another folder or pass \
-         the overwrite option (the old folder is then replaced whole)",
+        "output folder {} exists and is not empty; to fix this, choose another folder or pass --overwrite \
+         (the old folder is then replaced whole)",
         .0.display()
     )]
     Exists(PathBuf),
