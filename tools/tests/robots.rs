@@ -367,6 +367,21 @@ fn set_layout_truth_and_checkers() {
         set.scene(Some("moon")),
         Err(RobotError::UnknownScene { .. })
     ));
+    // A hand-edited world.ron whose body lost a link no longer matches its three joints.
+    let ron_path = out.join("world.ron");
+    let good = std::fs::read_to_string(&ron_path).unwrap();
+    let cut = good
+        .rfind("(\n                name: \"link3\"")
+        .expect("link3 entry");
+    let end = cut + good[cut..].find("\n            ),").unwrap() + 15;
+    std::fs::write(&ron_path, format!("{}{}", &good[..cut], &good[end..])).unwrap();
+    let e = TruthSet::open(&out).unwrap_err().to_string();
+    assert!(
+        e.contains("world.ron") && e.contains("needs 2 joints"),
+        "{e}"
+    );
+    std::fs::write(&ron_path, &good).unwrap();
+    assert!(TruthSet::open(&out).is_ok());
     std::fs::write(
         out.join("poses.csv"),
         "image,q1_deg,q2_deg,q3_deg\n00000.png,1,x,3\n",

@@ -182,6 +182,11 @@ pub struct ContactSheetArgs {
 
 /// Runs the contact sheet helper.
 pub fn run_contact_sheet(args: &ContactSheetArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        (1..=16).contains(&args.scale),
+        "--scale {} must be 1..=16 (2 keeps sheets small)",
+        args.scale
+    );
     let img = contact_sheet(&args.set, args.tiles, args.scale)?;
     let tmp = args.out.with_extension("png.partial");
     img.save_with_format(&tmp, image::ImageFormat::Png)

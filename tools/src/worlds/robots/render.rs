@@ -25,7 +25,7 @@ pub struct ViewRender {
 }
 
 /// An obstacle scene prepared for collision tests.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct PreparedScene {
     /// Scene name.
     pub name: String,
@@ -38,13 +38,38 @@ pub struct PreparedScene {
 }
 
 /// Renders a [`World`] and tests collisions; caches backgrounds and scene masks.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct Renderer {
     world: World,
     backgrounds: Vec<RgbImage>,
     /// Spatial only: background sub-sample buffer per view.
     bg_samples: Vec<SampleBuffer>,
     scenes: Vec<PreparedScene>,
+}
+
+impl std::fmt::Debug for PreparedScene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PreparedScene")
+            .field("name", &self.name)
+            .field("planar", &self.planar)
+            .field("boxes", &self.boxes)
+            .finish_non_exhaustive()
+    }
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Pixel buffers are left out: they would drown any message.
+        f.debug_struct("Renderer")
+            .field("kind", &self.world.kind)
+            .field("size", &self.world.size)
+            .field("views", &self.backgrounds.len())
+            .field(
+                "scenes",
+                &self.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
+            )
+            .finish()
+    }
 }
 
 /// The floor of the top view: light tiles with faint grout and a slow shading, so the

@@ -54,12 +54,22 @@ impl PathVerdict {
 
 /// A generated robot set opened for ground-truth queries: its `world.ron`, its poses and a
 /// prepared renderer. Cheap queries, safe to share between threads (`&self`).
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct TruthSet {
     dir: PathBuf,
     renderer: Renderer,
     names: BTreeMap<String, usize>,
     poses: Vec<Vec<f64>>,
+}
+
+impl std::fmt::Debug for TruthSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TruthSet")
+            .field("dir", &self.dir)
+            .field("renderer", &self.renderer)
+            .field("poses", &self.poses.len())
+            .finish()
+    }
 }
 
 impl TruthSet {
@@ -76,6 +86,10 @@ impl TruthSet {
         let world: World = ron::from_str(&text).map_err(|e| RobotError::BadWorld {
             path: world_path.clone(),
             msg: e.to_string(),
+        })?;
+        world.validate().map_err(|msg| RobotError::BadWorld {
+            path: world_path.clone(),
+            msg,
         })?;
         let poses_path = dir.join("poses.csv");
         let text = std::fs::read_to_string(&poses_path).map_err(|source| RobotError::Read {

@@ -307,6 +307,82 @@ impl World {
         }
     }
 
+    /// Checks that a (possibly hand-edited) world is consistent: joints match the body,
+    /// cameras match the kind, sizes and limits are sane. Returns what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(1..=4096).contains(&self.size) {
+            return Err(format!("size {} must be 1..=4096", self.size));
+        }
+        if !(1..=16).contains(&self.supersample) {
+            return Err(format!("supersample {} must be 1..=16", self.supersample));
+        }
+        for j in &self.joints {
+            if !(j.min.is_finite() && j.max.is_finite() && j.min < j.max) {
+                return Err(format!(
+                    "joint {} has limits {}..{}; need min < max",
+                    j.name, j.min, j.max
+                ));
+            }
+            if !(j.gold_step.is_finite() && j.gold_step > 0.0) {
+                return Err(format!(
+                    "joint {} has gold_step {}; need > 0",
+                    j.name, j.gold_step
+                ));
+            }
+        }
+        let (need_joints, spatial) = match &self.body {
+            Body::Disc { radius, .. } => {
+                if !radius.is_finite() || *radius <= 0.0 {
+                    return Err(format!("disc radius {radius} must be > 0"));
+                }
+                (2, false)
+            }
+            Body::PlanarArm { links } => (links.len(), false),
+            Body::SpatialArm { links } => {
+                if links.len() != 3 {
+                    return Err(format!(
+                        "the spatial arm has 3 links, found {}",
+                        links.len()
+                    ));
+                }
+                (3, true)
+            }
+        };
+        if need_joints == 0 || self.joints.len() != need_joints {
+            return Err(format!(
+                "the body needs {need_joints} joints, world.ron lists {}",
+                self.joints.len()
+            ));
+        }
+        match (&self.cameras, spatial) {
+            (Cameras::Top { half_extent }, false) if *half_extent > 0.0 => {}
+            (Cameras::Pinhole(c), true)
+                if !c.is_empty()
+                    && c.iter()
+                        .all(|c| c.width == self.size && c.height == self.size) => {}
+            _ => {
+                return Err(
+                    "cameras do not match the body (top view for planar robots, pinhole \
+                             cameras of the image size for the spatial arm)"
+                        .to_string(),
+                );
+            }
+        }
+        if self.scenes.is_empty() {
+            return Err("world.ron lists no scenes".to_string());
+        }
+        for sc in &self.scenes {
+            let ok = sc
+                .obstacles
+                .iter()
+                .all(|o| matches!(o, Obstacle::Box3 { .. }) == spatial);
+            if !ok {
+                return Err(format!("scene {} mixes 2-D and 3-D obstacles", sc.name));
+            }
+        }
+        Ok(())
+    }
+
     /// View names, in order (`top`, or `cam0`, `cam1`).
     pub fn view_names(&self) -> Vec<String> {
         match &self.cameras {
