@@ -468,3 +468,47 @@ fn bundled_arm3_assets_regenerate_byte_for_byte() {
         );
     }
 }
+
+#[test]
+fn tracked_points_lie_on_the_rendered_robot() {
+    // Points and images share one pixel frame: every link's middle point falls on a mask
+    // pixel; planar links chain (tip of link k = joint of link k+1) from the image centre.
+    for kind in [
+        RobotKind::Arm3,
+        RobotKind::Scara,
+        RobotKind::Mobile,
+        RobotKind::Spatial3,
+    ] {
+        let w = World::standard(kind, 64, 30, 2);
+        let r = Renderer::new(&w);
+        for i in 0..30 {
+            let q = roadmap_tools::worlds::robots::generate::sample_pose(&w, i);
+            for v in 0..w.view_names().len() {
+                let pts = r.tracked_points(&q, v);
+                let mask = r.render(&q, v).mask;
+                for link in &pts {
+                    let p = if kind == RobotKind::Mobile {
+                        link[0]
+                    } else {
+                        link[1]
+                    };
+                    let (x, y) = (p[0].floor() as u32, p[1].floor() as u32);
+                    assert_eq!(
+                        mask.get_pixel(x, y)[0],
+                        255,
+                        "{kind:?} pose {i} view {v} {p:?}"
+                    );
+                }
+                if matches!(kind, RobotKind::Arm3 | RobotKind::Scara) {
+                    assert!(
+                        (pts[0][0][0] - 32.0).abs() < 1e-9 && (pts[0][0][1] - 32.0).abs() < 1e-9
+                    );
+                    for k in 1..pts.len() {
+                        let (a, b) = (pts[k - 1][2], pts[k][0]);
+                        assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+                    }
+                }
+            }
+        }
+    }
+}

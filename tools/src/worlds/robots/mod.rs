@@ -4,6 +4,23 @@
 //! `truth/` folder (collisions per scene, gold-standard edge and path checkers).
 //!
 //! See `docs/worlds.md` for the worlds, the files written and measured figures.
+//!
+//! # Example
+//! ```
+//! use roadmap_tools::worlds::robots::{CheckMode, GenerateConfig, RobotKind, TruthSet, generate};
+//! let dir = tempfile::tempdir().unwrap();
+//! let out = dir.path().join("arm2");
+//! let cfg = GenerateConfig {
+//!     kind: RobotKind::Arm2, count: 20, size: 32, seed: 7, out: out.clone(), overwrite: false,
+//! };
+//! let report = generate(&cfg).unwrap();
+//! assert_eq!(report.count, 20);
+//! // Ground truth: the gold-standard checker between two images, in the `narrow` scene.
+//! let set = TruthSet::open(&out).unwrap();
+//! let scene = set.scene(Some("narrow")).unwrap();
+//! let v = set.edge_check_names("00000.png", "00001.png", scene, CheckMode::Geometric).unwrap();
+//! assert!(v.poses_tested >= 1);
+//! ```
 
 pub mod cli;
 pub mod generate;
