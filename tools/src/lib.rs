@@ -3,3 +3,6 @@
 
 pub mod commands;
 pub mod progress;
+//! tests can make it too.
+
+pub mod worlds;
