@@ -1,0 +1,143 @@
+//! Obstacles by image overlap (thesis ch. 3 "Collision Detection in VCS", ch. 4 "Static
+//! Obstacle Avoidance" and "Fast Collision Detection using RLE"): foreground masks as interval
+//! run-length masks, the multi-view collision rule, free-space masks over the roadmap, and the
+//! [`LocalPlanner`] interface that checks edges.
+//!
+//! ```text
+//!  robot image ─┐ foreground                  ┌─> RleMask per node per view (NodeMasks, baked)
+//!  background  ─┴───────────> binary mask ──> │
+//!  obstacle scene ──────────> binary mask ──> └─> RleMask per view (ObstacleMasks)
+//!                                                      │ merge walk, every view
+//!                                                      v
+//!                                              free-space NodeMask
+//! ```
+
+pub mod rle;
+
+pub use rle::RleMask;
+
+use crate::graph::NodeId;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Errors of the collision module.
+#[derive(Debug, Error, PartialEq, Eq, Clone)]
+#[non_exhaustive]
+pub enum CollisionError {
+    /// A run of an RLE mask is empty, out of order, touching or overlapping the previous one,
+    /// or outside the image.
+    #[error(
+        "run {index} [{start}, {end}) of a {width}x{height} RLE mask is invalid: runs must be non-empty, \
+         sorted, separated by at least one background pixel and end at most at width*height; \
+         the mask data is corrupt, re-bake the roadmap"
+    )]
+    BadRun { index: usize, start: u32, end: u32, width: u32, height: u32 },
+    /// An image has 2^32 pixels or more.
+    #[error("a {width}x{height} image has too many pixels for an RLE mask (at most 2^32 - 1)")]
+    MaskTooLarge { width: u32, height: u32 },
+    /// An obstacle has a different number of views from the roadmap.
+    #[error(
+        "the obstacle has {got} view(s) but the roadmap has {expected}; give one obstacle_scene/<view>.png \
+         per roadmap view"
+    )]
+    ViewCount { expected: usize, got: usize },
+    /// An obstacle mask of one view has a different size from the roadmap's images of that view.
+    #[error(
+        "view {view}: the obstacle mask is {got_w}x{got_h} but the roadmap's images are {want_w}x{want_h}; \
+         render the obstacle scene at the roadmap's image size"
+    )]
+    ViewSize { view: usize, want_w: u32, want_h: u32, got_w: u32, got_h: u32 },
+}
+
+/// Per-view masks of one obstacle (or of the union of several); views in the roadmap's view
+/// order.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObstacleMasks {
+    /// One mask per view.
+    pub views: Vec<RleMask>,
+}
+
+impl ObstacleMasks {
+    /// Wraps per-view masks.
+    pub fn new(views: Vec<RleMask>) -> ObstacleMasks {
+        ObstacleMasks { views }
+    }
+
+    /// An obstacle with nothing in any view, for views of the given `(width, height)`.
+    pub fn empty(sizes: &[(u32, u32)]) -> ObstacleMasks {
+        ObstacleMasks { views: sizes.iter().map(|&(w, h)| RleMask::empty(w, h)).collect() }
+    }
+
+    /// Number of views.
+    pub fn view_count(&self) -> usize {
+        self.views.len()
+    }
+
+    /// Checks that this obstacle has one mask per view of the given sizes.
+    pub fn check_against(&self, sizes: &[(u32, u32)]) -> Result<(), CollisionError> {
+        if self.views.len() != sizes.len() {
+            return Err(CollisionError::ViewCount { expected: sizes.len(), got: self.views.len() });
+        }
+        for (view, (m, &(want_w, want_h))) in self.views.iter().zip(sizes).enumerate() {
+            if (m.width(), m.height()) != (want_w, want_h) {
+                return Err(CollisionError::ViewSize { view, want_w, want_h, got_w: m.width(), got_h: m.height() });
+            }
+        }
+        Ok(())
+    }
+
+    /// The view-wise union of several obstacles (all with the same views and sizes), `None`
+    /// when `obstacles` is empty.
+    pub fn union_all<'a>(obstacles: impl IntoIterator<Item = &'a ObstacleMasks>) -> Option<ObstacleMasks> {
+        let mut it = obstacles.into_iter();
+        let mut acc = it.next()?.clone();
+        for o in it {
+            for (a, b) in acc.views.iter_mut().zip(&o.views) {
+                *a = a.union(b);
+            }
+        }
+        Some(acc)
+    }
+
+    /// The multi-view rule: a configuration whose per-view robot masks are `robot` collides
+    /// only if it overlaps the obstacle in **every** view (free if free in at least one).
+    /// An obstacle with no views never collides.
+    #[inline]
+    pub fn collides(&self, robot: &[RleMask]) -> bool {
+        !self.views.is_empty() && self.views.iter().zip(robot).all(|(o, r)| r.overlaps(o))
+    }
+
+    /// Degree of penetration under the multi-view rule: the smallest per-view overlap in
+    /// pixels (0 exactly when [`ObstacleMasks::collides`] is false).
+    pub fn penetration(&self, robot: &[RleMask]) -> u64 {
+        if self.views.is_empty() {
+            return 0;
+        }
+        self.views.iter().zip(robot).map(|(o, r)| r.penetration(o)).min().unwrap_or(0)
+    }
+}
+
+/// A local planner (thesis "Local Planner in VRM"): decides whether the motion along a roadmap
+/// edge between two free nodes is collision-free, typically by building an image of the swept
+/// region and testing it against the obstacle.
+///
+/// Implementations must be deterministic and symmetric (`edge_is_safe(u, v, o) ==
+/// edge_is_safe(v, u, o)`); the planner caches results per edge and calls them from several
+/// threads.
+pub trait LocalPlanner: Sync {
+    /// Short name for reports (`"LTS"`, `"ITP"`, `"JNST"`).
+    fn name(&self) -> &str;
+
+    /// Whether the motion `u -> v` is safe against `obstacle` (the union of all obstacles, one
+    /// mask per view; the multi-view rule applies to the swept images).
+    fn edge_is_safe(&self, u: NodeId, v: NodeId, obstacle: &ObstacleMasks) -> bool;
+
+    /// Whether the motion from a query image that is not in the roadmap (its per-view
+    /// foreground `image`) to node `v` is safe, or `None` when this planner cannot judge an
+    /// image it has no features for. On `None` the planner falls back to the superimposed
+    /// image (union of both masks per view) under the multi-view rule.
+    fn image_edge_is_safe(&self, image: &[RleMask], v: NodeId, obstacle: &ObstacleMasks) -> Option<bool> {
+        let _ = (image, v, obstacle);
+        None
+    }
+}
