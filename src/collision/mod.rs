@@ -12,9 +12,17 @@
 //!                                              free-space NodeMask
 //! ```
 
+pub mod foreground;
+pub mod free_space;
+pub mod node_masks;
 pub mod rle;
+pub mod tracker;
 
+pub use foreground::{DEFAULT_THRESHOLD, MeanBackground, foreground_mask, mask_from_image};
+pub use free_space::{free_space, penetration_depths};
+pub use node_masks::NodeMasks;
 pub use rle::RleMask;
+pub use tracker::{FreeSpaceTracker, ObstacleId};
 
 use crate::graph::NodeId;
 use serde::{Deserialize, Serialize};
@@ -47,6 +55,20 @@ pub enum CollisionError {
          render the obstacle scene at the roadmap's image size"
     )]
     ViewSize { view: usize, want_w: u32, want_h: u32, got_w: u32, got_h: u32 },
+    /// An image differs in size from its background (or from the other images of its view).
+    #[error(
+        "an image is {width}x{height} but its background is {bg_width}x{bg_height}; all images of a view \
+         and background/<view>.png must have the same size"
+    )]
+    ImageSize { width: u32, height: u32, bg_width: u32, bg_height: u32 },
+    /// Node masks given per node do not match the views.
+    #[error(
+        "node {node} has {got} mask(s) but the roadmap has {expected} view(s); every node needs one mask per view"
+    )]
+    NodeViewCount { node: usize, expected: usize, got: usize },
+    /// A compact node-mask blob is truncated or corrupt.
+    #[error("node-mask data is corrupt at byte {offset}: {reason}; re-bake the roadmap")]
+    CorruptBytes { offset: usize, reason: &'static str },
 }
 
 /// Per-view masks of one obstacle (or of the union of several); views in the roadmap's view
