@@ -17,6 +17,7 @@
 pub mod collision;
 pub mod graph;
 pub mod matrix;
+pub mod planning;
 pub mod repr;
 pub mod knn;
 

@@ -1,0 +1,235 @@
+//! Moving obstacles (thesis "Dynamic Obstacle Avoidance"): a stepping planner that the game
+//! drives. Before each step it applies the obstacle changes since the last one (free space
+//! updated incrementally by [`FreeSpaceTracker`]), replans from the current node, waits while
+//! the goal is blocked and resumes when it frees.
+//!
+//! ```text
+//!  set_obstacle / remove_obstacle (any time) ──> free space updated, plan marked stale
+//!  step():  stale?  ── current blocked ──> Blocked(StartInCollision)
+//!             │     ── goal blocked    ──> Waiting(GoalInCollision)   (until it frees)
+//!             │     ── no free path    ──> Blocked(NoFreePath)        (until a change)
+//!             │     ── path found      ──> Replanned                  (call step again)
+//!           fresh:  at goal ──> Arrived,  else ──> Moved { from, to } (one edge)
+//! ```
+
+use super::PlanError;
+use super::planner::{EdgeCache, plan_lazy};
+use super::search::{SearchSpace, Strategy};
+use crate::collision::tracker::Update;
+use crate::collision::{FreeSpaceTracker, LocalPlanner, NodeMasks, ObstacleId, ObstacleMasks};
+use crate::graph::{Graph, NodeId, NodeMask};
+use std::sync::Arc;
+
+/// What one [`DynamicPlanner::step`] did.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum StepEvent {
+    /// The robot moved along one edge.
+    Moved {
+        /// The node it left.
+        from: NodeId,
+        /// The node it is at now.
+        to: NodeId,
+    },
+    /// The obstacles (or the goal) changed and a new path was planned from the current node;
+    /// the robot did not move. Call `step` again to move.
+    Replanned,
+    /// The robot waits in place (the goal is in collision); it resumes when it frees.
+    Waiting(PlanError),
+    /// The robot is at the goal.
+    Arrived,
+    /// No move is possible now (no free path, or the robot's own node is in collision); the
+    /// planner tries again after the next obstacle change.
+    Blocked(PlanError),
+}
+
+/// A robot on a roadmap among moving obstacles, stepped one edge at a time.
+///
+/// Owns its data through `Arc`s so a game engine can keep it in a resource.
+pub struct DynamicPlanner {
+    graph: Arc<Graph>,
+    tracker: FreeSpaceTracker,
+    local: Option<Arc<dyn LocalPlanner + Send>>,
+    union: Option<ObstacleMasks>,
+    cache: EdgeCache,
+    space: SearchSpace,
+    current: NodeId,
+    goal: NodeId,
+    /// Remaining path, `path[0] == current` while it is valid.
+    path: Vec<NodeId>,
+    stale: bool,
+    last_failure: Option<StepEvent>,
+    replans: usize,
+    /// Search used when replanning. Default [`Strategy::Bidirectional`].
+    pub strategy: Strategy,
+}
+
+impl DynamicPlanner {
+    /// A robot at node `start` heading for node `goal`, with no obstacle yet. Edges are
+    /// checked by `local` when given.
+    ///
+    /// # Errors
+    /// [`PlanError::UnknownNode`] for ids beyond the graph; [`PlanError::DistanceCount`] when
+    /// `masks` does not have one entry per graph node.
+    pub fn new(
+        graph: Arc<Graph>,
+        masks: Arc<NodeMasks>,
+        local: Option<Arc<dyn LocalPlanner + Send>>,
+        start: NodeId,
+        goal: NodeId,
+    ) -> Result<DynamicPlanner, PlanError> {
+        let n = graph.node_count();
+        if masks.node_count() != n {
+            return Err(PlanError::DistanceCount { expected: n, got: masks.node_count() });
+        }
+        for node in [start, goal] {
+            if node as usize >= n {
+                return Err(PlanError::UnknownNode { node, n });
+            }
+        }
+        Ok(DynamicPlanner {
+            cache: EdgeCache::new(&graph),
+            space: SearchSpace::new(n),
+            tracker: FreeSpaceTracker::new(masks),
+            graph,
+            local,
+            union: None,
+            current: start,
+            goal,
+            path: Vec::new(),
+            stale: true,
+            last_failure: None,
+            replans: 0,
+            strategy: Strategy::default(),
+        })
+    }
+
+    /// Adds or moves obstacle `id` (applied at once; the plan is refreshed on the next step).
+    ///
+    /// # Errors
+    /// [`PlanError::Collision`] when `masks` does not fit the roadmap's views.
+    pub fn set_obstacle(&mut self, id: ObstacleId, masks: ObstacleMasks) -> Result<Update, PlanError> {
+        let up = self.tracker.set_obstacle(id, masks)?;
+        self.changed();
+        Ok(up)
+    }
+
+    /// Removes obstacle `id`; `false` when there was none.
+    pub fn remove_obstacle(&mut self, id: ObstacleId) -> bool {
+        let removed = self.tracker.remove_obstacle(id).is_some();
+        if removed {
+            self.changed();
+        }
+        removed
+    }
+
+    /// Heads for a new goal node.
+    ///
+    /// # Errors
+    /// [`PlanError::UnknownNode`] beyond the graph.
+    pub fn set_goal(&mut self, goal: NodeId) -> Result<(), PlanError> {
+        let n = self.graph.node_count();
+        if goal as usize >= n {
+            return Err(PlanError::UnknownNode { node: goal, n });
+        }
+        self.goal = goal;
+        self.stale = true;
+        Ok(())
+    }
+
+    fn changed(&mut self) {
+        self.union = self.tracker.union();
+        // Swept images may meet the obstacle's new pixels even when both ends stay free.
+        self.cache.clear();
+        self.stale = true;
+    }
+
+    /// The node the robot is at.
+    pub fn current(&self) -> NodeId {
+        self.current
+    }
+
+    /// The goal node.
+    pub fn goal(&self) -> NodeId {
+        self.goal
+    }
+
+    /// The remaining planned path (starting at the current node), empty when there is none.
+    pub fn path(&self) -> &[NodeId] {
+        &self.path
+    }
+
+    /// The current free space.
+    pub fn free(&self) -> &NodeMask {
+        self.tracker.free()
+    }
+
+    /// The free-space tracker (obstacles, boundary nodes).
+    pub fn tracker(&self) -> &FreeSpaceTracker {
+        &self.tracker
+    }
+
+    /// Replans made so far.
+    pub fn replans(&self) -> usize {
+        self.replans
+    }
+
+    fn replan(&mut self) -> StepEvent {
+        self.path.clear();
+        let free = self.tracker.free();
+        if !free.is_free(self.current) {
+            return StepEvent::Blocked(PlanError::StartInCollision { node: Some(self.current) });
+        }
+        if !free.is_free(self.goal) {
+            return StepEvent::Waiting(PlanError::GoalInCollision { node: Some(self.goal) });
+        }
+        let check = match (&self.local, &self.union) {
+            (Some(lp), Some(o)) => Some((lp.as_ref() as &dyn LocalPlanner, o)),
+            _ => None,
+        };
+        let found = plan_lazy(
+            &self.graph,
+            free,
+            &mut self.space,
+            &mut self.cache,
+            &[(self.current, 0.0)],
+            &[(self.goal, 0.0)],
+            check,
+            self.strategy,
+        );
+        self.replans += 1;
+        match found {
+            Some(p) => {
+                self.path = p.nodes;
+                StepEvent::Replanned
+            }
+            None => StepEvent::Blocked(PlanError::NoFreePath { from: self.current, to: self.goal }),
+        }
+    }
+
+    /// Advances one tick: refreshes the plan if anything changed, else moves one edge along
+    /// it (see the module diagram).
+    ///
+    /// # Complexity
+    /// A move is O(1); a refresh is one lazy search (see [`super::Planner::plan`]).
+    pub fn step(&mut self) -> StepEvent {
+        if self.stale {
+            self.stale = false;
+            let ev = self.replan();
+            self.last_failure = (!matches!(ev, StepEvent::Replanned)).then(|| ev.clone());
+            return ev;
+        }
+        if let Some(ev) = &self.last_failure {
+            return ev.clone();
+        }
+        if self.current == self.goal {
+            return StepEvent::Arrived;
+        }
+        // The path is fresh (no change since it was planned and checked), so path[1] is free
+        // and the edge to it safe.
+        let (from, to) = (self.path[0], self.path[1]);
+        self.path.remove(0);
+        self.current = to;
+        StepEvent::Moved { from, to }
+    }
+}

@@ -1,0 +1,69 @@
+//! Planning on the free roadmap (thesis ch. 4 "Start and Goal States", "Static Obstacle
+//! Avoidance", "Dynamic Obstacle Avoidance"): resolving start and goal [`Endpoint`]s, shortest
+//! paths with lazy edge checking by a [`LocalPlanner`](crate::collision::LocalPlanner), moving
+//! obstacles with a stepping API, and rendering paths as the thesis's figures do.
+//!
+//! ```text
+//!  Endpoint ──resolve──> seeds ──bidirectional Dijkstra on free nodes──> path
+//!                                     ^                                  │ check unknown
+//!                                     └──── drop unsafe edges (cache) <──┘ edges (Lazy PRM)
+//! ```
+
+pub mod dynamic;
+pub mod endpoint;
+pub mod planner;
+pub mod render;
+pub mod search;
+
+pub use dynamic::{DynamicPlanner, StepEvent};
+pub use endpoint::{Endpoint, ImageEndpoint};
+pub use planner::{EdgeCache, PlannedPath, Planner};
+pub use render::render_path;
+pub use search::{SearchSpace, Strategy};
+
+use crate::collision::CollisionError;
+use crate::graph::NodeId;
+use thiserror::Error;
+
+/// Why a plan could not be made (printed by `roadmap plan`).
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// A node id beyond the roadmap.
+    #[error("node {node} does not exist: the roadmap has {n} nodes (valid: 0..{n})")]
+    UnknownNode { node: NodeId, n: usize },
+    /// The start configuration collides with an obstacle.
+    #[error("the start is in collision{}: it overlaps an obstacle in every view; move the start or the obstacle", at(*node))]
+    StartInCollision { node: Option<NodeId> },
+    /// The goal configuration collides with an obstacle.
+    #[error("the goal is in collision{}: it overlaps an obstacle in every view; choose another goal or wait until it frees", at(*node))]
+    GoalInCollision { node: Option<NodeId> },
+    /// Start and goal are free but no path of free nodes and safe edges joins them.
+    #[error("no free path from node {from} to node {to}: the obstacles cut the roadmap between them (or the roadmap is too sparse there; bake with more images or a larger k)")]
+    NoFreePath { from: NodeId, to: NodeId },
+    /// A query image could not be linked to any free node by a safe edge.
+    #[error("the {which} image could not be linked to the roadmap: none of its {tried} nearest free images is reachable by a safe edge")]
+    NotConnected { which: &'static str, tried: usize },
+    /// A pose endpoint was given but the roadmap has no poses.
+    #[error("a pose was given but the roadmap has no poses (the image set had no poses.csv); give the endpoint as a node or an image")]
+    NoPoses,
+    /// A pose endpoint has the wrong number of parameters.
+    #[error("the pose has {got} value(s) but the roadmap's poses have {expected} parameter(s) ({names})")]
+    PoseLength { expected: usize, got: usize, names: String },
+    /// A pose value is not finite.
+    #[error("pose parameter {index} is {value}; pose values must be finite numbers")]
+    BadPose { index: usize, value: f64 },
+    /// An image endpoint's distance list does not cover every node.
+    #[error("the image endpoint has {got} distance(s) but the roadmap has {expected} nodes; compute one distance per node")]
+    DistanceCount { expected: usize, got: usize },
+    /// Image endpoints and obstacle tests need the roadmap's per-node masks.
+    #[error("this query needs the roadmap's per-node foreground masks, which this roadmap lacks; re-bake with masks")]
+    NoNodeMasks,
+    /// An obstacle or mask does not fit the roadmap.
+    #[error(transparent)]
+    Collision(#[from] CollisionError),
+}
+
+fn at(node: Option<NodeId>) -> String {
+    node.map_or(String::new(), |u| format!(" (node {u})"))
+}
