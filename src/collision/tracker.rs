@@ -24,7 +24,7 @@ use std::sync::Arc;
 pub type ObstacleId = u32;
 
 /// Tile edge length in pixels of the touch index.
-const TILE: u32 = 8;
+const TILE: u32 = 4;
 
 /// Per view, per tile, the nodes whose mask has a pixel in that tile (CSR).
 #[derive(Debug, Clone)]
