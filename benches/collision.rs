@@ -16,8 +16,14 @@ const S: u32 = 100;
 
 /// Fills the capsule of half-width `r` around segment a-b into `bits` (`S x S`).
 fn capsule(bits: &mut [bool], a: (f32, f32), b: (f32, f32), r: f32) {
-    let (x0, x1) = ((a.0.min(b.0) - r).floor().max(0.0) as u32, ((a.0.max(b.0) + r).ceil() as u32).min(S - 1));
-    let (y0, y1) = ((a.1.min(b.1) - r).floor().max(0.0) as u32, ((a.1.max(b.1) + r).ceil() as u32).min(S - 1));
+    let (x0, x1) = (
+        (a.0.min(b.0) - r).floor().max(0.0) as u32,
+        ((a.0.max(b.0) + r).ceil() as u32).min(S - 1),
+    );
+    let (y0, y1) = (
+        (a.1.min(b.1) - r).floor().max(0.0) as u32,
+        ((a.1.max(b.1) + r).ceil() as u32).min(S - 1),
+    );
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let l2 = (dx * dx + dy * dy).max(1e-9);
     for y in y0..=y1 {
@@ -51,7 +57,10 @@ fn arm_set(n: usize) -> NodeMasks {
     let per_node = (0..n)
         .map(|_| {
             let q: [f32; 3] = std::array::from_fn(|_| rng.random_range(0.0..std::f32::consts::TAU));
-            vec![arm(q, 1.0, (50.0, 50.0)), arm([q[0] + 0.5, q[1], q[2]], 0.8, (45.0, 55.0))]
+            vec![
+                arm(q, 1.0, (50.0, 50.0)),
+                arm([q[0] + 0.5, q[1], q[2]], 0.8, (45.0, 55.0)),
+            ]
         })
         .collect();
     NodeMasks::new(vec![(S, S); 2], per_node).unwrap()
@@ -97,13 +106,25 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("overlap_2000_pairs");
     g.throughput(Throughput::Elements(2000));
     g.bench_function("rle_merge_walk", |b| {
-        b.iter(|| (0..2000u32).filter(|&u| nodes.get(u, 0).overlaps(black_box(&ob.views[0]))).count())
+        b.iter(|| {
+            (0..2000u32)
+                .filter(|&u| nodes.get(u, 0).overlaps(black_box(&ob.views[0])))
+                .count()
+        })
     });
     g.bench_function("rle_penetration", |b| {
-        b.iter(|| (0..2000u32).map(|u| nodes.get(u, 0).penetration(black_box(&ob.views[0]))).sum::<u64>())
+        b.iter(|| {
+            (0..2000u32)
+                .map(|u| nodes.get(u, 0).penetration(black_box(&ob.views[0])))
+                .sum::<u64>()
+        })
     });
     g.bench_function("pixel_and", |b| {
-        b.iter(|| bits.iter().filter(|m| m.iter().zip(black_box(&ob_bits)).any(|(x, y)| *x && *y)).count())
+        b.iter(|| {
+            bits.iter()
+                .filter(|m| m.iter().zip(black_box(&ob_bits)).any(|(x, y)| *x && *y))
+                .count()
+        })
     });
     g.finish();
 
@@ -135,7 +156,11 @@ fn benches(c: &mut Criterion) {
     g.finish();
     tracker.set_obstacle(0, moves[1].clone()).unwrap();
     let up = tracker.set_obstacle(0, moves[0].clone()).unwrap();
-    eprintln!("a 2 px move re-tests {} of {N} nodes ({} changed)", up.retested, up.changed.len());
+    eprintln!(
+        "a 2 px move re-tests {} of {N} nodes ({} changed)",
+        up.retested,
+        up.changed.len()
+    );
 }
 
 criterion_group! {

@@ -7,8 +7,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 use visual_roadmap::collision::{
-    FreeSpaceTracker, MeanBackground, NodeMasks, ObstacleMasks, RleMask, foreground_mask, free_space,
-    penetration_depths,
+    FreeSpaceTracker, MeanBackground, NodeMasks, ObstacleMasks, RleMask, foreground_mask,
+    free_space, penetration_depths,
 };
 
 /// Random bit pattern of one of several kinds (noise, blobs, full/empty rows, single pixel).
@@ -72,7 +72,13 @@ fn rle_ops_equal_pixel_ops_on_random_masks() {
         assert_eq!(RleMask::from_runs(w, h, ra.runs().to_vec()).unwrap(), ra);
         assert_eq!(ra.to_bits(), a);
         let and = a.iter().zip(&b).filter(|(x, y)| **x && **y).count() as u64;
-        assert_eq!(ra.overlaps(&rb), and > 0, "{w}x{h} {:?} {:?}", ra.runs(), rb.runs());
+        assert_eq!(
+            ra.overlaps(&rb),
+            and > 0,
+            "{w}x{h} {:?} {:?}",
+            ra.runs(),
+            rb.runs()
+        );
         assert_eq!(rb.overlaps(&ra), and > 0);
         assert_eq!(ra.penetration(&rb), and);
         assert_eq!(ra.count(), a.iter().filter(|&&x| x).count() as u64);
@@ -87,7 +93,10 @@ fn rle_ops_equal_pixel_ops_on_random_masks() {
             let (x, y) = (rng.random_range(0..w), rng.random_range(0..h));
             assert_eq!(ra.get(x, y), a[(y * w + x) as usize]);
         }
-        let (dx, dy) = (rng.random_range(-(w as i64)..=w as i64), rng.random_range(-(h as i64)..=h as i64));
+        let (dx, dy) = (
+            rng.random_range(-(w as i64)..=w as i64),
+            rng.random_range(-(h as i64)..=h as i64),
+        );
         let mut shifted = vec![false; a.len()];
         for y in 0..h as i64 {
             for x in 0..w as i64 {
@@ -97,7 +106,11 @@ fn rle_ops_equal_pixel_ops_on_random_masks() {
                 }
             }
         }
-        assert_eq!(ra.translated(dx, dy), RleMask::from_bits(w, h, &shifted), "shift {dx},{dy}");
+        assert_eq!(
+            ra.translated(dx, dy),
+            RleMask::from_bits(w, h, &shifted),
+            "shift {dx},{dy}"
+        );
     }
 }
 
@@ -112,10 +125,20 @@ fn gray_threshold_and_gray_round_trip() {
 }
 
 /// A roadmap-sized toy: `n` nodes, `views` views of `w x h`, each node a random blob per view.
-fn random_nodes(rng: &mut ChaCha8Rng, n: usize, views: usize, w: u32, h: u32) -> (NodeMasks, Vec<Vec<Vec<bool>>>) {
-    let bits: Vec<Vec<Vec<bool>>> =
-        (0..n).map(|_| (0..views).map(|_| random_bits(rng, w, h)).collect()).collect();
-    let masks = bits.iter().map(|vs| vs.iter().map(|b| RleMask::from_bits(w, h, b)).collect()).collect();
+fn random_nodes(
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    views: usize,
+    w: u32,
+    h: u32,
+) -> (NodeMasks, Vec<Vec<Vec<bool>>>) {
+    let bits: Vec<Vec<Vec<bool>>> = (0..n)
+        .map(|_| (0..views).map(|_| random_bits(rng, w, h)).collect())
+        .collect();
+    let masks = bits
+        .iter()
+        .map(|vs| vs.iter().map(|b| RleMask::from_bits(w, h, b)).collect())
+        .collect();
     (NodeMasks::new(vec![(w, h); views], masks).unwrap(), bits)
 }
 
@@ -133,20 +156,32 @@ fn free_space_equals_pixel_and_in_every_view() {
         let obstacles: Vec<(ObstacleMasks, Vec<Vec<bool>>)> = (0..1 + round % 2)
             .map(|_| {
                 let ob: Vec<Vec<bool>> = (0..views).map(|_| random_bits(&mut rng, w, h)).collect();
-                (ObstacleMasks::new(ob.iter().map(|b| RleMask::from_bits(w, h, b)).collect()), ob)
+                (
+                    ObstacleMasks::new(ob.iter().map(|b| RleMask::from_bits(w, h, b)).collect()),
+                    ob,
+                )
             })
             .collect();
         let list: Vec<ObstacleMasks> = obstacles.iter().map(|o| o.0.clone()).collect();
         let free = free_space(&nodes, &list).unwrap();
+        #[allow(clippy::needless_range_loop)]
         for u in 0..300 {
             // Oracle: blocked iff some obstacle overlaps in every view.
-            let blocked = obstacles.iter().any(|(_, ob)| (0..views).all(|v| pixel_and(&bits[u][v], &ob[v])));
+            let blocked = obstacles
+                .iter()
+                .any(|(_, ob)| (0..views).all(|v| pixel_and(&bits[u][v], &ob[v])));
             assert_eq!(free.is_free(u as u32), !blocked, "round {round} node {u}");
         }
         let pen = penetration_depths(&nodes, &list[0]).unwrap();
         for u in 0..300 {
             let want = (0..views)
-                .map(|v| bits[u][v].iter().zip(&obstacles[0].1[v]).filter(|(a, b)| **a && **b).count() as u64)
+                .map(|v| {
+                    bits[u][v]
+                        .iter()
+                        .zip(&obstacles[0].1[v])
+                        .filter(|(a, b)| **a && **b)
+                        .count() as u64
+                })
                 .min()
                 .unwrap();
             assert_eq!(pen[u], want);
@@ -170,7 +205,11 @@ fn multi_view_rule_cases() {
     let a = ObstacleMasks::new(vec![m("#..."), m("....")]);
     let b = ObstacleMasks::new(vec![m("...."), m("#...")]);
     let nodes = NodeMasks::new(vec![(w, h); 2], vec![vec![m("#..."), m("#...")]]).unwrap();
-    assert!(free_space(&nodes, &[a.clone(), b.clone()]).unwrap().is_free(0));
+    assert!(
+        free_space(&nodes, &[a.clone(), b.clone()])
+            .unwrap()
+            .is_free(0)
+    );
     let union = ObstacleMasks::union_all([&a, &b]).unwrap();
     assert!(!free_space(&nodes, &[union]).unwrap().is_free(0));
     // Mismatched views are errors, not panics.
@@ -193,7 +232,13 @@ fn incremental_free_space_equals_full_recomputation() {
     let per_node: Vec<Vec<RleMask>> = (0..800)
         .map(|_| {
             (0..views)
-                .map(|_| disc(rng.random_range(0..w as i64), rng.random_range(0..h as i64), rng.random_range(1..5)))
+                .map(|_| {
+                    disc(
+                        rng.random_range(0..w as i64),
+                        rng.random_range(0..h as i64),
+                        rng.random_range(1..5),
+                    )
+                })
                 .collect()
         })
         .collect();
@@ -214,7 +259,12 @@ fn incremental_free_space_equals_full_recomputation() {
                 let moved = ObstacleMasks::new(
                     o.views
                         .iter()
-                        .map(|m| m.translated(rng.random_range(-bound..=bound), rng.random_range(-bound..=bound)))
+                        .map(|m| {
+                            m.translated(
+                                rng.random_range(-bound..=bound),
+                                rng.random_range(-bound..=bound),
+                            )
+                        })
                         .collect(),
                 );
                 let up = tracker.set_obstacle(id, moved.clone()).unwrap();
@@ -243,7 +293,10 @@ fn incremental_free_space_equals_full_recomputation() {
         assert_eq!(tracker.free(), &full, "step {step}");
     }
     // The point of it: moves re-test a fraction of the nodes.
-    assert!(moves > 100 && retested_moves < moves * 800 / 2, "re-tested {retested_moves} in {moves} moves");
+    assert!(
+        moves > 100 && retested_moves < moves * 800 / 2,
+        "re-tested {retested_moves} in {moves} moves"
+    );
 }
 
 #[test]
@@ -251,10 +304,19 @@ fn boundary_nodes_are_colliding_nodes_with_small_overlap() {
     let (w, h) = (10, 1);
     let m = |s: &str| RleMask::from_bits(w, h, &s.chars().map(|c| c == '#').collect::<Vec<_>>());
     let nodes = Arc::new(
-        NodeMasks::new(vec![(w, h)], vec![vec![m("##........")], vec![m("...#......")], vec![m("..####....")]]).unwrap(),
+        NodeMasks::new(
+            vec![(w, h)],
+            vec![
+                vec![m("##........")],
+                vec![m("...#......")],
+                vec![m("..####....")],
+            ],
+        )
+        .unwrap(),
     );
     let mut t = FreeSpaceTracker::new(nodes);
-    t.set_obstacle(7, ObstacleMasks::new(vec![m(".#######..")])).unwrap();
+    t.set_obstacle(7, ObstacleMasks::new(vec![m(".#######..")]))
+        .unwrap();
     assert_eq!(t.boundary_nodes(7, 1), vec![0, 1]);
     assert_eq!(t.boundary_nodes(7, 4), vec![0, 1, 2]);
     assert!(t.boundary_nodes(8, 4).is_empty());
@@ -274,11 +336,18 @@ fn node_masks_bytes_round_trip_random() {
 /// aliased thick segment (the robot); returns the image and the exact mask (coverage >= 50%).
 fn arm_image(rng: &mut ChaCha8Rng, bg: &RgbImage, noise: i32) -> (RgbImage, Vec<bool>) {
     let (w, h) = bg.dimensions();
-    let (x0, y0) = (rng.random_range(0.3..0.7) * w as f32, rng.random_range(0.3..0.7) * h as f32);
+    let (x0, y0) = (
+        rng.random_range(0.3..0.7) * w as f32,
+        rng.random_range(0.3..0.7) * h as f32,
+    );
     let a: f32 = rng.random_range(0.0..std::f32::consts::TAU);
     let (x1, y1) = (x0 + 0.4 * w as f32 * a.cos(), y0 + 0.4 * h as f32 * a.sin());
     let half = 3.0;
-    let color = [rng.random_range(20..60), rng.random_range(60..120), rng.random_range(150..230)];
+    let color = [
+        rng.random_range(20..60),
+        rng.random_range(60..120),
+        rng.random_range(150..230),
+    ];
     let mut img = bg.clone();
     let mut exact = vec![false; (w * h) as usize];
     for y in 0..h {
@@ -287,9 +356,13 @@ fn arm_image(rng: &mut ChaCha8Rng, bg: &RgbImage, noise: i32) -> (RgbImage, Vec<
             let mut cov = 0;
             for sy in 0..4 {
                 for sx in 0..4 {
-                    let (px, py) = (x as f32 + (sx as f32 + 0.5) / 4.0, y as f32 + (sy as f32 + 0.5) / 4.0);
+                    let (px, py) = (
+                        x as f32 + (sx as f32 + 0.5) / 4.0,
+                        y as f32 + (sy as f32 + 0.5) / 4.0,
+                    );
                     let (dx, dy) = (x1 - x0, y1 - y0);
-                    let t = (((px - x0) * dx + (py - y0) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+                    let t =
+                        (((px - x0) * dx + (py - y0) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
                     let (qx, qy) = (x0 + t * dx - px, y0 + t * dy - py);
                     cov += i32::from(qx * qx + qy * qy <= half * half);
                 }
@@ -309,7 +382,9 @@ fn arm_image(rng: &mut ChaCha8Rng, bg: &RgbImage, noise: i32) -> (RgbImage, Vec<
 fn foreground_by_background_difference_matches_exact_masks() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     let (w, h) = (64, 64);
-    let bg = RgbImage::from_fn(w, h, |x, y| Rgb([150 + (x % 7) as u8 * 5, 140 + (y % 5) as u8 * 6, 120]));
+    let bg = RgbImage::from_fn(w, h, |x, y| {
+        Rgb([150 + (x % 7) as u8 * 5, 140 + (y % 5) as u8 * 6, 120])
+    });
     let imgs: Vec<(RgbImage, Vec<bool>)> = (0..80).map(|_| arm_image(&mut rng, &bg, 4)).collect();
     let mut acc = MeanBackground::new(w, h);
     for (img, _) in &imgs {
@@ -319,8 +394,18 @@ fn foreground_by_background_difference_matches_exact_masks() {
     for background in [&bg, &mean] {
         let (mut agree, mut total) = (0usize, 0usize);
         for (img, exact) in &imgs {
-            let m = foreground_mask(img, background, visual_roadmap::collision::DEFAULT_THRESHOLD).unwrap();
-            agree += m.to_bits().iter().zip(exact).filter(|(a, b)| a == b).count();
+            let m = foreground_mask(
+                img,
+                background,
+                visual_roadmap::collision::DEFAULT_THRESHOLD,
+            )
+            .unwrap();
+            agree += m
+                .to_bits()
+                .iter()
+                .zip(exact)
+                .filter(|(a, b)| a == b)
+                .count();
             total += exact.len();
         }
         let rate = agree as f64 / total as f64;
@@ -336,9 +421,12 @@ fn foreground_by_background_difference_matches_exact_masks() {
 fn threshold_sweep() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let (w, h) = (100, 100);
-    let bg = RgbImage::from_fn(w, h, |x, y| Rgb([150 + (x % 7) as u8 * 5, 140 + (y % 5) as u8 * 6, 120]));
+    let bg = RgbImage::from_fn(w, h, |x, y| {
+        Rgb([150 + (x % 7) as u8 * 5, 140 + (y % 5) as u8 * 6, 120])
+    });
     for noise in [2, 4, 8] {
-        let imgs: Vec<(RgbImage, Vec<bool>)> = (0..400).map(|_| arm_image(&mut rng, &bg, noise)).collect();
+        let imgs: Vec<(RgbImage, Vec<bool>)> =
+            (0..400).map(|_| arm_image(&mut rng, &bg, noise)).collect();
         let mut acc = MeanBackground::new(w, h);
         for (img, _) in &imgs {
             acc.add(img).unwrap();
@@ -355,7 +443,12 @@ fn threshold_sweep() {
                     total += exact.len();
                 }
                 let pct = |k: usize| 100.0 * k as f64 / total as f64;
-                line += &format!(" | T={t}: {:.2}% ({:.2}/{:.2})", pct(total - fp - fn_), pct(fp), pct(fn_));
+                line += &format!(
+                    " | T={t}: {:.2}% ({:.2}/{:.2})",
+                    pct(total - fp - fn_),
+                    pct(fp),
+                    pct(fn_)
+                );
             }
             println!("{line}");
         }

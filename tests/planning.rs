@@ -42,17 +42,31 @@ struct World {
 }
 
 fn world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> World {
-    let pos: Vec<(f32, f32)> = (0..n).map(|_| (rng.random_range(1.0..W as f32 - 1.0), rng.random_range(1.0..H as f32 - 1.0))).collect();
+    let pos: Vec<(f32, f32)> = (0..n)
+        .map(|_| {
+            (
+                rng.random_range(1.0..W as f32 - 1.0),
+                rng.random_range(1.0..H as f32 - 1.0),
+            )
+        })
+        .collect();
     let mut edges = Vec::new();
     for i in 0..n {
-        let mut d: Vec<(f32, usize)> = (0..n).filter(|&j| j != i).map(|j| (dist(pos[i], pos[j]), j)).collect();
+        let mut d: Vec<(f32, usize)> = (0..n)
+            .filter(|&j| j != i)
+            .map(|j| (dist(pos[i], pos[j]), j))
+            .collect();
         d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(dd, j) in d.iter().take(k) {
             edges.push((i as NodeId, j as NodeId, (dd * 10.0).round()));
         }
     }
     let graph = Graph::from_edges(n, &edges).unwrap();
-    let masks = NodeMasks::new(vec![(W, H)], pos.iter().map(|&(x, y)| vec![disc(x, y)]).collect()).unwrap();
+    let masks = NodeMasks::new(
+        vec![(W, H)],
+        pos.iter().map(|&(x, y)| vec![disc(x, y)]).collect(),
+    )
+    .unwrap();
     World { pos, graph, masks }
 }
 
@@ -94,7 +108,12 @@ fn planner_matches_plain_dijkstra_on_the_free_mask() {
         let obstacles: Vec<ObstacleMasks> = (0..1 + round % 3)
             .map(|_| {
                 let (x0, y0) = (rng.random_range(0..W - 10), rng.random_range(0..H - 10));
-                ObstacleMasks::new(vec![rect(x0, y0, x0 + rng.random_range(3..20).min(W - x0), y0 + rng.random_range(3..20).min(H - y0))])
+                ObstacleMasks::new(vec![rect(
+                    x0,
+                    y0,
+                    x0 + rng.random_range(3..20).min(W - x0),
+                    y0 + rng.random_range(3..20).min(H - y0),
+                )])
             })
             .collect();
         let free = free_space(&w.masks, &obstacles).unwrap();
@@ -108,18 +127,26 @@ fn planner_matches_plain_dijkstra_on_the_free_mask() {
                 let got = planner.plan(&Endpoint::Node(s), &Endpoint::Node(t));
                 let want = w.graph.shortest_path(s, t, Some(&free));
                 match got {
-                    Err(PlanError::StartInCollision { node }) => assert_eq!((node, free.is_free(s)), (Some(s), false)),
+                    Err(PlanError::StartInCollision { node }) => {
+                        assert_eq!((node, free.is_free(s)), (Some(s), false))
+                    }
                     Err(PlanError::GoalInCollision { node }) => {
                         assert!(free.is_free(s));
                         assert_eq!((node, free.is_free(t)), (Some(t), false));
                     }
-                    Err(PlanError::NoFreePath { .. }) => assert!(want.is_none() && free.is_free(s) && free.is_free(t)),
+                    Err(PlanError::NoFreePath { .. }) => {
+                        assert!(want.is_none() && free.is_free(s) && free.is_free(t))
+                    }
                     Ok(p) => {
                         let want = want.expect("planner found a path the oracle did not");
                         assert_eq!(p.length, want.length, "{strategy:?} {s}->{t}");
                         assert_eq!((p.nodes[0], *p.nodes.last().unwrap()), (s, t));
                         assert!(p.nodes.iter().all(|&u| free.is_free(u)));
-                        let sum: f32 = p.nodes.windows(2).map(|e| w.graph.edge_weight(e[0], e[1]).unwrap()).sum();
+                        let sum: f32 = p
+                            .nodes
+                            .windows(2)
+                            .map(|e| w.graph.edge_weight(e[0], e[1]).unwrap())
+                            .sum();
                         assert_eq!(sum, p.length);
                     }
                     Err(e) => panic!("unexpected {e}"),
@@ -139,10 +166,19 @@ fn lazy_edge_checks_equal_a_search_without_unsafe_edges() {
         let obstacle = ObstacleMasks::new(vec![rect(30, 4, 31, 44)]);
         let free = free_space(&w.masks, std::slice::from_ref(&obstacle)).unwrap();
         // Oracle graph: only edges whose swept disc is clear.
-        let safe: Vec<(NodeId, NodeId, f32)> = w.graph.edges().filter(|&(u, v, _)| lp.edge_is_safe(u, v, &obstacle)).collect();
+        let safe: Vec<(NodeId, NodeId, f32)> = w
+            .graph
+            .edges()
+            .filter(|&(u, v, _)| lp.edge_is_safe(u, v, &obstacle))
+            .collect();
         let oracle = Graph::from_edges(150, &safe).unwrap();
-        assert!(safe.len() < w.graph.edge_count(), "the obstacle must make some edges unsafe");
-        let mut planner = Planner::new(&w.graph).with_node_masks(&w.masks).with_local_planner(&lp);
+        assert!(
+            safe.len() < w.graph.edge_count(),
+            "the obstacle must make some edges unsafe"
+        );
+        let mut planner = Planner::new(&w.graph)
+            .with_node_masks(&w.masks)
+            .with_local_planner(&lp);
         planner.set_obstacles(vec![obstacle.clone()]).unwrap();
         for _ in 0..80 {
             let (s, t) = (rng.random_range(0..150u32), rng.random_range(0..150u32));
@@ -153,16 +189,26 @@ fn lazy_edge_checks_equal_a_search_without_unsafe_edges() {
             match planner.plan(&Endpoint::Node(s), &Endpoint::Node(t)) {
                 Ok(p) => {
                     assert_eq!(Some(p.length), want.map(|q| q.length), "{s}->{t}");
-                    assert!(p.nodes.windows(2).all(|e| lp.edge_is_safe(e[0], e[1], &obstacle)));
+                    assert!(
+                        p.nodes
+                            .windows(2)
+                            .all(|e| lp.edge_is_safe(e[0], e[1], &obstacle))
+                    );
                     replans += p.searches - 1;
                 }
                 Err(PlanError::NoFreePath { .. }) => assert!(want.is_none()),
                 Err(e) => panic!("{e}"),
             }
         }
-        assert!(planner.edge_cache().known() < w.graph.edge_count(), "lazy: not every edge is checked");
+        assert!(
+            planner.edge_cache().known() < w.graph.edge_count(),
+            "lazy: not every edge is checked"
+        );
     }
-    assert!(replans > 0, "some first paths must cross the wall on edges that jump it");
+    assert!(
+        replans > 0,
+        "some first paths must cross the wall on edges that jump it"
+    );
 }
 
 #[test]
@@ -170,19 +216,37 @@ fn image_and_pose_endpoints_resolve_like_brute_force() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     let w = world(&mut rng, 200, 6);
     let params = [PoseParam::from_name("x"), PoseParam::from_name("y")];
-    let poses: Vec<f64> = w.pos.iter().flat_map(|&(x, y)| [f64::from(x), f64::from(y)]).collect();
-    let mut planner = Planner::new(&w.graph).with_node_masks(&w.masks).with_poses(&params, &poses);
+    let poses: Vec<f64> = w
+        .pos
+        .iter()
+        .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
+        .collect();
+    let mut planner = Planner::new(&w.graph)
+        .with_node_masks(&w.masks)
+        .with_poses(&params, &poses);
     planner.link_k = 4;
     let img = |x: f32, y: f32| {
-        ImageEndpoint::from_distance_fn(vec![disc(x, y)], 200, |u| (dist((x, y), w.pos[u as usize]) * 10.0).round())
+        ImageEndpoint::from_distance_fn(vec![disc(x, y)], 200, |u| {
+            (dist((x, y), w.pos[u as usize]) * 10.0).round()
+        })
     };
     for _ in 0..20 {
-        let (a, b) = ((rng.random_range(2.0..60.0), rng.random_range(2.0..46.0)), (rng.random_range(2.0..60.0), rng.random_range(2.0..46.0)));
+        let (a, b) = (
+            (rng.random_range(2.0..60.0), rng.random_range(2.0..46.0)),
+            (rng.random_range(2.0..60.0), rng.random_range(2.0..46.0)),
+        );
         let (ia, ib) = (img(a.0, a.1), img(b.0, b.1));
-        let p = planner.plan(&Endpoint::Image(ia.clone()), &Endpoint::Image(ib.clone())).unwrap();
+        let p = planner
+            .plan(&Endpoint::Image(ia.clone()), &Endpoint::Image(ib.clone()))
+            .unwrap();
         // Oracle: best over the 4 nearest of each side of offset + shortest path + offset.
         let near = |e: &ImageEndpoint| {
-            let mut v: Vec<(f32, NodeId)> = e.distances.iter().enumerate().map(|(u, &d)| (d, u as NodeId)).collect();
+            let mut v: Vec<(f32, NodeId)> = e
+                .distances
+                .iter()
+                .enumerate()
+                .map(|(u, &d)| (d, u as NodeId))
+                .collect();
             v.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
             v.truncate(4);
             v
@@ -196,26 +260,66 @@ fn image_and_pose_endpoints_resolve_like_brute_force() {
         }
         assert_eq!(p.length, best);
         // Pose: the nearest node by Euclidean pose distance.
-        let q = planner.plan(&Endpoint::Pose(vec![f64::from(a.0), f64::from(a.1)]), &Endpoint::Node(0)).unwrap();
-        let nearest = (0..200u32).min_by(|&i, &j| dist(a, w.pos[i as usize]).total_cmp(&dist(a, w.pos[j as usize])).then(i.cmp(&j))).unwrap();
+        let q = planner
+            .plan(
+                &Endpoint::Pose(vec![f64::from(a.0), f64::from(a.1)]),
+                &Endpoint::Node(0),
+            )
+            .unwrap();
+        let nearest = (0..200u32)
+            .min_by(|&i, &j| {
+                dist(a, w.pos[i as usize])
+                    .total_cmp(&dist(a, w.pos[j as usize]))
+                    .then(i.cmp(&j))
+            })
+            .unwrap();
         assert_eq!(q.nodes[0], nearest);
     }
     // Errors name what is wrong.
-    assert_eq!(planner.plan(&Endpoint::Node(999), &Endpoint::Node(0)), Err(PlanError::UnknownNode { node: 999, n: 200 }));
-    assert!(matches!(planner.plan(&Endpoint::Pose(vec![1.0]), &Endpoint::Node(0)), Err(PlanError::PoseLength { expected: 2, got: 1, .. })));
-    assert!(matches!(planner.plan(&Endpoint::Pose(vec![f64::NAN, 1.0]), &Endpoint::Node(0)), Err(PlanError::BadPose { index: 0, .. })));
-    let short = ImageEndpoint { masks: vec![disc(5.0, 5.0)], distances: vec![1.0; 3] };
-    assert!(matches!(planner.plan(&Endpoint::Image(short), &Endpoint::Node(0)), Err(PlanError::DistanceCount { .. })));
+    assert_eq!(
+        planner.plan(&Endpoint::Node(999), &Endpoint::Node(0)),
+        Err(PlanError::UnknownNode { node: 999, n: 200 })
+    );
+    assert!(matches!(
+        planner.plan(&Endpoint::Pose(vec![1.0]), &Endpoint::Node(0)),
+        Err(PlanError::PoseLength {
+            expected: 2,
+            got: 1,
+            ..
+        })
+    ));
+    assert!(matches!(
+        planner.plan(&Endpoint::Pose(vec![f64::NAN, 1.0]), &Endpoint::Node(0)),
+        Err(PlanError::BadPose { index: 0, .. })
+    ));
+    let short = ImageEndpoint {
+        masks: vec![disc(5.0, 5.0)],
+        distances: vec![1.0; 3],
+    };
+    assert!(matches!(
+        planner.plan(&Endpoint::Image(short), &Endpoint::Node(0)),
+        Err(PlanError::DistanceCount { .. })
+    ));
     let mut bare = Planner::new(&w.graph);
-    assert_eq!(bare.plan(&Endpoint::Pose(vec![1.0, 1.0]), &Endpoint::Node(0)), Err(PlanError::NoPoses));
+    assert_eq!(
+        bare.plan(&Endpoint::Pose(vec![1.0, 1.0]), &Endpoint::Node(0)),
+        Err(PlanError::NoPoses)
+    );
     // An image inside an obstacle is reported as such.
-    planner.set_obstacles(vec![ObstacleMasks::new(vec![rect(0, 0, 20, 20)])]).unwrap();
-    assert_eq!(planner.plan(&Endpoint::Image(img(10.0, 10.0)), &Endpoint::Node(0)), Err(PlanError::StartInCollision { node: None }));
+    planner
+        .set_obstacles(vec![ObstacleMasks::new(vec![rect(0, 0, 20, 20)])])
+        .unwrap();
+    assert_eq!(
+        planner.plan(&Endpoint::Image(img(10.0, 10.0)), &Endpoint::Node(0)),
+        Err(PlanError::StartInCollision { node: None })
+    );
     let blocked_goal = (0..200u32).find(|&u| !planner.free().is_free(u)).unwrap();
     let free_start = (0..200u32).find(|&u| planner.free().is_free(u)).unwrap();
     assert_eq!(
         planner.plan(&Endpoint::Node(free_start), &Endpoint::Node(blocked_goal)),
-        Err(PlanError::GoalInCollision { node: Some(blocked_goal) })
+        Err(PlanError::GoalInCollision {
+            node: Some(blocked_goal)
+        })
     );
 }
 
@@ -237,7 +341,11 @@ fn grid_world() -> (Arc<Graph>, Arc<NodeMasks>, Vec<(f32, f32)>) {
         }
     }
     let graph = Graph::from_edges(pos.len(), &edges).unwrap();
-    let masks = NodeMasks::new(vec![(W, H)], pos.iter().map(|&(x, y)| vec![disc(x, y)]).collect()).unwrap();
+    let masks = NodeMasks::new(
+        vec![(W, H)],
+        pos.iter().map(|&(x, y)| vec![disc(x, y)]).collect(),
+    )
+    .unwrap();
     (Arc::new(graph), Arc::new(masks), pos)
 }
 
@@ -245,15 +353,24 @@ fn grid_world() -> (Arc<Graph>, Arc<NodeMasks>, Vec<(f32, f32)>) {
 fn dynamic_planner_waits_while_the_goal_is_blocked_and_resumes() {
     let (graph, masks, pos) = grid_world();
     let (start, goal) = (0, 14); // along the top row, left to right
-    let mut dp = DynamicPlanner::new(Arc::clone(&graph), Arc::clone(&masks), None, start, goal).unwrap();
+    let mut dp =
+        DynamicPlanner::new(Arc::clone(&graph), Arc::clone(&masks), None, start, goal).unwrap();
     assert_eq!(dp.step(), StepEvent::Replanned);
     assert!(matches!(dp.step(), StepEvent::Moved { from: 0, to: 1 }));
     // An obstacle sits on the goal.
     let (gx, gy) = pos[goal as usize];
-    let on_goal = ObstacleMasks::new(vec![rect(gx as u32 - 1, gy as u32 - 1, gx as u32 + 2, gy as u32 + 2)]);
+    let on_goal = ObstacleMasks::new(vec![rect(
+        gx as u32 - 1,
+        gy as u32 - 1,
+        gx as u32 + 2,
+        gy as u32 + 2,
+    )]);
     dp.set_obstacle(1, on_goal.clone()).unwrap();
     for _ in 0..5 {
-        assert_eq!(dp.step(), StepEvent::Waiting(PlanError::GoalInCollision { node: Some(goal) }));
+        assert_eq!(
+            dp.step(),
+            StepEvent::Waiting(PlanError::GoalInCollision { node: Some(goal) })
+        );
         assert_eq!(dp.current(), 1, "waits in place");
     }
     // It moves away (down, in steps within the bound); the robot resumes once the goal frees.
@@ -291,7 +408,14 @@ fn dynamic_planner_replans_around_an_obstacle_moving_onto_its_path() {
     let (graph, masks, pos) = grid_world();
     let lp: Arc<dyn LocalPlanner + Send> = Arc::new(SweptDisc { pos: pos.clone() });
     let (start, goal) = (5 * 15, 5 * 15 + 14); // middle row, left to right
-    let mut dp = DynamicPlanner::new(Arc::clone(&graph), Arc::clone(&masks), Some(lp), start, goal).unwrap();
+    let mut dp = DynamicPlanner::new(
+        Arc::clone(&graph),
+        Arc::clone(&masks),
+        Some(lp),
+        start,
+        goal,
+    )
+    .unwrap();
     assert_eq!(dp.step(), StepEvent::Replanned);
     let straight = dp.path().to_vec();
     assert_eq!(straight.len(), 15);
@@ -304,7 +428,8 @@ fn dynamic_planner_replans_around_an_obstacle_moving_onto_its_path() {
             if tick > 0 {
                 wall = wall.translated(0, 3);
             }
-            dp.set_obstacle(9, ObstacleMasks::new(vec![wall.clone()])).unwrap();
+            dp.set_obstacle(9, ObstacleMasks::new(vec![wall.clone()]))
+                .unwrap();
         }
         let mut ev = dp.step();
         if ev == StepEvent::Replanned {
@@ -314,7 +439,10 @@ fn dynamic_planner_replans_around_an_obstacle_moving_onto_its_path() {
         if let StepEvent::Moved { to, .. } = ev {
             // The robot never stands on a colliding node.
             let o = ObstacleMasks::new(vec![wall.clone()]);
-            assert!(!o.collides(masks.node(to)), "tick {tick}: moved into the obstacle");
+            assert!(
+                !o.collides(masks.node(to)),
+                "tick {tick}: moved into the obstacle"
+            );
         }
         events.push(ev.clone());
         if ev == StepEvent::Arrived {
@@ -322,17 +450,41 @@ fn dynamic_planner_replans_around_an_obstacle_moving_onto_its_path() {
         }
     }
     assert_eq!(events.last(), Some(&StepEvent::Arrived));
-    assert!(events.iter().filter(|e| **e == StepEvent::Replanned).count() >= 2);
+    assert!(
+        events
+            .iter()
+            .filter(|e| **e == StepEvent::Replanned)
+            .count()
+            >= 2
+    );
     assert!(dp.replans() >= 2);
-    let moved: Vec<NodeId> = events.iter().filter_map(|e| if let StepEvent::Moved { to, .. } = e { Some(*to) } else { None }).collect();
-    assert!(moved.len() > 14, "the detour is longer than the straight path");
+    let moved: Vec<NodeId> = events
+        .iter()
+        .filter_map(|e| {
+            if let StepEvent::Moved { to, .. } = e {
+                Some(*to)
+            } else {
+                None
+            }
+        })
+        .collect();
+    assert!(
+        moved.len() > 14,
+        "the detour is longer than the straight path"
+    );
     // Incremental free space equals a full recomputation at the end.
-    assert_eq!(dp.free(), &free_space(&masks, &[ObstacleMasks::new(vec![wall])]).unwrap());
+    assert_eq!(
+        dp.free(),
+        &free_space(&masks, &[ObstacleMasks::new(vec![wall])]).unwrap()
+    );
     // A wall across the whole height blocks every path: the robot is told, then freed.
     let full = ObstacleMasks::new(vec![rect(40, 0, 44, H)]);
     dp.set_goal(5 * 15).unwrap();
     dp.set_obstacle(3, full).unwrap();
-    assert!(matches!(dp.step(), StepEvent::Blocked(PlanError::NoFreePath { .. })));
+    assert!(matches!(
+        dp.step(),
+        StepEvent::Blocked(PlanError::NoFreePath { .. })
+    ));
     assert!(matches!(dp.step(), StepEvent::Blocked(_)));
     assert!(dp.remove_obstacle(3));
     assert_eq!(dp.step(), StepEvent::Replanned);
@@ -353,7 +505,10 @@ fn render_draws_outlines_over_the_scene() {
     }
     // Start green, goal orange.
     let first = masks.get(0, 0).runs()[0].0;
-    assert_eq!(out[0].get_pixel(first % W, first / W), &Rgb(visual_roadmap::planning::render::START_COLOR));
+    assert_eq!(
+        out[0].get_pixel(first % W, first / W),
+        &Rgb(visual_roadmap::planning::render::START_COLOR)
+    );
     assert!(render_path(&[], &masks, &[0]).is_err());
     assert!(render_path(&[RgbImage::new(3, 3)], &masks, &[0]).is_err());
     assert!(render_path(std::slice::from_ref(&scene), &masks, &[9999]).is_err());

@@ -24,17 +24,30 @@ pub const DEFAULT_THRESHOLD: u8 = 24;
 ///
 /// # Complexity
 /// O(width * height).
-pub fn foreground_mask(image: &RgbImage, background: &RgbImage, threshold: u8) -> Result<RleMask, CollisionError> {
+pub fn foreground_mask(
+    image: &RgbImage,
+    background: &RgbImage,
+    threshold: u8,
+) -> Result<RleMask, CollisionError> {
     if image.dimensions() != background.dimensions() {
         let (w, h) = image.dimensions();
         let (bw, bh) = background.dimensions();
-        return Err(CollisionError::ImageSize { width: w, height: h, bg_width: bw, bg_height: bh });
+        return Err(CollisionError::ImageSize {
+            width: w,
+            height: h,
+            bg_width: bw,
+            bg_height: bh,
+        });
     }
     let (a, b) = (image.as_raw(), background.as_raw());
-    Ok(RleMask::from_predicate(image.width(), image.height(), |i| {
-        let p = 3 * i;
-        (0..3).any(|c| a[p + c].abs_diff(b[p + c]) > threshold)
-    }))
+    Ok(RleMask::from_predicate(
+        image.width(),
+        image.height(),
+        |i| {
+            let p = 3 * i;
+            (0..3).any(|c| a[p + c].abs_diff(b[p + c]) > threshold)
+        },
+    ))
 }
 
 /// Foreground of an exact mask image (`masks/<view>/<name>.png`): a pixel is foreground when
@@ -46,7 +59,9 @@ pub fn mask_from_image(mask: &DynamicImage) -> RleMask {
         other => {
             let rgb = other.to_rgb8();
             let raw = rgb.as_raw();
-            RleMask::from_predicate(rgb.width(), rgb.height(), |i| raw[3 * i..3 * i + 3].iter().any(|&c| c != 0))
+            RleMask::from_predicate(rgb.width(), rgb.height(), |i| {
+                raw[3 * i..3 * i + 3].iter().any(|&c| c != 0)
+            })
         }
     }
 }
@@ -64,7 +79,12 @@ pub struct MeanBackground {
 impl MeanBackground {
     /// An empty accumulator for `width x height` images.
     pub fn new(width: u32, height: u32) -> MeanBackground {
-        MeanBackground { width, height, sums: vec![0; 3 * width as usize * height as usize], count: 0 }
+        MeanBackground {
+            width,
+            height,
+            sums: vec![0; 3 * width as usize * height as usize],
+            count: 0,
+        }
     }
 
     /// Adds one image.
@@ -118,22 +138,33 @@ mod tests {
         let m = foreground_mask(&img, &bg, 24).unwrap();
         assert_eq!(m.to_bits(), vec![false, true, false]);
         let small = RgbImage::new(2, 1);
-        assert!(matches!(foreground_mask(&small, &bg, 24), Err(CollisionError::ImageSize { .. })));
+        assert!(matches!(
+            foreground_mask(&small, &bg, 24),
+            Err(CollisionError::ImageSize { .. })
+        ));
     }
 
     #[test]
     fn mean_background_rounds_and_masks_read_nonzero() {
         let mut acc = MeanBackground::new(1, 1);
         assert!(acc.mean().is_none());
-        acc.add(&RgbImage::from_pixel(1, 1, Rgb([0, 10, 255]))).unwrap();
-        acc.add(&RgbImage::from_pixel(1, 1, Rgb([1, 11, 255]))).unwrap();
+        acc.add(&RgbImage::from_pixel(1, 1, Rgb([0, 10, 255])))
+            .unwrap();
+        acc.add(&RgbImage::from_pixel(1, 1, Rgb([1, 11, 255])))
+            .unwrap();
         assert_eq!(acc.mean().unwrap().get_pixel(0, 0), &Rgb([1, 11, 255]));
         assert!(acc.add(&RgbImage::new(2, 1)).is_err());
         let mut g = GrayImage::new(2, 1);
         g.put_pixel(1, 0, Luma([1]));
-        assert_eq!(mask_from_image(&DynamicImage::ImageLuma8(g)).to_bits(), vec![false, true]);
+        assert_eq!(
+            mask_from_image(&DynamicImage::ImageLuma8(g)).to_bits(),
+            vec![false, true]
+        );
         let mut c = RgbImage::new(2, 1);
         c.put_pixel(0, 0, Rgb([0, 0, 3]));
-        assert_eq!(mask_from_image(&DynamicImage::ImageRgb8(c)).to_bits(), vec![true, false]);
+        assert_eq!(
+            mask_from_image(&DynamicImage::ImageRgb8(c)).to_bits(),
+            vec![true, false]
+        );
     }
 }

@@ -25,20 +25,25 @@ const CHUNK: usize = 512;
 /// # Complexity
 /// O(n * V * K * (log r + r')) time over `threads`, n nodes, V views, K obstacles, r' the runs
 /// inside the common span of a node mask and an obstacle mask; O(n) space.
-pub fn free_space(nodes: &NodeMasks, obstacles: &[ObstacleMasks]) -> Result<NodeMask, CollisionError> {
+pub fn free_space(
+    nodes: &NodeMasks,
+    obstacles: &[ObstacleMasks],
+) -> Result<NodeMask, CollisionError> {
     for o in obstacles {
         o.check_against(nodes.sizes())?;
     }
     let n = nodes.node_count();
     let mut free = vec![true; n];
     if nodes.view_count() > 0 && !obstacles.is_empty() {
-        free.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-            for (k, f) in chunk.iter_mut().enumerate() {
-                let u = (c * CHUNK + k) as NodeId;
-                let robot = nodes.node(u);
-                *f = !obstacles.iter().any(|o| o.collides(robot));
-            }
-        });
+        free.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                for (k, f) in chunk.iter_mut().enumerate() {
+                    let u = (c * CHUNK + k) as NodeId;
+                    let robot = nodes.node(u);
+                    *f = !obstacles.iter().any(|o| o.collides(robot));
+                }
+            });
     }
     Ok(NodeMask::from_flags(free))
 }
@@ -51,8 +56,15 @@ pub fn free_space(nodes: &NodeMasks, obstacles: &[ObstacleMasks]) -> Result<Node
 ///
 /// # Complexity
 /// O(n * V * (r + r_o)) time, O(n) space.
-pub fn penetration_depths(nodes: &NodeMasks, obstacle: &ObstacleMasks) -> Result<Vec<u64>, CollisionError> {
+pub fn penetration_depths(
+    nodes: &NodeMasks,
+    obstacle: &ObstacleMasks,
+) -> Result<Vec<u64>, CollisionError> {
     obstacle.check_against(nodes.sizes())?;
     let n = nodes.node_count() as NodeId;
-    Ok((0..n).into_par_iter().with_min_len(CHUNK).map(|u| obstacle.penetration(nodes.node(u))).collect())
+    Ok((0..n)
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .map(|u| obstacle.penetration(nodes.node(u)))
+        .collect())
 }

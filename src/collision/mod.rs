@@ -39,7 +39,13 @@ pub enum CollisionError {
          sorted, separated by at least one background pixel and end at most at width*height; \
          the mask data is corrupt, re-bake the roadmap"
     )]
-    BadRun { index: usize, start: u32, end: u32, width: u32, height: u32 },
+    BadRun {
+        index: usize,
+        start: u32,
+        end: u32,
+        width: u32,
+        height: u32,
+    },
     /// An image has 2^32 pixels or more.
     #[error("a {width}x{height} image has too many pixels for an RLE mask (at most 2^32 - 1)")]
     MaskTooLarge { width: u32, height: u32 },
@@ -54,18 +60,33 @@ pub enum CollisionError {
         "view {view}: the obstacle mask is {got_w}x{got_h} but the roadmap's images are {want_w}x{want_h}; \
          render the obstacle scene at the roadmap's image size"
     )]
-    ViewSize { view: usize, want_w: u32, want_h: u32, got_w: u32, got_h: u32 },
+    ViewSize {
+        view: usize,
+        want_w: u32,
+        want_h: u32,
+        got_w: u32,
+        got_h: u32,
+    },
     /// An image differs in size from its background (or from the other images of its view).
     #[error(
         "an image is {width}x{height} but its background is {bg_width}x{bg_height}; all images of a view \
          and background/<view>.png must have the same size"
     )]
-    ImageSize { width: u32, height: u32, bg_width: u32, bg_height: u32 },
+    ImageSize {
+        width: u32,
+        height: u32,
+        bg_width: u32,
+        bg_height: u32,
+    },
     /// Node masks given per node do not match the views.
     #[error(
         "node {node} has {got} mask(s) but the roadmap has {expected} view(s); every node needs one mask per view"
     )]
-    NodeViewCount { node: usize, expected: usize, got: usize },
+    NodeViewCount {
+        node: usize,
+        expected: usize,
+        got: usize,
+    },
     /// A compact node-mask blob is truncated or corrupt.
     #[error("node-mask data is corrupt at byte {offset}: {reason}; re-bake the roadmap")]
     CorruptBytes { offset: usize, reason: &'static str },
@@ -87,7 +108,9 @@ impl ObstacleMasks {
 
     /// An obstacle with nothing in any view, for views of the given `(width, height)`.
     pub fn empty(sizes: &[(u32, u32)]) -> ObstacleMasks {
-        ObstacleMasks { views: sizes.iter().map(|&(w, h)| RleMask::empty(w, h)).collect() }
+        ObstacleMasks {
+            views: sizes.iter().map(|&(w, h)| RleMask::empty(w, h)).collect(),
+        }
     }
 
     /// Number of views.
@@ -98,11 +121,20 @@ impl ObstacleMasks {
     /// Checks that this obstacle has one mask per view of the given sizes.
     pub fn check_against(&self, sizes: &[(u32, u32)]) -> Result<(), CollisionError> {
         if self.views.len() != sizes.len() {
-            return Err(CollisionError::ViewCount { expected: sizes.len(), got: self.views.len() });
+            return Err(CollisionError::ViewCount {
+                expected: sizes.len(),
+                got: self.views.len(),
+            });
         }
         for (view, (m, &(want_w, want_h))) in self.views.iter().zip(sizes).enumerate() {
             if (m.width(), m.height()) != (want_w, want_h) {
-                return Err(CollisionError::ViewSize { view, want_w, want_h, got_w: m.width(), got_h: m.height() });
+                return Err(CollisionError::ViewSize {
+                    view,
+                    want_w,
+                    want_h,
+                    got_w: m.width(),
+                    got_h: m.height(),
+                });
             }
         }
         Ok(())
@@ -110,7 +142,9 @@ impl ObstacleMasks {
 
     /// The view-wise union of several obstacles (all with the same views and sizes), `None`
     /// when `obstacles` is empty.
-    pub fn union_all<'a>(obstacles: impl IntoIterator<Item = &'a ObstacleMasks>) -> Option<ObstacleMasks> {
+    pub fn union_all<'a>(
+        obstacles: impl IntoIterator<Item = &'a ObstacleMasks>,
+    ) -> Option<ObstacleMasks> {
         let mut it = obstacles.into_iter();
         let mut acc = it.next()?.clone();
         for o in it {
@@ -135,7 +169,12 @@ impl ObstacleMasks {
         if self.views.is_empty() {
             return 0;
         }
-        self.views.iter().zip(robot).map(|(o, r)| r.penetration(o)).min().unwrap_or(0)
+        self.views
+            .iter()
+            .zip(robot)
+            .map(|(o, r)| r.penetration(o))
+            .min()
+            .unwrap_or(0)
     }
 }
 
@@ -158,7 +197,12 @@ pub trait LocalPlanner: Sync {
     /// foreground `image`) to node `v` is safe, or `None` when this planner cannot judge an
     /// image it has no features for. On `None` the planner falls back to the superimposed
     /// image (union of both masks per view) under the multi-view rule.
-    fn image_edge_is_safe(&self, image: &[RleMask], v: NodeId, obstacle: &ObstacleMasks) -> Option<bool> {
+    fn image_edge_is_safe(
+        &self,
+        image: &[RleMask],
+        v: NodeId,
+        obstacle: &ObstacleMasks,
+    ) -> Option<bool> {
         let _ = (image, v, obstacle);
         None
     }

@@ -42,12 +42,19 @@ impl NodeMasks {
     /// # Errors
     /// [`CollisionError::NodeViewCount`] when a node has the wrong number of masks,
     /// [`CollisionError::ViewSize`] when a mask has the wrong size for its view.
-    pub fn new(sizes: Vec<(u32, u32)>, per_node: Vec<Vec<RleMask>>) -> Result<NodeMasks, CollisionError> {
+    pub fn new(
+        sizes: Vec<(u32, u32)>,
+        per_node: Vec<Vec<RleMask>>,
+    ) -> Result<NodeMasks, CollisionError> {
         let views = sizes.len();
         let mut masks = Vec::with_capacity(per_node.len() * views);
         for (node, list) in per_node.into_iter().enumerate() {
             if list.len() != views {
-                return Err(CollisionError::NodeViewCount { node, expected: views, got: list.len() });
+                return Err(CollisionError::NodeViewCount {
+                    node,
+                    expected: views,
+                    got: list.len(),
+                });
             }
             masks.extend(list);
         }
@@ -58,21 +65,38 @@ impl NodeMasks {
     ///
     /// # Errors
     /// As [`NodeMasks::new`].
-    pub fn from_flat(sizes: Vec<(u32, u32)>, masks: Vec<RleMask>) -> Result<NodeMasks, CollisionError> {
+    pub fn from_flat(
+        sizes: Vec<(u32, u32)>,
+        masks: Vec<RleMask>,
+    ) -> Result<NodeMasks, CollisionError> {
         let views = sizes.len();
         if views == 0 {
             if !masks.is_empty() {
-                return Err(CollisionError::NodeViewCount { node: 0, expected: 0, got: masks.len() });
+                return Err(CollisionError::NodeViewCount {
+                    node: 0,
+                    expected: 0,
+                    got: masks.len(),
+                });
             }
-        } else if masks.len() % views != 0 {
+        } else if !masks.len().is_multiple_of(views) {
             let node = masks.len() / views;
-            return Err(CollisionError::NodeViewCount { node, expected: views, got: masks.len() % views });
+            return Err(CollisionError::NodeViewCount {
+                node,
+                expected: views,
+                got: masks.len() % views,
+            });
         }
         for (k, m) in masks.iter().enumerate() {
             let view = k % views;
             let (want_w, want_h) = sizes[view];
             if (m.width(), m.height()) != (want_w, want_h) {
-                return Err(CollisionError::ViewSize { view, want_w, want_h, got_w: m.width(), got_h: m.height() });
+                return Err(CollisionError::ViewSize {
+                    view,
+                    want_w,
+                    want_h,
+                    got_w: m.width(),
+                    got_h: m.height(),
+                });
             }
         }
         Ok(NodeMasks { sizes, masks })
@@ -80,7 +104,11 @@ impl NodeMasks {
 
     /// Number of nodes.
     pub fn node_count(&self) -> usize {
-        if self.sizes.is_empty() { 0 } else { self.masks.len() / self.sizes.len() }
+        if self.sizes.is_empty() {
+            0
+        } else {
+            self.masks.len() / self.sizes.len()
+        }
     }
 
     /// Number of views.
@@ -203,11 +231,17 @@ impl Reader<'_> {
         let (mut v, mut shift) = (0u64, 0u32);
         loop {
             let Some(&b) = self.bytes.get(self.pos) else {
-                return Err(CollisionError::CorruptBytes { offset: self.pos, reason: what });
+                return Err(CollisionError::CorruptBytes {
+                    offset: self.pos,
+                    reason: what,
+                });
             };
             self.pos += 1;
             if shift >= 64 {
-                return Err(CollisionError::CorruptBytes { offset: self.pos, reason: what });
+                return Err(CollisionError::CorruptBytes {
+                    offset: self.pos,
+                    reason: what,
+                });
             }
             v |= u64::from(b & 0x7f) << shift;
             if b & 0x80 == 0 {
@@ -218,14 +252,20 @@ impl Reader<'_> {
     }
     fn u32(&mut self, what: &'static str) -> Result<u32, CollisionError> {
         let at = self.pos;
-        u32::try_from(self.varint(what)?).map_err(|_| CollisionError::CorruptBytes { offset: at, reason: what })
+        u32::try_from(self.varint(what)?).map_err(|_| CollisionError::CorruptBytes {
+            offset: at,
+            reason: what,
+        })
     }
     /// A count, bounded by the bytes left (each counted item takes at least one byte).
     fn small(&mut self, what: &'static str) -> Result<usize, CollisionError> {
         let at = self.pos;
         let v = self.varint(what)?;
         if v > (self.bytes.len() - self.pos) as u64 + 1 {
-            return Err(CollisionError::CorruptBytes { offset: at, reason: what });
+            return Err(CollisionError::CorruptBytes {
+                offset: at,
+                reason: what,
+            });
         }
         Ok(v as usize)
     }
@@ -239,7 +279,11 @@ mod tests {
         let a = RleMask::from_runs(4, 3, vec![(0, 2), (5, 12)]).unwrap();
         let b = RleMask::from_runs(2, 2, vec![(3, 4)]).unwrap();
         let e = RleMask::empty(4, 3);
-        NodeMasks::new(vec![(4, 3), (2, 2)], vec![vec![a, b.clone()], vec![e, RleMask::full(2, 2)]]).unwrap()
+        NodeMasks::new(
+            vec![(4, 3), (2, 2)],
+            vec![vec![a, b.clone()], vec![e, RleMask::full(2, 2)]],
+        )
+        .unwrap()
     }
 
     #[test]
@@ -256,7 +300,10 @@ mod tests {
     fn corrupt_bytes_are_errors_not_panics() {
         let bytes = sample().to_bytes();
         for cut in 0..bytes.len() {
-            assert!(NodeMasks::from_bytes(&bytes[..cut]).is_err(), "truncated at {cut}");
+            assert!(
+                NodeMasks::from_bytes(&bytes[..cut]).is_err(),
+                "truncated at {cut}"
+            );
         }
         let mut extra = bytes.clone();
         extra.push(0);
@@ -271,8 +318,15 @@ mod tests {
         let a = RleMask::empty(4, 3);
         assert!(matches!(
             NodeMasks::new(vec![(4, 3)], vec![vec![a.clone(), a.clone()]]),
-            Err(CollisionError::NodeViewCount { node: 0, expected: 1, got: 2 })
+            Err(CollisionError::NodeViewCount {
+                node: 0,
+                expected: 1,
+                got: 2
+            })
         ));
-        assert!(matches!(NodeMasks::new(vec![(4, 4)], vec![vec![a]]), Err(CollisionError::ViewSize { .. })));
+        assert!(matches!(
+            NodeMasks::new(vec![(4, 4)], vec![vec![a]]),
+            Err(CollisionError::ViewSize { .. })
+        ));
     }
 }

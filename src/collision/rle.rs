@@ -53,13 +53,21 @@ impl RleMask {
     /// An empty (all background) mask of `width x height`.
     pub fn empty(width: u32, height: u32) -> RleMask {
         pixel_count(width, height);
-        RleMask { width, height, runs: Vec::new() }
+        RleMask {
+            width,
+            height,
+            runs: Vec::new(),
+        }
     }
 
     /// A full (all foreground) mask of `width x height`.
     pub fn full(width: u32, height: u32) -> RleMask {
         let n = pixel_count(width, height);
-        RleMask { width, height, runs: if n > 0 { vec![(0, n)] } else { Vec::new() } }
+        RleMask {
+            width,
+            height,
+            runs: if n > 0 { vec![(0, n)] } else { Vec::new() },
+        }
     }
 
     /// Encodes a binary image given as one flag per pixel, row-major.
@@ -71,7 +79,11 @@ impl RleMask {
     /// O(width * height) time.
     pub fn from_bits(width: u32, height: u32, bits: &[bool]) -> RleMask {
         let n = pixel_count(width, height);
-        assert_eq!(bits.len(), n as usize, "RleMask::from_bits: bits.len() must be width * height");
+        assert_eq!(
+            bits.len(),
+            n as usize,
+            "RleMask::from_bits: bits.len() must be width * height"
+        );
         Self::from_predicate(width, height, |i| bits[i])
     }
 
@@ -106,12 +118,20 @@ impl RleMask {
         if let Some(s) = start {
             runs.push((s, n));
         }
-        RleMask { width, height, runs }
+        RleMask {
+            width,
+            height,
+            runs,
+        }
     }
 
     /// Builds a mask from runs, checking that they are non-empty, sorted, disjoint,
     /// non-adjacent and inside the image.
-    pub fn from_runs(width: u32, height: u32, runs: Vec<(u32, u32)>) -> Result<RleMask, CollisionError> {
+    pub fn from_runs(
+        width: u32,
+        height: u32,
+        runs: Vec<(u32, u32)>,
+    ) -> Result<RleMask, CollisionError> {
         let n = u64::from(width) * u64::from(height);
         if n > u64::from(u32::MAX) {
             return Err(CollisionError::MaskTooLarge { width, height });
@@ -120,11 +140,21 @@ impl RleMask {
         for (index, &(s, e)) in runs.iter().enumerate() {
             let ok = s < e && u64::from(e) <= n && prev_end.is_none_or(|p| s > p);
             if !ok {
-                return Err(CollisionError::BadRun { index, start: s, end: e, width, height });
+                return Err(CollisionError::BadRun {
+                    index,
+                    start: s,
+                    end: e,
+                    width,
+                    height,
+                });
             }
             prev_end = Some(e);
         }
-        Ok(RleMask { width, height, runs })
+        Ok(RleMask {
+            width,
+            height,
+            runs,
+        })
     }
 
     /// Image width in pixels.
@@ -173,7 +203,11 @@ impl RleMask {
 
     /// Decodes to a grey image: foreground 255, background 0.
     pub fn to_gray(&self) -> GrayImage {
-        let data = self.to_bits().into_iter().map(|b| if b { 255 } else { 0 }).collect();
+        let data = self
+            .to_bits()
+            .into_iter()
+            .map(|b| if b { 255 } else { 0 })
+            .collect();
         GrayImage::from_raw(self.width, self.height, data).expect("size matches by construction")
     }
 
@@ -261,7 +295,8 @@ impl RleMask {
     /// sweeping the run boundaries.
     fn combine(&self, other: &RleMask, rule: impl Fn(bool, bool) -> bool) -> RleMask {
         debug_assert_eq!((self.width, self.height), (other.width, other.height));
-        let mut events: Vec<(u32, u8)> = Vec::with_capacity(2 * (self.runs.len() + other.runs.len()));
+        let mut events: Vec<(u32, u8)> =
+            Vec::with_capacity(2 * (self.runs.len() + other.runs.len()));
         for &(s, e) in &self.runs {
             events.push((s, 1));
             events.push((e, 1));
@@ -295,7 +330,11 @@ impl RleMask {
                 _ => {}
             }
         }
-        RleMask { width: self.width, height: self.height, runs }
+        RleMask {
+            width: self.width,
+            height: self.height,
+            runs,
+        }
     }
 
     /// Pixels in either mask (both must have the same size).
@@ -341,7 +380,11 @@ impl RleMask {
                 s = row_end;
             }
         }
-        RleMask { width: self.width, height: self.height, runs }
+        RleMask {
+            width: self.width,
+            height: self.height,
+            runs,
+        }
     }
 }
 
@@ -364,11 +407,26 @@ mod tests {
             "...####...",
             "..........",
         ];
-        let bits: Vec<bool> = rows.iter().flat_map(|r| r.chars().map(|c| c == '#')).collect();
+        let bits: Vec<bool> = rows
+            .iter()
+            .flat_map(|r| r.chars().map(|c| c == '#'))
+            .collect();
         let m = RleMask::from_bits(10, 10, &bits);
         assert_eq!(
             m.runs(),
-            &[(13, 17), (22, 23), (27, 28), (32, 33), (37, 38), (43, 48), (57, 58), (67, 68), (72, 73), (77, 78), (83, 87)]
+            &[
+                (13, 17),
+                (22, 23),
+                (27, 28),
+                (32, 33),
+                (37, 38),
+                (43, 48),
+                (57, 58),
+                (67, 68),
+                (72, 73),
+                (77, 78),
+                (83, 87)
+            ]
         );
         assert_eq!(m.to_bits(), bits);
         assert_eq!(m.count(), bits.iter().filter(|&&b| b).count() as u64);
@@ -377,8 +435,14 @@ mod tests {
     #[test]
     fn from_runs_rejects_broken_invariants() {
         assert!(RleMask::from_runs(4, 4, vec![(0, 2), (3, 5)]).is_ok());
-        assert!(RleMask::from_runs(4, 4, vec![(0, 2), (2, 5)]).is_err(), "adjacent");
-        assert!(RleMask::from_runs(4, 4, vec![(3, 5), (0, 2)]).is_err(), "unsorted");
+        assert!(
+            RleMask::from_runs(4, 4, vec![(0, 2), (2, 5)]).is_err(),
+            "adjacent"
+        );
+        assert!(
+            RleMask::from_runs(4, 4, vec![(3, 5), (0, 2)]).is_err(),
+            "unsorted"
+        );
         assert!(RleMask::from_runs(4, 4, vec![(3, 3)]).is_err(), "empty run");
         assert!(RleMask::from_runs(4, 4, vec![(3, 17)]).is_err(), "outside");
         let text = "(width: 4, height: 4, runs: [(3, 2)])";

@@ -93,7 +93,12 @@ impl TouchIndex {
                         fill[t as usize] += 1;
                     }
                 }
-                TileLists { width: w, tiles_x, offsets, nodes: list }
+                TileLists {
+                    width: w,
+                    tiles_x,
+                    offsets,
+                    nodes: list,
+                }
             })
             .collect();
         TouchIndex { views }
@@ -107,7 +112,10 @@ impl TouchIndex {
             let mut seen_tile = vec![false; lists.offsets.len() - 1];
             for_each_tile(mask, lists.tiles_x, |t| {
                 if !std::mem::replace(&mut seen_tile[t as usize], true) {
-                    let (a, b) = (lists.offsets[t as usize] as usize, lists.offsets[t as usize + 1] as usize);
+                    let (a, b) = (
+                        lists.offsets[t as usize] as usize,
+                        lists.offsets[t as usize + 1] as usize,
+                    );
                     for &u in &lists.nodes[a..b] {
                         if !std::mem::replace(&mut stamp[u as usize], true) {
                             out.push(u);
@@ -191,7 +199,13 @@ impl FreeSpaceTracker {
         ObstacleMasks::union_all(self.obstacles.values().map(|t| &t.masks))
     }
 
-    fn apply(&mut self, nodes: &[NodeId], now: &[bool], colliding: &mut [bool], changed: &mut Vec<NodeId>) {
+    fn apply(
+        &mut self,
+        nodes: &[NodeId],
+        now: &[bool],
+        colliding: &mut [bool],
+        changed: &mut Vec<NodeId>,
+    ) {
         for (&u, &c) in nodes.iter().zip(now) {
             let was = std::mem::replace(&mut colliding[u as usize], c);
             if was == c {
@@ -199,7 +213,11 @@ impl FreeSpaceTracker {
             }
             let b = &mut self.blocked_by[u as usize];
             let before = *b == 0;
-            if c { *b += 1 } else { *b -= 1 }
+            if c {
+                *b += 1
+            } else {
+                *b -= 1
+            }
             let after = *b == 0;
             if before != after {
                 self.free.set(u, after);
@@ -218,34 +236,57 @@ impl FreeSpaceTracker {
     /// # Complexity
     /// New: O(n * V * r). Move: O(r_old + r_new) for the difference plus O(m * V * r) for the
     /// m candidate nodes.
-    pub fn set_obstacle(&mut self, id: ObstacleId, masks: ObstacleMasks) -> Result<Update, CollisionError> {
+    pub fn set_obstacle(
+        &mut self,
+        id: ObstacleId,
+        masks: ObstacleMasks,
+    ) -> Result<Update, CollisionError> {
         masks.check_against(self.nodes.sizes())?;
         let nodes = Arc::clone(&self.nodes);
         let (candidates, mut colliding) = match self.obstacles.remove(&id) {
             Some(old) => {
-                let diff: Vec<RleMask> =
-                    old.masks.views.iter().zip(&masks.views).map(|(a, b)| a.symmetric_difference(b)).collect();
+                let diff: Vec<RleMask> = old
+                    .masks
+                    .views
+                    .iter()
+                    .zip(&masks.views)
+                    .map(|(a, b)| a.symmetric_difference(b))
+                    .collect();
                 (self.index.candidates(&diff, &mut self.stamp), old.colliding)
             }
-            None => ((0..nodes.node_count() as NodeId).collect(), vec![false; nodes.node_count()]),
+            None => (
+                (0..nodes.node_count() as NodeId).collect(),
+                vec![false; nodes.node_count()],
+            ),
         };
-        let now: Vec<bool> =
-            candidates.par_iter().with_min_len(256).map(|&u| masks.collides(nodes.node(u))).collect();
+        let now: Vec<bool> = candidates
+            .par_iter()
+            .with_min_len(256)
+            .map(|&u| masks.collides(nodes.node(u)))
+            .collect();
         let mut changed = Vec::new();
         self.apply(&candidates, &now, &mut colliding, &mut changed);
         changed.sort_unstable();
         self.obstacles.insert(id, Tracked { masks, colliding });
-        Ok(Update { retested: candidates.len(), changed })
+        Ok(Update {
+            retested: candidates.len(),
+            changed,
+        })
     }
 
     /// Removes obstacle `id`; `None` when there is no such obstacle. O(n).
     pub fn remove_obstacle(&mut self, id: ObstacleId) -> Option<Update> {
         let mut old = self.obstacles.remove(&id)?;
-        let hit: Vec<NodeId> = (0..old.colliding.len() as NodeId).filter(|&u| old.colliding[u as usize]).collect();
+        let hit: Vec<NodeId> = (0..old.colliding.len() as NodeId)
+            .filter(|&u| old.colliding[u as usize])
+            .collect();
         let now = vec![false; hit.len()];
         let mut changed = Vec::new();
         self.apply(&hit, &now, &mut old.colliding, &mut changed);
-        Some(Update { retested: hit.len(), changed })
+        Some(Update {
+            retested: hit.len(),
+            changed,
+        })
     }
 
     /// The thesis's boundary nodes of obstacle `id`: nodes colliding with it whose degree of
@@ -259,7 +300,9 @@ impl FreeSpaceTracker {
             return Vec::new();
         };
         (0..t.colliding.len() as NodeId)
-            .filter(|&u| t.colliding[u as usize] && t.masks.penetration(self.nodes.node(u)) <= max_overlap)
+            .filter(|&u| {
+                t.colliding[u as usize] && t.masks.penetration(self.nodes.node(u)) <= max_overlap
+            })
             .collect()
     }
 }

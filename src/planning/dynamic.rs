@@ -80,7 +80,10 @@ impl DynamicPlanner {
     ) -> Result<DynamicPlanner, PlanError> {
         let n = graph.node_count();
         if masks.node_count() != n {
-            return Err(PlanError::DistanceCount { expected: n, got: masks.node_count() });
+            return Err(PlanError::DistanceCount {
+                expected: n,
+                got: masks.node_count(),
+            });
         }
         for node in [start, goal] {
             if node as usize >= n {
@@ -108,7 +111,11 @@ impl DynamicPlanner {
     ///
     /// # Errors
     /// [`PlanError::Collision`] when `masks` does not fit the roadmap's views.
-    pub fn set_obstacle(&mut self, id: ObstacleId, masks: ObstacleMasks) -> Result<Update, PlanError> {
+    pub fn set_obstacle(
+        &mut self,
+        id: ObstacleId,
+        masks: ObstacleMasks,
+    ) -> Result<Update, PlanError> {
         let up = self.tracker.set_obstacle(id, masks)?;
         self.changed();
         Ok(up)
@@ -178,10 +185,14 @@ impl DynamicPlanner {
         self.path.clear();
         let free = self.tracker.free();
         if !free.is_free(self.current) {
-            return StepEvent::Blocked(PlanError::StartInCollision { node: Some(self.current) });
+            return StepEvent::Blocked(PlanError::StartInCollision {
+                node: Some(self.current),
+            });
         }
         if !free.is_free(self.goal) {
-            return StepEvent::Waiting(PlanError::GoalInCollision { node: Some(self.goal) });
+            return StepEvent::Waiting(PlanError::GoalInCollision {
+                node: Some(self.goal),
+            });
         }
         let check = match (&self.local, &self.union) {
             (Some(lp), Some(o)) => Some((lp.as_ref() as &dyn LocalPlanner, o)),
@@ -203,7 +214,10 @@ impl DynamicPlanner {
                 self.path = p.nodes;
                 StepEvent::Replanned
             }
-            None => StepEvent::Blocked(PlanError::NoFreePath { from: self.current, to: self.goal }),
+            None => StepEvent::Blocked(PlanError::NoFreePath {
+                from: self.current,
+                to: self.goal,
+            }),
         }
     }
 

@@ -51,7 +51,11 @@ impl ImageEndpoint {
 ///
 /// # Complexity
 /// O(n log k) time.
-pub fn k_nearest(distances: &[f32], k: usize, eligible: impl Fn(NodeId) -> bool) -> Vec<(NodeId, f32)> {
+pub fn k_nearest(
+    distances: &[f32],
+    k: usize,
+    eligible: impl Fn(NodeId) -> bool,
+) -> Vec<(NodeId, f32)> {
     let mut best: Vec<(NodeId, f32)> = Vec::with_capacity(k + 1);
     if k == 0 {
         return best;
@@ -81,7 +85,13 @@ pub fn nearest_pose(params: &[PoseParam], poses: &[f64], pose: &[f64]) -> Option
         .par_chunks(d)
         .enumerate()
         .map(|(u, row)| (u as NodeId, pose_distance(params, row, pose)))
-        .reduce_with(|a, b| if b.1 < a.1 || (b.1 == a.1 && b.0 < a.0) { b } else { a })
+        .reduce_with(|a, b| {
+            if b.1 < a.1 || (b.1 == a.1 && b.0 < a.0) {
+                b
+            } else {
+                a
+            }
+        })
 }
 
 #[cfg(test)]

@@ -39,25 +39,41 @@ pub enum PlanError {
     #[error("the goal is in collision{}: it overlaps an obstacle in every view; choose another goal or wait until it frees", at(*node))]
     GoalInCollision { node: Option<NodeId> },
     /// Start and goal are free but no path of free nodes and safe edges joins them.
-    #[error("no free path from node {from} to node {to}: the obstacles cut the roadmap between them (or the roadmap is too sparse there; bake with more images or a larger k)")]
+    #[error(
+        "no free path from node {from} to node {to}: the obstacles cut the roadmap between them (or the roadmap is too sparse there; bake with more images or a larger k)"
+    )]
     NoFreePath { from: NodeId, to: NodeId },
     /// A query image could not be linked to any free node by a safe edge.
-    #[error("the {which} image could not be linked to the roadmap: none of its {tried} nearest free images is reachable by a safe edge")]
+    #[error(
+        "the {which} image could not be linked to the roadmap: none of its {tried} nearest free images is reachable by a safe edge"
+    )]
     NotConnected { which: &'static str, tried: usize },
     /// A pose endpoint was given but the roadmap has no poses.
-    #[error("a pose was given but the roadmap has no poses (the image set had no poses.csv); give the endpoint as a node or an image")]
+    #[error(
+        "a pose was given but the roadmap has no poses (the image set had no poses.csv); give the endpoint as a node or an image"
+    )]
     NoPoses,
     /// A pose endpoint has the wrong number of parameters.
-    #[error("the pose has {got} value(s) but the roadmap's poses have {expected} parameter(s) ({names})")]
-    PoseLength { expected: usize, got: usize, names: String },
+    #[error(
+        "the pose has {got} value(s) but the roadmap's poses have {expected} parameter(s) ({names})"
+    )]
+    PoseLength {
+        expected: usize,
+        got: usize,
+        names: String,
+    },
     /// A pose value is not finite.
     #[error("pose parameter {index} is {value}; pose values must be finite numbers")]
     BadPose { index: usize, value: f64 },
     /// An image endpoint's distance list does not cover every node.
-    #[error("the image endpoint has {got} distance(s) but the roadmap has {expected} nodes; compute one distance per node")]
+    #[error(
+        "the image endpoint has {got} distance(s) but the roadmap has {expected} nodes; compute one distance per node"
+    )]
     DistanceCount { expected: usize, got: usize },
     /// Image endpoints and obstacle tests need the roadmap's per-node masks.
-    #[error("this query needs the roadmap's per-node foreground masks, which this roadmap lacks; re-bake with masks")]
+    #[error(
+        "this query needs the roadmap's per-node foreground masks, which this roadmap lacks; re-bake with masks"
+    )]
     NoNodeMasks,
     /// An obstacle or mask does not fit the roadmap.
     #[error(transparent)]

@@ -2,9 +2,9 @@
 //! with lazy edge checking (Lazy PRM: plan on the free nodes, check only the edges of the path
 //! found, drop the unsafe ones and plan again), edge results cached.
 
+use super::PlanError;
 use super::endpoint::{Endpoint, ImageEndpoint, k_nearest, nearest_pose};
 use super::search::{SearchSpace, Strategy};
-use super::PlanError;
 use crate::collision::{LocalPlanner, NodeMasks, ObstacleMasks, free_space};
 use crate::graph::{Graph, NodeId, NodeMask};
 use crate::repr::pose::PoseParam;
@@ -28,7 +28,10 @@ pub struct EdgeCache {
 impl EdgeCache {
     /// An empty cache for `graph`.
     pub fn new(graph: &Graph) -> EdgeCache {
-        EdgeCache { state: vec![UNKNOWN; graph.as_csr().1.len()], known: 0 }
+        EdgeCache {
+            state: vec![UNKNOWN; graph.as_csr().1.len()],
+            known: 0,
+        }
     }
 
     fn slot(graph: &Graph, u: NodeId, v: NodeId) -> Option<usize> {
@@ -109,9 +112,21 @@ pub(crate) fn plan_lazy(
     let (mut searches, mut edges_checked) = (0, 0);
     loop {
         searches += 1;
-        let found = space.search(graph, free, start, goal, |s| cache.slot_is_unsafe(s), strategy)?;
+        let found = space.search(
+            graph,
+            free,
+            start,
+            goal,
+            |s| cache.slot_is_unsafe(s),
+            strategy,
+        )?;
         let Some((lp, obstacle)) = check else {
-            return Some(PlannedPath { nodes: found.nodes, length: found.length, searches, edges_checked });
+            return Some(PlannedPath {
+                nodes: found.nodes,
+                length: found.length,
+                searches,
+                edges_checked,
+            });
         };
         let unknown: Vec<(NodeId, NodeId)> = found
             .nodes
@@ -119,7 +134,10 @@ pub(crate) fn plan_lazy(
             .map(|e| (e[0].min(e[1]), e[0].max(e[1])))
             .filter(|&(u, v)| cache.get(graph, u, v).is_none())
             .collect();
-        let results: Vec<bool> = unknown.par_iter().map(|&(u, v)| lp.edge_is_safe(u, v, obstacle)).collect();
+        let results: Vec<bool> = unknown
+            .par_iter()
+            .map(|&(u, v)| lp.edge_is_safe(u, v, obstacle))
+            .collect();
         edges_checked += unknown.len();
         let mut all_safe = true;
         for (&(u, v), &safe) in unknown.iter().zip(&results) {
@@ -127,7 +145,12 @@ pub(crate) fn plan_lazy(
             all_safe &= safe;
         }
         if all_safe {
-            return Some(PlannedPath { nodes: found.nodes, length: found.length, searches, edges_checked });
+            return Some(PlannedPath {
+                nodes: found.nodes,
+                length: found.length,
+                searches,
+                edges_checked,
+            });
         }
     }
 }
@@ -238,8 +261,13 @@ impl<'a> Planner<'a> {
     /// Resolves an endpoint to search seeds `(node, offset)`.
     fn seeds(&self, e: &Endpoint, is_start: bool) -> Result<Vec<(NodeId, f32)>, PlanError> {
         let n = self.graph.node_count();
-        let in_collision =
-            |node: Option<NodeId>| if is_start { PlanError::StartInCollision { node } } else { PlanError::GoalInCollision { node } };
+        let in_collision = |node: Option<NodeId>| {
+            if is_start {
+                PlanError::StartInCollision { node }
+            } else {
+                PlanError::GoalInCollision { node }
+            }
+        };
         let node_seed = |u: NodeId| {
             if u as usize >= n {
                 Err(PlanError::UnknownNode { node: u, n })
@@ -254,23 +282,39 @@ impl<'a> Planner<'a> {
             Endpoint::Pose(p) => {
                 let (params, poses) = self.poses.ok_or(PlanError::NoPoses)?;
                 if p.len() != params.len() {
-                    let names = params.iter().map(|q| q.name.as_str()).collect::<Vec<_>>().join(", ");
-                    return Err(PlanError::PoseLength { expected: params.len(), got: p.len(), names });
+                    let names = params
+                        .iter()
+                        .map(|q| q.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    return Err(PlanError::PoseLength {
+                        expected: params.len(),
+                        got: p.len(),
+                        names,
+                    });
                 }
                 if let Some((index, &value)) = p.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                     return Err(PlanError::BadPose { index, value });
                 }
-                let (u, _) = nearest_pose(params, poses, p).ok_or(PlanError::UnknownNode { node: 0, n })?;
+                let (u, _) =
+                    nearest_pose(params, poses, p).ok_or(PlanError::UnknownNode { node: 0, n })?;
                 node_seed(u)
             }
             Endpoint::Image(img) => self.image_seeds(img, is_start),
         }
     }
 
-    fn image_seeds(&self, img: &ImageEndpoint, is_start: bool) -> Result<Vec<(NodeId, f32)>, PlanError> {
+    fn image_seeds(
+        &self,
+        img: &ImageEndpoint,
+        is_start: bool,
+    ) -> Result<Vec<(NodeId, f32)>, PlanError> {
         let n = self.graph.node_count();
         if img.distances.len() != n {
-            return Err(PlanError::DistanceCount { expected: n, got: img.distances.len() });
+            return Err(PlanError::DistanceCount {
+                expected: n,
+                got: img.distances.len(),
+            });
         }
         if !self.obstacles.is_empty() {
             let masks = self.masks.ok_or(PlanError::NoNodeMasks)?;
@@ -290,17 +334,27 @@ impl<'a> Planner<'a> {
             (Some(obstacle), Some(masks)) => near
                 .into_par_iter()
                 .filter(|&(v, _)| {
-                    self.local.and_then(|lp| lp.image_edge_is_safe(&img.masks, v, obstacle)).unwrap_or_else(|| {
-                        // Fallback: the superimposed image of both ends, multi-view rule.
-                        let swept: Vec<_> = img.masks.iter().zip(masks.node(v)).map(|(a, b)| a.union(b)).collect();
-                        !obstacle.collides(&swept)
-                    })
+                    self.local
+                        .and_then(|lp| lp.image_edge_is_safe(&img.masks, v, obstacle))
+                        .unwrap_or_else(|| {
+                            // Fallback: the superimposed image of both ends, multi-view rule.
+                            let swept: Vec<_> = img
+                                .masks
+                                .iter()
+                                .zip(masks.node(v))
+                                .map(|(a, b)| a.union(b))
+                                .collect();
+                            !obstacle.collides(&swept)
+                        })
                 })
                 .collect(),
             _ => near,
         };
         if seeds.is_empty() {
-            return Err(PlanError::NotConnected { which: if is_start { "start" } else { "goal" }, tried });
+            return Err(PlanError::NotConnected {
+                which: if is_start { "start" } else { "goal" },
+                tried,
+            });
         }
         Ok(seeds)
     }
@@ -321,7 +375,19 @@ impl<'a> Planner<'a> {
             (Some(lp), Some(o)) => Some((lp, o)),
             _ => None,
         };
-        plan_lazy(self.graph, &self.free, &mut self.space, &mut self.cache, &start, &goal, check, self.strategy)
-            .ok_or(PlanError::NoFreePath { from: start[0].0, to: goal[0].0 })
+        plan_lazy(
+            self.graph,
+            &self.free,
+            &mut self.space,
+            &mut self.cache,
+            &start,
+            &goal,
+            check,
+            self.strategy,
+        )
+        .ok_or(PlanError::NoFreePath {
+            from: start[0].0,
+            to: goal[0].0,
+        })
     }
 }

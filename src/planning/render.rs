@@ -18,7 +18,11 @@ pub fn for_each_boundary_pixel(mask: &RleMask, mut f: impl FnMut(u32, u32)) {
     let w = mask.width();
     let bits = mask.to_bits();
     let at = |x: i64, y: i64| {
-        x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < mask.height() && bits[y as usize * w as usize + x as usize]
+        x >= 0
+            && y >= 0
+            && (x as u32) < w
+            && (y as u32) < mask.height()
+            && bits[y as usize * w as usize + x as usize]
     };
     for &(s, e) in mask.runs() {
         for i in s..e {
@@ -40,9 +44,17 @@ pub fn for_each_boundary_pixel(mask: &RleMask, mut f: impl FnMut(u32, u32)) {
 ///
 /// # Complexity
 /// O(V * (scene pixels + sum over path nodes of mask pixels)).
-pub fn render_path(scenes: &[RgbImage], masks: &NodeMasks, path: &[NodeId]) -> Result<Vec<RgbImage>, PlanError> {
+pub fn render_path(
+    scenes: &[RgbImage],
+    masks: &NodeMasks,
+    path: &[NodeId],
+) -> Result<Vec<RgbImage>, PlanError> {
     if scenes.len() != masks.view_count() {
-        return Err(CollisionError::ViewCount { expected: masks.view_count(), got: scenes.len() }.into());
+        return Err(CollisionError::ViewCount {
+            expected: masks.view_count(),
+            got: scenes.len(),
+        }
+        .into());
     }
     let n = masks.node_count();
     if let Some(&bad) = path.iter().find(|&&u| u as usize >= n) {
@@ -53,7 +65,14 @@ pub fn render_path(scenes: &[RgbImage], masks: &NodeMasks, path: &[NodeId]) -> R
         let (w, h) = masks.sizes()[view];
         if scene.dimensions() != (w, h) {
             let (got_w, got_h) = scene.dimensions();
-            return Err(CollisionError::ViewSize { view, want_w: w, want_h: h, got_w, got_h }.into());
+            return Err(CollisionError::ViewSize {
+                view,
+                want_w: w,
+                want_h: h,
+                got_w,
+                got_h,
+            }
+            .into());
         }
         let mut img = scene.clone();
         let last = path.len().saturating_sub(1);
@@ -63,9 +82,15 @@ pub fn render_path(scenes: &[RgbImage], masks: &NodeMasks, path: &[NodeId]) -> R
             order.push(last);
         }
         for k in order {
-            let t = if last == 0 { 0.0 } else { k as f32 / last as f32 };
+            let t = if last == 0 {
+                0.0
+            } else {
+                k as f32 / last as f32
+            };
             let c: [u8; 3] = std::array::from_fn(|i| {
-                (f32::from(START_COLOR[i]) + t * (f32::from(GOAL_COLOR[i]) - f32::from(START_COLOR[i]))).round() as u8
+                (f32::from(START_COLOR[i])
+                    + t * (f32::from(GOAL_COLOR[i]) - f32::from(START_COLOR[i])))
+                .round() as u8
             });
             for_each_boundary_pixel(masks.get(path[k], view), |x, y| img.put_pixel(x, y, Rgb(c)));
         }

@@ -106,7 +106,11 @@ impl SearchSpace {
         unsafe_slot: impl Fn(usize) -> bool,
         strategy: Strategy,
     ) -> Option<Found> {
-        assert_eq!(self.seen[0].len(), graph.node_count(), "SearchSpace built for another graph size");
+        assert_eq!(
+            self.seen[0].len(),
+            graph.node_count(),
+            "SearchSpace built for another graph size"
+        );
         self.next_gen();
         let g = self.generation;
         let (offsets, targets, weights) = graph.as_csr();
@@ -140,14 +144,18 @@ impl SearchSpace {
         loop {
             let top = |h: &BinaryHeap<Entry>| h.peek().map_or(f32::INFINITY, |e| e.0);
             let (tf, tb) = (top(&self.heap[0]), top(&self.heap[1]));
-            if tf + tb >= best || (tf.is_infinite() && (strategy == Strategy::Dijkstra || tb.is_infinite())) {
+            if tf + tb >= best
+                || (tf.is_infinite() && (strategy == Strategy::Dijkstra || tb.is_infinite()))
+            {
                 break;
             }
             let side = match strategy {
                 Strategy::Dijkstra => 0,
                 Strategy::Bidirectional => usize::from(tb < tf),
             };
-            let Some(Entry(du, u)) = self.heap[side].pop() else { break };
+            let Some(Entry(du, u)) = self.heap[side].pop() else {
+                break;
+            };
             let ui = u as usize;
             if self.done[side][ui] == g || du > self.dist[side][ui] {
                 continue;
