@@ -118,7 +118,7 @@ fn planner_matches_plain_dijkstra_on_the_free_mask() {
             .collect();
         let free = free_space(&w.masks, &obstacles).unwrap();
         for strategy in [Strategy::Dijkstra, Strategy::Bidirectional] {
-            let mut planner = Planner::new(&w.graph).with_node_masks(&w.masks);
+            let mut planner = Planner::new(&w.graph).with_node_masks(&w.masks).unwrap();
             planner.strategy = strategy;
             planner.set_obstacles(obstacles.clone()).unwrap();
             assert_eq!(planner.free(), &free);
@@ -178,6 +178,7 @@ fn lazy_edge_checks_equal_a_search_without_unsafe_edges() {
         );
         let mut planner = Planner::new(&w.graph)
             .with_node_masks(&w.masks)
+            .unwrap()
             .with_local_planner(&lp);
         planner.set_obstacles(vec![obstacle.clone()]).unwrap();
         for _ in 0..80 {
@@ -223,6 +224,7 @@ fn image_and_pose_endpoints_resolve_like_brute_force() {
         .collect();
     let mut planner = Planner::new(&w.graph)
         .with_node_masks(&w.masks)
+        .unwrap()
         .with_poses(&params, &poses);
     planner.link_k = 4;
     let img = |x: f32, y: f32| {
@@ -510,6 +512,23 @@ fn render_draws_outlines_over_the_scene() {
         &Rgb(visual_roadmap::planning::render::START_COLOR)
     );
     assert!(render_path(&[], &masks, &[0]).is_err());
+    assert_eq!(
+        render_path(std::slice::from_ref(&scene), &masks, &[]).unwrap(),
+        vec![scene.clone()]
+    );
+    // Masks from another roadmap are refused.
+    let other = Graph::from_edges(3, &[(0, 1, 1.0)]).unwrap();
+    assert!(matches!(
+        Planner::new(&other).with_node_masks(&masks),
+        Err(PlanError::MaskCount {
+            masks: 165,
+            nodes: 3
+        })
+    ));
+    assert!(matches!(
+        DynamicPlanner::new(Arc::new(other), Arc::clone(&masks), None, 0, 1),
+        Err(PlanError::MaskCount { .. })
+    ));
     assert!(render_path(&[RgbImage::new(3, 3)], &masks, &[0]).is_err());
     assert!(render_path(std::slice::from_ref(&scene), &masks, &[9999]).is_err());
 }

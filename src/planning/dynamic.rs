@@ -69,7 +69,7 @@ impl DynamicPlanner {
     /// checked by `local` when given.
     ///
     /// # Errors
-    /// [`PlanError::UnknownNode`] for ids beyond the graph; [`PlanError::DistanceCount`] when
+    /// [`PlanError::UnknownNode`] for ids beyond the graph; [`PlanError::MaskCount`] when
     /// `masks` does not have one entry per graph node.
     pub fn new(
         graph: Arc<Graph>,
@@ -80,9 +80,9 @@ impl DynamicPlanner {
     ) -> Result<DynamicPlanner, PlanError> {
         let n = graph.node_count();
         if masks.node_count() != n {
-            return Err(PlanError::DistanceCount {
-                expected: n,
-                got: masks.node_count(),
+            return Err(PlanError::MaskCount {
+                masks: masks.node_count(),
+                nodes: n,
             });
         }
         for node in [start, goal] {

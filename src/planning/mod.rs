@@ -70,6 +70,11 @@ pub enum PlanError {
         "the image endpoint has {got} distance(s) but the roadmap has {expected} nodes; compute one distance per node"
     )]
     DistanceCount { expected: usize, got: usize },
+    /// The node masks do not cover the graph's nodes.
+    #[error(
+        "the node masks cover {masks} nodes but the graph has {nodes}; they must come from the same baked roadmap"
+    )]
+    MaskCount { masks: usize, nodes: usize },
     /// Image endpoints and obstacle tests need the roadmap's per-node masks.
     #[error(
         "this query needs the roadmap's per-node foreground masks, which this roadmap lacks; re-bake with masks"

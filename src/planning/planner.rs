@@ -159,7 +159,7 @@ pub(crate) fn plan_lazy(
 ///
 /// ```text
 ///  Planner::new(&graph)                      every node free, no edge checks
-///      .with_node_masks(&masks)              needed for obstacles and image endpoints
+///      .with_node_masks(&masks)?             needed for obstacles and image endpoints
 ///      .with_local_planner(&lts)             edges checked lazily, results cached
 ///      .with_poses(&params, &poses)          for Endpoint::Pose
 ///  planner.set_obstacles(vec![..])?          free space + union for the local planner
@@ -201,9 +201,19 @@ impl<'a> Planner<'a> {
     }
 
     /// Uses the roadmap's per-node masks (for obstacles and image endpoints).
-    pub fn with_node_masks(mut self, masks: &'a NodeMasks) -> Planner<'a> {
+    ///
+    /// # Errors
+    /// [`PlanError::MaskCount`] when they do not cover the graph's nodes.
+    pub fn with_node_masks(mut self, masks: &'a NodeMasks) -> Result<Planner<'a>, PlanError> {
+        let nodes = self.graph.node_count();
+        if masks.node_count() != nodes {
+            return Err(PlanError::MaskCount {
+                masks: masks.node_count(),
+                nodes,
+            });
+        }
         self.masks = Some(masks);
-        self
+        Ok(self)
     }
 
     /// Checks edges with `local` (lazily, cached).
@@ -236,7 +246,15 @@ impl<'a> Planner<'a> {
 
     /// Uses a free mask computed elsewhere (for `obstacles`, used for endpoint tests and edge
     /// checks); clears the edge cache.
+    ///
+    /// # Panics
+    /// If `free` does not cover exactly the graph's nodes (a programming error).
     pub fn set_free_mask(&mut self, free: NodeMask, obstacles: Vec<ObstacleMasks>) {
+        assert_eq!(
+            free.len(),
+            self.graph.node_count(),
+            "free mask must have one flag per graph node"
+        );
         self.free = free;
         self.union = ObstacleMasks::union_all(&obstacles);
         self.obstacles = obstacles;

@@ -75,7 +75,11 @@ pub fn render_path(
             .into());
         }
         let mut img = scene.clone();
-        let last = path.len().saturating_sub(1);
+        if path.is_empty() {
+            out.push(img);
+            continue;
+        }
+        let last = path.len() - 1;
         let mut order: Vec<usize> = (1..last).collect();
         order.push(0);
         if last > 0 {
