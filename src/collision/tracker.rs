@@ -104,32 +104,56 @@ impl TouchIndex {
         TouchIndex { views }
     }
 
-    /// Nodes touching `changed[v]` in some view `v`, sorted, each once.
-    fn candidates(&self, changed: &[RleMask], stamp: &mut [bool]) -> Vec<NodeId> {
+    /// Nodes touching `changed` in view `view`, each once (unsorted).
+    fn candidates(&self, view: usize, changed: &RleMask, stamp: &mut [bool]) -> Vec<NodeId> {
+        let lists = &self.views[view];
+        debug_assert_eq!(lists.width, changed.width());
         let mut out = Vec::new();
-        for (lists, mask) in self.views.iter().zip(changed) {
-            debug_assert_eq!(lists.width, mask.width());
-            let mut seen_tile = vec![false; lists.offsets.len() - 1];
-            for_each_tile(mask, lists.tiles_x, |t| {
-                if !std::mem::replace(&mut seen_tile[t as usize], true) {
-                    let (a, b) = (
-                        lists.offsets[t as usize] as usize,
-                        lists.offsets[t as usize + 1] as usize,
-                    );
-                    for &u in &lists.nodes[a..b] {
-                        if !std::mem::replace(&mut stamp[u as usize], true) {
-                            out.push(u);
-                        }
+        let mut seen_tile = vec![false; lists.offsets.len() - 1];
+        for_each_tile(changed, lists.tiles_x, |t| {
+            if !std::mem::replace(&mut seen_tile[t as usize], true) {
+                let (a, b) = (
+                    lists.offsets[t as usize] as usize,
+                    lists.offsets[t as usize + 1] as usize,
+                );
+                for &u in &lists.nodes[a..b] {
+                    if !std::mem::replace(&mut stamp[u as usize], true) {
+                        out.push(u);
                     }
                 }
-            });
-        }
+            }
+        });
         for &u in &out {
             stamp[u as usize] = false;
         }
-        out.sort_unstable();
         out
     }
+}
+
+/// Per node per view overlap state of one obstacle.
+const UNKNOWN: u8 = 0;
+const NO: u8 = 1;
+const YES: u8 = 2;
+
+/// The multi-view rule with remembered per-view results: views are evaluated in order only
+/// while unknown, stopping at the first view without overlap.
+fn eval(obstacle: &ObstacleMasks, robot: &[RleMask], state: &mut [u8]) -> bool {
+    if obstacle.views.is_empty() {
+        return false;
+    }
+    for (v, s) in state.iter_mut().enumerate() {
+        if *s == UNKNOWN {
+            *s = if robot[v].overlaps(&obstacle.views[v]) {
+                YES
+            } else {
+                NO
+            };
+        }
+        if *s == NO {
+            return false;
+        }
+    }
+    true
 }
 
 /// What one obstacle update did.
@@ -145,6 +169,10 @@ pub struct Update {
 struct Tracked {
     masks: ObstacleMasks,
     colliding: Vec<bool>,
+    /// `state[u * views + v]`: does node `u` overlap the obstacle in view `v` (UNKNOWN / NO /
+    /// YES). A move resets only the views whose changed pixels the node touches, so a node
+    /// already known clear in an untouched view is settled without a merge walk.
+    state: Vec<u8>,
 }
 
 /// The free-space mask of a roadmap under several obstacles that appear, move and vanish,
@@ -243,31 +271,54 @@ impl FreeSpaceTracker {
     ) -> Result<Update, CollisionError> {
         masks.check_against(self.nodes.sizes())?;
         let nodes = Arc::clone(&self.nodes);
-        let (candidates, mut colliding) = match self.obstacles.remove(&id) {
+        let (n, views) = (nodes.node_count(), nodes.view_count());
+        let (candidates, mut colliding, mut state) = match self.obstacles.remove(&id) {
             Some(old) => {
-                let diff: Vec<RleMask> = old
-                    .masks
-                    .views
-                    .iter()
-                    .zip(&masks.views)
-                    .map(|(a, b)| a.symmetric_difference(b))
-                    .collect();
-                (self.index.candidates(&diff, &mut self.stamp), old.colliding)
+                let mut state = old.state;
+                let mut all = Vec::new();
+                for (v, (a, b)) in old.masks.views.iter().zip(&masks.views).enumerate() {
+                    let diff = a.symmetric_difference(b);
+                    for u in self.index.candidates(v, &diff, &mut self.stamp) {
+                        state[u as usize * views + v] = UNKNOWN;
+                        all.push(u);
+                    }
+                }
+                all.sort_unstable();
+                all.dedup();
+                (all, old.colliding, state)
             }
             None => (
-                (0..nodes.node_count() as NodeId).collect(),
-                vec![false; nodes.node_count()],
+                (0..n as NodeId).collect(),
+                vec![false; n],
+                vec![UNKNOWN; n * views],
             ),
         };
-        let now: Vec<bool> = candidates
+        let results: Vec<(bool, Vec<u8>)> = candidates
             .par_iter()
             .with_min_len(256)
-            .map(|&u| masks.collides(nodes.node(u)))
+            .map(|&u| {
+                let at = u as usize * views;
+                let mut st = state[at..at + views].to_vec();
+                (eval(&masks, nodes.node(u), &mut st), st)
+            })
             .collect();
+        let mut now = Vec::with_capacity(results.len());
+        for (&u, (c, st)) in candidates.iter().zip(results) {
+            let at = u as usize * views;
+            state[at..at + views].copy_from_slice(&st);
+            now.push(c);
+        }
         let mut changed = Vec::new();
         self.apply(&candidates, &now, &mut colliding, &mut changed);
         changed.sort_unstable();
-        self.obstacles.insert(id, Tracked { masks, colliding });
+        self.obstacles.insert(
+            id,
+            Tracked {
+                masks,
+                colliding,
+                state,
+            },
+        );
         Ok(Update {
             retested: candidates.len(),
             changed,
