@@ -22,7 +22,7 @@ pub use foreground::{DEFAULT_THRESHOLD, MeanBackground, foreground_mask, mask_fr
 pub use free_space::{free_space, penetration_depths};
 pub use node_masks::NodeMasks;
 pub use rle::RleMask;
-pub use tracker::{FreeSpaceTracker, ObstacleId};
+pub use tracker::{FreeSpaceTracker, ObstacleId, Update};
 
 use crate::graph::NodeId;
 use serde::{Deserialize, Serialize};

@@ -22,6 +22,16 @@ use serde::{Deserialize, Serialize};
 ///
 /// Deserialising checks the invariants (sorted, disjoint, non-adjacent, non-empty runs inside
 /// `width * height`), so a baked file cannot smuggle in a mask that breaks the merge walk.
+///
+/// # Example
+/// ```
+/// use visual_roadmap::collision::RleMask;
+/// let robot = RleMask::from_bits(3, 2, &[false, true, true, true, false, false]);
+/// assert_eq!(robot.runs(), &[(1, 4)]); // runs cross the row end
+/// let obstacle = RleMask::from_runs(3, 2, vec![(3, 5)]).unwrap();
+/// assert!(robot.overlaps(&obstacle));
+/// assert_eq!(robot.penetration(&obstacle), 1);
+/// ```
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(try_from = "RawRle")]
 pub struct RleMask {

@@ -165,6 +165,26 @@ pub(crate) fn plan_lazy(
 ///  planner.set_obstacles(vec![..])?          free space + union for the local planner
 ///  planner.plan(&from, &to)?                 -> PlannedPath or PlanError
 /// ```
+///
+/// # Example
+/// ```
+/// use visual_roadmap::collision::{NodeMasks, ObstacleMasks, RleMask};
+/// use visual_roadmap::graph::Graph;
+/// use visual_roadmap::planning::{Endpoint, PlanError, Planner};
+/// // Four 1-pixel robots on a 4x1 image, in a ring 0-1-2-3-0.
+/// let px = |i| RleMask::from_runs(4, 1, vec![(i, i + 1)]).unwrap();
+/// let masks = NodeMasks::new(vec![(4, 1)], (0..4).map(|i| vec![px(i)]).collect()).unwrap();
+/// let graph = Graph::from_edges(4, &[(0, 1, 1.0), (1, 2, 1.0), (2, 3, 1.0), (3, 0, 5.0)]).unwrap();
+/// let mut planner = Planner::new(&graph).with_node_masks(&masks)?;
+/// planner.set_obstacles(vec![ObstacleMasks::new(vec![px(1)])])?; // blocks node 1
+/// let path = planner.plan(&Endpoint::Node(0), &Endpoint::Node(2))?;
+/// assert_eq!((path.nodes, path.length), (vec![0, 3, 2], 6.0));
+/// assert_eq!(
+///     planner.plan(&Endpoint::Node(1), &Endpoint::Node(2)),
+///     Err(PlanError::StartInCollision { node: Some(1) })
+/// );
+/// # Ok::<(), PlanError>(())
+/// ```
 pub struct Planner<'a> {
     graph: &'a Graph,
     masks: Option<&'a NodeMasks>,
