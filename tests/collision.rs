@@ -454,3 +454,23 @@ fn threshold_sweep() {
         }
     }
 }
+
+#[test]
+fn corrupted_node_mask_bytes_never_panic() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let (nodes, _) = random_nodes(&mut rng, 20, 2, 9, 7);
+    let good = nodes.to_bytes();
+    for _ in 0..3000 {
+        let mut b = good.clone();
+        for _ in 0..rng.random_range(1..4) {
+            let i = rng.random_range(0..b.len());
+            b[i] = rng.random();
+        }
+        // Either an error or a valid mask set; never a panic.
+        if let Ok(m) = NodeMasks::from_bytes(&b) {
+            assert_eq!(NodeMasks::from_bytes(&m.to_bytes()).unwrap(), m);
+        }
+    }
+    let noise: Vec<u8> = (0..200).map(|_| rng.random()).collect();
+    assert!(NodeMasks::from_bytes(&noise).is_err());
+}

@@ -70,6 +70,12 @@ impl NodeMasks {
         masks: Vec<RleMask>,
     ) -> Result<NodeMasks, CollisionError> {
         let views = sizes.len();
+        if let Some(&(width, height)) = sizes
+            .iter()
+            .find(|&&(w, h)| u64::from(w) * u64::from(h) > u64::from(u32::MAX))
+        {
+            return Err(CollisionError::MaskTooLarge { width, height });
+        }
         if views == 0 {
             if !masks.is_empty() {
                 return Err(CollisionError::NodeViewCount {
@@ -196,8 +202,8 @@ impl NodeMasks {
             let mut runs = Vec::with_capacity(count.min(1 << 16));
             let mut prev = 0u64;
             for _ in 0..count {
-                let s = prev + r.varint("run gap")?;
-                let e = s + r.varint("run length")?;
+                let s = prev.saturating_add(r.varint("run gap")?);
+                let e = s.saturating_add(r.varint("run length")?);
                 if e > u64::from(u32::MAX) {
                     return Err(corrupt(r.pos, "run beyond 2^32"));
                 }
