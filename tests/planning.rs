@@ -532,3 +532,72 @@ fn render_draws_outlines_over_the_scene() {
     assert!(render_path(&[RgbImage::new(3, 3)], &masks, &[0]).is_err());
     assert!(render_path(std::slice::from_ref(&scene), &masks, &[9999]).is_err());
 }
+
+#[test]
+fn hop_candidates_are_the_boundary_and_its_neighbourhood() {
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let w = world(&mut rng, 300, 6);
+    let mut t = visual_roadmap::collision::FreeSpaceTracker::new(Arc::new(w.masks.clone()));
+    t.set_obstacle(0, ObstacleMasks::new(vec![rect(20, 10, 34, 30)]))
+        .unwrap();
+    let boundary = t.boundary_nodes(0, 6);
+    assert!(!boundary.is_empty());
+    assert_eq!(t.hop_candidates(&w.graph, 0, 6, 0), boundary);
+    let mut one: Vec<NodeId> = boundary.clone();
+    for &u in &boundary {
+        one.extend_from_slice(w.graph.neighbor_ids(u));
+    }
+    one.sort_unstable();
+    one.dedup();
+    assert_eq!(t.hop_candidates(&w.graph, 0, 6, 1), one);
+}
+
+/// The thesis's rule measured against the exact tracker (`docs/collision.md`, run by hand:
+/// `cargo test --release --test planning thesis_hop_rule -- --ignored --nocapture`): share of
+/// the nodes that change status on a move of at most `d` px that lie outside `h` hops of the
+/// boundary nodes (overlap <= 6 px of a 13 px disc robot).
+#[test]
+#[ignore]
+fn thesis_hop_rule_misses() {
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    for (n, k) in [(1500, 8), (400, 8)] {
+        let w = world(&mut rng, n, k);
+        let mean_edge =
+            w.graph.edges().map(|e| e.2 / 10.0).sum::<f32>() / w.graph.edge_count() as f32;
+        for d in [1i64, 2, 3] {
+            let mut line = format!("n={n:<5} k={k} mean edge {mean_edge:.1} px, move <= {d} px:");
+            for h in [1usize, 2, 3, 4] {
+                let (mut missed, mut changed, mut retested, mut exact) =
+                    (0usize, 0usize, 0usize, 0usize);
+                for trial in 0..60 {
+                    let mut t =
+                        visual_roadmap::collision::FreeSpaceTracker::new(Arc::new(w.masks.clone()));
+                    let (x0, y0) = (rng.random_range(5..W - 20), rng.random_range(5..H - 20));
+                    let o = rect(x0, y0, x0 + 12, y0 + 10);
+                    t.set_obstacle(trial, ObstacleMasks::new(vec![o.clone()]))
+                        .unwrap();
+                    let cand = t.hop_candidates(&w.graph, trial, 6, h);
+                    let moved = o.translated(rng.random_range(-d..=d), rng.random_range(-d..=d));
+                    let up = t
+                        .set_obstacle(trial, ObstacleMasks::new(vec![moved]))
+                        .unwrap();
+                    changed += up.changed.len();
+                    retested += cand.len();
+                    exact += up.retested;
+                    missed += up
+                        .changed
+                        .iter()
+                        .filter(|u| cand.binary_search(u).is_err())
+                        .count();
+                }
+                line += &format!(
+                    " | h={h}: missed {:.1}% of {changed}, re-tests {} (exact: {})",
+                    100.0 * missed as f64 / changed.max(1) as f64,
+                    retested / 60,
+                    exact / 60
+                );
+            }
+            println!("{line}");
+        }
+    }
+}

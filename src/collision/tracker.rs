@@ -15,7 +15,7 @@
 //! ```
 
 use super::{CollisionError, NodeMasks, ObstacleMasks, RleMask};
-use crate::graph::{NodeId, NodeMask};
+use crate::graph::{Graph, NodeId, NodeMask};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -338,6 +338,44 @@ impl FreeSpaceTracker {
             retested: hit.len(),
             changed,
         })
+    }
+
+    /// The thesis's re-test set for a move of obstacle `id`: the nodes within `hops` hops in
+    /// `graph` of its boundary nodes (`max_overlap` as in [`FreeSpaceTracker::boundary_nodes`]),
+    /// boundary nodes included. Sorted. Provided to measure the thesis's rule against the exact
+    /// touch index (`docs/collision.md`); the tracker itself does not use it, because nodes
+    /// that change status can lie outside it.
+    ///
+    /// # Complexity
+    /// O(n + c * V * r) for the boundary, plus a breadth-first search over the nodes reached.
+    pub fn hop_candidates(
+        &self,
+        graph: &Graph,
+        id: ObstacleId,
+        max_overlap: u64,
+        hops: usize,
+    ) -> Vec<NodeId> {
+        let mut depth = vec![usize::MAX; graph.node_count()];
+        let mut frontier = self.boundary_nodes(id, max_overlap);
+        let mut out = frontier.clone();
+        for &u in &frontier {
+            depth[u as usize] = 0;
+        }
+        for d in 1..=hops {
+            let mut next = Vec::new();
+            for &u in &frontier {
+                for &v in graph.neighbor_ids(u) {
+                    if depth[v as usize] == usize::MAX {
+                        depth[v as usize] = d;
+                        next.push(v);
+                    }
+                }
+            }
+            out.extend_from_slice(&next);
+            frontier = next;
+        }
+        out.sort_unstable();
+        out
     }
 
     /// The thesis's boundary nodes of obstacle `id`: nodes colliding with it whose degree of
