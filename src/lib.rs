@@ -14,9 +14,11 @@
 //!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 
+pub mod collision;
 pub mod graph;
 pub mod imageset;
 pub mod matrix;
+pub mod planning;
 pub mod repr;
 pub mod roadmap;
 pub mod knn;

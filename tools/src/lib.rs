@@ -3,6 +3,4 @@
 
 pub mod commands;
 pub mod progress;
-//! tests can make it too.
-
 pub mod worlds;
