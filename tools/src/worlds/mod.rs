@@ -1,4 +1,4 @@
-//! Synthetic worlds with ground truth: generators that write image sets in the contract of
-//! `IMAGESET-FORMAT.md`, keeping what only an evaluator may know under `truth/`.
+//! Synthetic worlds with known ground truth (robots, office) written as image sets.
 
+pub mod writer;
 pub mod office;
