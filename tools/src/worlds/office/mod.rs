@@ -2,11 +2,16 @@
 //! desk), rendered from the scene file `assets/office/scene.ron` into an image set with
 //! first-person (`gaze`) and third-person (`head`) views, plus ground truth under `truth/`.
 
+pub mod cli;
+pub mod generate;
 pub mod raycast;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod sheet;
 
+pub use cli::{GenerateOfficeArgs, run};
+pub use generate::{OfficeConfig, OfficeError, OfficeTruth, generate_office, office_truth};
 pub use render::{GazeTarget, HeadPose, OfficeRenderer};
 pub use scene::{Category, OfficeScene, SceneError};
 

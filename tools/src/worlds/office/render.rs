@@ -49,6 +49,8 @@ impl Frame {
 #[derive(Debug, Clone)]
 pub struct OfficeRenderer<'a> {
     scene: &'a OfficeScene,
+    objects: Vec<Bounded<'a>>,
+    head_parts: Vec<Bounded<'a>>,
     light: Vec3,
     head_center: Vec3,
     head_frame: Frame,
@@ -64,6 +66,8 @@ impl<'a> OfficeRenderer<'a> {
         let up = right.cross(forward);
         OfficeRenderer {
             scene,
+            objects: scene.objects.iter().map(|o| Bounded::new(&o.shape)).collect(),
+            head_parts: scene.head.iter().map(|p| Bounded::new(&p.shape)).collect(),
             light: Vec3::from_array(scene.light.towards).normalize(),
             head_center: Vec3::from_array(scene.head_center),
             head_frame: Frame {
@@ -102,7 +106,7 @@ impl<'a> OfficeRenderer<'a> {
     /// # Complexity
     /// O(objects).
     pub fn trace_scene(&self, ray: &Ray) -> Option<(usize, Hit)> {
-        nearest(self.scene.objects.iter().map(|o| &o.shape), ray)
+        nearest(&self.objects, ray)
     }
 
     /// What the centre ray of the gaze camera (its optical axis) hits at `pose`: the ground
@@ -140,6 +144,9 @@ impl<'a> OfficeRenderer<'a> {
         let f = self.gaze_frame(pose);
         let g = &self.scene.gaze_camera;
         render(&f, g.supersample, |ray| match self.trace_scene(ray) {
+            Some((i, _)) if self.scene.objects[i].emissive => {
+                self.scene.objects[i].color.map(f32::from)
+            }
             Some((i, hit)) => self.shade(self.scene.objects[i].color, hit.normal, ray.dir),
             None => g.sky_color.map(f32::from),
         })
@@ -159,7 +166,7 @@ impl<'a> OfficeRenderer<'a> {
                 origin: inv.apply(ray.origin - self.head_center),
                 dir: inv.apply(ray.dir),
             };
-            match nearest(self.scene.head.iter().map(|p| &p.shape), &local) {
+            match nearest(&self.head_parts, &local) {
                 Some((i, hit)) => self.shade(self.scene.head[i].color, r.apply(hit.normal), ray.dir),
                 None => hc.background.map(f32::from),
             }
@@ -182,12 +189,42 @@ impl<'a> OfficeRenderer<'a> {
     }
 }
 
+/// A shape with its bounding sphere, so most rays skip it after one dot product.
+#[derive(Debug, Clone)]
+struct Bounded<'a> {
+    shape: &'a Shape,
+    center: Vec3,
+    radius_sq: f32,
+}
+
+impl<'a> Bounded<'a> {
+    fn new(shape: &'a Shape) -> Bounded<'a> {
+        let r = shape.bounding_radius() * 1.001 + 1e-5;
+        Bounded { shape, center: Vec3::from_array(shape.center()), radius_sq: r * r }
+    }
+
+    /// Whether `ray` (unit direction) can hit the bounding sphere before `t_max`.
+    fn may_hit(&self, ray: &Ray, t_max: f32) -> bool {
+        let oc = self.center - ray.origin;
+        let tca = oc.dot(ray.dir);
+        let d2 = oc.dot(oc) - tca * tca;
+        if d2 > self.radius_sq {
+            return false;
+        }
+        let half = (self.radius_sq - d2).sqrt();
+        tca + half > 0.0 && tca - half < t_max
+    }
+}
+
 /// Index and hit of the nearest of `shapes` on `ray`.
-fn nearest<'s>(shapes: impl Iterator<Item = &'s Shape>, ray: &Ray) -> Option<(usize, Hit)> {
+fn nearest(shapes: &[Bounded<'_>], ray: &Ray) -> Option<(usize, Hit)> {
     let mut best: Option<(usize, Hit)> = None;
-    for (i, s) in shapes.enumerate() {
+    for (i, s) in shapes.iter().enumerate() {
         let t_max = best.map_or(f32::INFINITY, |(_, h)| h.t);
-        if let Some(h) = intersect(s, ray, t_max) {
+        if !s.may_hit(ray, t_max) {
+            continue;
+        }
+        if let Some(h) = intersect(s.shape, ray, t_max) {
             best = Some((i, h));
         }
     }

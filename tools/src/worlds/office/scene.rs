@@ -129,6 +129,19 @@ impl Shape {
         }
     }
 
+    /// Radius of a sphere around [`Shape::center`] that contains the shape.
+    pub fn bounding_radius(&self) -> f32 {
+        let [a, b, c] = match self {
+            Shape::Cuboid { half_size, .. } => *half_size,
+            Shape::Cylinder { radius, half_height, .. } => [*radius, *half_height, 0.0],
+            Shape::Ellipsoid { radii, .. } => {
+                let m = radii.iter().copied().fold(0.0, f32::max);
+                [m, 0.0, 0.0]
+            }
+        };
+        (a * a + b * b + c * c).sqrt()
+    }
+
     fn sizes(&self) -> Vec<f32> {
         match self {
             Shape::Cuboid { half_size, .. } => half_size.to_vec(),
@@ -158,6 +171,10 @@ pub struct SceneObject {
     pub color: [u8; 3],
     /// Geometry in world coordinates.
     pub shape: Shape,
+    /// Glows: drawn in its own colour, unshaded (a lit display, the sky through a window).
+    /// Default: false.
+    #[serde(default)]
+    pub emissive: bool,
 }
 
 /// One primitive of the avatar's head, in head-local coordinates (see the module docs).
