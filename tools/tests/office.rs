@@ -24,23 +24,36 @@ fn eye(s: &OfficeScene, pose: HeadPose) -> Vec3 {
 /// The pose whose centre ray (from the eye, which moves with the head) passes through
 /// `target`: fixed-point iteration, the eye offset being small.
 fn aim(s: &OfficeScene, target: [f32; 3]) -> HeadPose {
-    let mut pose = HeadPose { yaw_deg: 0.0, pitch_deg: 0.0 };
+    let mut pose = HeadPose {
+        yaw_deg: 0.0,
+        pitch_deg: 0.0,
+    };
     for _ in 0..50 {
         let e = eye(s, pose);
         let (y, p) = direction_deg([e.x, e.y, e.z], target);
-        pose = HeadPose { yaw_deg: y as f32, pitch_deg: p as f32 };
+        pose = HeadPose {
+            yaw_deg: y as f32,
+            pitch_deg: p as f32,
+        };
     }
     pose
 }
 
 fn center_of(s: &OfficeScene, name: &str) -> [f32; 3] {
-    s.object(name).unwrap_or_else(|| panic!("scene has {name}")).shape.center()
+    s.object(name)
+        .unwrap_or_else(|| panic!("scene has {name}"))
+        .shape
+        .center()
 }
 
 fn label(s: &OfficeScene, pose: HeadPose) -> (Category, String) {
     let r = OfficeRenderer::new(s);
     let t = r.gaze_target(pose);
-    (t.category, t.object.map_or("(none)".into(), |i| s.objects[i].name.clone()))
+    (
+        t.category,
+        t.object
+            .map_or("(none)".into(), |i| s.objects[i].name.clone()),
+    )
 }
 
 #[test]
@@ -79,7 +92,11 @@ fn aiming_at_each_object_labels_it() {
             }
         }
         let pose = aim(&s, c);
-        assert_eq!(label(&s, pose), (cat, name.to_string()), "aiming at {name}: {pose:?}");
+        assert_eq!(
+            label(&s, pose),
+            (cat, name.to_string()),
+            "aiming at {name}: {pose:?}"
+        );
     }
 }
 
@@ -88,19 +105,28 @@ fn aiming_at_each_object_labels_it() {
 #[test]
 fn looking_down_hits_desk_or_floor_as_the_geometry_says() {
     let s = scene();
-    let Some(Shape::Cuboid { center: dc, half_size: dh, yaw_deg: 0.0 }) =
-        s.object("desk_top").map(|o| o.shape.clone())
+    let Some(Shape::Cuboid {
+        center: dc,
+        half_size: dh,
+        yaw_deg: 0.0,
+    }) = s.object("desk_top").map(|o| o.shape.clone())
     else {
         panic!("desk_top is an unturned box")
     };
-    let Some(Shape::Cuboid { center: kc, half_size: kh, yaw_deg: 0.0 }) =
-        s.object("keyboard").map(|o| o.shape.clone())
+    let Some(Shape::Cuboid {
+        center: kc,
+        half_size: kh,
+        yaw_deg: 0.0,
+    }) = s.object("keyboard").map(|o| o.shape.clone())
     else {
         panic!("keyboard is an unturned box")
     };
     // Entry into an axis-aligned rectangle in the (y, z) plane, for the ray at `pitch`.
     let oracle = |pitch: f32| -> Category {
-        let pose = HeadPose { yaw_deg: 0.0, pitch_deg: pitch };
+        let pose = HeadPose {
+            yaw_deg: 0.0,
+            pitch_deg: pitch,
+        };
         let e = eye(&s, pose);
         let d = Rot3::head(0.0, pitch).apply(Vec3::new(0.0, 0.0, -1.0));
         let rect = |c: [f32; 3], h: [f32; 3]| -> Option<f32> {
@@ -122,17 +148,23 @@ fn looking_down_hits_desk_or_floor_as_the_geometry_says() {
         let want = oracle(pitch);
         // Rays within 0.02 degrees of an edge may go either way by float rounding.
         if oracle(pitch - 0.02) == want && oracle(pitch + 0.02) == want {
-            let got = label(&s, HeadPose { yaw_deg: 0.0, pitch_deg: pitch }).0;
+            let got = label(
+                &s,
+                HeadPose {
+                    yaw_deg: 0.0,
+                    pitch_deg: pitch,
+                },
+            )
+            .0;
             assert_eq!(got, want, "pitch {pitch}");
         }
         *seen.entry(want).or_insert(0) += 1;
     }
     // The sweep really crosses floor (under the desk's front edge), desk and keyboard.
-    assert_eq!(seen.keys().copied().collect::<Vec<_>>(), [
-        Category::Keyboard,
-        Category::Floor,
-        Category::Desk
-    ]);
+    assert_eq!(
+        seen.keys().copied().collect::<Vec<_>>(),
+        [Category::Keyboard, Category::Floor, Category::Desk]
+    );
 }
 
 #[test]
@@ -141,16 +173,27 @@ fn looking_up_hits_front_wall_or_ceiling_by_the_planes() {
     let front_z = center_of(&s, "wall_front")[2] + 0.025;
     let ceiling_y = center_of(&s, "ceiling")[1] - 0.025;
     for pitch in [10.0f32, 25.0, 40.0] {
-        let pose = HeadPose { yaw_deg: -20.0, pitch_deg: pitch };
+        let pose = HeadPose {
+            yaw_deg: -20.0,
+            pitch_deg: pitch,
+        };
         let e = eye(&s, pose);
         let d = Rot3::head(pose.yaw_deg, pitch).apply(Vec3::new(0.0, 0.0, -1.0));
         let t_wall = (front_z - e.z) / d.z;
         let t_ceil = (ceiling_y - e.y) / d.y;
-        let want = if t_wall < t_ceil { "wall_front" } else { "ceiling" };
+        let want = if t_wall < t_ceil {
+            "wall_front"
+        } else {
+            "ceiling"
+        };
         let hit = e + d * t_wall.min(t_ceil);
         // not on the poster or the screen
         assert!(hit.x < 0.6, "{hit:?}");
-        assert_eq!(label(&s, pose), (Category::Wall, want.to_string()), "pitch {pitch}");
+        assert_eq!(
+            label(&s, pose),
+            (Category::Wall, want.to_string()),
+            "pitch {pitch}"
+        );
     }
 }
 
@@ -160,8 +203,14 @@ fn head_view_shows_the_head_on_the_plain_background() {
     let r = OfficeRenderer::new(&s);
     let bg = s.head_camera.background;
     assert!(r.head_background().pixels().all(|p| p.0 == bg));
-    let a = r.render_head(HeadPose { yaw_deg: 0.0, pitch_deg: 0.0 });
-    let b = r.render_head(HeadPose { yaw_deg: 60.0, pitch_deg: 20.0 });
+    let a = r.render_head(HeadPose {
+        yaw_deg: 0.0,
+        pitch_deg: 0.0,
+    });
+    let b = r.render_head(HeadPose {
+        yaw_deg: 60.0,
+        pitch_deg: 20.0,
+    });
     // The camera looks at the head centre: the centre is head, the corners background.
     let (w, h) = (a.width(), a.height());
     for img in [&a, &b] {
@@ -171,7 +220,10 @@ fn head_view_shows_the_head_on_the_plain_background() {
         }
     }
     let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
-    assert!(differing > (w * h / 10) as usize, "a turned head looks different ({differing} px)");
+    assert!(
+        differing > (w * h / 10) as usize,
+        "a turned head looks different ({differing} px)"
+    );
 }
 
 #[test]
@@ -183,7 +235,10 @@ fn poses_stay_in_range_and_do_not_depend_on_n() {
     assert_ne!(sample_poses(&s, 50, 8), a);
     let [y0, y1] = s.pose_sampling.yaw_range_deg;
     let [p0, p1] = s.pose_sampling.pitch_range_deg;
-    assert!(b.iter().all(|p| (y0..=y1).contains(&p.yaw_deg) && (p0..=p1).contains(&p.pitch_deg)));
+    assert!(
+        b.iter()
+            .all(|p| (y0..=y1).contains(&p.yaw_deg) && (p0..=p1).contains(&p.pitch_deg))
+    );
     // Densest around the screen: more than a third within 15 degrees of its direction.
     let (sy, sp) = direction_deg(s.head_center, center_of(&s, "screen_display"));
     let near = b
@@ -196,28 +251,46 @@ fn poses_stay_in_range_and_do_not_depend_on_n() {
 #[test]
 fn too_few_true_images_is_an_error_naming_the_category() {
     let s = scene();
-    let cfg = OfficeConfig { n: 20, seed: 1, exemplars: 7, overwrite: false };
+    let cfg = OfficeConfig {
+        n: 20,
+        seed: 1,
+        exemplars: 7,
+        overwrite: false,
+    };
     match office_truth(&s, &cfg) {
         Err(e @ OfficeError::TooFewExemplars { .. }) => {
             let msg = e.to_string();
-            assert!(msg.contains("larger -n") && msg.contains("--exemplars"), "{msg}");
+            assert!(
+                msg.contains("larger -n") && msg.contains("--exemplars"),
+                "{msg}"
+            );
         }
         other => panic!("expected TooFewExemplars, got {other:?}"),
     }
     let cfg = OfficeConfig { n: 0, ..cfg };
-    assert!(matches!(office_truth(&s, &cfg), Err(OfficeError::Config(_))));
+    assert!(matches!(
+        office_truth(&s, &cfg),
+        Err(OfficeError::Config(_))
+    ));
 }
 
 #[test]
 fn bad_scene_files_are_rejected_with_the_reason() {
     let e = OfficeScene::from_ron("OfficeScene(head_center: (0.0, 1.2))", "x.ron").unwrap_err();
-    assert!(matches!(e, SceneError::Parse { .. }) && e.to_string().starts_with("x.ron:"), "{e}");
+    assert!(
+        matches!(e, SceneError::Parse { .. }) && e.to_string().starts_with("x.ron:"),
+        "{e}"
+    );
     let dup = DEFAULT_SCENE_RON.replace("name: \"door\"", "name: \"poster\"");
     let e = OfficeScene::from_ron(&dup, "dup.ron").unwrap_err();
     assert!(e.to_string().contains("\"poster\" is used twice"), "{e}");
     let bad = DEFAULT_SCENE_RON.replace("target: \"keyboard\"", "target: \"keybord\"");
     let e = OfficeScene::from_ron(&bad, "t.ron").unwrap_err();
-    assert!(e.to_string().contains("\"keybord\" is not the name of any object"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("\"keybord\" is not the name of any object"),
+        "{e}"
+    );
     let bad = DEFAULT_SCENE_RON.replace("fov_deg: 55.0", "fov_deg: 0.0");
     assert!(OfficeScene::from_ron(&bad, "f.ron").is_err());
 }
@@ -229,7 +302,10 @@ fn read_tree(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             if p.is_dir() {
                 walk(root, &p, out);
             } else {
-                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+                out.insert(
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
             }
         }
     }
@@ -254,15 +330,35 @@ fn small_scene() -> OfficeScene {
 fn small_set_is_byte_identical_across_runs_and_thread_counts_and_consistent() {
     let s = small_scene();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = OfficeConfig { n: 80, seed: 42, exemplars: 2, overwrite: false };
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let (a, truth) =
-        one.install(|| generate_office(&s, "scene text", &cfg, &dir.path().join("a"))).unwrap();
-    let four = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
-    let (b, _) =
-        four.install(|| generate_office(&s, "scene text", &cfg, &dir.path().join("b"))).unwrap();
+    let cfg = OfficeConfig {
+        n: 80,
+        seed: 42,
+        exemplars: 2,
+        overwrite: false,
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (a, truth) = one
+        .install(|| generate_office(&s, "scene text", &cfg, &dir.path().join("a")))
+        .unwrap();
+    let four = rayon::ThreadPoolBuilder::new()
+        .num_threads(4)
+        .build()
+        .unwrap();
+    let (b, _) = four
+        .install(|| generate_office(&s, "scene text", &cfg, &dir.path().join("b")))
+        .unwrap();
     let (ta, tb) = (read_tree(&a), read_tree(&b));
-    assert_eq!(ta.len(), 80 * 2 + 6, "{:?}", ta.keys().filter(|k| !k.starts_with("images")).collect::<Vec<_>>());
+    assert_eq!(
+        ta.len(),
+        80 * 2 + 6,
+        "{:?}",
+        ta.keys()
+            .filter(|k| !k.starts_with("images"))
+            .collect::<Vec<_>>()
+    );
     assert!(ta == tb, "the two runs differ");
 
     // labels.csv agrees with the renderer, probabilities.csv with labels.csv, exemplars are
@@ -312,11 +408,20 @@ fn bundled_set_regenerates_exactly() {
     let text = std::fs::read_to_string(root.join("scene.ron")).unwrap();
     let s = OfficeScene::from_ron(&text, "assets/office/scene.ron").unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = OfficeConfig { n: 4500, seed: 2018, exemplars: 7, overwrite: false };
+    let cfg = OfficeConfig {
+        n: 4500,
+        seed: 2018,
+        exemplars: 7,
+        overwrite: false,
+    };
     let (fresh, _) = generate_office(&s, &text, &cfg, &dir.path().join("set")).unwrap();
     let (want, got) = (read_tree(&bundled), read_tree(&fresh));
     assert_eq!(want.len(), got.len());
     for (k, v) in &want {
-        assert!(got.get(k) == Some(v), "{} differs from a fresh run", k.display());
+        assert!(
+            got.get(k) == Some(v),
+            "{} differs from a fresh run",
+            k.display()
+        );
     }
 }

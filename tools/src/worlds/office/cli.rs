@@ -1,10 +1,10 @@
 //! The `roadmap generate office` command: clap arguments and the entry point the binary calls.
 
+use super::DEFAULT_SCENE_RON;
 use super::generate::{OfficeConfig, THESIS_EXEMPLARS, generate_office};
 use super::render::OfficeRenderer;
 use super::scene::{Category, OfficeScene};
 use super::sheet::{exemplar_sheet, sample_sheet, save_png_atomic};
-use super::DEFAULT_SCENE_RON;
 use anyhow::Context as _;
 use std::path::PathBuf;
 
@@ -58,7 +58,10 @@ pub fn run(args: &GenerateOfficeArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot read scene file {}", p.display()))?,
             p.display().to_string(),
         ),
-        None => (DEFAULT_SCENE_RON.to_string(), "assets/office/scene.ron (bundled)".to_string()),
+        None => (
+            DEFAULT_SCENE_RON.to_string(),
+            "assets/office/scene.ron (bundled)".to_string(),
+        ),
     };
     let scene = OfficeScene::from_ron(&text, &origin)?;
     let cfg = OfficeConfig {
@@ -78,7 +81,10 @@ pub fn run(args: &GenerateOfficeArgs) -> anyhow::Result<()> {
     );
     println!("category   share   thesis");
     for (c, share) in truth.shares(&scene) {
-        let thesis = THESIS_SHARES.iter().find(|t| t.0 == c).map_or("-".into(), |t| format!("{:.3}", t.1));
+        let thesis = THESIS_SHARES
+            .iter()
+            .find(|t| t.0 == c)
+            .map_or("-".into(), |t| format!("{:.3}", t.1));
         println!("{:<9} {share:.3}   {thesis}", c.as_str());
     }
     if let Some(dir) = &args.contact_sheets {

@@ -62,7 +62,12 @@ impl OfficeTruth {
         let n = self.targets.len().max(1) as f64;
         self.categories(scene)
             .into_iter()
-            .map(|c| (c, self.targets.iter().filter(|t| t.category == c).count() as f64 / n))
+            .map(|c| {
+                (
+                    c,
+                    self.targets.iter().filter(|t| t.category == c).count() as f64 / n,
+                )
+            })
             .collect()
     }
 }
@@ -123,7 +128,12 @@ pub fn office_truth(scene: &OfficeScene, cfg: &OfficeConfig) -> Result<OfficeTru
         .par_iter()
         .map(|&p| (renderer.gaze_target(p), renderer.gaze_unambiguous(p)))
         .unzip();
-    let mut truth = OfficeTruth { poses, targets, unambiguous, exemplars: Vec::new() };
+    let mut truth = OfficeTruth {
+        poses,
+        targets,
+        unambiguous,
+        exemplars: Vec::new(),
+    };
     for (k, category) in truth.categories(scene).into_iter().enumerate() {
         let hits = |strict: bool| -> Vec<usize> {
             (0..cfg.n)
@@ -151,8 +161,13 @@ pub fn office_truth(scene: &OfficeScene, cfg: &OfficeConfig) -> Result<OfficeTru
                 .map(|j| strict[j])
                 .collect()
         } else {
-            let extra = rand::seq::index::sample(&mut rng, loose.len(), cfg.exemplars - strict.len());
-            strict.iter().copied().chain(extra.into_iter().map(|j| loose[j])).collect()
+            let extra =
+                rand::seq::index::sample(&mut rng, loose.len(), cfg.exemplars - strict.len());
+            strict
+                .iter()
+                .copied()
+                .chain(extra.into_iter().map(|j| loose[j]))
+                .collect()
         };
         chosen.sort_unstable();
         truth.exemplars.push((category, chosen));
@@ -185,11 +200,15 @@ pub fn generate_office(
     let writer = ImageSetWriter::create(out, &VIEWS, cfg.overwrite)?;
     let renderer = OfficeRenderer::new(scene);
     let n = cfg.n;
-    truth.poses.par_iter().enumerate().try_for_each(|(i, &pose)| {
-        let name = image_name(i, n);
-        writer.write_image("gaze", &name, &renderer.render_gaze(pose))?;
-        writer.write_image("head", &name, &renderer.render_head(pose))
-    })?;
+    truth
+        .poses
+        .par_iter()
+        .enumerate()
+        .try_for_each(|(i, &pose)| {
+            let name = image_name(i, n);
+            writer.write_image("gaze", &name, &renderer.render_gaze(pose))?;
+            writer.write_image("head", &name, &renderer.render_head(pose))
+        })?;
     writer.write_background("head", &renderer.head_background())?;
 
     let mut poses = String::from("image,yaw_deg,pitch_deg\n");
@@ -197,7 +216,9 @@ pub fn generate_office(
     for (i, (p, t)) in truth.poses.iter().zip(&truth.targets).enumerate() {
         let name = image_name(i, n);
         let _ = writeln!(poses, "{name},{:.4},{:.4}", p.yaw_deg, p.pitch_deg);
-        let object = t.object.map_or("(none)", |o| scene.objects[o].name.as_str());
+        let object = t
+            .object
+            .map_or("(none)", |o| scene.objects[o].name.as_str());
         let _ = writeln!(labels, "{name},{},{object}", t.category);
     }
     let mut probabilities = String::from("category,share\n");
@@ -206,7 +227,10 @@ pub fn generate_office(
     }
     let mut exemplars = String::from("{\n");
     for (c, idx) in &truth.exemplars {
-        let names: Vec<String> = idx.iter().map(|&i| format!("\"{}\"", image_name(i, n))).collect();
+        let names: Vec<String> = idx
+            .iter()
+            .map(|&i| format!("\"{}\"", image_name(i, n)))
+            .collect();
         let _ = writeln!(exemplars, "    \"{c}\": [{}],", names.join(", "));
     }
     exemplars.push_str("}\n");

@@ -22,7 +22,11 @@ impl Vec3 {
     }
     /// From an array.
     pub const fn from_array(a: [f32; 3]) -> Vec3 {
-        Vec3 { x: a[0], y: a[1], z: a[2] }
+        Vec3 {
+            x: a[0],
+            y: a[1],
+            z: a[2],
+        }
     }
     /// Dot product.
     pub fn dot(self, o: Vec3) -> f32 {
@@ -30,7 +34,11 @@ impl Vec3 {
     }
     /// Cross product.
     pub fn cross(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.y * o.z - self.z * o.y, self.z * o.x - self.x * o.z, self.x * o.y - self.y * o.x)
+        Vec3::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
     }
     /// Euclidean length.
     pub fn length(self) -> f32 {
@@ -86,12 +94,24 @@ impl Rot3 {
     /// Rotation by `angle_rad` about +Y (Bevy `Quat::from_rotation_y`).
     pub fn about_y(angle_rad: f32) -> Rot3 {
         let (s, c) = angle_rad.sin_cos();
-        Rot3 { rows: [Vec3::new(c, 0.0, s), Vec3::new(0.0, 1.0, 0.0), Vec3::new(-s, 0.0, c)] }
+        Rot3 {
+            rows: [
+                Vec3::new(c, 0.0, s),
+                Vec3::new(0.0, 1.0, 0.0),
+                Vec3::new(-s, 0.0, c),
+            ],
+        }
     }
     /// Rotation by `angle_rad` about +X (Bevy `Quat::from_rotation_x`).
     pub fn about_x(angle_rad: f32) -> Rot3 {
         let (s, c) = angle_rad.sin_cos();
-        Rot3 { rows: [Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, c, -s), Vec3::new(0.0, s, c)] }
+        Rot3 {
+            rows: [
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(0.0, c, -s),
+                Vec3::new(0.0, s, c),
+            ],
+        }
     }
     /// The head orientation for a pose: `R_y(yaw) * R_x(pitch)`, i.e. Bevy's
     /// `Quat::from_euler(EulerRot::YXZ, yaw, pitch, 0)`.
@@ -101,18 +121,30 @@ impl Rot3 {
     /// `self * other` (apply `other` first, in `self`'s rotated frame).
     pub fn then_local(self, other: Rot3) -> Rot3 {
         let t = other.transpose();
-        Rot3 { rows: self.rows.map(|r| Vec3::new(r.dot(t.rows[0]), r.dot(t.rows[1]), r.dot(t.rows[2]))) }
+        Rot3 {
+            rows: self
+                .rows
+                .map(|r| Vec3::new(r.dot(t.rows[0]), r.dot(t.rows[1]), r.dot(t.rows[2]))),
+        }
     }
     /// The inverse rotation.
     pub fn transpose(self) -> Rot3 {
         let [a, b, c] = self.rows;
         Rot3 {
-            rows: [Vec3::new(a.x, b.x, c.x), Vec3::new(a.y, b.y, c.y), Vec3::new(a.z, b.z, c.z)],
+            rows: [
+                Vec3::new(a.x, b.x, c.x),
+                Vec3::new(a.y, b.y, c.y),
+                Vec3::new(a.z, b.z, c.z),
+            ],
         }
     }
     /// `self * v`.
     pub fn apply(self, v: Vec3) -> Vec3 {
-        Vec3::new(self.rows[0].dot(v), self.rows[1].dot(v), self.rows[2].dot(v))
+        Vec3::new(
+            self.rows[0].dot(v),
+            self.rows[1].dot(v),
+            self.rows[2].dot(v),
+        )
     }
 }
 
@@ -145,20 +177,40 @@ const T_MIN: f32 = 1e-5;
 /// O(1).
 pub fn intersect(shape: &Shape, ray: &Ray, t_max: f32) -> Option<Hit> {
     match *shape {
-        Shape::Cuboid { center, half_size, yaw_deg } => {
+        Shape::Cuboid {
+            center,
+            half_size,
+            yaw_deg,
+        } => {
             let c = Vec3::from_array(center);
             if yaw_deg == 0.0 {
                 slab(ray.origin - c, ray.dir, Vec3::from_array(half_size), t_max)
             } else {
                 let r = Rot3::about_y(yaw_deg.to_radians());
                 let inv = r.transpose();
-                let h = slab(inv.apply(ray.origin - c), inv.apply(ray.dir), Vec3::from_array(half_size), t_max)?;
-                Some(Hit { t: h.t, normal: r.apply(h.normal) })
+                let h = slab(
+                    inv.apply(ray.origin - c),
+                    inv.apply(ray.dir),
+                    Vec3::from_array(half_size),
+                    t_max,
+                )?;
+                Some(Hit {
+                    t: h.t,
+                    normal: r.apply(h.normal),
+                })
             }
         }
-        Shape::Cylinder { center, radius, half_height } => {
-            cylinder(ray.origin - Vec3::from_array(center), ray.dir, radius, half_height, t_max)
-        }
+        Shape::Cylinder {
+            center,
+            radius,
+            half_height,
+        } => cylinder(
+            ray.origin - Vec3::from_array(center),
+            ray.dir,
+            radius,
+            half_height,
+            t_max,
+        ),
         Shape::Ellipsoid { center, radii } => {
             let r = Vec3::from_array(radii);
             let o = (ray.origin - Vec3::from_array(center)).div_elem(r);
@@ -171,9 +223,14 @@ pub fn intersect(shape: &Shape, ray: &Ray, t_max: f32) -> Option<Hit> {
                 return None;
             }
             let sq = disc.sqrt();
-            let t = [(-b - sq) / a, (-b + sq) / a].into_iter().find(|&t| t > T_MIN && t < t_max)?;
+            let t = [(-b - sq) / a, (-b + sq) / a]
+                .into_iter()
+                .find(|&t| t > T_MIN && t < t_max)?;
             let p = o + d * t; // on the unit sphere
-            Some(Hit { t, normal: p.div_elem(r).normalize() })
+            Some(Hit {
+                t,
+                normal: p.div_elem(r).normalize(),
+            })
         }
     }
 }
@@ -183,7 +240,10 @@ fn slab(o: Vec3, d: Vec3, h: Vec3, t_max: f32) -> Option<Hit> {
     let (mut t0, mut t1) = (f32::NEG_INFINITY, f32::INFINITY);
     let (mut n0, mut n1) = (0usize, 0usize);
     let (mut s0, mut s1) = (0.0f32, 0.0f32);
-    for (axis, (oa, da, ha)) in [(o.x, d.x, h.x), (o.y, d.y, h.y), (o.z, d.z, h.z)].into_iter().enumerate() {
+    for (axis, (oa, da, ha)) in [(o.x, d.x, h.x), (o.y, d.y, h.y), (o.z, d.z, h.z)]
+        .into_iter()
+        .enumerate()
+    {
         if da == 0.0 {
             if oa.abs() > ha {
                 return None;
@@ -211,13 +271,20 @@ fn slab(o: Vec3, d: Vec3, h: Vec3, t_max: f32) -> Option<Hit> {
     if t0 > t1 {
         return None;
     }
-    let (t, axis, sign) = if t0 > T_MIN { (t0, n0, s0) } else { (t1, n1, s1) };
+    let (t, axis, sign) = if t0 > T_MIN {
+        (t0, n0, s0)
+    } else {
+        (t1, n1, s1)
+    };
     if t <= T_MIN || t >= t_max {
         return None;
     }
     let mut n = [0.0f32; 3];
     n[axis] = sign;
-    Some(Hit { t, normal: Vec3::from_array(n) })
+    Some(Hit {
+        t,
+        normal: Vec3::from_array(n),
+    })
 }
 
 /// Upright cylinder at the origin (ray origin `o` relative).
@@ -262,12 +329,19 @@ mod tests {
     use super::*;
 
     fn ray(o: [f32; 3], d: [f32; 3]) -> Ray {
-        Ray { origin: Vec3::from_array(o), dir: Vec3::from_array(d).normalize() }
+        Ray {
+            origin: Vec3::from_array(o),
+            dir: Vec3::from_array(d).normalize(),
+        }
     }
 
     #[test]
     fn box_hit_front_face() {
-        let s = Shape::Cuboid { center: [0.0, 0.0, -5.0], half_size: [1.0, 1.0, 1.0], yaw_deg: 0.0 };
+        let s = Shape::Cuboid {
+            center: [0.0, 0.0, -5.0],
+            half_size: [1.0, 1.0, 1.0],
+            yaw_deg: 0.0,
+        };
         let h = intersect(&s, &ray([0.0, 0.0, 0.0], [0.0, 0.0, -1.0]), 100.0).unwrap();
         assert!((h.t - 4.0).abs() < 1e-5);
         assert_eq!(h.normal, Vec3::new(0.0, 0.0, 1.0));
@@ -279,7 +353,11 @@ mod tests {
     fn yawed_box_matches_rotated_geometry() {
         // A 2 x 2 x 0.2 plate turned 90 degrees faces +-X: a ray along -Z from z = 0 hits it
         // at z = -4.9 (half depth 1 along z after the turn would be the 2 m side).
-        let s = Shape::Cuboid { center: [0.0, 0.0, -5.0], half_size: [1.0, 1.0, 0.1], yaw_deg: 90.0 };
+        let s = Shape::Cuboid {
+            center: [0.0, 0.0, -5.0],
+            half_size: [1.0, 1.0, 0.1],
+            yaw_deg: 90.0,
+        };
         let h = intersect(&s, &ray([0.0, 0.0, 0.0], [0.0, 0.0, -1.0]), 100.0).unwrap();
         assert!((h.t - 4.0).abs() < 1e-4, "{h:?}");
         let h = intersect(&s, &ray([5.0, 0.0, -5.0], [-1.0, 0.0, 0.0]), 100.0).unwrap();
@@ -289,18 +367,28 @@ mod tests {
 
     #[test]
     fn inside_box_sees_far_wall() {
-        let s = Shape::Cuboid { center: [0.0, 0.0, 0.0], half_size: [2.0, 2.0, 2.0], yaw_deg: 0.0 };
+        let s = Shape::Cuboid {
+            center: [0.0, 0.0, 0.0],
+            half_size: [2.0, 2.0, 2.0],
+            yaw_deg: 0.0,
+        };
         let h = intersect(&s, &ray([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]), 100.0).unwrap();
         assert!((h.t - 2.0).abs() < 1e-5);
     }
 
     #[test]
     fn sphere_and_ellipsoid() {
-        let s = Shape::Ellipsoid { center: [0.0, 0.0, -3.0], radii: [1.0, 1.0, 1.0] };
+        let s = Shape::Ellipsoid {
+            center: [0.0, 0.0, -3.0],
+            radii: [1.0, 1.0, 1.0],
+        };
         let h = intersect(&s, &ray([0.0, 0.0, 0.0], [0.0, 0.0, -1.0]), 100.0).unwrap();
         assert!((h.t - 2.0).abs() < 1e-5);
         assert!((h.normal - Vec3::new(0.0, 0.0, 1.0)).length() < 1e-5);
-        let e = Shape::Ellipsoid { center: [0.0, 0.0, 0.0], radii: [3.0, 1.0, 1.0] };
+        let e = Shape::Ellipsoid {
+            center: [0.0, 0.0, 0.0],
+            radii: [3.0, 1.0, 1.0],
+        };
         let h = intersect(&e, &ray([10.0, 0.0, 0.0], [-1.0, 0.0, 0.0]), 100.0).unwrap();
         assert!((h.t - 7.0).abs() < 1e-4);
         let h = intersect(&e, &ray([0.0, 10.0, 0.0], [0.0, -1.0, 0.0]), 100.0).unwrap();
@@ -311,7 +399,11 @@ mod tests {
 
     #[test]
     fn cylinder_side_and_cap() {
-        let c = Shape::Cylinder { center: [0.0, 0.0, 0.0], radius: 0.5, half_height: 1.0 };
+        let c = Shape::Cylinder {
+            center: [0.0, 0.0, 0.0],
+            radius: 0.5,
+            half_height: 1.0,
+        };
         let h = intersect(&c, &ray([3.0, 0.0, 0.0], [-1.0, 0.0, 0.0]), 100.0).unwrap();
         assert!((h.t - 2.5).abs() < 1e-5);
         assert!((h.normal - Vec3::new(1.0, 0.0, 0.0)).length() < 1e-5);

@@ -41,7 +41,10 @@ impl Frame {
         let aspect = self.width as f32 / self.height as f32;
         let u = (2.0 * px / self.width as f32 - 1.0) * self.tan_half * aspect;
         let v = (1.0 - 2.0 * py / self.height as f32) * self.tan_half;
-        Ray { origin: self.origin, dir: (self.forward + self.right * u + self.up * v).normalize() }
+        Ray {
+            origin: self.origin,
+            dir: (self.forward + self.right * u + self.up * v).normalize(),
+        }
     }
 }
 
@@ -66,7 +69,11 @@ impl<'a> OfficeRenderer<'a> {
         let up = right.cross(forward);
         OfficeRenderer {
             scene,
-            objects: scene.objects.iter().map(|o| Bounded::new(&o.shape)).collect(),
+            objects: scene
+                .objects
+                .iter()
+                .map(|o| Bounded::new(&o.shape))
+                .collect(),
             head_parts: scene.head.iter().map(|p| Bounded::new(&p.shape)).collect(),
             light: Vec3::from_array(scene.light.towards).normalize(),
             head_center: Vec3::from_array(scene.head_center),
@@ -124,15 +131,23 @@ impl<'a> OfficeRenderer<'a> {
         let centre = self.target_of(&f.ray(cx, cy)).category;
         (-1..=1).all(|dy| {
             (-1..=1).all(|dx| {
-                self.target_of(&f.ray(cx + dx as f32, cy + dy as f32)).category == centre
+                self.target_of(&f.ray(cx + dx as f32, cy + dy as f32))
+                    .category
+                    == centre
             })
         })
     }
 
     fn target_of(&self, ray: &Ray) -> GazeTarget {
         match self.trace_scene(ray) {
-            Some((i, _)) => GazeTarget { object: Some(i), category: self.scene.objects[i].category },
-            None => GazeTarget { object: None, category: Category::Space },
+            Some((i, _)) => GazeTarget {
+                object: Some(i),
+                category: self.scene.objects[i].category,
+            },
+            None => GazeTarget {
+                object: None,
+                category: Category::Space,
+            },
         }
     }
 
@@ -167,7 +182,9 @@ impl<'a> OfficeRenderer<'a> {
                 dir: inv.apply(ray.dir),
             };
             match nearest(&self.head_parts, &local) {
-                Some((i, hit)) => self.shade(self.scene.head[i].color, r.apply(hit.normal), ray.dir),
+                Some((i, hit)) => {
+                    self.shade(self.scene.head[i].color, r.apply(hit.normal), ray.dir)
+                }
                 None => hc.background.map(f32::from),
             }
         })
@@ -182,7 +199,11 @@ impl<'a> OfficeRenderer<'a> {
     /// Lambert shading from the one directional light plus ambient; the normal is turned
     /// towards the viewer so thin walls seen from inside are lit like their outside.
     fn shade(&self, color: [u8; 3], normal: Vec3, view: Vec3) -> [f32; 3] {
-        let n = if normal.dot(view) > 0.0 { -normal } else { normal };
+        let n = if normal.dot(view) > 0.0 {
+            -normal
+        } else {
+            normal
+        };
         let l = &self.scene.light;
         let k = l.ambient + l.diffuse * n.dot(self.light).max(0.0);
         color.map(|c| (f32::from(c) * k).min(255.0))
@@ -200,7 +221,11 @@ struct Bounded<'a> {
 impl<'a> Bounded<'a> {
     fn new(shape: &'a Shape) -> Bounded<'a> {
         let r = shape.bounding_radius() * 1.001 + 1e-5;
-        Bounded { shape, center: Vec3::from_array(shape.center()), radius_sq: r * r }
+        Bounded {
+            shape,
+            center: Vec3::from_array(shape.center()),
+            radius_sq: r * r,
+        }
     }
 
     /// Whether `ray` (unit direction) can hit the bounding sphere before `t_max`.

@@ -47,10 +47,13 @@ pub fn sample_pose(scene: &OfficeScene, seed: u64, index: u64) -> HeadPose {
     let [p0, p1] = s.pitch_range_deg.map(f64::from);
     let inside = |y: f64, p: f64| (y0..=y1).contains(&y) && (p0..=p1).contains(&p);
     let (yaw, pitch) = match chosen {
-        GazeComponent::Uniform { .. } => {
-            (y0 + (y1 - y0) * rng.random::<f64>(), p0 + (p1 - p0) * rng.random::<f64>())
-        }
-        GazeComponent::Around { target, sigma_deg, .. } => {
+        GazeComponent::Uniform { .. } => (
+            y0 + (y1 - y0) * rng.random::<f64>(),
+            p0 + (p1 - p0) * rng.random::<f64>(),
+        ),
+        GazeComponent::Around {
+            target, sigma_deg, ..
+        } => {
             let centre = scene.object(target).map_or([0.0; 3], |o| o.shape.center());
             let (cy, cp) = direction_deg(scene.head_center, centre);
             let [sy, sp] = sigma_deg.map(f64::from);
@@ -66,7 +69,10 @@ pub fn sample_pose(scene: &OfficeScene, seed: u64, index: u64) -> HeadPose {
             (draw.0.clamp(y0, y1), draw.1.clamp(p0, p1))
         }
     };
-    HeadPose { yaw_deg: round4(yaw), pitch_deg: round4(pitch) }
+    HeadPose {
+        yaw_deg: round4(yaw),
+        pitch_deg: round4(pitch),
+    }
 }
 
 /// `n` head poses for `seed` (image `i` gets stream `i`).

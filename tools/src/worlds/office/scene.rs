@@ -133,7 +133,11 @@ impl Shape {
     pub fn bounding_radius(&self) -> f32 {
         let [a, b, c] = match self {
             Shape::Cuboid { half_size, .. } => *half_size,
-            Shape::Cylinder { radius, half_height, .. } => [*radius, *half_height, 0.0],
+            Shape::Cylinder {
+                radius,
+                half_height,
+                ..
+            } => [*radius, *half_height, 0.0],
             Shape::Ellipsoid { radii, .. } => {
                 let m = radii.iter().copied().fold(0.0, f32::max);
                 [m, 0.0, 0.0]
@@ -145,7 +149,11 @@ impl Shape {
     fn sizes(&self) -> Vec<f32> {
         match self {
             Shape::Cuboid { half_size, .. } => half_size.to_vec(),
-            Shape::Cylinder { radius, half_height, .. } => vec![*radius, *half_height],
+            Shape::Cylinder {
+                radius,
+                half_height,
+                ..
+            } => vec![*radius, *half_height],
             Shape::Ellipsoid { radii, .. } => radii.to_vec(),
         }
     }
@@ -300,7 +308,9 @@ pub struct OfficeScene {
 #[non_exhaustive]
 pub enum SceneError {
     /// The text is not a valid scene (RON syntax or a missing / mistyped field).
-    #[error("{origin}: not a valid office scene: {message}. To fix this, compare it with assets/office/scene.ron")]
+    #[error(
+        "{origin}: not a valid office scene: {message}. To fix this, compare it with assets/office/scene.ron"
+    )]
     Parse {
         /// File name (or `<text>`).
         origin: String,
@@ -324,7 +334,10 @@ impl OfficeScene {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
-        scene.validate().map_err(|what| SceneError::Invalid { origin: origin.to_string(), what })?;
+        scene.validate().map_err(|what| SceneError::Invalid {
+            origin: origin.to_string(),
+            what,
+        })?;
         Ok(scene)
     }
 
@@ -363,7 +376,10 @@ impl OfficeScene {
                 ));
             }
             if !names.insert(o.name.as_str()) {
-                return Err(format!("object name {:?} is used twice; names must be unique", o.name));
+                return Err(format!(
+                    "object name {:?} is used twice; names must be unique",
+                    o.name
+                ));
             }
         }
         if self.head.is_empty() {
@@ -389,9 +405,10 @@ impl OfficeScene {
             );
         }
         let s = &self.pose_sampling;
-        for (name, r, lim) in
-            [("yaw_range_deg", s.yaw_range_deg, 180.0), ("pitch_range_deg", s.pitch_range_deg, 90.0)]
-        {
+        for (name, r, lim) in [
+            ("yaw_range_deg", s.yaw_range_deg, 180.0),
+            ("pitch_range_deg", s.pitch_range_deg, 90.0),
+        ] {
             if !finite(&r) || r[0] >= r[1] || r[0] < -lim || r[1] > lim {
                 return Err(format!(
                     "pose_sampling.{name} = {r:?} must be (min, max) with -{lim} <= min < max <= {lim}"
@@ -399,7 +416,9 @@ impl OfficeScene {
             }
         }
         if s.components.is_empty() {
-            return Err("pose_sampling.components is empty: add at least Uniform(weight: 1.0)".into());
+            return Err(
+                "pose_sampling.components is empty: add at least Uniform(weight: 1.0)".into(),
+            );
         }
         let mut total = 0.0;
         for c in &s.components {
@@ -408,7 +427,10 @@ impl OfficeScene {
                 return Err(format!("pose_sampling weight {w} must be finite and >= 0"));
             }
             total += w;
-            if let GazeComponent::Around { target, sigma_deg, .. } = c {
+            if let GazeComponent::Around {
+                target, sigma_deg, ..
+            } = c
+            {
                 if self.object(target).is_none() {
                     return Err(format!(
                         "pose_sampling target {target:?} is not the name of any object"
@@ -433,7 +455,10 @@ fn check_shape(shape: &Shape, who: &str) -> Result<(), String> {
         return Err(format!("{who}: shape has a non-finite number"));
     }
     if !shape.sizes().iter().all(|&x| x > 0.0) {
-        return Err(format!("{who}: shape sizes {:?} must all be > 0", shape.sizes()));
+        return Err(format!(
+            "{who}: shape sizes {:?} must all be > 0",
+            shape.sizes()
+        ));
     }
     Ok(())
 }
@@ -443,7 +468,9 @@ fn check_camera(who: &str, fov: f32, w: u32, h: u32, ss: u32) -> Result<(), Stri
         return Err(format!("{who}.fov_deg = {fov} must be in (0, 180)"));
     }
     if w == 0 || h == 0 || w > 4096 || h > 4096 {
-        return Err(format!("{who}: image size {w}x{h} must be 1..=4096 on each side"));
+        return Err(format!(
+            "{who}: image size {w}x{h} must be 1..=4096 on each side"
+        ));
     }
     if ss == 0 || ss > 8 {
         return Err(format!("{who}.supersample = {ss} must be 1..=8"));

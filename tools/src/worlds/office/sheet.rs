@@ -19,7 +19,12 @@ fn tile(renderer: &OfficeRenderer<'_>, truth: &OfficeTruth, i: usize, scale: u32
     let g = renderer.render_gaze(pose);
     let h = renderer.render_head(pose);
     let up = |img: &RgbImage| {
-        imageops::resize(img, img.width() * scale, img.height() * scale, imageops::Nearest)
+        imageops::resize(
+            img,
+            img.width() * scale,
+            img.height() * scale,
+            imageops::Nearest,
+        )
     };
     let (g, h) = (up(&g), up(&h));
     let mut t = RgbImage::from_pixel(g.width() + 2 + h.width(), g.height().max(h.height()), PAPER);
@@ -28,7 +33,12 @@ fn tile(renderer: &OfficeRenderer<'_>, truth: &OfficeTruth, i: usize, scale: u32
     // A cross on the gaze image's centre pixel corners: where the label's centre ray goes.
     let (cx, cy) = (g.width() / 2, g.height() / 2);
     for d in 0..scale.min(4) {
-        for (x, y) in [(cx - 1 - d, cy), (cx + d, cy), (cx, cy - 1 - d), (cx, cy + d)] {
+        for (x, y) in [
+            (cx - 1 - d, cy),
+            (cx + d, cy),
+            (cx, cy - 1 - d),
+            (cx, cy + d),
+        ] {
             if x < g.width() && y < g.height() {
                 t.put_pixel(x, y, Rgb([255, 0, 255]));
             }
@@ -43,12 +53,28 @@ pub fn exemplar_sheet(renderer: &OfficeRenderer<'_>, truth: &OfficeTruth, scale:
     let rows: Vec<(Category, Vec<RgbImage>)> = truth
         .exemplars
         .iter()
-        .map(|(c, idx)| (*c, idx.iter().map(|&i| tile(renderer, truth, i, scale)).collect()))
+        .map(|(c, idx)| {
+            (
+                *c,
+                idx.iter()
+                    .map(|&i| tile(renderer, truth, i, scale))
+                    .collect(),
+            )
+        })
         .collect();
     let colour = |c: Category| {
-        renderer.scene().objects.iter().find(|o| o.category == c).map_or(PAPER, |o| Rgb(o.color))
+        renderer
+            .scene()
+            .objects
+            .iter()
+            .find(|o| o.category == c)
+            .map_or(PAPER, |o| Rgb(o.color))
     };
-    grid(rows.into_iter().map(|(c, tiles)| (Some(colour(c)), tiles)).collect())
+    grid(
+        rows.into_iter()
+            .map(|(c, tiles)| (Some(colour(c)), tiles))
+            .collect(),
+    )
 }
 
 /// A sheet of the first `count` images in `cols` columns (the sampled distribution as it is).
@@ -59,16 +85,36 @@ pub fn sample_sheet(
     cols: usize,
     scale: u32,
 ) -> RgbImage {
-    let tiles: Vec<RgbImage> =
-        (0..count.min(truth.poses.len())).map(|i| tile(renderer, truth, i, scale)).collect();
-    grid(tiles.chunks(cols.max(1)).map(|r| (None, r.to_vec())).collect())
+    let tiles: Vec<RgbImage> = (0..count.min(truth.poses.len()))
+        .map(|i| tile(renderer, truth, i, scale))
+        .collect();
+    grid(
+        tiles
+            .chunks(cols.max(1))
+            .map(|r| (None, r.to_vec()))
+            .collect(),
+    )
 }
 
 fn grid(rows: Vec<(Option<Rgb<u8>>, Vec<RgbImage>)>) -> RgbImage {
-    let tw = rows.iter().flat_map(|r| r.1.iter()).map(|t| t.width()).max().unwrap_or(1);
-    let th = rows.iter().flat_map(|r| r.1.iter()).map(|t| t.height()).max().unwrap_or(1);
+    let tw = rows
+        .iter()
+        .flat_map(|r| r.1.iter())
+        .map(|t| t.width())
+        .max()
+        .unwrap_or(1);
+    let th = rows
+        .iter()
+        .flat_map(|r| r.1.iter())
+        .map(|t| t.height())
+        .max()
+        .unwrap_or(1);
     let cols = rows.iter().map(|r| r.1.len()).max().unwrap_or(1).max(1) as u32;
-    let left = if rows.iter().any(|r| r.0.is_some()) { SWATCH + GAP } else { 0 };
+    let left = if rows.iter().any(|r| r.0.is_some()) {
+        SWATCH + GAP
+    } else {
+        0
+    };
     let w = GAP + left + cols * (tw + GAP);
     let h = GAP + rows.len() as u32 * (th + GAP);
     let mut sheet = RgbImage::from_pixel(w, h, PAPER);
@@ -91,11 +137,15 @@ fn grid(rows: Vec<(Option<Rgb<u8>>, Vec<RgbImage>)>) -> RgbImage {
 
 /// Saves `img` as PNG at `path` atomically (temporary file in the same folder, then rename).
 pub fn save_png_atomic(img: &RgbImage, path: &Path) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
     let tmp = dir.join(format!(
         ".{}.partial-{}",
-        path.file_name().map_or("sheet".into(), |f| f.to_string_lossy()),
+        path.file_name()
+            .map_or("sheet".into(), |f| f.to_string_lossy()),
         std::process::id()
     ));
     let res = img
