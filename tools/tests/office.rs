@@ -425,3 +425,90 @@ fn bundled_set_regenerates_exactly() {
         );
     }
 }
+
+/// Pixel-by-pixel oracle: aim at the window (emissive, so unshaded) and project it with the
+/// documented pinhole model (vertical fov, x right, y down, pixel corners at integers):
+/// pixels whose four corner rays all land inside the window rectangle are exactly the window
+/// colour, pixels whose corners all land outside it are not.
+#[test]
+fn gaze_pixels_match_the_projected_window() {
+    let s = scene();
+    let win = s.object("window").unwrap();
+    let Shape::Cuboid {
+        center: c,
+        half_size: h,
+        yaw_deg: 0.0,
+    } = win.shape
+    else {
+        panic!()
+    };
+    let face_x = c[0] + h[0];
+    // Off-centre pose so the window is not symmetric in the image.
+    let mut pose = aim(&s, c);
+    pose.yaw_deg -= 6.0;
+    pose.pitch_deg += 4.0;
+    let img = OfficeRenderer::new(&s).render_gaze(pose);
+    let g = &s.gaze_camera;
+    let r = Rot3::head(pose.yaw_deg, pose.pitch_deg);
+    let (right, up, fwd) = (
+        r.apply(Vec3::new(1.0, 0.0, 0.0)),
+        r.apply(Vec3::new(0.0, 1.0, 0.0)),
+        r.apply(Vec3::new(0.0, 0.0, -1.0)),
+    );
+    let e = eye(&s, pose);
+    let th = (g.fov_deg.to_radians() / 2.0).tan();
+    let inside = |px: f32, py: f32| {
+        let u = (2.0 * px / g.width as f32 - 1.0) * th;
+        let v = (1.0 - 2.0 * py / g.height as f32) * th;
+        let d = fwd + right * u + up * v;
+        let t = (face_x - e.x) / d.x;
+        let p = e + d * t;
+        t > 0.0 && (p.y - c[1]).abs() < h[1] && (p.z - c[2]).abs() < h[2]
+    };
+    let (mut n_in, mut n_out) = (0, 0);
+    for y in 0..g.height {
+        for x in 0..g.width {
+            let corners = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                .map(|(dx, dy)| inside((x + dx) as f32, (y + dy) as f32));
+            let px = img.get_pixel(x, y).0;
+            if corners.iter().all(|&b| b) {
+                assert_eq!(px, win.color, "pixel ({x}, {y}) inside the window");
+                n_in += 1;
+            } else if corners.iter().all(|&b| !b) {
+                assert_ne!(px, win.color, "pixel ({x}, {y}) outside the window");
+                n_out += 1;
+            }
+        }
+    }
+    assert!(n_in > 50 && n_out > 500, "{n_in} inside, {n_out} outside");
+}
+
+#[test]
+fn unambiguous_means_the_central_rays_agree() {
+    let s = scene();
+    let r = OfficeRenderer::new(&s);
+    assert!(r.gaze_unambiguous(aim(&s, center_of(&s, "screen_display"))));
+    // Aimed at the middle of the bezel's top edge: half the central rays see the wall.
+    let Shape::Cuboid {
+        center: c,
+        half_size: h,
+        ..
+    } = s.object("screen_bezel").unwrap().shape
+    else {
+        panic!()
+    };
+    let edge = aim(&s, [c[0], c[1] + h[1], c[2] + h[2]]);
+    let above = r.gaze_target(HeadPose {
+        pitch_deg: edge.pitch_deg + 1.0,
+        ..edge
+    });
+    let below = r.gaze_target(HeadPose {
+        pitch_deg: edge.pitch_deg - 1.0,
+        ..edge
+    });
+    assert_eq!(
+        (above.category, below.category),
+        (Category::Wall, Category::Screen)
+    );
+    assert!(!r.gaze_unambiguous(edge));
+}
