@@ -19,8 +19,8 @@ use image::{ExtendedColorType, ImageEncoder};
 pub enum WriteError {
     /// The output folder exists and is not empty.
     #[error(
-        "output folder {} exists and is not empty; to fix this, choose another folder or pass \
-         the overwrite option (the old folder is then replaced whole)",
+        "output folder {} exists and is not empty; to fix this, choose another folder or pass --overwrite \
+         (the old folder is then replaced whole)",
         .0.display()
     )]
     Exists(PathBuf),
@@ -302,6 +302,35 @@ impl ImageSetWriter {
             return Err(WriteError::BadRelPath(rel_path.to_string()));
         }
         self.write_bytes(&self.tmp.join(rel), contents.as_bytes())
+    }
+
+    /// Writes a greyscale PNG at `rel_path` inside the set (e.g. a truth mask).
+    pub fn write_gray_png(&self, rel_path: &str, img: &image::GrayImage) -> Result<(), WriteError> {
+        let path = self.rel(rel_path)?;
+        let bytes = encode_png(
+            &path,
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            ExtendedColorType::L8,
+        )?;
+        self.write_bytes(&path, &bytes)
+    }
+
+    /// Writes an RGB PNG at `rel_path` inside the set.
+    pub fn write_rgb_png(&self, rel_path: &str, img: &image::RgbImage) -> Result<(), WriteError> {
+        let path = self.rel(rel_path)?;
+        self.write_rgb(path, img)
+    }
+
+    fn rel(&self, rel_path: &str) -> Result<PathBuf, WriteError> {
+        let rel = Path::new(rel_path);
+        let ok =
+            !rel_path.is_empty() && rel.components().all(|c| matches!(c, Component::Normal(_)));
+        if !ok {
+            return Err(WriteError::BadRelPath(rel_path.to_string()));
+        }
+        Ok(self.tmp.join(rel))
     }
 
     /// Renames the partial folder into place and returns the final path. With `overwrite`, an
