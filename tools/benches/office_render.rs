@@ -30,9 +30,11 @@ fn bench(c: &mut Criterion) {
     g.bench_with_input(BenchmarkId::new("truth", poses.len()), &poses, |b, p| {
         b.iter(|| {
             p.iter()
-                .filter(|&&q| black_box(renderer.gaze_unambiguous(q)))
-                .map(|&q| renderer.gaze_target(q).object)
-                .count()
+                .map(|&q| {
+                    let t = black_box(renderer.gaze_target(q));
+                    usize::from(black_box(renderer.gaze_unambiguous(q))) + t.object.unwrap_or(0)
+                })
+                .sum::<usize>()
         })
     });
     g.finish();
