@@ -3,6 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use roadmap_tools::commands::{bake, export, inspect};
+use roadmap_tools::worlds::{office, robots};
 use std::process::ExitCode;
 use tracing_subscriber::EnvFilter;
 
@@ -22,6 +23,31 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Export a baked roadmap's edges (and more) as CSV.
     Export(export::ExportArgs),
+    /// Generate synthetic image sets with ground truth (robots, the virtual office).
+    #[command(subcommand)]
+    Generate(Generate),
+    /// Check edges and paths against a generated world's ground truth.
+    #[command(subcommand)]
+    Truth(Truth),
+    /// Write a contact sheet (grid of images) of a robot image set.
+    ContactSheet(robots::cli::ContactSheetArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum Generate {
+    /// A robot world: mobile, arm2, arm3, scara or spatial3.
+    Robot(robots::cli::GenerateRobotArgs),
+    /// The virtual office: gaze-space and head images of an avatar at a desk.
+    Office(office::cli::GenerateOfficeArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum Truth {
+    /// Gold-standard local planner: interpolate joints at 1 degree between two images'
+    /// configurations and test each pose.
+    EdgeCheck(robots::cli::EdgeCheckArgs),
+    /// Check every edge of a path (image names) with the gold standard.
+    PathCheck(robots::cli::PathCheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -34,6 +60,11 @@ fn main() -> ExitCode {
         Command::Bake(a) => bake::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Export(a) => export::run(a),
+        Command::Generate(Generate::Robot(a)) => robots::cli::run_generate(a),
+        Command::Generate(Generate::Office(a)) => office::cli::run(a),
+        Command::Truth(Truth::EdgeCheck(a)) => robots::cli::run_edge_check(a),
+        Command::Truth(Truth::PathCheck(a)) => robots::cli::run_path_check(a),
+        Command::ContactSheet(a) => robots::cli::run_contact_sheet(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
