@@ -13,16 +13,16 @@ use crate::repr::projection::F32L2;
 /// Tuning of [`approximate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ApproxParams {
-    /// Candidates per item taken from the coarse space (>= k). Default: 64.
+    /// Candidates per item taken from the coarse space (>= k). Default: 48 (measured: recall@10 >= 0.995 with a 64-dim projection, see docs/knn.md).
     pub candidates: usize,
     /// Items re-ranked together (mutual coarse neighbours sharing one gathered tile).
-    /// Default: 32.
+    /// Default: 16.
     pub group_size: usize,
 }
 
 impl Default for ApproxParams {
     fn default() -> Self {
-        ApproxParams { candidates: 64, group_size: 32 }
+        ApproxParams { candidates: 48, group_size: 16 }
     }
 }
 
@@ -69,19 +69,21 @@ pub fn approximate<M: Metric + ?Sized>(
         return Err(KnnError::BadParam {
             name: "candidates",
             value: params.candidates,
-            fix: "use at least k candidates (the default is 64)",
+            fix: "use at least k candidates (the default is 48)",
         });
     }
     if params.group_size == 0 {
         return Err(KnnError::BadParam {
             name: "group_size",
             value: 0,
-            fix: "use a group size >= 1 (the default is 32)",
+            fix: "use a group size >= 1 (the default is 16)",
         });
     }
     let c = params.candidates.min(n - 1);
     let cm = F32L2::new(coarse)?;
+    let t0 = std::time::Instant::now();
     let cand = exact(&cm, c, &|_| {})?;
+    let coarse_secs = t0.elapsed().as_secs_f64();
     progress(n as u64);
 
     let mut grouped = vec![false; n];
@@ -104,6 +106,8 @@ pub fn approximate<M: Metric + ?Sized>(
         groups.push(g);
     }
 
+    let t1 = std::time::Instant::now();
+    let union_total = std::sync::atomic::AtomicU64::new(0);
     let per_group: Vec<Vec<(u32, Vec<u64>)>> = groups
         .par_iter()
         .map_init(Vec::<f32>::new, |buf, g| {
@@ -111,6 +115,7 @@ pub fn approximate<M: Metric + ?Sized>(
                 g.iter().flat_map(|&m| cand.neighbors(m as usize).iter().copied().chain([m])).collect();
             u.sort_unstable();
             u.dedup();
+            union_total.fetch_add((g.len() * u.len()) as u64, std::sync::atomic::Ordering::Relaxed);
             buf.clear();
             buf.resize(g.len() * u.len(), 0.0);
             metric.block_indexed(g, &u, buf);
@@ -132,6 +137,13 @@ pub fn approximate<M: Metric + ?Sized>(
         })
         .collect();
 
+    tracing::debug!(
+        coarse_secs,
+        rerank_secs = t1.elapsed().as_secs_f64(),
+        groups = groups.len(),
+        pairs_per_item = union_total.into_inner() as f64 / n as f64,
+        "approximate k-NN phases"
+    );
     let mut neighbors = vec![0u32; n * k];
     let mut distances = vec![0f32; n * k];
     for (m, keys) in per_group.into_iter().flatten() {
