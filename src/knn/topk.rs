@@ -78,3 +78,38 @@ impl TopK {
         &self.heap[i * self.k..i * self.k + self.len[i] as usize]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_order_is_distance_then_index_and_round_trips() {
+        let vals = [0.0f32, -0.0, 1e-30, 0.5, 1.0, 1.0000001, 3e38, f32::INFINITY];
+        for &a in &vals {
+            for &b in &vals {
+                for (i, j) in [(0u32, 1u32), (7, 3), (5, 5)] {
+                    let want = a.total_cmp(&b).then(i.cmp(&j));
+                    assert_eq!(key(a, i).cmp(&key(b, j)), want, "{a} {i} vs {b} {j}");
+                }
+            }
+            let (d, j) = unkey(key(a, 42));
+            assert_eq!((d.to_bits(), j), (a.to_bits(), 42));
+        }
+    }
+
+    #[test]
+    fn heap_keeps_the_k_smallest() {
+        let mut t = TopK::new(2, 3);
+        let offered = [9u64, 4, 7, 1, 8, 2, 6, 3, 5, 0];
+        for &x in &offered {
+            t.push(1, x);
+        }
+        let mut r = t.row(1).to_vec();
+        r.sort();
+        assert_eq!(r, vec![0, 1, 2]);
+        assert_eq!(t.bound(1), 2);
+        assert_eq!(t.row(0), &[] as &[u64]);
+        assert_eq!(t.bound(0), u64::MAX);
+    }
+}

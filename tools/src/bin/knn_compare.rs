@@ -49,7 +49,7 @@ struct Args {
 
 /// Reads a 2-D uint8 C-order `.npy` (format 1.x / 2.x / 3.x).
 fn read_npy_u8(path: &Path) -> Result<U8Rows> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
         bail!("{} is not a .npy file (bad magic)", path.display());
     }
@@ -74,7 +74,9 @@ fn read_npy_u8(path: &Path) -> Result<U8Rows> {
     let dims: Vec<usize> =
         shape.split(',').map(str::trim).filter(|s| !s.is_empty()).map(str::parse).collect::<Result<_, _>>()?;
     let [n, d] = dims[..] else { bail!("{}: expected a 2-D array, shape is ({shape})", path.display()) };
-    let data = bytes[start + hlen..].to_vec();
+    // In place: no second copy of a 600 MB set.
+    bytes.drain(..start + hlen);
+    let data = bytes;
     if data.len() != n * d {
         bail!("{}: {} data bytes, shape ({n}, {d}) needs {}", path.display(), data.len(), n * d);
     }
