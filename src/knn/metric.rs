@@ -12,6 +12,11 @@ pub trait Metric: Sync {
     /// Number of items.
     fn len(&self) -> usize;
 
+    /// Whether there are no items.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// Distance between items `i` and `j`: finite, >= 0, symmetric, 0 when `i == j`.
     fn distance(&self, i: usize, j: usize) -> f32;
 
