@@ -5,7 +5,9 @@
 use std::time::Duration;
 
 use criterion::measurement::WallTime;
-use criterion::{BenchmarkGroup, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{
+    BenchmarkGroup, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use visual_roadmap::knn::{self, ApproxParams, Kernel, Metric};
@@ -18,12 +20,19 @@ fn blobs(n: usize, side: usize, seed: u64) -> U8Rows {
     let mut data = Vec::with_capacity(n * side * side * 3);
     let s2 = 2.0 * (side as f32 / 8.0).powi(2);
     for _ in 0..n {
-        let (cx, cy) = (rng.random::<f32>() * side as f32, rng.random::<f32>() * side as f32);
+        let (cx, cy) = (
+            rng.random::<f32>() * side as f32,
+            rng.random::<f32>() * side as f32,
+        );
         for y in 0..side {
             for x in 0..side {
                 let v = (-((x as f32 - cx).powi(2) + (y as f32 - cy).powi(2)) / s2).exp();
                 let noise = rng.random_range(0..3u8);
-                data.extend([(40.0 + 200.0 * v) as u8 + noise, (40.0 + 120.0 * v) as u8, (200.0 - 150.0 * v) as u8]);
+                data.extend([
+                    (40.0 + 200.0 * v) as u8 + noise,
+                    (40.0 + 120.0 * v) as u8,
+                    (200.0 - 150.0 * v) as u8,
+                ]);
             }
         }
     }
@@ -40,7 +49,9 @@ fn sizes() -> Vec<usize> {
 
 fn short<'a>(c: &'a mut Criterion, name: &str) -> BenchmarkGroup<'a, WallTime> {
     let mut g = c.benchmark_group(name);
-    g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3));
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
     g
 }
 
@@ -52,7 +63,9 @@ fn tile_kernels(c: &mut Criterion) {
     for kernel in Kernel::available() {
         let m = PixelL2::with_kernel(&rows, kernel);
         let mut out = vec![0f32; 128 * 128];
-        g.bench_function(format!("{kernel:?}"), |b| b.iter(|| m.block(0..128, 128..256, &mut out)));
+        g.bench_function(format!("{kernel:?}"), |b| {
+            b.iter(|| m.block(0..128, 128..256, &mut out))
+        });
     }
     g.finish();
 }
@@ -65,9 +78,11 @@ fn exact_pixels(c: &mut Criterion) {
             let rows = blobs(n, side, 2);
             let m = PixelL2::new(&rows);
             g.throughput(Throughput::Elements(n as u64));
-            g.bench_with_input(BenchmarkId::new(format!("d{}", rows.dim()), n), &n, |b, _| {
-                b.iter(|| knn::exact(&m, 10, &|_| {}).unwrap())
-            });
+            g.bench_with_input(
+                BenchmarkId::new(format!("d{}", rows.dim()), n),
+                &n,
+                |b, _| b.iter(|| knn::exact(&m, 10, &|_| {}).unwrap()),
+            );
         }
     }
     g.finish();
@@ -80,7 +95,9 @@ fn exact_k_sweep(c: &mut Criterion) {
     let mut g = short(c, "exact_pixels_n1000_d12288");
     g.throughput(Throughput::Elements(1000));
     for k in [5, 10, 20] {
-        g.bench_with_input(BenchmarkId::new("k", k), &k, |b, &k| b.iter(|| knn::exact(&m, k, &|_| {}).unwrap()));
+        g.bench_with_input(BenchmarkId::new("k", k), &k, |b, &k| {
+            b.iter(|| knn::exact(&m, k, &|_| {}).unwrap())
+        });
     }
     g.finish();
 }
@@ -111,16 +128,31 @@ fn approximate_pixels(c: &mut Criterion) {
             let rows = blobs(n, side, 5);
             let m = PixelL2::new(&rows);
             g.throughput(Throughput::Elements(n as u64));
-            g.bench_with_input(BenchmarkId::new(format!("d{}", rows.dim()), n), &n, |b, _| {
-                b.iter(|| {
-                    let coarse = GaussianProjection::new(rows.dim(), 64, 1).unwrap().project(&rows).unwrap();
-                    knn::approximate(&m, &coarse, 10, &ApproxParams::default(), &|_| {}).unwrap()
-                })
-            });
+            g.bench_with_input(
+                BenchmarkId::new(format!("d{}", rows.dim()), n),
+                &n,
+                |b, _| {
+                    b.iter(|| {
+                        let coarse = GaussianProjection::new(rows.dim(), 64, 1)
+                            .unwrap()
+                            .project(&rows)
+                            .unwrap();
+                        knn::approximate(&m, &coarse, 10, &ApproxParams::default(), &|_| {})
+                            .unwrap()
+                    })
+                },
+            );
         }
     }
     g.finish();
 }
 
-criterion_group!(benches, tile_kernels, exact_k_sweep, exact_pixels, exact_projected, approximate_pixels);
+criterion_group!(
+    benches,
+    tile_kernels,
+    exact_k_sweep,
+    exact_pixels,
+    exact_projected,
+    approximate_pixels
+);
 criterion_main!(benches);

@@ -17,7 +17,13 @@ fn random_u8(n: usize, dim: usize, seed: u64) -> U8Rows {
 
 fn random_f32(n: usize, dim: usize, seed: u64) -> F32Rows {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    F32Rows::new(n, dim, (0..n * dim).map(|_| rng.random::<f32>() * 4.0 - 2.0).collect())
+    F32Rows::new(
+        n,
+        dim,
+        (0..n * dim)
+            .map(|_| rng.random::<f32>() * 4.0 - 2.0)
+            .collect(),
+    )
 }
 
 /// Smooth image-like data: a soft coloured disc at a random position on a `side x side` RGB
@@ -50,7 +56,11 @@ fn exact_equals_brute_force_on_random_pixels_every_kernel() {
     for kernel in Kernel::available() {
         let m = PixelL2::with_kernel(&rows, kernel);
         assert_eq!(m.kernel(), kernel);
-        assert_eq!(knn::exact(&m, 10, &no_progress).unwrap(), oracle, "{kernel:?}");
+        assert_eq!(
+            knn::exact(&m, 10, &no_progress).unwrap(),
+            oracle,
+            "{kernel:?}"
+        );
     }
 }
 
@@ -59,7 +69,9 @@ fn exact_equals_brute_force_with_duplicates() {
     // 260 rows copied from 20 originals: many neighbours at distance exactly 0.
     let base = random_u8(20, 300, 2);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let data: Vec<u8> = (0..260).flat_map(|_| base.row(rng.random_range(0..20)).to_vec()).collect();
+    let data: Vec<u8> = (0..260)
+        .flat_map(|_| base.row(rng.random_range(0..20)).to_vec())
+        .collect();
     let rows = U8Rows::new(260, 300, data);
     let m = PixelL2::new(&rows);
     let oracle = knn::brute_force(&m, 15).unwrap();
@@ -78,10 +90,17 @@ fn exact_equals_brute_force_with_duplicates() {
 fn exact_equals_brute_force_with_exact_ties() {
     // Binary vectors of length 5: only 6 distinct distances among 200 rows.
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let rows = U8Rows::new(200, 5, (0..1000).map(|_| rng.random_range(0..2u8)).collect());
+    let rows = U8Rows::new(
+        200,
+        5,
+        (0..1000).map(|_| rng.random_range(0..2u8)).collect(),
+    );
     let m = PixelL2::new(&rows);
     for k in [1, 7, 30] {
-        assert_eq!(knn::exact(&m, k, &no_progress).unwrap(), knn::brute_force(&m, k).unwrap());
+        assert_eq!(
+            knn::exact(&m, k, &no_progress).unwrap(),
+            knn::brute_force(&m, k).unwrap()
+        );
     }
 }
 
@@ -91,7 +110,10 @@ fn exact_k1_and_k_n_minus_1_across_tiles() {
     let rows = random_u8(150, 70, 5);
     let m = PixelL2::new(&rows);
     for k in [1, 149] {
-        assert_eq!(knn::exact(&m, k, &no_progress).unwrap(), knn::brute_force(&m, k).unwrap());
+        assert_eq!(
+            knn::exact(&m, k, &no_progress).unwrap(),
+            knn::brute_force(&m, k).unwrap()
+        );
     }
 }
 
@@ -101,7 +123,11 @@ fn exact_equals_brute_force_on_f32_every_kernel() {
     let oracle = knn::brute_force(&F32L2::with_kernel(&rows, Kernel::Scalar).unwrap(), 8).unwrap();
     for kernel in Kernel::available() {
         let m = F32L2::with_kernel(&rows, kernel).unwrap();
-        assert_eq!(knn::exact(&m, 8, &no_progress).unwrap(), oracle, "{kernel:?}");
+        assert_eq!(
+            knn::exact(&m, 8, &no_progress).unwrap(),
+            oracle,
+            "{kernel:?}"
+        );
     }
 }
 
@@ -110,12 +136,18 @@ fn exact_is_independent_of_thread_count_and_reports_progress() {
     let rows = random_u8(400, 64, 7);
     let m = PixelL2::new(&rows);
     let done = AtomicU64::new(0);
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let a = two
         .install(|| knn::exact(&m, 5, &|p| _ = done.fetch_add(p, Ordering::Relaxed)))
         .unwrap();
     assert_eq!(done.load(Ordering::Relaxed), knn::exact_progress_total(400));
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let b = one.install(|| knn::exact(&m, 5, &no_progress)).unwrap();
     assert_eq!(a, b);
 }
@@ -124,7 +156,9 @@ fn exact_is_independent_of_thread_count_and_reports_progress() {
 /// `block_indexed`, for lengths around the 64-byte lanes and the 2,048-byte chunk.
 #[test]
 fn pixel_kernels_match_scalar_for_many_lengths() {
-    let mut lengths = vec![1, 2, 15, 16, 17, 31, 32, 33, 63, 64, 65, 127, 129, 2047, 2048, 2049, 3000];
+    let mut lengths = vec![
+        1, 2, 15, 16, 17, 31, 32, 33, 63, 64, 65, 127, 129, 2047, 2048, 2049, 3000,
+    ];
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     lengths.extend((0..6).map(|_| rng.random_range(1..3000)));
     for (t, &dim) in lengths.iter().enumerate() {
@@ -145,7 +179,10 @@ fn pixel_kernels_match_scalar_for_many_lengths() {
             m.block_indexed(&ri, &ci, &mut out);
             for (a, &i) in ri.iter().enumerate() {
                 for (b, &j) in ci.iter().enumerate() {
-                    assert_eq!(out[a * ci.len() + b], scalar.distance(i as usize, j as usize));
+                    assert_eq!(
+                        out[a * ci.len() + b],
+                        scalar.distance(i as usize, j as usize)
+                    );
                 }
             }
         }
@@ -164,7 +201,11 @@ fn pixel_kernels_exact_on_extreme_values_longer_than_a_chunk() {
             let mut out = vec![0f32; 9];
             m.block(0..3, 0..3, &mut out);
             let far = ((dim as u64 * 255 * 255) as f64).sqrt() as f32;
-            assert_eq!(out, vec![0.0, far, 0.0, far, 0.0, far, 0.0, far, 0.0], "{kernel:?} dim {dim}");
+            assert_eq!(
+                out,
+                vec![0.0, far, 0.0, far, 0.0, far, 0.0, far, 0.0],
+                "{kernel:?} dim {dim}"
+            );
         }
     }
 }
@@ -183,7 +224,11 @@ fn f32_kernels_bit_identical_to_scalar() {
             for i in 0..9 {
                 for j in 0..9 {
                     let want = scalar.distance(i, j);
-                    assert_eq!(out[i * 9 + j].to_bits(), want.to_bits(), "{kernel:?} dim {dim}");
+                    assert_eq!(
+                        out[i * 9 + j].to_bits(),
+                        want.to_bits(),
+                        "{kernel:?} dim {dim}"
+                    );
                     assert_eq!(m.distance(i, j).to_bits(), want.to_bits());
                 }
             }
@@ -191,7 +236,13 @@ fn f32_kernels_bit_identical_to_scalar() {
             assert_eq!(idx[3], scalar.distance(1, 1));
         }
         // Independent oracle: f64 sum of squares, close to the f32 value.
-        let want = rows.row(2).iter().zip(rows.row(3)).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>().sqrt();
+        let want = rows
+            .row(2)
+            .iter()
+            .zip(rows.row(3))
+            .map(|(a, b)| ((a - b) as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
         assert!((scalar.distance(2, 3) as f64 - want).abs() <= 1e-5 * want.max(1.0));
     }
 }
@@ -205,13 +256,17 @@ fn union_graph_matches_direct_definition() {
     let mut want = BTreeMap::new();
     for i in 0..90usize {
         for j in 0..90usize {
-            if i != j && (lists.neighbors(i).contains(&(j as u32)) || lists.neighbors(j).contains(&(i as u32))) {
+            if i != j
+                && (lists.neighbors(i).contains(&(j as u32))
+                    || lists.neighbors(j).contains(&(i as u32)))
+            {
                 want.insert((i as u32, j as u32), m.distance(i, j));
             }
         }
     }
-    let got: BTreeMap<(u32, u32), f32> =
-        (0..90u32).flat_map(|u| g.neighbors(u).map(move |(v, w)| ((u, v), w))).collect();
+    let got: BTreeMap<(u32, u32), f32> = (0..90u32)
+        .flat_map(|u| g.neighbors(u).map(move |(v, w)| ((u, v), w)))
+        .collect();
     assert_eq!(got, want);
     assert_eq!(g.edge_count(), want.len() / 2);
 }
@@ -236,17 +291,27 @@ fn approximate_recall_on_smooth_images() {
     let rows = blobs(600, 30, 10);
     let m = PixelL2::new(&rows);
     let truth = knn::exact(&m, 10, &no_progress).unwrap();
-    let coarse = GaussianProjection::new(rows.dim(), 64, 11).unwrap().project(&rows).unwrap();
+    let coarse = GaussianProjection::new(rows.dim(), 64, 11)
+        .unwrap()
+        .project(&rows)
+        .unwrap();
     let done = AtomicU64::new(0);
     let params = ApproxParams::default();
-    let approx =
-        knn::approximate(&m, &coarse, 10, &params, &|p| _ = done.fetch_add(p, Ordering::Relaxed)).unwrap();
+    let approx = knn::approximate(&m, &coarse, 10, &params, &|p| {
+        _ = done.fetch_add(p, Ordering::Relaxed)
+    })
+    .unwrap();
     assert_eq!(done.load(Ordering::Relaxed), 1200);
     let r = knn::recall(&approx, &truth);
     assert!(r.mean >= 0.99, "recall {r:?}");
     // Distances are exact and lists sorted by (distance, id).
     for i in 0..600 {
-        for (t, (&j, &d)) in approx.neighbors(i).iter().zip(approx.distances(i)).enumerate() {
+        for (t, (&j, &d)) in approx
+            .neighbors(i)
+            .iter()
+            .zip(approx.distances(i))
+            .enumerate()
+        {
             assert_eq!(d, m.distance(i, j as usize));
             assert_ne!(j as usize, i);
             if t > 0 {
@@ -256,8 +321,14 @@ fn approximate_recall_on_smooth_images() {
         }
     }
     // Candidates = n - 1 makes it exact.
-    let all = ApproxParams { candidates: 599, ..params };
-    assert_eq!(knn::approximate(&m, &coarse, 10, &all, &no_progress).unwrap(), truth);
+    let all = ApproxParams {
+        candidates: 599,
+        ..params
+    };
+    assert_eq!(
+        knn::approximate(&m, &coarse, 10, &all, &no_progress).unwrap(),
+        truth
+    );
 }
 
 #[test]
@@ -265,10 +336,24 @@ fn projection_is_deterministic_and_preserves_distances() {
     let rows = random_u8(40, 500, 12);
     let p = GaussianProjection::new(500, 256, 7).unwrap();
     let a = p.project(&rows).unwrap();
-    assert_eq!(a, GaussianProjection::new(500, 256, 7).unwrap().project(&rows).unwrap());
-    assert_ne!(a, GaussianProjection::new(500, 256, 8).unwrap().project(&rows).unwrap());
+    assert_eq!(
+        a,
+        GaussianProjection::new(500, 256, 7)
+            .unwrap()
+            .project(&rows)
+            .unwrap()
+    );
+    assert_ne!(
+        a,
+        GaussianProjection::new(500, 256, 8)
+            .unwrap()
+            .project(&rows)
+            .unwrap()
+    );
     // Independent check of one value: x R computed directly.
-    let direct: f64 = (0..500).map(|d| rows.row(3)[d] as f64 / 255.0 * p.entry(d, 17) as f64).sum();
+    let direct: f64 = (0..500)
+        .map(|d| rows.row(3)[d] as f64 / 255.0 * p.entry(d, 17) as f64)
+        .sum();
     assert!((a.row(3)[17] as f64 - direct).abs() < 1e-4);
     // JL: squared distance ratios average 1 (std of one ratio ~ sqrt(2/256) = 0.09).
     let pm = F32L2::new(&a).unwrap();
@@ -282,7 +367,10 @@ fn projection_is_deterministic_and_preserves_distances() {
     }
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
     assert!((mean - 1.0).abs() < 0.05, "mean ratio {mean}");
-    assert!(ratios.iter().all(|r| (0.6..1.4).contains(r)), "a ratio outside JL tolerance");
+    assert!(
+        ratios.iter().all(|r| (0.6..1.4).contains(r)),
+        "a ratio outside JL tolerance"
+    );
 }
 
 #[test]
@@ -291,11 +379,23 @@ fn errors_name_the_problem() {
     let m = PixelL2::new(&rows);
     let e = knn::exact(&m, 10, &no_progress).unwrap_err();
     assert_eq!(e, KnnError::KTooLarge { k: 10, n: 7 });
-    assert_eq!(e.to_string(), "k = 10 needs at least 11 images, the set has 7: lower -k or add images");
-    assert_eq!(knn::brute_force(&m, 7).unwrap_err(), KnnError::KTooLarge { k: 7, n: 7 });
-    assert_eq!(knn::exact(&m, 0, &no_progress).unwrap_err(), KnnError::ZeroK);
+    assert_eq!(
+        e.to_string(),
+        "k = 10 needs at least 11 images, the set has 7: lower -k or add images"
+    );
+    assert_eq!(
+        knn::brute_force(&m, 7).unwrap_err(),
+        KnnError::KTooLarge { k: 7, n: 7 }
+    );
+    assert_eq!(
+        knn::exact(&m, 0, &no_progress).unwrap_err(),
+        KnnError::ZeroK
+    );
     let empty = U8Rows::new(0, 3, vec![]);
-    assert_eq!(knn::exact(&PixelL2::new(&empty), 1, &no_progress).unwrap_err(), KnnError::Empty);
+    assert_eq!(
+        knn::exact(&PixelL2::new(&empty), 1, &no_progress).unwrap_err(),
+        KnnError::Empty
+    );
     let coarse = random_f32(6, 4, 1);
     let p = ApproxParams::default();
     let e = knn::approximate(&m, &coarse, 2, &p, &no_progress).unwrap_err();
@@ -304,12 +404,39 @@ fn errors_name_the_problem() {
     bad[9] = f32::NAN;
     let bad = F32Rows::new(7, 4, bad);
     let e = knn::approximate(&m, &bad, 2, &p, &no_progress).unwrap_err();
-    assert!(matches!(e, KnnError::Coarse(ProjectionError::NonFinite { row: 2, col: 1, .. })), "{e}");
-    let e = knn::approximate(&m, &coarse_of(7), 3, &ApproxParams { candidates: 2, group_size: 4 }, &no_progress);
-    assert!(matches!(e, Err(KnnError::BadParam { name: "candidates", .. })));
+    assert!(
+        matches!(
+            e,
+            KnnError::Coarse(ProjectionError::NonFinite { row: 2, col: 1, .. })
+        ),
+        "{e}"
+    );
+    let e = knn::approximate(
+        &m,
+        &coarse_of(7),
+        3,
+        &ApproxParams {
+            candidates: 2,
+            group_size: 4,
+        },
+        &no_progress,
+    );
+    assert!(matches!(
+        e,
+        Err(KnnError::BadParam {
+            name: "candidates",
+            ..
+        })
+    ));
     assert_eq!(
-        GaussianProjection::new(4, 2, 0).unwrap().project(&rows).unwrap_err(),
-        ProjectionError::DimMismatch { expected: 4, got: 3 }
+        GaussianProjection::new(4, 2, 0)
+            .unwrap()
+            .project(&rows)
+            .unwrap_err(),
+        ProjectionError::DimMismatch {
+            expected: 4,
+            got: 3
+        }
     );
     assert!(GaussianProjection::new(4, 0, 0).is_err());
 }

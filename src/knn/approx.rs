@@ -22,7 +22,10 @@ pub struct ApproxParams {
 
 impl Default for ApproxParams {
     fn default() -> Self {
-        ApproxParams { candidates: 48, group_size: 16 }
+        ApproxParams {
+            candidates: 48,
+            group_size: 16,
+        }
     }
 }
 
@@ -63,7 +66,10 @@ pub fn approximate<M: Metric + ?Sized>(
     let n = metric.len();
     check(n, k)?;
     if coarse.len() != n {
-        return Err(KnnError::CoarseMismatch { coarse: coarse.len(), n });
+        return Err(KnnError::CoarseMismatch {
+            coarse: coarse.len(),
+            n,
+        });
     }
     if params.candidates < k {
         return Err(KnnError::BadParam {
@@ -111,11 +117,16 @@ pub fn approximate<M: Metric + ?Sized>(
     let per_group: Vec<Vec<(u32, Vec<u64>)>> = groups
         .par_iter()
         .map_init(Vec::<f32>::new, |buf, g| {
-            let mut u: Vec<u32> =
-                g.iter().flat_map(|&m| cand.neighbors(m as usize).iter().copied().chain([m])).collect();
+            let mut u: Vec<u32> = g
+                .iter()
+                .flat_map(|&m| cand.neighbors(m as usize).iter().copied().chain([m]))
+                .collect();
             u.sort_unstable();
             u.dedup();
-            union_total.fetch_add((g.len() * u.len()) as u64, std::sync::atomic::Ordering::Relaxed);
+            union_total.fetch_add(
+                (g.len() * u.len()) as u64,
+                std::sync::atomic::Ordering::Relaxed,
+            );
             buf.clear();
             buf.resize(g.len() * u.len(), 0.0);
             metric.block_indexed(g, &u, buf);
@@ -124,8 +135,12 @@ pub fn approximate<M: Metric + ?Sized>(
                 .enumerate()
                 .map(|(a, &m)| {
                     let row = &buf[a * u.len()..(a + 1) * u.len()];
-                    let mut keys: Vec<u64> =
-                        u.iter().zip(row).filter(|(j, _)| **j != m).map(|(&j, &d)| key(d, j)).collect();
+                    let mut keys: Vec<u64> = u
+                        .iter()
+                        .zip(row)
+                        .filter(|(j, _)| **j != m)
+                        .map(|(&j, &d)| key(d, j))
+                        .collect();
                     keys.select_nth_unstable(k - 1);
                     keys.truncate(k);
                     keys.sort_unstable();

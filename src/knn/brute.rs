@@ -27,8 +27,10 @@ pub fn brute_force<M: Metric + ?Sized>(metric: &M, k: usize) -> Result<KnnLists,
     let mut neighbors = Vec::with_capacity(n * k);
     let mut distances = Vec::with_capacity(n * k);
     for i in 0..n {
-        let mut all: Vec<(f32, u32)> =
-            (0..n).filter(|&j| j != i).map(|j| (metric.distance(i, j), j as u32)).collect();
+        let mut all: Vec<(f32, u32)> = (0..n)
+            .filter(|&j| j != i)
+            .map(|j| (metric.distance(i, j), j as u32))
+            .collect();
         all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(d, j) in &all[..k] {
             neighbors.push(j);

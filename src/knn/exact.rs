@@ -111,7 +111,9 @@ pub fn exact<M: Metric + ?Sized>(
     );
     let mut merged: Option<TopK> = None;
     for slot in slots {
-        let Some(part) = slot.into_inner().unwrap_or_else(|e| e.into_inner()) else { continue };
+        let Some(part) = slot.into_inner().unwrap_or_else(|e| e.into_inner()) else {
+            continue;
+        };
         match merged.as_mut() {
             None => merged = Some(part),
             Some(m) => {

@@ -21,7 +21,12 @@ impl KnnLists {
     pub fn from_flat(n: usize, k: usize, neighbors: Vec<u32>, distances: Vec<f32>) -> KnnLists {
         assert_eq!(neighbors.len(), n * k, "neighbors must hold n * k ids");
         assert_eq!(distances.len(), n * k, "distances must hold n * k values");
-        KnnLists { n, k, neighbors, distances }
+        KnnLists {
+            n,
+            k,
+            neighbors,
+            distances,
+        }
     }
 
     /// Sorts each row of `top` (which must be full) into lists.
@@ -40,7 +45,12 @@ impl KnnLists {
                 distances.push(d);
             }
         }
-        KnnLists { n, k, neighbors, distances }
+        KnnLists {
+            n,
+            k,
+            neighbors,
+            distances,
+        }
     }
 
     /// Neighbours per item.
@@ -111,7 +121,11 @@ pub struct Recall {
 /// # Complexity
 /// O(n k log k) time, O(k) space.
 pub fn recall(approx: &KnnLists, exact: &KnnLists) -> Recall {
-    assert_eq!((approx.len(), approx.k()), (exact.len(), exact.k()), "recall needs lists of equal n and k");
+    assert_eq!(
+        (approx.len(), approx.k()),
+        (exact.len(), exact.k()),
+        "recall needs lists of equal n and k"
+    );
     let k = exact.k();
     let mut sum = 0.0;
     let mut worst = (f64::INFINITY, 0usize);
@@ -120,7 +134,11 @@ pub fn recall(approx: &KnnLists, exact: &KnnLists) -> Recall {
         truth.clear();
         truth.extend_from_slice(exact.neighbors(i));
         truth.sort_unstable();
-        let hits = approx.neighbors(i).iter().filter(|j| truth.binary_search(j).is_ok()).count();
+        let hits = approx
+            .neighbors(i)
+            .iter()
+            .filter(|j| truth.binary_search(j).is_ok())
+            .count();
         let r = hits as f64 / k as f64;
         sum += r;
         if r < worst.0 {
@@ -129,7 +147,15 @@ pub fn recall(approx: &KnnLists, exact: &KnnLists) -> Recall {
     }
     let n = exact.len();
     if n == 0 {
-        return Recall { mean: 1.0, worst: 1.0, worst_item: 0 };
+        return Recall {
+            mean: 1.0,
+            worst: 1.0,
+            worst_item: 0,
+        };
     }
-    Recall { mean: sum / n as f64, worst: worst.0, worst_item: worst.1 }
+    Recall {
+        mean: sum / n as f64,
+        worst: worst.0,
+        worst_item: worst.1,
+    }
 }

@@ -90,7 +90,10 @@ mod x86 {
             let mut acc = _mm512_setzero_ps();
             let mut e = 0;
             while e < full {
-                let d = _mm512_sub_ps(_mm512_loadu_ps(a.as_ptr().add(e)), _mm512_loadu_ps(b.as_ptr().add(e)));
+                let d = _mm512_sub_ps(
+                    _mm512_loadu_ps(a.as_ptr().add(e)),
+                    _mm512_loadu_ps(b.as_ptr().add(e)),
+                );
                 acc = _mm512_fmadd_ps(d, d, acc);
                 e += 16;
             }
@@ -144,8 +147,14 @@ mod x86 {
             let (mut lo, mut hi) = (_mm256_setzero_ps(), _mm256_setzero_ps());
             let mut e = 0;
             while e < full {
-                let dl = _mm256_sub_ps(_mm256_loadu_ps(a.as_ptr().add(e)), _mm256_loadu_ps(b.as_ptr().add(e)));
-                let dh = _mm256_sub_ps(_mm256_loadu_ps(a.as_ptr().add(e + 8)), _mm256_loadu_ps(b.as_ptr().add(e + 8)));
+                let dl = _mm256_sub_ps(
+                    _mm256_loadu_ps(a.as_ptr().add(e)),
+                    _mm256_loadu_ps(b.as_ptr().add(e)),
+                );
+                let dh = _mm256_sub_ps(
+                    _mm256_loadu_ps(a.as_ptr().add(e + 8)),
+                    _mm256_loadu_ps(b.as_ptr().add(e + 8)),
+                );
                 lo = _mm256_fmadd_ps(dl, dl, lo);
                 hi = _mm256_fmadd_ps(dh, dh, hi);
                 e += 16;
@@ -177,7 +186,8 @@ mod x86 {
                                 let r = _mm256_loadu_ps(rows[2 * pi + i].as_ptr().add(e + 8 * h));
                                 let d0 = _mm256_sub_ps(r, c0);
                                 let d1 = _mm256_sub_ps(r, c1);
-                                acc[(i * 2) * 2 + h] = _mm256_fmadd_ps(d0, d0, acc[(i * 2) * 2 + h]);
+                                acc[(i * 2) * 2 + h] =
+                                    _mm256_fmadd_ps(d0, d0, acc[(i * 2) * 2 + h]);
                                 acc[(i * 2 + 1) * 2 + h] =
                                     _mm256_fmadd_ps(d1, d1, acc[(i * 2 + 1) * 2 + h]);
                             }

@@ -99,11 +99,19 @@ fn to_f32(sq: u64) -> f32 {
 /// Distances `sqrt(||rows[a] - cols[b]||^2)` written row-major into `out`.
 pub(crate) fn block_dist(kernel: Kernel, p: &Prepared, rows: Idx, cols: Idx, out: &mut [f32]) {
     let (nr, nc) = (rows.len(), cols.len());
-    assert_eq!(out.len(), nr * nc, "block output must hold rows x cols distances");
+    assert_eq!(
+        out.len(),
+        nr * nc,
+        "block output must hold rows x cols distances"
+    );
     if nr == 0 || nc == 0 {
         return;
     }
-    let kernel = if kernel.is_supported() { kernel } else { Kernel::Scalar };
+    let kernel = if kernel.is_supported() {
+        kernel
+    } else {
+        Kernel::Scalar
+    };
     if kernel == Kernel::Scalar || p.data.dim() == 0 {
         for a in 0..nr {
             let ra = p.data.row(rows.get(a));
@@ -124,10 +132,22 @@ pub(crate) fn block_dist(kernel: Kernel, p: &Prepared, rows: Idx, cols: Idx, out
             let tc = cols.sub(c0, c1);
             let (tnr, tnc) = (r1 - r0, c1 - c0);
             acc[..tnr * tnc].iter_mut().for_each(|x| *x = 0);
-            tile_dots(kernel, p.data, tr, tc, &mut acc[..tnr * tnc], &mut rpanel, &mut cpanel);
+            tile_dots(
+                kernel,
+                p.data,
+                tr,
+                tc,
+                &mut acc[..tnr * tnc],
+                &mut rpanel,
+                &mut cpanel,
+            );
             for a in 0..tnr {
                 let i = tr.get(a);
-                let corr = if kernel == Kernel::Avx512Vnni { 128 * p.sums[i] as i64 } else { 0 };
+                let corr = if kernel == Kernel::Avx512Vnni {
+                    128 * p.sums[i] as i64
+                } else {
+                    0
+                };
                 let ni = p.norms[i] as i64;
                 let orow = &mut out[(r0 + a) * nc + c0..(r0 + a) * nc + c1];
                 for (b, o) in orow.iter_mut().enumerate() {
@@ -175,7 +195,12 @@ fn tile_dots(
         cpanel.resize(nc4 * stride, 0);
         for a in 0..nr {
             let src = &data.row(rows.get(a))[k0..k0 + len];
-            pack(kernel, src, &mut rpanel[a * stride..(a + 1) * stride], false);
+            pack(
+                kernel,
+                src,
+                &mut rpanel[a * stride..(a + 1) * stride],
+                false,
+            );
         }
         for b in 0..nc {
             let src = &data.row(cols.get(b))[k0..k0 + len];
@@ -242,7 +267,11 @@ fn micro_portable(r: &[u8], c: &[u8], lp: usize) -> [i32; 16] {
         for j in 0..4 {
             let ri = &r[i * s..(i + 1) * s];
             let cj = &c[j * s..(j + 1) * s];
-            out[i * 4 + j] = ri.chunks_exact(2).zip(cj.chunks_exact(2)).map(|(x, y)| x[0] as i32 * y[0] as i32).sum();
+            out[i * 4 + j] = ri
+                .chunks_exact(2)
+                .zip(cj.chunks_exact(2))
+                .map(|(x, y)| x[0] as i32 * y[0] as i32)
+                .sum();
         }
     }
     out

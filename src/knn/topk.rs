@@ -12,7 +12,11 @@ pub(crate) fn key(d: f32, j: u32) -> u64 {
 #[inline]
 pub(crate) fn unkey(k: u64) -> (f32, u32) {
     let ord = (k >> 32) as u32;
-    let b = if ord >> 31 == 1 { ord & 0x7fff_ffff } else { !ord };
+    let b = if ord >> 31 == 1 {
+        ord & 0x7fff_ffff
+    } else {
+        !ord
+    };
     (f32::from_bits(b), k as u32)
 }
 
@@ -25,13 +29,21 @@ pub(crate) struct TopK {
 
 impl TopK {
     pub(crate) fn new(n: usize, k: usize) -> TopK {
-        TopK { k, len: vec![0; n], heap: vec![u64::MAX; n * k] }
+        TopK {
+            k,
+            len: vec![0; n],
+            heap: vec![u64::MAX; n * k],
+        }
     }
 
     /// The key a new one must beat to enter row `i` (`u64::MAX` while not full).
     #[inline]
     pub(crate) fn bound(&self, i: usize) -> u64 {
-        if self.len[i] as usize == self.k { self.heap[i * self.k] } else { u64::MAX }
+        if self.len[i] as usize == self.k {
+            self.heap[i * self.k]
+        } else {
+            u64::MAX
+        }
     }
 
     /// Offers `key` to row `i`.
@@ -85,7 +97,16 @@ mod tests {
 
     #[test]
     fn key_order_is_distance_then_index_and_round_trips() {
-        let vals = [0.0f32, -0.0, 1e-30, 0.5, 1.0, 1.0000001, 3e38, f32::INFINITY];
+        let vals = [
+            0.0f32,
+            -0.0,
+            1e-30,
+            0.5,
+            1.0,
+            1.0000001,
+            3e38,
+            f32::INFINITY,
+        ];
         for &a in &vals {
             for &b in &vals {
                 for (i, j) in [(0u32, 1u32), (7, 3), (5, 5)] {

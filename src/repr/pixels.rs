@@ -43,8 +43,17 @@ impl<'a> PixelL2<'a> {
     /// CPU lacks falls back to [`Kernel::Scalar`].
     pub fn with_kernel(rows: &'a U8Rows, kernel: Kernel) -> PixelL2<'a> {
         let (norms, sums) = simd_u8::norms_and_sums(rows);
-        let kernel = if kernel.is_supported() { kernel } else { Kernel::Scalar };
-        PixelL2 { rows, norms, sums, kernel }
+        let kernel = if kernel.is_supported() {
+            kernel
+        } else {
+            Kernel::Scalar
+        };
+        PixelL2 {
+            rows,
+            norms,
+            sums,
+            kernel,
+        }
     }
 
     /// The kernel in use.
@@ -58,7 +67,11 @@ impl<'a> PixelL2<'a> {
     }
 
     fn prepared(&self) -> Prepared<'_> {
-        Prepared { data: self.rows, norms: &self.norms, sums: &self.sums }
+        Prepared {
+            data: self.rows,
+            norms: &self.norms,
+            sums: &self.sums,
+        }
     }
 }
 
@@ -72,10 +85,22 @@ impl Metric for PixelL2<'_> {
     }
 
     fn block(&self, rows: Range<usize>, cols: Range<usize>, out: &mut [f32]) {
-        simd_u8::block_dist(self.kernel, &self.prepared(), Idx::range(rows), Idx::range(cols), out);
+        simd_u8::block_dist(
+            self.kernel,
+            &self.prepared(),
+            Idx::range(rows),
+            Idx::range(cols),
+            out,
+        );
     }
 
     fn block_indexed(&self, rows: &[u32], cols: &[u32], out: &mut [f32]) {
-        simd_u8::block_dist(self.kernel, &self.prepared(), Idx::List(rows), Idx::List(cols), out);
+        simd_u8::block_dist(
+            self.kernel,
+            &self.prepared(),
+            Idx::List(rows),
+            Idx::List(cols),
+            out,
+        );
     }
 }

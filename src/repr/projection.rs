@@ -78,13 +78,22 @@ impl GaussianProjection {
     /// O(input_dim * output_dim) time and space.
     pub fn new(input_dim: usize, output_dim: usize, seed: u64) -> Result<Self, ProjectionError> {
         if input_dim == 0 || output_dim == 0 {
-            return Err(ProjectionError::ZeroDim { input_dim, output_dim });
+            return Err(ProjectionError::ZeroDim {
+                input_dim,
+                output_dim,
+            });
         }
         let normal = Normal::new(0.0f32, (1.0 / output_dim as f32).sqrt())
             .expect("standard deviation is finite and positive");
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let matrix = (0..input_dim * output_dim).map(|_| rng.sample(normal)).collect();
-        Ok(GaussianProjection { input_dim, output_dim, matrix })
+        let matrix = (0..input_dim * output_dim)
+            .map(|_| rng.sample(normal))
+            .collect();
+        Ok(GaussianProjection {
+            input_dim,
+            output_dim,
+            matrix,
+        })
     }
 
     /// Input dimension.
@@ -112,35 +121,40 @@ impl GaussianProjection {
     /// O(threads * 256 * input_dim) scratch.
     pub fn project(&self, rows: &U8Rows) -> Result<F32Rows, ProjectionError> {
         if rows.dim() != self.input_dim {
-            return Err(ProjectionError::DimMismatch { expected: self.input_dim, got: rows.dim() });
+            return Err(ProjectionError::DimMismatch {
+                expected: self.input_dim,
+                got: rows.dim(),
+            });
         }
         let (d, m) = (self.input_dim, self.output_dim);
         let mut out = vec![0f32; rows.len() * m];
-        out.par_chunks_mut(PROJECT_BLOCK * m).enumerate().for_each(|(blk, dst)| {
-            let r0 = blk * PROJECT_BLOCK;
-            let nr = dst.len() / m;
-            let src = rows.rows(r0..r0 + nr);
-            let a: Vec<f32> = src.iter().map(|&x| x as f32 * (1.0 / 255.0)).collect();
-            // SAFETY: `a` is nr x d, `matrix` d x m, `dst` nr x m, all row-major and live.
-            unsafe {
-                matrixmultiply::sgemm(
-                    nr,
-                    d,
-                    m,
-                    1.0,
-                    a.as_ptr(),
-                    d as isize,
-                    1,
-                    self.matrix.as_ptr(),
-                    m as isize,
-                    1,
-                    0.0,
-                    dst.as_mut_ptr(),
-                    m as isize,
-                    1,
-                );
-            }
-        });
+        out.par_chunks_mut(PROJECT_BLOCK * m)
+            .enumerate()
+            .for_each(|(blk, dst)| {
+                let r0 = blk * PROJECT_BLOCK;
+                let nr = dst.len() / m;
+                let src = rows.rows(r0..r0 + nr);
+                let a: Vec<f32> = src.iter().map(|&x| x as f32 * (1.0 / 255.0)).collect();
+                // SAFETY: `a` is nr x d, `matrix` d x m, `dst` nr x m, all row-major and live.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        nr,
+                        d,
+                        m,
+                        1.0,
+                        a.as_ptr(),
+                        d as isize,
+                        1,
+                        self.matrix.as_ptr(),
+                        m as isize,
+                        1,
+                        0.0,
+                        dst.as_mut_ptr(),
+                        m as isize,
+                        1,
+                    );
+                }
+            });
         Ok(F32Rows::new(rows.len(), m, out))
     }
 }
@@ -178,7 +192,11 @@ impl<'a> F32L2<'a> {
                 value: rows.as_slice()[p],
             });
         }
-        let kernel = if kernel.is_supported() { kernel } else { Kernel::Scalar };
+        let kernel = if kernel.is_supported() {
+            kernel
+        } else {
+            Kernel::Scalar
+        };
         Ok(F32L2 { rows, kernel })
     }
 
@@ -187,11 +205,19 @@ impl<'a> F32L2<'a> {
         self.kernel
     }
 
-    fn quads(&self, nr: usize, nc: usize, row: impl Fn(usize) -> usize, col: impl Fn(usize) -> usize, out: &mut [f32]) {
+    fn quads(
+        &self,
+        nr: usize,
+        nc: usize,
+        row: impl Fn(usize) -> usize,
+        col: impl Fn(usize) -> usize,
+        out: &mut [f32],
+    ) {
         for a in (0..nr).step_by(4) {
             let ri: [&[f32]; 4] = std::array::from_fn(|t| self.rows.row(row((a + t).min(nr - 1))));
             for b in (0..nc).step_by(4) {
-                let cj: [&[f32]; 4] = std::array::from_fn(|t| self.rows.row(col((b + t).min(nc - 1))));
+                let cj: [&[f32]; 4] =
+                    std::array::from_fn(|t| self.rows.row(col((b + t).min(nc - 1))));
                 let q = simd_f32::quad(self.kernel, ri, cj);
                 for t in 0..4.min(nr - a) {
                     for u in 0..4.min(nc - b) {
@@ -213,13 +239,27 @@ impl Metric for F32L2<'_> {
     }
 
     fn block(&self, rows: Range<usize>, cols: Range<usize>, out: &mut [f32]) {
-        assert_eq!(out.len(), rows.len() * cols.len(), "block output must hold rows x cols distances");
+        assert_eq!(
+            out.len(),
+            rows.len() * cols.len(),
+            "block output must hold rows x cols distances"
+        );
         let (r0, c0) = (rows.start, cols.start);
         self.quads(rows.len(), cols.len(), |a| r0 + a, |b| c0 + b, out);
     }
 
     fn block_indexed(&self, rows: &[u32], cols: &[u32], out: &mut [f32]) {
-        assert_eq!(out.len(), rows.len() * cols.len(), "block output must hold rows x cols distances");
-        self.quads(rows.len(), cols.len(), |a| rows[a] as usize, |b| cols[b] as usize, out);
+        assert_eq!(
+            out.len(),
+            rows.len() * cols.len(),
+            "block output must hold rows x cols distances"
+        );
+        self.quads(
+            rows.len(),
+            cols.len(),
+            |a| rows[a] as usize,
+            |b| cols[b] as usize,
+            out,
+        );
     }
 }

@@ -56,14 +56,24 @@ fn read_npy_u8(path: &Path) -> Result<U8Rows> {
     let (hlen, start) = if bytes[6] == 1 {
         (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10)
     } else {
-        (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
+        (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        )
     };
-    let header = std::str::from_utf8(&bytes[start..start + hlen]).context("npy header is not text")?;
+    let header =
+        std::str::from_utf8(&bytes[start..start + hlen]).context("npy header is not text")?;
     if !(header.contains("'|u1'") || header.contains("'u1'")) {
-        bail!("{}: dtype must be uint8, header is {header}", path.display());
+        bail!(
+            "{}: dtype must be uint8, header is {header}",
+            path.display()
+        );
     }
     if header.contains("'fortran_order': True") {
-        bail!("{}: Fortran-order arrays are not supported; save with np.ascontiguousarray", path.display());
+        bail!(
+            "{}: Fortran-order arrays are not supported; save with np.ascontiguousarray",
+            path.display()
+        );
     }
     let shape = header
         .split("'shape':")
@@ -71,14 +81,28 @@ fn read_npy_u8(path: &Path) -> Result<U8Rows> {
         .and_then(|s| s.split('(').nth(1))
         .and_then(|s| s.split(')').next())
         .context("npy header has no shape")?;
-    let dims: Vec<usize> =
-        shape.split(',').map(str::trim).filter(|s| !s.is_empty()).map(str::parse).collect::<Result<_, _>>()?;
-    let [n, d] = dims[..] else { bail!("{}: expected a 2-D array, shape is ({shape})", path.display()) };
+    let dims: Vec<usize> = shape
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(str::parse)
+        .collect::<Result<_, _>>()?;
+    let [n, d] = dims[..] else {
+        bail!(
+            "{}: expected a 2-D array, shape is ({shape})",
+            path.display()
+        )
+    };
     // In place: no second copy of a 600 MB set.
     bytes.drain(..start + hlen);
     let data = bytes;
     if data.len() != n * d {
-        bail!("{}: {} data bytes, shape ({n}, {d}) needs {}", path.display(), data.len(), n * d);
+        bail!(
+            "{}: {} data bytes, shape ({n}, {d}) needs {}",
+            path.display(),
+            data.len(),
+            n * d
+        );
     }
     Ok(U8Rows::new(n, d, data))
 }
@@ -112,7 +136,12 @@ fn run(args: Args) -> Result<()> {
         let t = Instant::now();
         let lists = knn::exact(&metric, args.k, &|_| {})?;
         let secs = t.elapsed().as_secs_f64();
-        println!(r#"{{"builder":"exact","secs":{secs:.4},"n":{},"dim":{},"k":{}}}"#, rows.len(), rows.dim(), args.k);
+        println!(
+            r#"{{"builder":"exact","secs":{secs:.4},"n":{},"dim":{},"k":{}}}"#,
+            rows.len(),
+            rows.dim(),
+            args.k
+        );
         if let Some(p) = &args.out {
             write_ids(p, "exact", &lists)?;
         }
