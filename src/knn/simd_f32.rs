@@ -83,6 +83,25 @@ mod x86 {
     use super::{reduce16, tail};
     use std::arch::x86_64::*;
 
+    /// The fixed lane tree of `reduce16` in registers: (+8) (+4) (+2) (+1).
+    #[target_feature(enable = "avx512f")]
+    unsafe fn reduce512(v: __m512) -> f32 {
+        let lo = _mm512_castps512_ps256(v);
+        let hi = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(v)));
+        let s8 = _mm256_add_ps(lo, hi);
+        let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+        let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+        let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<1>(s2, s2));
+        _mm_cvtss_f32(s1)
+    }
+
+    /// Loads elements `e..` of a row, zero beyond its end (a zero difference adds exactly 0).
+    #[target_feature(enable = "avx512f")]
+    unsafe fn load_tail(p: &[f32], e: usize) -> __m512 {
+        let m: __mmask16 = ((1u32 << (p.len() - e)) - 1) as __mmask16;
+        unsafe { _mm512_maskz_loadu_ps(m, p.as_ptr().add(e)) }
+    }
+
     #[target_feature(enable = "avx512f,fma")]
     pub(super) unsafe fn pair512(a: &[f32], b: &[f32]) -> f32 {
         unsafe {
@@ -97,10 +116,11 @@ mod x86 {
                 acc = _mm512_fmadd_ps(d, d, acc);
                 e += 16;
             }
-            let mut lanes = [0f32; 16];
-            _mm512_storeu_ps(lanes.as_mut_ptr(), acc);
-            tail(&mut lanes, a, b, full);
-            reduce16(lanes)
+            if full < a.len() {
+                let d = _mm512_sub_ps(load_tail(a, full), load_tail(b, full));
+                acc = _mm512_fmadd_ps(d, d, acc);
+            }
+            reduce512(acc)
         }
     }
 
@@ -111,15 +131,28 @@ mod x86 {
             let full = n / 16 * 16;
             let mut acc = [_mm512_setzero_ps(); 16];
             let mut e = 0;
-            while e < full {
-                let r = [
-                    _mm512_loadu_ps(rows[0].as_ptr().add(e)),
-                    _mm512_loadu_ps(rows[1].as_ptr().add(e)),
-                    _mm512_loadu_ps(rows[2].as_ptr().add(e)),
-                    _mm512_loadu_ps(rows[3].as_ptr().add(e)),
-                ];
+            while e < n {
+                let r = if e < full {
+                    [
+                        _mm512_loadu_ps(rows[0].as_ptr().add(e)),
+                        _mm512_loadu_ps(rows[1].as_ptr().add(e)),
+                        _mm512_loadu_ps(rows[2].as_ptr().add(e)),
+                        _mm512_loadu_ps(rows[3].as_ptr().add(e)),
+                    ]
+                } else {
+                    [
+                        load_tail(rows[0], e),
+                        load_tail(rows[1], e),
+                        load_tail(rows[2], e),
+                        load_tail(rows[3], e),
+                    ]
+                };
                 for j in 0..4 {
-                    let c = _mm512_loadu_ps(cols[j].as_ptr().add(e));
+                    let c = if e < full {
+                        _mm512_loadu_ps(cols[j].as_ptr().add(e))
+                    } else {
+                        load_tail(cols[j], e)
+                    };
                     for i in 0..4 {
                         let d = _mm512_sub_ps(r[i], c);
                         acc[i * 4 + j] = _mm512_fmadd_ps(d, d, acc[i * 4 + j]);
@@ -128,13 +161,8 @@ mod x86 {
                 e += 16;
             }
             let mut out = [0f32; 16];
-            for i in 0..4 {
-                for j in 0..4 {
-                    let mut lanes = [0f32; 16];
-                    _mm512_storeu_ps(lanes.as_mut_ptr(), acc[i * 4 + j]);
-                    tail(&mut lanes, rows[i], cols[j], full);
-                    out[i * 4 + j] = reduce16(lanes);
-                }
+            for (o, a) in out.iter_mut().zip(acc) {
+                *o = reduce512(a);
             }
             out
         }
