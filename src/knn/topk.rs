@@ -12,7 +12,11 @@ pub(crate) fn key(d: f32, j: u32) -> u64 {
 #[inline]
 pub(crate) fn unkey(k: u64) -> (f32, u32) {
     let ord = (k >> 32) as u32;
-    let b = if ord >> 31 == 1 { ord & 0x7fff_ffff } else { !ord };
+    let b = if ord >> 31 == 1 {
+        ord & 0x7fff_ffff
+    } else {
+        !ord
+    };
     (f32::from_bits(b), k as u32)
 }
 
@@ -25,13 +29,21 @@ pub(crate) struct TopK {
 
 impl TopK {
     pub(crate) fn new(n: usize, k: usize) -> TopK {
-        TopK { k, len: vec![0; n], heap: vec![u64::MAX; n * k] }
+        TopK {
+            k,
+            len: vec![0; n],
+            heap: vec![u64::MAX; n * k],
+        }
     }
 
     /// The key a new one must beat to enter row `i` (`u64::MAX` while not full).
     #[inline]
     pub(crate) fn bound(&self, i: usize) -> u64 {
-        if self.len[i] as usize == self.k { self.heap[i * self.k] } else { u64::MAX }
+        if self.len[i] as usize == self.k {
+            self.heap[i * self.k]
+        } else {
+            u64::MAX
+        }
     }
 
     /// Offers `key` to row `i`.
@@ -76,5 +88,49 @@ impl TopK {
     /// Row `i`'s keys (heap order).
     pub(crate) fn row(&self, i: usize) -> &[u64] {
         &self.heap[i * self.k..i * self.k + self.len[i] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_order_is_distance_then_index_and_round_trips() {
+        let vals = [
+            0.0f32,
+            -0.0,
+            1e-30,
+            0.5,
+            1.0,
+            1.0000001,
+            3e38,
+            f32::INFINITY,
+        ];
+        for &a in &vals {
+            for &b in &vals {
+                for (i, j) in [(0u32, 1u32), (7, 3), (5, 5)] {
+                    let want = a.total_cmp(&b).then(i.cmp(&j));
+                    assert_eq!(key(a, i).cmp(&key(b, j)), want, "{a} {i} vs {b} {j}");
+                }
+            }
+            let (d, j) = unkey(key(a, 42));
+            assert_eq!((d.to_bits(), j), (a.to_bits(), 42));
+        }
+    }
+
+    #[test]
+    fn heap_keeps_the_k_smallest() {
+        let mut t = TopK::new(2, 3);
+        let offered = [9u64, 4, 7, 1, 8, 2, 6, 3, 5, 0];
+        for &x in &offered {
+            t.push(1, x);
+        }
+        let mut r = t.row(1).to_vec();
+        r.sort();
+        assert_eq!(r, vec![0, 1, 2]);
+        assert_eq!(t.bound(1), 2);
+        assert_eq!(t.row(0), &[] as &[u64]);
+        assert_eq!(t.bound(0), u64::MAX);
     }
 }
