@@ -9,7 +9,8 @@ use crate::matrix::{F32Rows, U8Rows};
 use crate::repr::projection::{F32L2, GaussianProjection};
 use crate::repr::pixels::PixelL2;
 use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric, PoseParam};
-use crate::roadmap::{BakeParams, Builder, Roadmap, RoadmapFileError, ViewInfo};
+use crate::collision::{NodeMasks, RleMask};
+use crate::roadmap::{BakeParams, Builder, MaskSource, Roadmap, RoadmapFileError, ViewInfo};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -49,9 +50,26 @@ pub struct BakeOptions {
     pub builder: BuilderChoice,
     /// Accept a disconnected graph (a warning instead of an error).
     pub allow_disconnected: bool,
+    /// Robot foreground masks stored for collision tests (thesis "Interval Based RLE").
+    pub masks: MaskChoice,
+    /// Foreground threshold for masks by background difference (per-channel absolute
+    /// difference greater than this); see `docs/collision.md`.
+    pub mask_threshold: u8,
     /// Semantic labelling from the set's `exemplars.ron` (thesis Algorithm "Learning
     /// Probabilities of Semantic Categories"); `None` skips it.
     pub labels: Option<LabelOptions>,
+}
+
+/// Whether to store foreground masks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MaskChoice {
+    /// When the set is meant for planning: it has `masks/`, an `obstacle_scene/` or
+    /// `scenes/`.
+    Auto,
+    /// Always (from `masks/`, else `background/`, else the mean image).
+    On,
+    /// Never.
+    Off,
 }
 
 /// How images are labelled from exemplars.
@@ -134,6 +152,9 @@ pub enum BakeError {
     /// Building the roadmap failed.
     #[error(transparent)]
     File(#[from] RoadmapFileError),
+    /// Computing masks failed.
+    #[error(transparent)]
+    Collision(#[from] crate::collision::CollisionError),
     /// Labelling from exemplars failed.
     #[error("labelling from {}: {source}", .path.display())]
     Semantics {
@@ -256,7 +277,74 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
         roadmap.set_semantics(labels)?;
         report.stages.push(("labels".to_string(), t.elapsed()));
     }
+    let want_masks = match opts.masks {
+        MaskChoice::On => true,
+        MaskChoice::Off => false,
+        MaskChoice::Auto => {
+            set.views().iter().any(|v| v.has_masks() || v.obstacle_scene_path().is_some()) || set.root().join("scenes").is_dir()
+        }
+    };
+    if want_masks {
+        let t = Instant::now();
+        let (masks, sources) = node_masks(set, opts.mask_threshold, progress)?;
+        roadmap.set_masks(masks, sources, opts.mask_threshold)?;
+        report.stages.push(("masks".to_string(), t.elapsed()));
+    }
     Ok((roadmap, report))
+}
+
+/// The robot foreground mask of every image in every view (thesis "Collision Detection in
+/// VCS"): the set's exact `masks/` where given, else the difference from `background/`, else
+/// from the mean image of the view, above `threshold`.
+///
+/// # Complexity
+/// O(n P) time for n configurations of P pixels, parallel; O(P) memory per thread plus the
+/// masks (O(runs)).
+pub fn node_masks(set: &ImageSet, threshold: u8, progress: &dyn Progress) -> Result<(NodeMasks, Vec<MaskSource>), BakeError> {
+    use crate::collision::{MeanBackground, foreground_mask, mask_from_image};
+    use rayon::prelude::*;
+    let mut sources = Vec::new();
+    let mut backgrounds = Vec::new();
+    for (vi, view) in set.views().iter().enumerate() {
+        if view.has_masks() {
+            sources.push(MaskSource::Exact);
+            backgrounds.push(None);
+        } else if let Some(bg) = set.load_background(vi)? {
+            sources.push(MaskSource::Background);
+            backgrounds.push(Some(bg));
+        } else {
+            progress.start("mean background", set.len() as u64);
+            let mut mean = MeanBackground::new(view.width, view.height);
+            for i in 0..set.len() {
+                mean.add(&set.load_image(vi, i)?)?;
+                progress.inc(1);
+            }
+            progress.finish();
+            sources.push(MaskSource::MeanImage);
+            backgrounds.push(mean.mean());
+        }
+    }
+    progress.start("foreground masks", set.len() as u64);
+    let per_node: Vec<Vec<RleMask>> = (0..set.len())
+        .into_par_iter()
+        .map(|i| {
+            let masks = (0..set.views().len())
+                .map(|vi| match (&sources[vi], &backgrounds[vi]) {
+                    (MaskSource::Exact, _) => {
+                        let m = set.load_mask(vi, i)?.ok_or_else(|| BakeError::Metric(format!("view {vi} lost its masks/ folder")))?;
+                        Ok(mask_from_image(&image::DynamicImage::ImageLuma8(m)))
+                    }
+                    (_, Some(bg)) => Ok(foreground_mask(&set.load_image(vi, i)?, bg, threshold)?),
+                    (_, None) => Err(BakeError::Metric("no background".into())),
+                })
+                .collect::<Result<Vec<_>, BakeError>>();
+            progress.inc(1);
+            masks
+        })
+        .collect::<Result<_, _>>()?;
+    progress.finish();
+    let sizes = set.views().iter().map(|v| (v.width, v.height)).collect();
+    Ok((NodeMasks::new(sizes, per_node)?, sources))
 }
 
 fn abbreviate(sizes: &[usize]) -> String {

@@ -24,7 +24,9 @@
 
 use crate::graph::{Graph, GraphError, NodeId};
 use crate::repr::pose::PoseParam;
+use crate::collision::NodeMasks;
 use crate::semantics::Labels;
+use base64::Engine;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -116,6 +118,34 @@ pub struct RoadmapFile {
     /// Semantic labels (what each image looks at), learned from `exemplars.ron` at bake time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub semantics: Option<Labels>,
+    /// Per-node, per-view robot foreground masks (interval RLE) for collision tests without
+    /// the images.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub masks: Option<MaskSection>,
+}
+
+/// Where the stored foreground masks came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MaskSource {
+    /// The set's exact `masks/<view>/` images.
+    Exact,
+    /// Difference from `background/<view>.png` above the threshold.
+    Background,
+    /// Difference from the mean of the view's images above the threshold (thesis).
+    MeanImage,
+}
+
+/// The stored masks: [`NodeMasks`] in their compact byte form, base64 in the RON text
+/// (RON lists of runs would be ~6x larger and slower to parse).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MaskSection {
+    /// Per view, where its masks came from.
+    pub sources: Vec<MaskSource>,
+    /// Foreground threshold used for the views not read from exact masks (per-channel
+    /// absolute difference greater than this).
+    pub threshold: u8,
+    /// `NodeMasks::to_bytes`, base64 (standard alphabet, padded).
+    pub data: String,
 }
 
 /// A loaded, validated roadmap.
@@ -126,6 +156,8 @@ pub struct Roadmap {
     graph: Graph,
     /// Poses flattened row-major (`n x pose_params.len()`), empty without poses.
     poses: Vec<f64>,
+    /// The decoded masks (the file keeps their encoded form in `meta.masks`).
+    masks: Option<std::sync::Arc<NodeMasks>>,
     /// The folder the file was loaded from, to resolve `image_set`.
     base_dir: Option<PathBuf>,
 }
@@ -243,6 +275,23 @@ impl Roadmap {
                 return Err(invalid(format!("semantics labels {} images, the roadmap has {n} nodes", labels.len())));
             }
         }
+        let masks = match &file.masks {
+            None => None,
+            Some(section) => {
+                let bytes = base64::engine::general_purpose::STANDARD
+                    .decode(section.data.as_bytes())
+                    .map_err(|e| invalid(format!("masks.data is not valid base64: {e}")))?;
+                let m = NodeMasks::from_bytes(&bytes).map_err(|e| invalid(format!("masks: {e}")))?;
+                if m.node_count() != n {
+                    return Err(invalid(format!("masks cover {} nodes, the roadmap has {n}", m.node_count())));
+                }
+                let sizes: Vec<(u32, u32)> = file.views.iter().map(|v| (v.width, v.height)).collect();
+                if m.sizes() != &sizes[..] || section.sources.len() != sizes.len() {
+                    return Err(invalid(format!("masks are for views of sizes {:?}, the roadmap's views are {sizes:?}", m.sizes())));
+                }
+                Some(std::sync::Arc::new(m))
+            }
+        };
         let graph = Graph::from_edges(n, &file.edges).map_err(|e: GraphError| invalid(e.to_string()))?;
         if graph.edge_count() != file.edges.len() {
             return Err(invalid("`edges` lists the same edge twice".into()));
@@ -251,7 +300,7 @@ impl Roadmap {
         for node in &mut file.nodes {
             node.pose = Vec::new();
         }
-        Ok(Roadmap { meta: file, graph, poses, base_dir })
+        Ok(Roadmap { meta: file, graph, poses, masks, base_dir })
     }
 
     /// Parses and validates RON text. `path` names the source in errors.
@@ -374,6 +423,28 @@ impl Roadmap {
         Ok(())
     }
 
+    /// The robot foreground masks, when baked with them.
+    pub fn masks(&self) -> Option<&std::sync::Arc<NodeMasks>> {
+        self.masks.as_ref()
+    }
+
+    /// Where each view's masks came from, and the threshold.
+    pub fn mask_info(&self) -> Option<(&[MaskSource], u8)> {
+        self.meta.masks.as_ref().map(|m| (&m.sources[..], m.threshold))
+    }
+
+    /// Attaches foreground masks (one list of per-view masks per node).
+    pub fn set_masks(&mut self, masks: NodeMasks, sources: Vec<MaskSource>, threshold: u8) -> Result<(), RoadmapFileError> {
+        let bad = |what: String| RoadmapFileError::Invalid { path: PathBuf::from("<new roadmap>"), what };
+        if masks.node_count() != self.len() || sources.len() != self.views().len() {
+            return Err(bad(format!("masks for {} nodes x {} views, the roadmap has {} x {}", masks.node_count(), sources.len(), self.len(), self.views().len())));
+        }
+        let data = base64::engine::general_purpose::STANDARD.encode(masks.to_bytes());
+        self.meta.masks = Some(MaskSection { sources, threshold, data });
+        self.masks = Some(std::sync::Arc::new(masks));
+        Ok(())
+    }
+
     /// The image-set path as written in the file.
     pub fn image_set_ref(&self) -> &str {
         &self.meta.image_set
@@ -406,7 +477,7 @@ impl Roadmap {
             .map(|(i, name)| NodeRecord { name, pose: poses.map(|ps| ps[i * p..(i + 1) * p].to_vec()).unwrap_or_default() })
             .collect();
         let edges = graph.edges().collect();
-        let file = RoadmapFile { format: FORMAT_TAG.into(), version: FORMAT_VERSION, image_set, bake, views, pose_params, nodes, edges, semantics: None };
+        let file = RoadmapFile { format: FORMAT_TAG.into(), version: FORMAT_VERSION, image_set, bake, views, pose_params, nodes, edges, semantics: None, masks: None };
         Roadmap::from_file(file, Path::new("<new roadmap>"), None)
     }
 }

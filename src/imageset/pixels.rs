@@ -35,6 +35,23 @@ impl Default for PixelOptions {
 }
 
 impl PixelOptions {
+    /// The row of one configuration that is not in a set (e.g. a query image): its views'
+    /// images (same sizes as the set's views, in the same order) turned into bytes exactly as
+    /// [`ImageSet::load_pixels_of`](super::ImageSet::load_pixels_of) does.
+    ///
+    /// # Panics
+    /// If an image is smaller than the downscale factor (validate the options first).
+    pub fn pixel_row(&self, images: &[&RgbImage]) -> Vec<u8> {
+        let mut row = Vec::new();
+        for img in images {
+            let (w, h) = (img.width() / self.downscale.max(1), img.height() / self.downscale.max(1));
+            let start = row.len();
+            row.resize(start + w as usize * h as usize * self.channels(), 0);
+            write_view(img, self, &mut row[start..]);
+        }
+        row
+    }
+
     /// Channels per output pixel: 1 (grayscale) or 3 (RGB).
     pub fn channels(&self) -> usize {
         if self.grayscale { 1 } else { 3 }

@@ -50,6 +50,8 @@ fn options(k: usize, metric: &str) -> BakeOptions {
         builder: BuilderChoice::Exact,
         allow_disconnected: false,
         labels: None,
+        masks: visual_roadmap::bake::MaskChoice::Off,
+        mask_threshold: 24,
     }
 }
 

@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use visual_roadmap::bake::{BakeOptions, BuilderChoice, LabelOptions, bake};
+use visual_roadmap::bake::{BakeOptions, BuilderChoice, LabelOptions, MaskChoice, bake};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::knn::ApproxParams;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
@@ -52,6 +52,13 @@ pub struct BakeArgs {
     /// Keep a disconnected roadmap (a warning instead of an error).
     #[arg(long)]
     pub allow_disconnected: bool,
+    /// Store robot foreground masks for collision tests: auto (when the set has masks/,
+    /// obstacle_scene/ or scenes/), on, off.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
+    pub masks: String,
+    /// Foreground threshold for masks by background difference (0-255, per channel).
+    #[arg(long, default_value_t = visual_roadmap::collision::DEFAULT_THRESHOLD)]
+    pub mask_threshold: u8,
     /// Skip labelling images from the set's `exemplars.ron`.
     #[arg(long)]
     pub no_labels: bool,
@@ -104,7 +111,20 @@ impl BakeArgs {
                 MetricSpec::Pixels(PixelSpec { views: self.label_views.clone(), grayscale: self.grayscale, downscale: self.downscale })
             }),
         });
-        Ok(BakeOptions { k: self.k, metric, builder, allow_disconnected: self.allow_disconnected, labels })
+        let masks = match self.masks.as_str() {
+            "on" => MaskChoice::On,
+            "off" => MaskChoice::Off,
+            _ => MaskChoice::Auto,
+        };
+        Ok(BakeOptions {
+            k: self.k,
+            metric,
+            builder,
+            allow_disconnected: self.allow_disconnected,
+            labels,
+            masks,
+            mask_threshold: self.mask_threshold,
+        })
     }
 
     /// The output path.
@@ -146,6 +166,9 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     }
     for (stage, d) in &report.stages {
         println!("  {stage:<12} {:.2?}", d);
+    }
+    if let (Some(m), Some((sources, t))) = (roadmap.masks(), roadmap.mask_info()) {
+        println!("  masks        {} runs, {:?} (threshold {t})", m.run_count(), sources);
     }
     if let Some(labels) = roadmap.semantics() {
         println!("  semantics    {} categories from exemplars.ron:", labels.categories().len());

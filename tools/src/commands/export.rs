@@ -17,6 +17,12 @@ pub struct ExportArgs {
     /// Write the semantic labels as `image,category,confidence`.
     #[arg(long)]
     pub labels: Option<PathBuf>,
+    /// Write `image,free` (free = not in collision with the obstacles) to this file.
+    #[arg(long, requires = "obstacles")]
+    pub free: Option<PathBuf>,
+    /// Obstacle folders for --free, each holding `obstacle_scene/<view>.png`.
+    #[arg(long)]
+    pub obstacles: Vec<PathBuf>,
 }
 
 /// Runs `roadmap export`.
@@ -39,8 +45,14 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         println!("wrote {} labels to {}", r.len(), path.display());
         wrote = true;
     }
+    if let Some(path) = &args.free {
+        let (csv, free) = crate::commands::plan::free_csv(&r, &args.obstacles)?;
+        write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {} nodes ({free} free) to {}", r.len(), path.display());
+        wrote = true;
+    }
     if !wrote {
-        bail!("nothing to export: add --edges FILE and/or --labels FILE");
+        bail!("nothing to export: add --edges FILE, --labels FILE and/or --free FILE --obstacles FOLDER");
     }
     Ok(())
 }

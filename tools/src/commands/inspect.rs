@@ -50,6 +50,9 @@ pub fn summary(r: &Roadmap, label: &str) -> String {
         let _ = writeln!(s, "  edge weight  {lo:.4} .. {hi:.4} (mean {mean:.4})");
     }
     let _ = writeln!(s, "  components   {} (sizes {}){}", comps.count(), sizes(&comps.sizes), if comps.is_connected() { "" } else { "  DISCONNECTED" });
+    if let (Some(m), Some((sources, t))) = (r.masks(), r.mask_info()) {
+        let _ = writeln!(s, "  masks        {} runs over {} views, {:?} (threshold {t})", m.run_count(), m.view_count(), sources);
+    }
     if let Some(labels) = r.semantics() {
         let _ = writeln!(s, "  semantics    {} categories (k = {} exemplar votes); P beside the thesis's:", labels.categories().len(), labels.k());
         for line in labels.probability_table().lines() {

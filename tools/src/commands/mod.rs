@@ -3,3 +3,5 @@
 pub mod bake;
 pub mod export;
 pub mod inspect;
+pub mod obstacles;
+pub mod plan;

@@ -1,0 +1,232 @@
+//! `roadmap plan`: a collision-free path on a baked roadmap around obstacle scenes, and
+//! `roadmap export --free` support.
+
+use crate::commands::export::csv_field;
+use crate::commands::obstacles;
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use visual_roadmap::collision::{ObstacleMasks, foreground_mask, free_space};
+use visual_roadmap::graph::NodeId;
+use visual_roadmap::imageset::PixelOptions;
+use visual_roadmap::planning::{Endpoint, ImageEndpoint, PlanError, Planner, render_path};
+use visual_roadmap::repr::MetricSpec;
+use visual_roadmap::roadmap::{Roadmap, write_atomic};
+
+/// Plan a collision-free path on a baked roadmap of robot images.
+///
+/// Endpoints (`--from`, `--to`): an image name of the roadmap (`00012.png`), a node number
+/// (`12`), pose values (`pose:10,-35.5,90` in poses.csv column order and units: the nearest
+/// node by pose), or image files not in the roadmap (one per view, comma-separated, in view
+/// order: linked to their nearest roadmap images, thesis "Start and Goal States").
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The baked roadmap (baked with masks, e.g. from a robot set).
+    pub roadmap: PathBuf,
+    /// Obstacle folders, each holding `obstacle_scene/<view>.png` (an image set or a named
+    /// scene such as `<set>/scenes/narrow`); repeat for several obstacles.
+    #[arg(long, required = true)]
+    pub obstacles: Vec<PathBuf>,
+    /// Start.
+    #[arg(long)]
+    pub from: String,
+    /// Goal.
+    #[arg(long)]
+    pub to: String,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the path (robot outlines along it over the obstacle scene, views side by side).
+    #[arg(long)]
+    pub render: Option<PathBuf>,
+    /// Integer magnification of the rendered image (nearest neighbour).
+    #[arg(long, default_value_t = 4)]
+    pub render_scale: u32,
+}
+
+/// The result as `--json` prints it.
+#[derive(Debug, Serialize)]
+pub struct PlanOutput {
+    /// Whether a path was found.
+    pub found: bool,
+    /// Why not, when not found.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// The path's nodes.
+    pub path: Vec<PathStep>,
+    /// Total length (sum of edge weights under the roadmap's metric).
+    pub length: f32,
+    /// Free nodes of the roadmap under the obstacles.
+    pub free_nodes: usize,
+    /// All nodes.
+    pub nodes: usize,
+}
+
+/// One waypoint.
+#[derive(Debug, Serialize)]
+pub struct PathStep {
+    /// Node id.
+    pub node: NodeId,
+    /// Image name.
+    pub image: String,
+    /// Pose (empty without poses).
+    pub pose: Vec<f64>,
+}
+
+/// Runs `roadmap plan`.
+pub fn run(args: &PlanArgs) -> Result<()> {
+    let r = Roadmap::load(&args.roadmap)?;
+    let Some(masks) = r.masks() else {
+        bail!("{} has no foreground masks: re-bake it with `roadmap bake <set> --masks on`", args.roadmap.display());
+    };
+    let bgs = obstacles::backgrounds(&r)?;
+    let mut obs = Vec::new();
+    let mut scenes = None;
+    for folder in &args.obstacles {
+        let (o, s) = obstacles::load(folder, &r, &bgs)?;
+        obs.push(o);
+        scenes.get_or_insert(s);
+    }
+    let from = endpoint(&args.from, &r, &bgs).with_context(|| format!("--from {}", args.from))?;
+    let to = endpoint(&args.to, &r, &bgs).with_context(|| format!("--to {}", args.to))?;
+    let mut planner = Planner::new(r.graph()).with_node_masks(masks)?;
+    if let Some(poses) = r.poses() {
+        planner = planner.with_poses(r.pose_params(), poses);
+    }
+    planner.set_obstacles(obs)?;
+    let free_nodes = planner.free().free_count();
+    let result = planner.plan(&from, &to);
+    let out = match &result {
+        Ok(p) => PlanOutput {
+            found: true,
+            reason: None,
+            path: p.nodes.iter().map(|&u| PathStep { node: u, image: r.name(u).to_string(), pose: r.pose(u).to_vec() }).collect(),
+            length: p.length,
+            free_nodes,
+            nodes: r.len(),
+        },
+        Err(e) => PlanOutput { found: false, reason: Some(explain(e, &r)), path: vec![], length: 0.0, free_nodes, nodes: r.len() },
+    };
+    if let (Some(path), Some(scenes)) = (&args.render, &scenes) {
+        let nodes: Vec<NodeId> = out.path.iter().map(|s| s.node).collect();
+        let views = render_path(scenes, masks, &nodes)?;
+        let img = visual_roadmap::planning::render::side_by_side(&views);
+        let f = args.render_scale.max(1);
+        let img = image::imageops::resize(&img, img.width() * f, img.height() * f, image::imageops::FilterType::Nearest);
+        save_png(&img, path)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else if out.found {
+        println!("path of {} nodes, length {:.3} ({} of {} nodes free)", out.path.len(), out.length, free_nodes, r.len());
+        let names: Vec<&str> = r.pose_params().iter().map(|p| p.name.as_str()).collect();
+        for s in &out.path {
+            let pose: Vec<String> = names.iter().zip(&s.pose).map(|(n, v)| format!("{n}={v}")).collect();
+            println!("  {:>6}  {}  {}", s.node, s.image, pose.join(" "));
+        }
+    } else {
+        println!("no path: {}", out.reason.as_deref().unwrap_or(""));
+    }
+    if !out.found {
+        std::process::exit(2);
+    }
+    Ok(())
+}
+
+/// The error with node ids also given as image names.
+fn explain(e: &PlanError, r: &Roadmap) -> String {
+    let mut s = e.to_string();
+    match e {
+        PlanError::StartInCollision { node: Some(u) } | PlanError::GoalInCollision { node: Some(u) } => {
+            s.push_str(&format!(" (node {u} is {})", r.name(*u)));
+        }
+        PlanError::NoFreePath { from, to } => s.push_str(&format!(" (node {from} is {}, node {to} is {})", r.name(*from), r.name(*to))),
+        _ => {}
+    }
+    s
+}
+
+/// Parses an endpoint (see [`PlanArgs`]).
+pub fn endpoint(text: &str, r: &Roadmap, backgrounds: &[image::RgbImage]) -> Result<Endpoint> {
+    if let Some(values) = text.strip_prefix("pose:") {
+        let v = values
+            .split(',')
+            .map(|x| x.trim().parse::<f64>().with_context(|| format!("pose value {x:?} is not a number")))
+            .collect::<Result<Vec<_>>>()?;
+        return Ok(Endpoint::Pose(v));
+    }
+    if let Some(u) = r.node_named(text) {
+        return Ok(Endpoint::Node(u));
+    }
+    if let Ok(u) = text.parse::<NodeId>() {
+        if (u as usize) < r.len() {
+            return Ok(Endpoint::Node(u));
+        }
+        bail!("node {u} does not exist: the roadmap has {} nodes (0..{})", r.len(), r.len());
+    }
+    let files: Vec<&Path> = text.split(',').map(Path::new).collect();
+    if files.iter().all(|f| f.is_file()) {
+        return image_endpoint(&files, r, backgrounds);
+    }
+    bail!("{text:?} is not an image of the roadmap, a node number, `pose:v1,v2,..`, or an existing image file")
+}
+
+fn image_endpoint(files: &[&Path], r: &Roadmap, backgrounds: &[image::RgbImage]) -> Result<Endpoint> {
+    let views = r.views();
+    if files.len() != views.len() {
+        bail!("{} image file(s) given, the roadmap has {} views: give one image per view, comma-separated, in view order", files.len(), views.len());
+    }
+    let mut imgs = Vec::new();
+    for (f, v) in files.iter().zip(views) {
+        let img = image::open(f).with_context(|| format!("reading {}", f.display()))?.into_rgb8();
+        if img.dimensions() != (v.width, v.height) {
+            bail!("{} is {}x{}, view {:?} is {}x{}", f.display(), img.width(), img.height(), v.name, v.width, v.height);
+        }
+        imgs.push(img);
+    }
+    let threshold = r.mask_info().map(|m| m.1).unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
+    let masks = imgs.iter().zip(backgrounds).map(|(i, b)| foreground_mask(i, b, threshold)).collect::<Result<Vec<_>, _>>()?;
+    let MetricSpec::Pixels(px) = &r.bake_params().metric else {
+        bail!("image endpoints need a roadmap baked with the `pixels` metric (this one: {})", r.bake_params().metric.describe());
+    };
+    let set = visual_roadmap::imageset::ImageSet::open(r.image_set_path())?;
+    let sel: Vec<usize> = if px.views.is_empty() {
+        (0..views.len()).collect()
+    } else {
+        px.views.iter().filter_map(|n| views.iter().position(|v| &v.name == n)).collect()
+    };
+    let opts = PixelOptions { grayscale: px.grayscale, downscale: px.downscale };
+    let rows = set.load_pixels_of(&sel, &opts, &|_| {})?;
+    let query = opts.pixel_row(&sel.iter().map(|&v| &imgs[v]).collect::<Vec<_>>());
+    let distances: Vec<f32> = (0..rows.len())
+        .map(|i| {
+            let sq: u64 = rows.row(i).iter().zip(&query).map(|(&a, &b)| (a.abs_diff(b) as u64).pow(2)).sum();
+            (sq as f64).sqrt() as f32
+        })
+        .collect();
+    Ok(Endpoint::Image(ImageEndpoint { masks, distances }))
+}
+
+fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
+    let mut bytes = Vec::new();
+    image::DynamicImage::ImageRgb8(img.clone())
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .context("encoding PNG")?;
+    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// `image,free` for every node under the obstacles of `folder`.
+pub fn free_csv(r: &Roadmap, folders: &[PathBuf]) -> Result<(String, usize)> {
+    let Some(masks) = r.masks() else {
+        bail!("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`");
+    };
+    let bgs = obstacles::backgrounds(r)?;
+    let obs: Vec<ObstacleMasks> = folders.iter().map(|f| obstacles::load(f, r, &bgs).map(|o| o.0)).collect::<Result<_>>()?;
+    let free = free_space(masks, &obs)?;
+    let mut s = String::from("image,free\n");
+    for u in 0..r.len() as NodeId {
+        s.push_str(&format!("{},{}\n", csv_field(r.name(u)), free.is_free(u)));
+    }
+    Ok((s, free.free_count()))
+}
