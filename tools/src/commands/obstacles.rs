@@ -5,7 +5,7 @@
 use anyhow::{Context, Result, bail};
 use image::RgbImage;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::{MeanBackground, ObstacleMasks, foreground_mask};
+use visual_roadmap::collision::{MeanBackground, ObstacleMasks, RleMask, foreground_mask};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::roadmap::Roadmap;
 
@@ -76,6 +76,27 @@ pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
     Ok(out)
 }
 
+/// Obstacle foregrounds are grown by this many pixels (square neighbourhood): anti-aliased
+/// obstacle edges fall below the foreground threshold, and a collision test must err towards
+/// "colliding" (thesis: the visual test is conservative). Measured on the bundled arm3 set,
+/// scene `boxes`: without the margin 32 of 3,000 nodes were marked free although they touch
+/// the exact obstacle mask; with 1 px, none (docs/planning-cli.md).
+pub const OBSTACLE_MARGIN_PX: u32 = 1;
+
+/// `mask` grown by `r` pixels in every direction (Chebyshev distance).
+pub fn dilate(mask: &RleMask, r: u32) -> RleMask {
+    if r == 0 {
+        return mask.clone();
+    }
+    let (w, h) = (mask.width() as i64, mask.height() as i64);
+    let bits = mask.to_bits();
+    let r = r as i64;
+    RleMask::from_predicate(mask.width(), mask.height(), |i| {
+        let (x, y) = ((i as i64) % w, (i as i64) / w);
+        (y - r..=y + r).any(|yy| yy >= 0 && yy < h && (x - r..=x + r).any(|xx| xx >= 0 && xx < w && bits[(yy * w + xx) as usize]))
+    })
+}
+
 /// Obstacle masks of the scenes in `folder` for `roadmap`, by background difference at the
 /// roadmap's mask threshold. Returns the masks and the scene images (for rendering).
 pub fn load(folder: &Path, roadmap: &Roadmap, backgrounds: &[RgbImage]) -> Result<(ObstacleMasks, Vec<RgbImage>)> {
@@ -84,7 +105,7 @@ pub fn load(folder: &Path, roadmap: &Roadmap, backgrounds: &[RgbImage]) -> Resul
     let views = scenes
         .iter()
         .zip(backgrounds)
-        .map(|(s, bg)| foreground_mask(s, bg, threshold))
+        .map(|(s, bg)| foreground_mask(s, bg, threshold).map(|m| dilate(&m, OBSTACLE_MARGIN_PX)))
         .collect::<Result<Vec<_>, _>>()?;
     Ok((ObstacleMasks::new(views), scenes))
 }
