@@ -83,7 +83,7 @@ pub struct LabelOptions {
 
 impl Default for LabelOptions {
     fn default() -> Self {
-        LabelOptions { k: 5, metric: None }
+        LabelOptions { k: 3, metric: None }
     }
 }
 

@@ -2,7 +2,7 @@
 //! export. A thin shell: every command is a library call in `roadmap_tools`.
 
 use clap::{Parser, Subcommand};
-use roadmap_tools::commands::{bake, export, inspect, plan};
+use roadmap_tools::commands::{bake, evaluate, export, inspect, plan};
 use roadmap_tools::worlds::{office, robots};
 use std::process::ExitCode;
 use tracing_subscriber::EnvFilter;
@@ -25,6 +25,9 @@ enum Command {
     Export(export::ExportArgs),
     /// Plan a collision-free path on a robot roadmap around obstacle scenes.
     Plan(plan::PlanArgs),
+    /// Measure a roadmap: idle-motion realism.
+    #[command(subcommand)]
+    Evaluate(evaluate::Evaluate),
     /// Generate synthetic image sets with ground truth (robots, the virtual office).
     #[command(subcommand)]
     Generate(Generate),
@@ -63,6 +66,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => inspect::run(a),
         Command::Export(a) => export::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
         Command::Generate(Generate::Robot(a)) => robots::cli::run_generate(a),
         Command::Generate(Generate::Office(a)) => office::cli::run(a),
         Command::Truth(Truth::EdgeCheck(a)) => robots::cli::run_edge_check(a),

@@ -62,8 +62,10 @@ pub struct BakeArgs {
     /// Skip labelling images from the set's `exemplars.ron`.
     #[arg(long)]
     pub no_labels: bool,
-    /// Exemplar votes per image when labelling (the k nearest exemplars).
-    #[arg(long, default_value_t = 5)]
+    /// Exemplar votes per image when labelling (the k nearest exemplars). Measured on the
+    /// bundled office set (7 exemplars per category): k = 3 labels 84.5 % of images right
+    /// with `--label-views gaze,head`, k = 5 81.9 % (docs/semantics.md).
+    #[arg(long, default_value_t = 3)]
     pub label_k: usize,
     /// Views whose pixels find each image's nearest exemplars (default: the roadmap's own
     /// metric, as the thesis). E.g. `--label-views gaze`: label by what the avatar sees.

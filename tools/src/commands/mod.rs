@@ -1,6 +1,7 @@
 //! One module per `roadmap` subcommand: a clap `Args` struct and its `run`.
 
 pub mod bake;
+pub mod evaluate;
 pub mod export;
 pub mod inspect;
 pub mod obstacles;
