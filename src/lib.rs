@@ -14,6 +14,7 @@
 //!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 
+pub mod features;
 pub mod graph;
 pub mod matrix;
 pub mod repr;
