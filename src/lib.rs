@@ -20,5 +20,6 @@ pub mod graph;
 pub mod matrix;
 pub mod repr;
 pub mod knn;
+pub mod local_planner;
 
 pub use graph::{Graph, NodeId, NodeMask};
