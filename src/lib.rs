@@ -17,6 +17,7 @@
 pub mod collision;
 pub mod features;
 pub mod graph;
+pub mod imageset;
 pub mod matrix;
 pub mod repr;
 pub mod knn;
