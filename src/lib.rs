@@ -20,6 +20,7 @@ pub mod graph;
 pub mod imageset;
 pub mod matrix;
 pub mod repr;
+pub mod roadmap;
 pub mod knn;
 pub mod local_planner;
 
