@@ -35,6 +35,7 @@ use visual_roadmap::imageset::{ImageSet, ImageSetError, PixelOptions};
 use visual_roadmap::knn::{KnnError, Metric, exact};
 use visual_roadmap::local_planner::{DEFAULT_SEGMENT_RADIUS_PX, Itp, Jnst, LocalPlannerError, Lts};
 use visual_roadmap::matrix::{F32Rows, U8Rows};
+use crate::worlds::robots::{CheckMode, TruthSet};
 use visual_roadmap::repr::{F32L2, GaussianProjection, ItpL2, PixelL2, PoseMetric, ProjectionError, StHausdorff};
 
 /// Errors of the local-planner experiment.
@@ -273,15 +274,18 @@ fn gather_f32(rows: &F32Rows, ids: &[usize]) -> F32Rows {
     F32Rows::new(ids.len(), rows.dim(), data)
 }
 
-/// k-NN lists over `ids` under `metric`, as global edges `(u < v)` between free nodes.
-fn knn_edges<M: Metric>(metric: &M, ids: &[usize], free: &[bool], k: usize) -> Result<Vec<(NodeId, NodeId, f32)>, ExperimentError> {
+/// k-NN graph over `ids` under `metric`, as global edges `(u < v)` (the whole graph, colliding
+/// nodes included: LTS needs their images in the neighbourhoods).
+fn knn_edges<M: Metric>(metric: &M, ids: &[usize], k: usize) -> Result<Vec<(NodeId, NodeId, f32)>, ExperimentError> {
     let lists = exact(metric, k, &|_| {})?;
     let g = lists.to_graph();
-    Ok(g.edges()
+    let mut out: Vec<(NodeId, NodeId, f32)> = g
+        .edges()
         .map(|(a, b, w)| (ids[a as usize] as NodeId, ids[b as usize] as NodeId, w))
-        .filter(|&(u, v, _)| free[u as usize] && free[v as usize])
         .map(|(u, v, w)| if u < v { (u, v, w) } else { (v, u, w) })
-        .collect())
+        .collect();
+    out.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    Ok(out)
 }
 
 /// Runs the experiment on loaded inputs; `gold(u, v)` is the gold standard (true = the
@@ -335,8 +339,9 @@ pub fn evaluate(
         None
     };
 
-    // graphs[size index][metric] = edges
-    let mut graphs: Vec<Vec<(MetricKind, Vec<(NodeId, NodeId, f32)>)>> = Vec::new();
+    // graphs[size][metric] = (metric, edges between free nodes, all edges)
+    type Edges = Vec<(NodeId, NodeId, f32)>;
+    let mut graphs: Vec<Vec<(MetricKind, Edges, Edges)>> = Vec::new();
     for &s in &sizes {
         let ids: Vec<usize> = match cfg.knn_on {
             KnnOn::All => (0..s).collect(),
@@ -348,29 +353,31 @@ pub fn evaluate(
             let edges = match m {
                 MetricKind::Img => {
                     let rows = gather_u8(inputs.pixels.as_ref().expect("checked"), &ids);
-                    knn_edges(&PixelL2::new(&rows), &ids, &free, cfg.k)?
+                    knn_edges(&PixelL2::new(&rows), &ids, cfg.k)?
                 }
                 MetricKind::Rp => {
                     let rows = gather_f32(projected.as_ref().expect("projected"), &ids);
-                    knn_edges(&F32L2::new(&rows)?, &ids, &free, cfg.k)?
+                    knn_edges(&F32L2::new(&rows)?, &ids, cfg.k)?
                 }
                 MetricKind::Theta => {
                     let pm = inputs.poses.as_ref().expect("checked");
-                    knn_edges(&Subset { inner: pm, ids: &ids }, &ids, &free, cfg.k)?
+                    knn_edges(&Subset { inner: pm, ids: &ids }, &ids, cfg.k)?
                 }
                 MetricKind::Itp => {
                     let pm = ItpL2::new(inputs.points.as_ref().expect("checked"));
-                    knn_edges(&Subset { inner: &pm, ids: &ids }, &ids, &free, cfg.k)?
+                    knn_edges(&Subset { inner: &pm, ids: &ids }, &ids, cfg.k)?
                 }
                 MetricKind::Sth => {
                     let pm = StHausdorff::new(inputs.corners.as_ref().expect("checked"), inputs.st_h_empty_penalty);
-                    knn_edges(&Subset { inner: &pm, ids: &ids }, &ids, &free, cfg.k)?
+                    knn_edges(&Subset { inner: &pm, ids: &ids }, &ids, cfg.k)?
                 }
             };
             let secs = t.elapsed().as_secs_f64();
-            log(&format!("  {:>7} images, {:<7}: {} free edges, k-NN {:.1} s", s, m.label(), edges.len(), secs));
+            log(&format!("  {:>7} images, {:<7}: {} edges, k-NN {:.1} s", s, m.label(), edges.len(), secs));
             timings.push((format!("k-NN {} on {} images", m.label(), ids.len()), secs));
-            per.push((m, edges));
+            let free_edges: Vec<_> =
+                edges.iter().copied().filter(|&(u, v, _)| free[u as usize] && free[v as usize]).collect();
+            per.push((m, free_edges, edges));
         }
         graphs.push(per);
     }
@@ -378,7 +385,7 @@ pub fn evaluate(
     // Gold standard once per distinct edge.
     let t = Instant::now();
     let mut all: Vec<(NodeId, NodeId)> =
-        graphs.iter().flatten().flat_map(|(_, es)| es.iter().map(|&(u, v, _)| (u, v))).collect();
+        graphs.iter().flatten().flat_map(|(_, es, _)| es.iter().map(|&(u, v, _)| (u, v))).collect();
     all.sort_unstable();
     all.dedup();
     log(&format!("  gold standard on {} distinct edges ...", all.len()));
@@ -394,7 +401,7 @@ pub fn evaluate(
             free: free[..s].iter().filter(|&&f| f).count(),
             per_metric: per
                 .iter()
-                .map(|(m, es)| (*m, es.len(), es.iter().filter(|e| !gold_of[&(e.0, e.1)]).count()))
+                .map(|(m, es, _)| (*m, es.len(), es.iter().filter(|e| !gold_of[&(e.0, e.1)]).count()))
                 .collect(),
         })
         .collect();
@@ -411,9 +418,11 @@ pub fn evaluate(
         None => None,
     };
     let mut table = Vec::new();
-    for (m, edges) in main {
+    for (m, edges, all_edges) in main {
+        // LTS neighbourhoods come from the roadmap as baked (all images of the size): with
+        // only free neighbours the superimposed images could never meet the obstacle.
         let graph = Arc::new(
-            Graph::from_edges(n_all, edges).map_err(|e| ExperimentError::BadOption(format!("graph: {e}")))?,
+            Graph::from_edges(n_all, all_edges).map_err(|e| ExperimentError::BadOption(format!("graph: {e}")))?,
         );
         let lts = Lts::new(graph, inputs.masks.clone())?;
         let planners: [Option<&dyn LocalPlanner>; 3] =
@@ -682,6 +691,11 @@ pub struct LocalPlannersArgs {
     /// thesis), or `free` nodes only.
     #[arg(long, value_enum, default_value = "all")]
     pub knn_on: KnnOn,
+    /// Collision test of the gold standard at each interpolated pose: `image` (robot mask
+    /// AND obstacle mask in every view, as the planners see it) or `geometric` (exact
+    /// workspace shapes).
+    #[arg(long, value_enum, default_value = "image")]
+    pub gold: CheckMode,
     /// Also write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -732,6 +746,36 @@ impl LocalPlannersArgs {
             knn_on: self.knn_on,
         })
     }
+}
+
+/// Runs `roadmap experiment local-planners`: loads the set, evaluates, returns the report
+/// (also written as JSON when asked). Progress lines go to `log` (stderr in the CLI).
+pub fn run_local_planners(args: &LocalPlannersArgs, log: &(dyn Fn(&str) + Sync)) -> Result<Report, ExperimentError> {
+    let t0 = Instant::now();
+    let set = ImageSet::open(&args.set)?;
+    let truth = TruthSet::open(&args.set).map_err(|e| ExperimentError::Truth(e.to_string()))?;
+    let scene = truth.scene(args.scene.as_deref()).map_err(|e| ExperimentError::Truth(e.to_string()))?;
+    let cfg = args.config(set.len())?;
+    let n = *cfg.sizes.last().expect("config has sizes");
+    log(&format!("loading {} of {} images of {} ...", n, set.len(), args.set.display()));
+    let need_pixels = cfg.metrics.iter().any(|m| matches!(m, MetricKind::Img | MetricKind::Rp));
+    let inputs = load_inputs(&set, args.scene.as_deref(), n, need_pixels)?;
+    let load_secs = t0.elapsed().as_secs_f64();
+    let poses: Vec<Vec<f64>> = set.names()[..n]
+        .iter()
+        .map(|name| truth.pose(name).map(<[f64]>::to_vec))
+        .collect::<Result<_, _>>()
+        .map_err(|e| ExperimentError::Truth(e.to_string()))?;
+    let mode = args.gold;
+    let gold = |u: NodeId, v: NodeId| truth.edge_check(&poses[u as usize], &poses[v as usize], scene, mode).safe();
+    let mut report = evaluate(&inputs, &cfg, &gold, log)?;
+    report.timings.insert(0, ("load images, masks, features".to_string(), load_secs));
+    report.timings.push(("total".to_string(), t0.elapsed().as_secs_f64()));
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report).expect("report serialises");
+        write_atomic(path, &text)?;
+    }
+    Ok(report)
 }
 
 #[cfg(test)]
