@@ -7,7 +7,9 @@ use std::sync::Arc;
 use image::{Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
 use visual_roadmap::collision::{LocalPlanner, NodeMasks, ObstacleMasks, RleMask};
-use visual_roadmap::features::{LinkCornerSets, LinkPalette, LinkSpec, ShiTomasiParams, TrackedPoints};
+use visual_roadmap::features::{
+    LinkCornerSets, LinkPalette, LinkSpec, ShiTomasiParams, TrackedPoints,
+};
 use visual_roadmap::graph::Graph;
 use visual_roadmap::local_planner::{Itp, Jnst, LocalPlannerError, Lts};
 
@@ -18,7 +20,11 @@ const COLOR: [u8; 3] = [200, 30, 30];
 /// Rectangle [x0, x0 + 8) x [y0, y0 + 4) in view 0; mirrored in x in view 1.
 fn rect(x0: u32, y0: u32, view: usize) -> (u32, u32, u32, u32) {
     let (w, h) = (8, 4);
-    if view == 0 { (x0, y0, x0 + w, y0 + h) } else { (W - x0 - w, y0, W - x0, y0 + h) }
+    if view == 0 {
+        (x0, y0, x0 + w, y0 + h)
+    } else {
+        (W - x0 - w, y0, W - x0, y0 + h)
+    }
 }
 
 fn render(x0: u32, y0: u32, view: usize) -> RgbImage {
@@ -56,11 +62,14 @@ struct World {
 
 fn world(poses: Vec<(u32, u32)>) -> World {
     let views = vec!["front".to_string(), "mirror".to_string()];
-    let per_node: Vec<Vec<RleMask>> =
-        poses.iter().map(|&(x, y)| (0..2).map(|v| mask(x, y, v)).collect()).collect();
+    let per_node: Vec<Vec<RleMask>> = poses
+        .iter()
+        .map(|&(x, y)| (0..2).map(|v| mask(x, y, v)).collect())
+        .collect();
     let masks = Arc::new(NodeMasks::new(vec![(W, H); 2], per_node).unwrap());
-    let keys: Vec<Vec<(String, String)>> =
-        (0..2).map(|_| (0..4).map(|i| ("bar".to_string(), i.to_string())).collect()).collect();
+    let keys: Vec<Vec<(String, String)>> = (0..2)
+        .map(|_| (0..4).map(|i| ("bar".to_string(), i.to_string())).collect())
+        .collect();
     let rows = poses
         .iter()
         .map(|&(x, y)| {
@@ -74,7 +83,14 @@ fn world(poses: Vec<(u32, u32)>) -> World {
         })
         .collect();
     let points = Arc::new(TrackedPoints::new(views.clone(), keys, rows));
-    let pal = LinkPalette::new(vec![LinkSpec { name: "bar".into(), color: (200, 30, 30) }], 0).unwrap();
+    let pal = LinkPalette::new(
+        vec![LinkSpec {
+            name: "bar".into(),
+            color: (200, 30, 30),
+        }],
+        0,
+    )
+    .unwrap();
     let corners = LinkCornerSets::compute::<_, visual_roadmap::features::LinksError>(
         views,
         &pal,
@@ -83,7 +99,12 @@ fn world(poses: Vec<(u32, u32)>) -> World {
         |u| Ok((0..2).map(|v| render(poses[u].0, poses[u].1, v)).collect()),
     )
     .unwrap();
-    World { poses, masks, points, corners: Arc::new(corners) }
+    World {
+        poses,
+        masks,
+        points,
+        corners: Arc::new(corners),
+    }
 }
 
 fn both_views(o: RleMask, mirrored: RleMask) -> ObstacleMasks {
@@ -97,9 +118,10 @@ fn obstacle(x: u32, y: u32, s: u32) -> ObstacleMasks {
 
 /// Pixel-by-pixel oracle of the multi-view rule on a swept region.
 fn collides_pixelwise(swept: &[RleMask], obstacle: &ObstacleMasks) -> bool {
-    swept.iter().zip(&obstacle.views).all(|(s, o)| {
-        s.to_bits().iter().zip(o.to_bits()).any(|(&a, b)| a && b)
-    })
+    swept
+        .iter()
+        .zip(&obstacle.views)
+        .all(|(s, o)| s.to_bits().iter().zip(o.to_bits()).any(|(&a, b)| a && b))
 }
 
 #[test]
@@ -147,7 +169,9 @@ fn a_translation_across_an_obstacle_is_unsafe_for_itp_and_jnst() {
 fn lts_superimposes_common_neighbours_and_falls_back_to_the_union() {
     // 0 -- 1 share neighbour 2 (in between); 3 hangs off 0 only.
     let w = world(vec![(2, 10), (30, 10), (16, 10), (2, 20)]);
-    let g = Arc::new(Graph::from_edges(4, &[(0, 1, 1.0), (0, 2, 1.0), (1, 2, 1.0), (0, 3, 1.0)]).unwrap());
+    let g = Arc::new(
+        Graph::from_edges(4, &[(0, 1, 1.0), (0, 2, 1.0), (1, 2, 1.0), (0, 3, 1.0)]).unwrap(),
+    );
     let lts = Lts::new(g.clone(), w.masks.clone()).unwrap();
     assert_eq!(lts.support(0, 1), vec![0, 1, 2]);
     assert_eq!(lts.support(0, 3), vec![0, 1, 2, 3]); // no common neighbour: N(0) ∪ N(3)
@@ -157,17 +181,29 @@ fn lts_superimposes_common_neighbours_and_falls_back_to_the_union() {
     let swept = lts.swept_region(0, 1);
     for view in 0..2 {
         let want: Vec<bool> = (0..(W * H) as usize)
-            .map(|i| [0u32, 1, 2].iter().any(|&q| w.masks.get(q, view).to_bits()[i]))
+            .map(|i| {
+                [0u32, 1, 2]
+                    .iter()
+                    .any(|&q| w.masks.get(q, view).to_bits()[i])
+            })
             .collect();
         assert_eq!(swept[view].to_bits(), want);
     }
-    assert!(Lts::new(g, Arc::new(NodeMasks::new(vec![(W, H); 2], vec![]).unwrap())).is_err());
+    assert!(
+        Lts::new(
+            g,
+            Arc::new(NodeMasks::new(vec![(W, H); 2], vec![]).unwrap())
+        )
+        .is_err()
+    );
 }
 
 #[test]
 fn edge_tests_equal_the_pixelwise_and_of_the_swept_images() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let poses: Vec<(u32, u32)> = (0..12).map(|_| (rng.random_range(0..40), rng.random_range(0..28))).collect();
+    let poses: Vec<(u32, u32)> = (0..12)
+        .map(|_| (rng.random_range(0..40), rng.random_range(0..28)))
+        .collect();
     let w = world(poses);
     let n = w.poses.len() as u32;
     let mut edges = Vec::new();
@@ -197,24 +233,41 @@ fn edge_tests_equal_the_pixelwise_and_of_the_swept_images() {
                 (jnst.edge_is_safe(u, v, &obs), jnst.swept_region(u, v)),
             ];
             for (k, (safe, swept)) in cases.iter().enumerate() {
-                assert_eq!(*safe, !collides_pixelwise(swept, &obs), "planner {k} edge {u}-{v}");
+                assert_eq!(
+                    *safe,
+                    !collides_pixelwise(swept, &obs),
+                    "planner {k} edge {u}-{v}"
+                );
                 // The swept image always holds both end images.
                 for view in 0..2 {
                     for (i, (&s, (&a, &b))) in swept[view]
                         .to_bits()
                         .iter()
-                        .zip(w.masks.get(u, view).to_bits().iter().zip(w.masks.get(v, view).to_bits().iter()))
+                        .zip(
+                            w.masks
+                                .get(u, view)
+                                .to_bits()
+                                .iter()
+                                .zip(w.masks.get(v, view).to_bits().iter()),
+                        )
                         .enumerate()
                     {
                         assert!(s || !(a || b), "pixel {i} of an end image missing");
                     }
                 }
-                if *safe { safe_seen[k] += 1 } else { unsafe_seen[k] += 1 }
+                if *safe {
+                    safe_seen[k] += 1
+                } else {
+                    unsafe_seen[k] += 1
+                }
             }
         }
     }
     // The random scenes exercise both outcomes of every planner.
-    assert!(unsafe_seen.iter().all(|&c| c > 0) && safe_seen.iter().all(|&c| c > 0), "{unsafe_seen:?} {safe_seen:?}");
+    assert!(
+        unsafe_seen.iter().all(|&c| c > 0) && safe_seen.iter().all(|&c| c > 0),
+        "{unsafe_seen:?} {safe_seen:?}"
+    );
 }
 
 #[test]
@@ -243,5 +296,8 @@ fn mismatched_feature_data_is_an_error() {
         Jnst::new(w.masks.clone(), w1.corners.clone(), 1.0),
         Err(LocalPlannerError::NodeCount { .. })
     ));
-    assert!(matches!(Itp::new(w.masks.clone(), w.points.clone(), -1.0), Err(LocalPlannerError::BadRadius(_))));
+    assert!(matches!(
+        Itp::new(w.masks.clone(), w.points.clone(), -1.0),
+        Err(LocalPlannerError::BadRadius(_))
+    ));
 }

@@ -42,7 +42,11 @@ fn expected(name: &str) -> Vec<(i32, f32, f32)> {
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap())
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
         })
         .collect()
 }
@@ -97,7 +101,10 @@ fn score(want: &[(i32, f32, f32)], got: &[(i32, f32, f32)]) -> (usize, usize, us
 #[test]
 fn matches_opencv_good_features_to_track() {
     let cases = params();
-    assert!(cases.len() >= 5, "fixtures missing; run scripts/shi_tomasi_opencv.py");
+    assert!(
+        cases.len() >= 5,
+        "fixtures missing; run scripts/shi_tomasi_opencv.py"
+    );
     for (name, p) in &cases {
         let want = expected(name);
         let got = ours(name, p);

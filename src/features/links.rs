@@ -96,10 +96,19 @@ impl LinkPalette {
         Self::checked(links, tolerance, Path::new("<memory>"))
     }
 
-    fn checked(links: Vec<LinkSpec>, tolerance: u8, path: &Path) -> Result<LinkPalette, LinksError> {
-        let invalid = |message: String| LinksError::Invalid { path: path.to_path_buf(), message };
+    fn checked(
+        links: Vec<LinkSpec>,
+        tolerance: u8,
+        path: &Path,
+    ) -> Result<LinkPalette, LinksError> {
+        let invalid = |message: String| LinksError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
         if links.is_empty() {
-            return Err(invalid("no links listed; give at least one (name, color)".into()));
+            return Err(invalid(
+                "no links listed; give at least one (name, color)".into(),
+            ));
         }
         for (i, a) in links.iter().enumerate() {
             for b in &links[..i] {
@@ -119,10 +128,14 @@ impl LinkPalette {
 
     /// Reads `links.ron` (see the module docs) with the default tolerance.
     pub fn read(path: &Path) -> Result<LinkPalette, LinksError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| LinksError::Io { path: path.to_path_buf(), source })?;
-        let links: Vec<LinkSpec> = ron::from_str(&text)
-            .map_err(|e| LinksError::Parse { path: path.to_path_buf(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|source| LinksError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let links: Vec<LinkSpec> = ron::from_str(&text).map_err(|e| LinksError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
         Self::checked(links, DEFAULT_TOLERANCE, path)
     }
 
@@ -205,14 +218,23 @@ pub struct LinkCornerSets {
 impl LinkCornerSets {
     /// Empty sets (no nodes yet) for these views and links.
     pub fn new(views: Vec<String>, links: Vec<String>) -> LinkCornerSets {
-        LinkCornerSets { views, links, offsets: vec![0], points: Vec::new() }
+        LinkCornerSets {
+            views,
+            links,
+            offsets: vec![0],
+            points: Vec::new(),
+        }
     }
 
     /// Appends one node's sets: `sets[view][link]` is that link's point list in that view.
     pub fn push_node(&mut self, sets: &[Vec<Vec<Point>>]) -> Result<(), LinksError> {
         let node = self.node_count();
         if sets.len() != self.views.len() {
-            return Err(LinksError::ViewCount { node, got: sets.len(), expected: self.views.len() });
+            return Err(LinksError::ViewCount {
+                node,
+                got: sets.len(),
+                expected: self.views.len(),
+            });
         }
         for (v, per_link) in sets.iter().enumerate() {
             if per_link.len() != self.links.len() {
@@ -259,15 +281,25 @@ impl LinkCornerSets {
             .map(|u| {
                 let imgs = images(u)?;
                 if imgs.len() != nv {
-                    return Err(E::from(LinksError::ViewCount { node: u, got: imgs.len(), expected: nv }));
+                    return Err(E::from(LinksError::ViewCount {
+                        node: u,
+                        got: imgs.len(),
+                        expected: nv,
+                    }));
                 }
                 imgs.iter()
-                    .map(|im| palette.link_corners(im, params).map_err(|e| E::from(e.into())))
+                    .map(|im| {
+                        palette
+                            .link_corners(im, params)
+                            .map_err(|e| E::from(e.into()))
+                    })
                     .collect()
             })
             .collect::<Result<_, E>>()?;
-        let mut sets =
-            LinkCornerSets::new(views, palette.links.iter().map(|l| l.name.clone()).collect());
+        let mut sets = LinkCornerSets::new(
+            views,
+            palette.links.iter().map(|l| l.name.clone()).collect(),
+        );
         for s in &per_node {
             sets.push_node(s).map_err(E::from)?;
         }
@@ -300,8 +332,14 @@ mod tests {
     fn palette() -> LinkPalette {
         LinkPalette::new(
             vec![
-                LinkSpec { name: "a".into(), color: (200, 0, 0) },
-                LinkSpec { name: "b".into(), color: (0, 200, 0) },
+                LinkSpec {
+                    name: "a".into(),
+                    color: (200, 0, 0),
+                },
+                LinkSpec {
+                    name: "b".into(),
+                    color: (0, 200, 0),
+                },
             ],
             32,
         )
@@ -321,8 +359,14 @@ mod tests {
     #[test]
     fn duplicate_colour_is_an_error() {
         let l = vec![
-            LinkSpec { name: "a".into(), color: (1, 2, 3) },
-            LinkSpec { name: "b".into(), color: (1, 2, 3) },
+            LinkSpec {
+                name: "a".into(),
+                color: (1, 2, 3),
+            },
+            LinkSpec {
+                name: "b".into(),
+                color: (1, 2, 3),
+            },
         ];
         let e = LinkPalette::new(l, 10).unwrap_err().to_string();
         assert!(e.contains("share colour"), "{e}");
@@ -332,8 +376,11 @@ mod tests {
     fn reads_links_ron_and_reports_bad_files() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("links.ron");
-        std::fs::write(&p, "[(name: \"l1\", color: (230, 60, 40)), (name: \"l2\", color: (40, 200, 60))]")
-            .unwrap();
+        std::fs::write(
+            &p,
+            "[(name: \"l1\", color: (230, 60, 40)), (name: \"l2\", color: (40, 200, 60))]",
+        )
+        .unwrap();
         let pal = LinkPalette::read(&p).unwrap();
         assert_eq!(pal.len(), 2);
         assert_eq!(pal.links[1].color, (40, 200, 60));
@@ -346,7 +393,8 @@ mod tests {
     fn corner_sets_round_trip() {
         let mut s = LinkCornerSets::new(vec!["v0".into()], vec!["a".into(), "b".into()]);
         s.push_node(&[vec![vec![[1.0, 2.0]], vec![]]]).unwrap();
-        s.push_node(&[vec![vec![], vec![[3.0, 4.0], [5.0, 6.0]]]]).unwrap();
+        s.push_node(&[vec![vec![], vec![[3.0, 4.0], [5.0, 6.0]]]])
+            .unwrap();
         assert_eq!(s.node_count(), 2);
         assert_eq!(s.set(0, 0, 0), &[[1.0, 2.0]]);
         assert!(s.set(0, 0, 1).is_empty());

@@ -52,7 +52,9 @@ pub enum PointsError {
         message: String,
     },
     /// An image name is not one of the set's images.
-    #[error("{path}, line {line}: image {image:?} is not in the image set (names must match images/<view>/ exactly)")]
+    #[error(
+        "{path}, line {line}: image {image:?} is not in the image set (names must match images/<view>/ exactly)"
+    )]
     UnknownImage {
         /// The file.
         path: PathBuf,
@@ -76,7 +78,9 @@ pub enum PointsError {
         point: String,
     },
     /// An image lacks a (link, point) that other images have.
-    #[error("{path}: image {image:?} has no row for point ({link}, {point}); every image needs every tracked point")]
+    #[error(
+        "{path}: image {image:?} has no row for point ({link}, {point}); every image needs every tracked point"
+    )]
     Missing {
         /// The file.
         path: PathBuf,
@@ -105,7 +109,11 @@ pub struct TrackedPoints {
 impl TrackedPoints {
     /// Builds from per-view keys and per-node rows (each `P = Σ keys[v].len()` points, views
     /// concatenated in order).
-    pub fn new(views: Vec<String>, keys: Vec<Vec<(String, String)>>, rows: Vec<Vec<Point>>) -> TrackedPoints {
+    pub fn new(
+        views: Vec<String>,
+        keys: Vec<Vec<(String, String)>>,
+        rows: Vec<Vec<Point>>,
+    ) -> TrackedPoints {
         let mut view_offsets = vec![0];
         for k in &keys {
             view_offsets.push(view_offsets.last().copied().unwrap_or(0) + k.len());
@@ -116,7 +124,12 @@ impl TrackedPoints {
             assert_eq!(r.len(), p, "each row must hold every view's tracked points");
             coords.extend(r);
         }
-        TrackedPoints { views, keys, view_offsets, coords }
+        TrackedPoints {
+            views,
+            keys,
+            view_offsets,
+            coords,
+        }
     }
 
     /// Reads `set/points/<view>.csv` for every view; `images` are the set's image names in
@@ -124,9 +137,16 @@ impl TrackedPoints {
     ///
     /// # Complexity
     /// O(rows · log n) time, O(n · P) space.
-    pub fn read(set: &Path, views: &[String], images: &[String]) -> Result<TrackedPoints, PointsError> {
-        let index: BTreeMap<&str, usize> =
-            images.iter().enumerate().map(|(i, s)| (s.as_str(), i)).collect();
+    pub fn read(
+        set: &Path,
+        views: &[String],
+        images: &[String],
+    ) -> Result<TrackedPoints, PointsError> {
+        let index: BTreeMap<&str, usize> = images
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.as_str(), i))
+            .collect();
         let mut keys = Vec::new();
         let mut per_view = Vec::new();
         for view in views {
@@ -169,10 +189,20 @@ impl TrackedPoints {
 
 type ViewData = (Vec<(String, String)>, Vec<Vec<Point>>);
 
-fn read_view(path: &Path, index: &BTreeMap<&str, usize>, images: &[String]) -> Result<ViewData, PointsError> {
-    let io = |source| PointsError::Io { path: path.to_path_buf(), source };
+fn read_view(
+    path: &Path,
+    index: &BTreeMap<&str, usize>,
+    images: &[String],
+) -> Result<ViewData, PointsError> {
+    let io = |source| PointsError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     let file = std::fs::File::open(path).map_err(io)?;
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).from_reader(file);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(file);
     let header = rdr.headers().map_err(|e| PointsError::Row {
         path: path.to_path_buf(),
         line: 1,
@@ -180,7 +210,10 @@ fn read_view(path: &Path, index: &BTreeMap<&str, usize>, images: &[String]) -> R
     })?;
     let h: Vec<&str> = header.iter().collect();
     if h != ["image", "link", "point", "x", "y"] {
-        return Err(PointsError::Header { path: path.to_path_buf(), found: h.join(",") });
+        return Err(PointsError::Header {
+            path: path.to_path_buf(),
+            found: h.join(","),
+        });
     }
     let mut keys: Vec<(String, String)> = Vec::new();
     let mut key_index: BTreeMap<(String, String), usize> = BTreeMap::new();
@@ -193,13 +226,24 @@ fn read_view(path: &Path, index: &BTreeMap<&str, usize>, images: &[String]) -> R
             message: e.to_string(),
         })?;
         let line = rec.position().map_or(0, |p| p.line());
-        let row_err = |message: String| PointsError::Row { path: path.to_path_buf(), line, message };
+        let row_err = |message: String| PointsError::Row {
+            path: path.to_path_buf(),
+            line,
+            message,
+        };
         if rec.len() != 5 {
-            return Err(row_err(format!("{} fields, expected 5 (image,link,point,x,y)", rec.len())));
+            return Err(row_err(format!(
+                "{} fields, expected 5 (image,link,point,x,y)",
+                rec.len()
+            )));
         }
         let image = &rec[0];
         let Some(&u) = index.get(image) else {
-            return Err(PointsError::UnknownImage { path: path.to_path_buf(), line, image: image.into() });
+            return Err(PointsError::UnknownImage {
+                path: path.to_path_buf(),
+                line,
+                image: image.into(),
+            });
         };
         let mut coord = [0f32; 2];
         for (k, name) in [(3usize, "x"), (4, "y")] {
@@ -259,8 +303,16 @@ mod tests {
     #[test]
     fn reads_two_views() {
         let d = tempfile::tempdir().unwrap();
-        write(d.path(), "front", "image,link,point,x,y\na.png,l1,0,1,2\nb.png,l1,0,3,4\na.png,l2,0,5,6\nb.png,l2,0,7,8\n");
-        write(d.path(), "side", "image,link,point,x,y\nb.png,l1,0,9,9\na.png,l1,0,0.5,0.25\n");
+        write(
+            d.path(),
+            "front",
+            "image,link,point,x,y\na.png,l1,0,1,2\nb.png,l1,0,3,4\na.png,l2,0,5,6\nb.png,l2,0,7,8\n",
+        );
+        write(
+            d.path(),
+            "side",
+            "image,link,point,x,y\nb.png,l1,0,9,9\na.png,l1,0,0.5,0.25\n",
+        );
         let views = vec!["front".to_string(), "side".to_string()];
         let imgs = vec!["a.png".to_string(), "b.png".to_string()];
         let t = TrackedPoints::read(d.path(), &views, &imgs).unwrap();
@@ -278,20 +330,40 @@ mod tests {
         let views = vec!["v".to_string()];
         let imgs = vec!["a.png".to_string(), "b.png".to_string()];
         write(d.path(), "v", "image,link,point,x,y\na.png,l1,0,1,oops\n");
-        let e = TrackedPoints::read(d.path(), &views, &imgs).unwrap_err().to_string();
-        assert!(e.contains("line 2") && e.contains("oops") && e.contains("v.csv"), "{e}");
+        let e = TrackedPoints::read(d.path(), &views, &imgs)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 2") && e.contains("oops") && e.contains("v.csv"),
+            "{e}"
+        );
         write(d.path(), "v", "image,link,point,x,y\na.png,l1,0,1,1\n");
-        let e = TrackedPoints::read(d.path(), &views, &imgs).unwrap_err().to_string();
+        let e = TrackedPoints::read(d.path(), &views, &imgs)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("b.png") && e.contains("no row"), "{e}");
         write(d.path(), "v", "image,link,point,x,y\nz.png,l1,0,1,1\n");
-        let e = TrackedPoints::read(d.path(), &views, &imgs).unwrap_err().to_string();
+        let e = TrackedPoints::read(d.path(), &views, &imgs)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("z.png"), "{e}");
-        write(d.path(), "v", "image,link,point,x,y\na.png,l1,0,1,1\na.png,l1,0,1,1\n");
-        let e = TrackedPoints::read(d.path(), &views, &imgs).unwrap_err().to_string();
+        write(
+            d.path(),
+            "v",
+            "image,link,point,x,y\na.png,l1,0,1,1\na.png,l1,0,1,1\n",
+        );
+        let e = TrackedPoints::read(d.path(), &views, &imgs)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("twice") && e.contains("line 3"), "{e}");
         write(d.path(), "v", "img,link,point,x,y\n");
-        assert!(matches!(TrackedPoints::read(d.path(), &views, &imgs), Err(PointsError::Header { .. })));
-        let e = TrackedPoints::read(&d.path().join("nope"), &views, &imgs).unwrap_err().to_string();
+        assert!(matches!(
+            TrackedPoints::read(d.path(), &views, &imgs),
+            Err(PointsError::Header { .. })
+        ));
+        let e = TrackedPoints::read(&d.path().join("nope"), &views, &imgs)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("cannot read"), "{e}");
     }
 }

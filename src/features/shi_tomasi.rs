@@ -48,7 +48,12 @@ pub struct ShiTomasiParams {
 
 impl Default for ShiTomasiParams {
     fn default() -> Self {
-        ShiTomasiParams { max_corners: 0, quality_level: 0.01, min_distance: 3.0, block_size: 3 }
+        ShiTomasiParams {
+            max_corners: 0,
+            quality_level: 0.01,
+            min_distance: 3.0,
+            block_size: 3,
+        }
     }
 }
 
@@ -230,11 +235,19 @@ pub fn good_features_to_track(
         }
     }
     cand.sort_by(|a, b| b.0.total_cmp(&a.0).then(b.1.cmp(&a.1)));
-    let limit = if params.max_corners == 0 { usize::MAX } else { params.max_corners };
+    let limit = if params.max_corners == 0 {
+        usize::MAX
+    } else {
+        params.max_corners
+    };
     let mut out = Vec::new();
     if params.min_distance < 1.0 {
         for &(v, i) in cand.iter().take(limit) {
-            out.push(Corner { x: (i % w) as u32, y: (i / w) as u32, response: v });
+            out.push(Corner {
+                x: (i % w) as u32,
+                y: (i / w) as u32,
+                response: v,
+            });
         }
         return Ok(out);
     }
@@ -262,7 +275,11 @@ pub fn good_features_to_track(
         }
         if good {
             grid[cy * gw + cx].push((x as u32, y as u32));
-            out.push(Corner { x: x as u32, y: y as u32, response: v });
+            out.push(Corner {
+                x: x as u32,
+                y: y as u32,
+                response: v,
+            });
             if out.len() == limit {
                 break;
             }
@@ -289,15 +306,28 @@ mod tests {
     #[test]
     fn flat_image_has_no_corners() {
         let img = GrayImage::from_pixel(16, 16, image::Luma([77]));
-        assert!(good_features_to_track(&img, &ShiTomasiParams::default()).unwrap().is_empty());
+        assert!(
+            good_features_to_track(&img, &ShiTomasiParams::default())
+                .unwrap()
+                .is_empty()
+        );
     }
 
     #[test]
     fn bad_params_are_errors() {
         let img = GrayImage::new(8, 8);
-        let p = ShiTomasiParams { block_size: 4, ..Default::default() };
-        assert_eq!(good_features_to_track(&img, &p), Err(ShiTomasiError::BadBlockSize(4)));
-        let p = ShiTomasiParams { quality_level: 0.0, ..Default::default() };
+        let p = ShiTomasiParams {
+            block_size: 4,
+            ..Default::default()
+        };
+        assert_eq!(
+            good_features_to_track(&img, &p),
+            Err(ShiTomasiError::BadBlockSize(4))
+        );
+        let p = ShiTomasiParams {
+            quality_level: 0.0,
+            ..Default::default()
+        };
         assert!(good_features_to_track(&img, &p).is_err());
     }
 
@@ -311,7 +341,10 @@ mod tests {
                 }
             }
         }
-        let p = ShiTomasiParams { min_distance: 4.0, ..Default::default() };
+        let p = ShiTomasiParams {
+            min_distance: 4.0,
+            ..Default::default()
+        };
         let c = good_features_to_track(&img, &p).unwrap();
         for i in 0..c.len() {
             for j in 0..i {
@@ -323,7 +356,10 @@ mod tests {
                 assert!(c[i - 1].response >= c[i].response);
             }
         }
-        let p1 = ShiTomasiParams { max_corners: 3, ..p };
+        let p1 = ShiTomasiParams {
+            max_corners: 3,
+            ..p
+        };
         assert_eq!(good_features_to_track(&img, &p1).unwrap(), c[..3].to_vec());
     }
 }

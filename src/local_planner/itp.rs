@@ -24,7 +24,11 @@ pub struct Itp {
 impl Itp {
     /// ITP over the node masks and tracked points (same nodes, same views in the same order),
     /// drawing segments of half-width `radius_px` ([`DEFAULT_SEGMENT_RADIUS_PX`] if unsure).
-    pub fn new(masks: Arc<NodeMasks>, points: Arc<TrackedPoints>, radius_px: f32) -> Result<Itp, LocalPlannerError> {
+    pub fn new(
+        masks: Arc<NodeMasks>,
+        points: Arc<TrackedPoints>,
+        radius_px: f32,
+    ) -> Result<Itp, LocalPlannerError> {
         let radius_px = check_radius(radius_px)?;
         if points.node_count() != masks.node_count() {
             return Err(LocalPlannerError::NodeCount {
@@ -40,11 +44,18 @@ impl Itp {
                 expected: masks.view_count(),
             });
         }
-        Ok(Itp { masks, points, radius_px })
+        Ok(Itp {
+            masks,
+            points,
+            radius_px,
+        })
     }
 
     /// ITP with the default segment radius.
-    pub fn with_default_radius(masks: Arc<NodeMasks>, points: Arc<TrackedPoints>) -> Result<Itp, LocalPlannerError> {
+    pub fn with_default_radius(
+        masks: Arc<NodeMasks>,
+        points: Arc<TrackedPoints>,
+    ) -> Result<Itp, LocalPlannerError> {
         Itp::new(masks, points, DEFAULT_SEGMENT_RADIUS_PX)
     }
 
@@ -55,7 +66,10 @@ impl Itp {
     pub fn segments_mask(&self, u: NodeId, v: NodeId, view: usize) -> RleMask {
         let (w, h) = self.masks.sizes()[view];
         let mut raster = SegmentRaster::new();
-        let (a, b) = (self.points.view_points(u as usize, view), self.points.view_points(v as usize, view));
+        let (a, b) = (
+            self.points.view_points(u as usize, view),
+            self.points.view_points(v as usize, view),
+        );
         for (p, q) in a.iter().zip(b) {
             raster.add(w, h, *p, *q, self.radius_px);
         }

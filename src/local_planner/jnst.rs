@@ -55,7 +55,11 @@ pub fn nearest_joins(a: &[Point], b: &[Point]) -> Vec<(Point, Point)> {
 impl Jnst {
     /// JNST over the node masks and per-link corner sets (same nodes, same views in order),
     /// drawing joins of half-width `radius_px` ([`DEFAULT_SEGMENT_RADIUS_PX`] if unsure).
-    pub fn new(masks: Arc<NodeMasks>, corners: Arc<LinkCornerSets>, radius_px: f32) -> Result<Jnst, LocalPlannerError> {
+    pub fn new(
+        masks: Arc<NodeMasks>,
+        corners: Arc<LinkCornerSets>,
+        radius_px: f32,
+    ) -> Result<Jnst, LocalPlannerError> {
         let radius_px = check_radius(radius_px)?;
         if corners.node_count() != masks.node_count() {
             return Err(LocalPlannerError::NodeCount {
@@ -71,11 +75,18 @@ impl Jnst {
                 expected: masks.view_count(),
             });
         }
-        Ok(Jnst { masks, corners, radius_px })
+        Ok(Jnst {
+            masks,
+            corners,
+            radius_px,
+        })
     }
 
     /// JNST with the default segment radius.
-    pub fn with_default_radius(masks: Arc<NodeMasks>, corners: Arc<LinkCornerSets>) -> Result<Jnst, LocalPlannerError> {
+    pub fn with_default_radius(
+        masks: Arc<NodeMasks>,
+        corners: Arc<LinkCornerSets>,
+    ) -> Result<Jnst, LocalPlannerError> {
         Jnst::new(masks, corners, DEFAULT_SEGMENT_RADIUS_PX)
     }
 
@@ -135,7 +146,14 @@ mod tests {
         let a = [[0.0, 0.0], [10.0, 0.0]];
         let b = [[1.0, 0.0]];
         let j = nearest_joins(&a, &b);
-        assert_eq!(j, vec![([0.0, 0.0], [1.0, 0.0]), ([10.0, 0.0], [1.0, 0.0]), ([0.0, 0.0], [1.0, 0.0])]);
+        assert_eq!(
+            j,
+            vec![
+                ([0.0, 0.0], [1.0, 0.0]),
+                ([10.0, 0.0], [1.0, 0.0]),
+                ([0.0, 0.0], [1.0, 0.0])
+            ]
+        );
         assert!(nearest_joins(&a, &[]).is_empty());
     }
 }

@@ -33,7 +33,10 @@ impl Lts {
     /// LTS over `graph` (neighbourhoods) and `masks` (the foreground of every node per view).
     pub fn new(graph: Arc<Graph>, masks: Arc<NodeMasks>) -> Result<Lts, LocalPlannerError> {
         if graph.node_count() != masks.node_count() {
-            return Err(LocalPlannerError::GraphSize { got: graph.node_count(), expected: masks.node_count() });
+            return Err(LocalPlannerError::GraphSize {
+                got: graph.node_count(),
+                expected: masks.node_count(),
+            });
         }
         Ok(Lts { graph, masks })
     }

@@ -35,7 +35,9 @@ pub const DEFAULT_SEGMENT_RADIUS_PX: f32 = 1.0;
 pub enum LocalPlannerError {
     /// The feature data (tracked points, corner sets) and the node masks disagree on the
     /// number of nodes.
-    #[error("{what} cover {got} nodes but the node masks cover {expected}; bake them from the same image set")]
+    #[error(
+        "{what} cover {got} nodes but the node masks cover {expected}; bake them from the same image set"
+    )]
     NodeCount {
         /// Which data.
         what: &'static str,
@@ -45,7 +47,9 @@ pub enum LocalPlannerError {
         expected: usize,
     },
     /// The feature data and the node masks disagree on the number of views.
-    #[error("{what} have {got} view(s) but the node masks have {expected}; give features for every view")]
+    #[error(
+        "{what} have {got} view(s) but the node masks have {expected}; give features for every view"
+    )]
     ViewCount {
         /// Which data.
         what: &'static str,
@@ -68,5 +72,9 @@ pub enum LocalPlannerError {
 }
 
 pub(crate) fn check_radius(r: f32) -> Result<f32, LocalPlannerError> {
-    if r.is_finite() && r >= 0.0 { Ok(r) } else { Err(LocalPlannerError::BadRadius(r)) }
+    if r.is_finite() && r >= 0.0 {
+        Ok(r)
+    } else {
+        Err(LocalPlannerError::BadRadius(r))
+    }
 }

@@ -14,7 +14,11 @@ use crate::features::Point;
 fn dist2_point_segment(px: f64, py: f64, a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = dx * dx + dy * dy;
-    let t = if l2 > 0.0 { (((px - a[0]) * dx + (py - a[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if l2 > 0.0 {
+        (((px - a[0]) * dx + (py - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let (cx, cy) = (a[0] + t * dx, a[1] + t * dy);
     (px - cx) * (px - cx) + (py - cy) * (py - cy)
 }
@@ -136,7 +140,12 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let (w, h) = (32u32, 24u32);
         for _ in 0..10 {
-            let mut pt = || [rng.random_range(-4.0..36.0f32), rng.random_range(-4.0..28.0f32)];
+            let mut pt = || {
+                [
+                    rng.random_range(-4.0..36.0f32),
+                    rng.random_range(-4.0..28.0f32),
+                ]
+            };
             let segs = vec![(pt(), pt()), (pt(), pt())];
             let r = 1.3f32;
             let m = rasterize_segments(w, h, &segs, r);
@@ -146,13 +155,15 @@ mod tests {
                     let mut best = f64::INFINITY;
                     let mut maxlen = 0f64;
                     for &(p, q) in &segs {
-                        let len = (((q[0] - p[0]) as f64).powi(2) + ((q[1] - p[1]) as f64).powi(2)).sqrt();
+                        let len = (((q[0] - p[0]) as f64).powi(2) + ((q[1] - p[1]) as f64).powi(2))
+                            .sqrt();
                         maxlen = maxlen.max(len);
                         for s in 0..=2000 {
                             let t = s as f64 / 2000.0;
                             let cx = p[0] as f64 + t * (q[0] - p[0]) as f64;
                             let cy = p[1] as f64 + t * (q[1] - p[1]) as f64;
-                            best = best.min(((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt());
+                            best = best
+                                .min(((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt());
                         }
                     }
                     let tol = maxlen / 4000.0 + 1e-6;

@@ -58,8 +58,15 @@ impl<'a> StHausdorff<'a> {
     /// image only adds; the image diagonal (the largest distance two pixels can have) is the
     /// natural choice.
     pub fn new(sets: &'a LinkCornerSets, empty_penalty: f32) -> StHausdorff<'a> {
-        let empty_penalty = if empty_penalty.is_finite() { empty_penalty.max(0.0) } else { 0.0 };
-        StHausdorff { sets, empty_penalty }
+        let empty_penalty = if empty_penalty.is_finite() {
+            empty_penalty.max(0.0)
+        } else {
+            0.0
+        };
+        StHausdorff {
+            sets,
+            empty_penalty,
+        }
     }
 }
 
@@ -140,12 +147,18 @@ mod tests {
     #[test]
     fn analytic_cases() {
         // Two points vs one: the far point decides.
-        assert_eq!(hausdorff(&[[0.0, 0.0], [3.0, 4.0]], &[[0.0, 0.0]]), Some(5.0));
+        assert_eq!(
+            hausdorff(&[[0.0, 0.0], [3.0, 4.0]], &[[0.0, 0.0]]),
+            Some(5.0)
+        );
         assert_eq!(hausdorff(&[[1.0, 1.0]], &[[1.0, 1.0]]), Some(0.0));
         assert_eq!(hausdorff(&[], &[]), Some(0.0));
         assert_eq!(hausdorff(&[[1.0, 1.0]], &[]), None);
         // Asymmetric directed distances: A ⊂ B gives d(A→B) = 0 but d(B→A) > 0.
-        assert_eq!(hausdorff(&[[0.0, 0.0]], &[[0.0, 0.0], [0.0, 10.0]]), Some(10.0));
+        assert_eq!(
+            hausdorff(&[[0.0, 0.0]], &[[0.0, 0.0], [0.0, 10.0]]),
+            Some(10.0)
+        );
     }
 
     #[test]
@@ -157,7 +170,12 @@ mod tests {
             let nb = rng.random_range(1..8);
             let mut gen_set = |n| {
                 (0..n)
-                    .map(|_| [rng.random_range(0.0..100.0f32), rng.random_range(0.0..100.0f32)])
+                    .map(|_| {
+                        [
+                            rng.random_range(0.0..100.0f32),
+                            rng.random_range(0.0..100.0f32),
+                        ]
+                    })
                     .collect::<Vec<Point>>()
             };
             let (a, b) = (gen_set(na), gen_set(nb));
@@ -170,11 +188,18 @@ mod tests {
 
     #[test]
     fn st_h_sums_links_and_views_and_penalises_empty() {
-        let mut s = LinkCornerSets::new(vec!["v0".into(), "v1".into()], vec!["a".into(), "b".into()]);
-        s.push_node(&[vec![vec![[0.0, 0.0]], vec![[5.0, 5.0]]], vec![vec![[1.0, 1.0]], vec![]]])
-            .unwrap();
-        s.push_node(&[vec![vec![[3.0, 4.0]], vec![[5.0, 6.0]]], vec![vec![[1.0, 1.0]], vec![[2.0, 2.0]]]])
-            .unwrap();
+        let mut s =
+            LinkCornerSets::new(vec!["v0".into(), "v1".into()], vec!["a".into(), "b".into()]);
+        s.push_node(&[
+            vec![vec![[0.0, 0.0]], vec![[5.0, 5.0]]],
+            vec![vec![[1.0, 1.0]], vec![]],
+        ])
+        .unwrap();
+        s.push_node(&[
+            vec![vec![[3.0, 4.0]], vec![[5.0, 6.0]]],
+            vec![vec![[1.0, 1.0]], vec![[2.0, 2.0]]],
+        ])
+        .unwrap();
         let m = StHausdorff::new(&s, 100.0);
         assert_eq!(m.len(), 2);
         // 5 (v0 a) + 1 (v0 b) + 0 (v1 a) + 100 (v1 b, empty in node 0)

@@ -20,12 +20,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::worlds::robots::{CheckMode, TruthSet};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use visual_roadmap::collision::{
-    CollisionError, DEFAULT_THRESHOLD, LocalPlanner, MeanBackground, NodeMasks, ObstacleMasks, RleMask,
-    foreground_mask, mask_from_image,
+    CollisionError, DEFAULT_THRESHOLD, LocalPlanner, MeanBackground, NodeMasks, ObstacleMasks,
+    RleMask, foreground_mask, mask_from_image,
 };
 use visual_roadmap::features::{
     LinkCornerSets, LinkPalette, LinksError, PointsError, ShiTomasiParams, TrackedPoints,
@@ -35,8 +36,9 @@ use visual_roadmap::imageset::{ImageSet, ImageSetError, PixelOptions};
 use visual_roadmap::knn::{KnnError, Metric, exact};
 use visual_roadmap::local_planner::{DEFAULT_SEGMENT_RADIUS_PX, Itp, Jnst, LocalPlannerError, Lts};
 use visual_roadmap::matrix::{F32Rows, U8Rows};
-use crate::worlds::robots::{CheckMode, TruthSet};
-use visual_roadmap::repr::{F32L2, GaussianProjection, ItpL2, PixelL2, PoseMetric, ProjectionError, StHausdorff};
+use visual_roadmap::repr::{
+    F32L2, GaussianProjection, ItpL2, PixelL2, PoseMetric, ProjectionError, StHausdorff,
+};
 
 /// Errors of the local-planner experiment.
 #[derive(Debug, Error)]
@@ -83,7 +85,9 @@ pub enum ExperimentError {
 }
 
 /// The five metric columns of the thesis's table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, clap::ValueEnum,
+)]
 pub enum MetricKind {
     /// Raw RGB pixels, L2 ("Img L2").
     Img,
@@ -99,7 +103,13 @@ pub enum MetricKind {
 
 impl MetricKind {
     /// All five, in the thesis's column order.
-    pub const ALL: [MetricKind; 5] = [MetricKind::Img, MetricKind::Rp, MetricKind::Theta, MetricKind::Itp, MetricKind::Sth];
+    pub const ALL: [MetricKind; 5] = [
+        MetricKind::Img,
+        MetricKind::Rp,
+        MetricKind::Theta,
+        MetricKind::Itp,
+        MetricKind::Sth,
+    ];
 
     /// The thesis's column label.
     pub fn label(self) -> &'static str {
@@ -195,12 +205,24 @@ pub struct MetricResult {
 impl MetricResult {
     /// % of the edges the planner keeps that are bad (the table's definition).
     pub fn pct_of_kept(&self, row: usize) -> Option<f64> {
-        self.planners[row].map(|(kept, bad)| if kept == 0 { 0.0 } else { 100.0 * bad as f64 / kept as f64 })
+        self.planners[row].map(|(kept, bad)| {
+            if kept == 0 {
+                0.0
+            } else {
+                100.0 * bad as f64 / kept as f64
+            }
+        })
     }
 
     /// % of all edges (before the planner) that are bad and kept.
     pub fn pct_of_all(&self, row: usize) -> Option<f64> {
-        self.planners[row].map(|(_, bad)| if self.edges == 0 { 0.0 } else { 100.0 * bad as f64 / self.edges as f64 })
+        self.planners[row].map(|(_, bad)| {
+            if self.edges == 0 {
+                0.0
+            } else {
+                100.0 * bad as f64 / self.edges as f64
+            }
+        })
     }
 
     /// % of the good edges the planner rejects.
@@ -208,7 +230,11 @@ impl MetricResult {
         let good = self.edges - self.bad;
         self.planners[row].map(|(kept, bad)| {
             let good_kept = kept - bad;
-            if good == 0 { 0.0 } else { 100.0 * (good - good_kept) as f64 / good as f64 }
+            if good == 0 {
+                0.0
+            } else {
+                100.0 * (good - good_kept) as f64 / good as f64
+            }
         })
     }
 }
@@ -276,7 +302,11 @@ fn gather_f32(rows: &F32Rows, ids: &[usize]) -> F32Rows {
 
 /// k-NN graph over `ids` under `metric`, as global edges `(u < v)` (the whole graph, colliding
 /// nodes included: LTS needs their images in the neighbourhoods).
-fn knn_edges<M: Metric>(metric: &M, ids: &[usize], k: usize) -> Result<Vec<(NodeId, NodeId, f32)>, ExperimentError> {
+fn knn_edges<M: Metric>(
+    metric: &M,
+    ids: &[usize],
+    k: usize,
+) -> Result<Vec<(NodeId, NodeId, f32)>, ExperimentError> {
     let lists = exact(metric, k, &|_| {})?;
     let g = lists.to_graph();
     let mut out: Vec<(NodeId, NodeId, f32)> = g
@@ -306,7 +336,9 @@ pub fn evaluate(
     sizes.dedup();
     sizes.retain(|&s| s > 0);
     let Some(&n_max) = sizes.last() else {
-        return Err(ExperimentError::BadOption("no set size given (e.g. --sizes 1000,2000,5000)".into()));
+        return Err(ExperimentError::BadOption(
+            "no set size given (e.g. --sizes 1000,2000,5000)".into(),
+        ));
     };
     if n_max > n_all {
         return Err(ExperimentError::BadOption(format!(
@@ -315,7 +347,9 @@ pub fn evaluate(
     }
     let mut timings = Vec::new();
     let t = Instant::now();
-    let free: Vec<bool> = (0..n_all as NodeId).map(|u| !inputs.obstacle.collides(inputs.masks.node(u))).collect();
+    let free: Vec<bool> = (0..n_all as NodeId)
+        .map(|u| !inputs.obstacle.collides(inputs.masks.node(u)))
+        .collect();
     timings.push(("free space".to_string(), t.elapsed().as_secs_f64()));
 
     for &m in &cfg.metrics {
@@ -323,17 +357,27 @@ pub fn evaluate(
             MetricKind::Img | MetricKind::Rp => inputs.pixels.is_none().then_some("pixels"),
             MetricKind::Theta => inputs.poses.is_none().then_some("poses.csv"),
             MetricKind::Itp => inputs.points.is_none().then_some("points/<view>.csv"),
-            MetricKind::Sth => inputs.corners.is_none().then_some("links.ron (per-link corners)"),
+            MetricKind::Sth => inputs
+                .corners
+                .is_none()
+                .then_some("links.ron (per-link corners)"),
         };
         if let Some(what) = missing {
-            return Err(ExperimentError::Missing(format!("metric {} needs {what}, which the set lacks", m.label())));
+            return Err(ExperimentError::Missing(format!(
+                "metric {} needs {what}, which the set lacks",
+                m.label()
+            )));
         }
     }
     let projected = if cfg.metrics.contains(&MetricKind::Rp) {
         let px = inputs.pixels.as_ref().expect("checked above");
         let t = Instant::now();
-        let p = GaussianProjection::new(px.dim(), cfg.rp_dims, cfg.seed)?.project(&px.rows_prefix(n_max))?;
-        timings.push((format!("random projection to {} dims", cfg.rp_dims), t.elapsed().as_secs_f64()));
+        let p = GaussianProjection::new(px.dim(), cfg.rp_dims, cfg.seed)?
+            .project(&px.rows_prefix(n_max))?;
+        timings.push((
+            format!("random projection to {} dims", cfg.rp_dims),
+            t.elapsed().as_secs_f64(),
+        ));
         Some(p)
     } else {
         None
@@ -361,22 +405,55 @@ pub fn evaluate(
                 }
                 MetricKind::Theta => {
                     let pm = inputs.poses.as_ref().expect("checked");
-                    knn_edges(&Subset { inner: pm, ids: &ids }, &ids, cfg.k)?
+                    knn_edges(
+                        &Subset {
+                            inner: pm,
+                            ids: &ids,
+                        },
+                        &ids,
+                        cfg.k,
+                    )?
                 }
                 MetricKind::Itp => {
                     let pm = ItpL2::new(inputs.points.as_ref().expect("checked"));
-                    knn_edges(&Subset { inner: &pm, ids: &ids }, &ids, cfg.k)?
+                    knn_edges(
+                        &Subset {
+                            inner: &pm,
+                            ids: &ids,
+                        },
+                        &ids,
+                        cfg.k,
+                    )?
                 }
                 MetricKind::Sth => {
-                    let pm = StHausdorff::new(inputs.corners.as_ref().expect("checked"), inputs.st_h_empty_penalty);
-                    knn_edges(&Subset { inner: &pm, ids: &ids }, &ids, cfg.k)?
+                    let pm = StHausdorff::new(
+                        inputs.corners.as_ref().expect("checked"),
+                        inputs.st_h_empty_penalty,
+                    );
+                    knn_edges(
+                        &Subset {
+                            inner: &pm,
+                            ids: &ids,
+                        },
+                        &ids,
+                        cfg.k,
+                    )?
                 }
             };
             let secs = t.elapsed().as_secs_f64();
-            log(&format!("  {:>7} images, {:<7}: {} edges, k-NN {:.1} s", s, m.label(), edges.len(), secs));
+            log(&format!(
+                "  {:>7} images, {:<7}: {} edges, k-NN {:.1} s",
+                s,
+                m.label(),
+                edges.len(),
+                secs
+            ));
             timings.push((format!("k-NN {} on {} images", m.label(), ids.len()), secs));
-            let free_edges: Vec<_> =
-                edges.iter().copied().filter(|&(u, v, _)| free[u as usize] && free[v as usize]).collect();
+            let free_edges: Vec<_> = edges
+                .iter()
+                .copied()
+                .filter(|&(u, v, _)| free[u as usize] && free[v as usize])
+                .collect();
             per.push((m, free_edges, edges));
         }
         graphs.push(per);
@@ -384,11 +461,17 @@ pub fn evaluate(
 
     // Gold standard once per distinct edge.
     let t = Instant::now();
-    let mut all: Vec<(NodeId, NodeId)> =
-        graphs.iter().flatten().flat_map(|(_, es, _)| es.iter().map(|&(u, v, _)| (u, v))).collect();
+    let mut all: Vec<(NodeId, NodeId)> = graphs
+        .iter()
+        .flatten()
+        .flat_map(|(_, es, _)| es.iter().map(|&(u, v, _)| (u, v)))
+        .collect();
     all.sort_unstable();
     all.dedup();
-    log(&format!("  gold standard on {} distinct edges ...", all.len()));
+    log(&format!(
+        "  gold standard on {} distinct edges ...",
+        all.len()
+    ));
     let safe: Vec<bool> = all.par_iter().map(|&(u, v)| gold(u, v)).collect();
     let gold_of: BTreeMap<(NodeId, NodeId), bool> = all.iter().copied().zip(safe).collect();
     timings.push(("gold standard".to_string(), t.elapsed().as_secs_f64()));
@@ -401,7 +484,13 @@ pub fn evaluate(
             free: free[..s].iter().filter(|&&f| f).count(),
             per_metric: per
                 .iter()
-                .map(|(m, es, _)| (*m, es.len(), es.iter().filter(|e| !gold_of[&(e.0, e.1)]).count()))
+                .map(|(m, es, _)| {
+                    (
+                        *m,
+                        es.len(),
+                        es.iter().filter(|e| !gold_of[&(e.0, e.1)]).count(),
+                    )
+                })
                 .collect(),
         })
         .collect();
@@ -410,11 +499,19 @@ pub fn evaluate(
     let t = Instant::now();
     let main = graphs.last().expect("at least one size");
     let itp = match &inputs.points {
-        Some(p) => Some(Itp::new(inputs.masks.clone(), p.clone(), cfg.segment_radius_px)?),
+        Some(p) => Some(Itp::new(
+            inputs.masks.clone(),
+            p.clone(),
+            cfg.segment_radius_px,
+        )?),
         None => None,
     };
     let jnst = match &inputs.corners {
-        Some(c) => Some(Jnst::new(inputs.masks.clone(), c.clone(), cfg.segment_radius_px)?),
+        Some(c) => Some(Jnst::new(
+            inputs.masks.clone(),
+            c.clone(),
+            cfg.segment_radius_px,
+        )?),
         None => None,
     };
     let mut table = Vec::new();
@@ -422,11 +519,15 @@ pub fn evaluate(
         // LTS neighbourhoods come from the roadmap as baked (all images of the size): with
         // only free neighbours the superimposed images could never meet the obstacle.
         let graph = Arc::new(
-            Graph::from_edges(n_all, all_edges).map_err(|e| ExperimentError::BadOption(format!("graph: {e}")))?,
+            Graph::from_edges(n_all, all_edges)
+                .map_err(|e| ExperimentError::BadOption(format!("graph: {e}")))?,
         );
         let lts = Lts::new(graph, inputs.masks.clone())?;
-        let planners: [Option<&dyn LocalPlanner>; 3] =
-            [Some(&lts), itp.as_ref().map(|p| p as &dyn LocalPlanner), jnst.as_ref().map(|p| p as &dyn LocalPlanner)];
+        let planners: [Option<&dyn LocalPlanner>; 3] = [
+            Some(&lts),
+            itp.as_ref().map(|p| p as &dyn LocalPlanner),
+            jnst.as_ref().map(|p| p as &dyn LocalPlanner),
+        ];
         let verdicts: Vec<[Option<bool>; 3]> = edges
             .par_iter()
             .map(|&(u, v, _)| planners.map(|p| p.map(|p| p.edge_is_safe(u, v, &inputs.obstacle))))
@@ -450,7 +551,12 @@ pub fn evaluate(
             }
             rows.push(Some((kept, bad_kept)));
         }
-        table.push(MetricResult { metric: *m, edges: edges.len(), bad, planners: rows });
+        table.push(MetricResult {
+            metric: *m,
+            edges: edges.len(),
+            bad,
+            planners: rows,
+        });
     }
     timings.push(("local planners".to_string(), t.elapsed().as_secs_f64()));
     Ok(Report {
@@ -499,11 +605,19 @@ pub fn format_report(r: &Report) -> String {
     for (row, name) in PLANNERS.iter().enumerate() {
         let mut line = format!("| {name} |");
         for m in &r.table {
-            let _ = write!(line, " {} | {:.2} |", fmt_opt(m.pct_of_kept(row)), THESIS_TABLE[row][m.metric.column()]);
+            let _ = write!(
+                line,
+                " {} | {:.2} |",
+                fmt_opt(m.pct_of_kept(row)),
+                THESIS_TABLE[row][m.metric.column()]
+            );
         }
         let _ = writeln!(s, "{line}");
     }
-    let _ = writeln!(s, "\nSame, as % of all edges before the planner (bad and kept / all), and % of good edges rejected:\n");
+    let _ = writeln!(
+        s,
+        "\nSame, as % of all edges before the planner (bad and kept / all), and % of good edges rejected:\n"
+    );
     let mut head = "| planner |".to_string();
     let mut rule = "|---|".to_string();
     for m in &r.table {
@@ -514,15 +628,29 @@ pub fn format_report(r: &Report) -> String {
     for (row, name) in PLANNERS.iter().enumerate() {
         let mut line = format!("| {name} |");
         for m in &r.table {
-            let _ = write!(line, " {} | {} |", fmt_opt(m.pct_of_all(row)), fmt_opt(m.pct_good_rejected(row)));
+            let _ = write!(
+                line,
+                " {} | {} |",
+                fmt_opt(m.pct_of_all(row)),
+                fmt_opt(m.pct_good_rejected(row))
+            );
         }
         let _ = writeln!(s, "{line}");
     }
     let _ = writeln!(s, "\nEdges (free-free) and bad edges per metric: ");
     for m in &r.table {
-        let _ = writeln!(s, "- {}: {} edges, {} bad", m.metric.label(), m.edges, m.bad);
+        let _ = writeln!(
+            s,
+            "- {}: {} edges, {} bad",
+            m.metric.label(),
+            m.edges,
+            m.bad
+        );
     }
-    let _ = writeln!(s, "\nFraction of unsafe edges (%) against the number of images (no local planner):\n");
+    let _ = writeln!(
+        s,
+        "\nFraction of unsafe edges (%) against the number of images (no local planner):\n"
+    );
     let mut head = "| images | free |".to_string();
     let mut rule = "|---|---|".to_string();
     if let Some(p) = r.sweep.first() {
@@ -535,7 +663,15 @@ pub fn format_report(r: &Report) -> String {
     for p in &r.sweep {
         let mut line = format!("| {} | {} |", p.images, p.free);
         for &(_, e, b) in &p.per_metric {
-            let _ = write!(line, " {} |", if e == 0 { "-".to_string() } else { format!("{:.2}", 100.0 * b as f64 / e as f64) });
+            let _ = write!(
+                line,
+                " {} |",
+                if e == 0 {
+                    "-".to_string()
+                } else {
+                    format!("{:.2}", 100.0 * b as f64 / e as f64)
+                }
+            );
         }
         let _ = writeln!(s, "{line}");
     }
@@ -551,7 +687,12 @@ pub fn format_report(r: &Report) -> String {
 /// `scenes/<scene>/obstacle_scene/<view>.png` (or the set's own `obstacle_scene/` when `scene`
 /// is `None`) against the background, pixels, poses, tracked points and per-link corners
 /// (whichever the set has). Only the first `n` images are read.
-pub fn load_inputs(set: &ImageSet, scene: Option<&str>, n: usize, need_pixels: bool) -> Result<ExperimentInputs, ExperimentError> {
+pub fn load_inputs(
+    set: &ImageSet,
+    scene: Option<&str>,
+    n: usize,
+    need_pixels: bool,
+) -> Result<ExperimentInputs, ExperimentError> {
     let views = set.views();
     let n = n.min(set.len());
     // Backgrounds: given, else the mean image.
@@ -564,7 +705,8 @@ pub fn load_inputs(set: &ImageSet, scene: Option<&str>, n: usize, need_pixels: b
                 for i in 0..set.len() {
                     mean.add(&set.load_image(v, i)?)?;
                 }
-                mean.mean().ok_or_else(|| ExperimentError::Missing("the set has no images".into()))?
+                mean.mean()
+                    .ok_or_else(|| ExperimentError::Missing("the set has no images".into()))?
             }
         };
         backgrounds.push(bg);
@@ -575,7 +717,11 @@ pub fn load_inputs(set: &ImageSet, scene: Option<&str>, n: usize, need_pixels: b
             (0..views.len())
                 .map(|v| match set.load_mask(v, i)? {
                     Some(m) => Ok(mask_from_image(&image::DynamicImage::ImageLuma8(m))),
-                    None => Ok(foreground_mask(&set.load_image(v, i)?, &backgrounds[v], DEFAULT_THRESHOLD)?),
+                    None => Ok(foreground_mask(
+                        &set.load_image(v, i)?,
+                        &backgrounds[v],
+                        DEFAULT_THRESHOLD,
+                    )?),
                 })
                 .collect::<Result<Vec<_>, ExperimentError>>()
         })
@@ -617,9 +763,18 @@ pub fn load_inputs(set: &ImageSet, scene: Option<&str>, n: usize, need_pixels: b
     } else {
         None
     };
-    let poses = set.poses().map(|p| PoseMetric::new(p.params().to_vec(), p.values()[..n * p.params().len()].to_vec()));
+    let poses = set.poses().map(|p| {
+        PoseMetric::new(
+            p.params().to_vec(),
+            p.values()[..n * p.params().len()].to_vec(),
+        )
+    });
     let points = if set.root().join("points").is_dir() {
-        Some(Arc::new(TrackedPoints::read(set.root(), &view_names, &names)?))
+        Some(Arc::new(TrackedPoints::read(
+            set.root(),
+            &view_names,
+            &names,
+        )?))
     } else {
         None
     };
@@ -627,9 +782,12 @@ pub fn load_inputs(set: &ImageSet, scene: Option<&str>, n: usize, need_pixels: b
     let corners = if links.is_file() {
         let palette = LinkPalette::read(&links)?;
         let params = ShiTomasiParams::default();
-        let c = LinkCornerSets::compute::<_, ExperimentError>(view_names, &palette, &params, n, |i| {
-            (0..views.len()).map(|v| set.load_image(v, i).map_err(ExperimentError::from)).collect()
-        })?;
+        let c =
+            LinkCornerSets::compute::<_, ExperimentError>(view_names, &palette, &params, n, |i| {
+                (0..views.len())
+                    .map(|v| set.load_image(v, i).map_err(ExperimentError::from))
+                    .collect()
+            })?;
         Some(Arc::new(c))
     } else {
         None
@@ -638,16 +796,31 @@ pub fn load_inputs(set: &ImageSet, scene: Option<&str>, n: usize, need_pixels: b
         .iter()
         .map(|v| ((v.width as f32).powi(2) + (v.height as f32).powi(2)).sqrt())
         .fold(0.0, f32::max);
-    Ok(ExperimentInputs { masks, obstacle, pixels, poses, points, corners, st_h_empty_penalty: diag })
+    Ok(ExperimentInputs {
+        masks,
+        obstacle,
+        pixels,
+        poses,
+        points,
+        corners,
+        st_h_empty_penalty: diag,
+    })
 }
 
 /// Writes `text` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, text: &str) -> Result<(), ExperimentError> {
-    let err = |source| ExperimentError::Write { path: path.to_path_buf(), source };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let err = |source| ExperimentError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let tmp = dir.join(format!(
         ".{}.{}.tmp",
-        path.file_name().map_or("out".into(), |f| f.to_string_lossy().into_owned()),
+        path.file_name()
+            .map_or("out".into(), |f| f.to_string_lossy().into_owned()),
         std::process::id()
     ));
     std::fs::write(&tmp, text).map_err(err)?;
@@ -705,7 +878,9 @@ impl LocalPlannersArgs {
     /// The validated [`EvalConfig`] for a set of `n` images.
     pub fn config(&self, n: usize) -> Result<EvalConfig, ExperimentError> {
         if self.k == 0 {
-            return Err(ExperimentError::BadOption("-k must be at least 1 (the thesis uses 10)".into()));
+            return Err(ExperimentError::BadOption(
+                "-k must be at least 1 (the thesis uses 10)".into(),
+            ));
         }
         if !(self.segment_radius.is_finite() && self.segment_radius >= 0.0) {
             return Err(ExperimentError::BadOption(format!(
@@ -714,10 +889,15 @@ impl LocalPlannersArgs {
             )));
         }
         if self.rp_dims == 0 {
-            return Err(ExperimentError::BadOption("--rp-dims must be at least 1 (thesis: 2000)".into()));
+            return Err(ExperimentError::BadOption(
+                "--rp-dims must be at least 1 (thesis: 2000)".into(),
+            ));
         }
         let mut sizes = if self.sizes.is_empty() {
-            let mut s: Vec<usize> = [1000, 2000, 5000, 10000, 20000].into_iter().filter(|&s| s < n).collect();
+            let mut s: Vec<usize> = [1000, 2000, 5000, 10000, 20000]
+                .into_iter()
+                .filter(|&s| s < n)
+                .collect();
             s.push(n.min(20000));
             s
         } else {
@@ -733,9 +913,16 @@ impl LocalPlannersArgs {
             }
         }
         if sizes.first().is_some_and(|&s| s <= self.k) {
-            return Err(ExperimentError::BadOption(format!("every size must exceed k = {}", self.k)));
+            return Err(ExperimentError::BadOption(format!(
+                "every size must exceed k = {}",
+                self.k
+            )));
         }
-        let metrics = if self.metrics.is_empty() { MetricKind::ALL.to_vec() } else { self.metrics.clone() };
+        let metrics = if self.metrics.is_empty() {
+            MetricKind::ALL.to_vec()
+        } else {
+            self.metrics.clone()
+        };
         Ok(EvalConfig {
             k: self.k,
             metrics,
@@ -750,15 +937,28 @@ impl LocalPlannersArgs {
 
 /// Runs `roadmap experiment local-planners`: loads the set, evaluates, returns the report
 /// (also written as JSON when asked). Progress lines go to `log` (stderr in the CLI).
-pub fn run_local_planners(args: &LocalPlannersArgs, log: &(dyn Fn(&str) + Sync)) -> Result<Report, ExperimentError> {
+pub fn run_local_planners(
+    args: &LocalPlannersArgs,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<Report, ExperimentError> {
     let t0 = Instant::now();
     let set = ImageSet::open(&args.set)?;
     let truth = TruthSet::open(&args.set).map_err(|e| ExperimentError::Truth(e.to_string()))?;
-    let scene = truth.scene(args.scene.as_deref()).map_err(|e| ExperimentError::Truth(e.to_string()))?;
+    let scene = truth
+        .scene(args.scene.as_deref())
+        .map_err(|e| ExperimentError::Truth(e.to_string()))?;
     let cfg = args.config(set.len())?;
     let n = *cfg.sizes.last().expect("config has sizes");
-    log(&format!("loading {} of {} images of {} ...", n, set.len(), args.set.display()));
-    let need_pixels = cfg.metrics.iter().any(|m| matches!(m, MetricKind::Img | MetricKind::Rp));
+    log(&format!(
+        "loading {} of {} images of {} ...",
+        n,
+        set.len(),
+        args.set.display()
+    ));
+    let need_pixels = cfg
+        .metrics
+        .iter()
+        .any(|m| matches!(m, MetricKind::Img | MetricKind::Rp));
     let inputs = load_inputs(&set, args.scene.as_deref(), n, need_pixels)?;
     let load_secs = t0.elapsed().as_secs_f64();
     let poses: Vec<Vec<f64>> = set.names()[..n]
@@ -767,10 +967,18 @@ pub fn run_local_planners(args: &LocalPlannersArgs, log: &(dyn Fn(&str) + Sync))
         .collect::<Result<_, _>>()
         .map_err(|e| ExperimentError::Truth(e.to_string()))?;
     let mode = args.gold;
-    let gold = |u: NodeId, v: NodeId| truth.edge_check(&poses[u as usize], &poses[v as usize], scene, mode).safe();
+    let gold = |u: NodeId, v: NodeId| {
+        truth
+            .edge_check(&poses[u as usize], &poses[v as usize], scene, mode)
+            .safe()
+    };
     let mut report = evaluate(&inputs, &cfg, &gold, log)?;
-    report.timings.insert(0, ("load images, masks, features".to_string(), load_secs));
-    report.timings.push(("total".to_string(), t0.elapsed().as_secs_f64()));
+    report
+        .timings
+        .insert(0, ("load images, masks, features".to_string(), load_secs));
+    report
+        .timings
+        .push(("total".to_string(), t0.elapsed().as_secs_f64()));
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
         write_atomic(path, &text)?;
@@ -797,8 +1005,12 @@ mod tests {
                 })]
             })
             .collect();
-        let obstacle = ObstacleMasks::new(vec![RleMask::from_predicate(w, h, |i| i as u32 % w == 20)]);
-        let rows: Vec<Vec<[f32; 2]>> = xs.iter().map(|&x| vec![[x as f32, 2.0], [x as f32 + 1.0, 3.0]]).collect();
+        let obstacle =
+            ObstacleMasks::new(vec![RleMask::from_predicate(w, h, |i| i as u32 % w == 20)]);
+        let rows: Vec<Vec<[f32; 2]>> = xs
+            .iter()
+            .map(|&x| vec![[x as f32, 2.0], [x as f32 + 1.0, 3.0]])
+            .collect();
         let points = TrackedPoints::new(
             vec!["v".into()],
             vec![vec![("l".into(), "0".into()), ("l".into(), "1".into())]],
@@ -811,7 +1023,10 @@ mod tests {
         let pixels = U8Rows::new(
             n,
             (w * h) as usize,
-            masks.iter().flat_map(|m| m[0].to_bits().into_iter().map(|b| if b { 255 } else { 0 })).collect(),
+            masks
+                .iter()
+                .flat_map(|m| m[0].to_bits().into_iter().map(|b| if b { 255 } else { 0 }))
+                .collect(),
         );
         let poses = PoseMetric::new(
             vec![visual_roadmap::repr::PoseParam::from_name("x")],
@@ -835,7 +1050,10 @@ mod tests {
     fn counts_match_a_direct_recount() {
         let (inp, xs) = inputs(60);
         let gold = |u: NodeId, v: NodeId| {
-            let (a, b) = (xs[u as usize].min(xs[v as usize]), xs[u as usize].max(xs[v as usize]));
+            let (a, b) = (
+                xs[u as usize].min(xs[v as usize]),
+                xs[u as usize].max(xs[v as usize]),
+            );
             // The square spans [x, x + 2): it sweeps [a, b + 2), which must miss column 20.
             !(a <= 20 && b + 1 >= 20)
         };
@@ -882,7 +1100,10 @@ mod tests {
                     }
                 }
                 assert_eq!(m.edges, want.len());
-                let bad = want.iter().filter(|&&(u, v)| !gold(u as NodeId, v as NodeId)).count();
+                let bad = want
+                    .iter()
+                    .filter(|&&(u, v)| !gold(u as NodeId, v as NodeId))
+                    .count();
                 assert_eq!(m.bad, bad);
             }
         }
@@ -904,7 +1125,9 @@ mod tests {
             segment_radius_px: 1.0,
             knn_on: KnnOn::Free,
         };
-        let e = evaluate(&inp, &cfg, &|_, _| true, &|_| {}).unwrap_err().to_string();
+        let e = evaluate(&inp, &cfg, &|_, _| true, &|_| {})
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("larger than the set"), "{e}");
     }
 }
