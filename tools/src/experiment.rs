@@ -197,6 +197,9 @@ pub struct MetricResult {
     pub edges: usize,
     /// Of those, unsafe by the gold standard.
     pub bad: usize,
+    /// Of the bad ones, those with an end the gold standard itself finds colliding (nodes our
+    /// obstacle foreground calls free): no planner working on the images can reject them.
+    pub bad_at_ends: usize,
     /// Per planner row (none, LTS, ITP, JNST): `(kept, bad kept)`; `None` where the planner
     /// lacks its data.
     pub planners: Vec<Option<(usize, usize)>>,
@@ -474,6 +477,11 @@ pub fn evaluate(
     ));
     let safe: Vec<bool> = all.par_iter().map(|&(u, v)| gold(u, v)).collect();
     let gold_of: BTreeMap<(NodeId, NodeId), bool> = all.iter().copied().zip(safe).collect();
+    // The gold standard on a single pose (an edge from a node to itself).
+    let node_gold: Vec<bool> = (0..n_max as NodeId)
+        .into_par_iter()
+        .map(|u| !free[u as usize] || gold(u, u))
+        .collect();
     timings.push(("gold standard".to_string(), t.elapsed().as_secs_f64()));
 
     let sweep = sizes
@@ -534,6 +542,10 @@ pub fn evaluate(
             .collect();
         let bad_of = |e: &(NodeId, NodeId, f32)| !gold_of[&(e.0, e.1)];
         let bad = edges.iter().filter(|e| bad_of(e)).count();
+        let bad_at_ends = edges
+            .iter()
+            .filter(|e| bad_of(e) && !(node_gold[e.0 as usize] && node_gold[e.1 as usize]))
+            .count();
         let mut rows = vec![Some((edges.len(), bad))];
         for p in 0..3 {
             if planners[p].is_none() {
@@ -555,6 +567,7 @@ pub fn evaluate(
             metric: *m,
             edges: edges.len(),
             bad,
+            bad_at_ends,
             planners: rows,
         });
     }
@@ -641,10 +654,11 @@ pub fn format_report(r: &Report) -> String {
     for m in &r.table {
         let _ = writeln!(
             s,
-            "- {}: {} edges, {} bad",
+            "- {}: {} edges, {} bad, of which {} have an end the gold standard finds colliding",
             m.metric.label(),
             m.edges,
-            m.bad
+            m.bad,
+            m.bad_at_ends
         );
     }
     let _ = writeln!(
@@ -685,13 +699,14 @@ pub fn format_report(r: &Report) -> String {
 /// Loads the experiment's inputs from an image set: node masks (`masks/` or the difference
 /// from `background/` or the mean image, above [`DEFAULT_THRESHOLD`]), the obstacle of
 /// `scenes/<scene>/obstacle_scene/<view>.png` (or the set's own `obstacle_scene/` when `scene`
-/// is `None`) against the background, pixels, poses, tracked points and per-link corners
+/// is `None`) against the background above `obstacle_threshold`, pixels, poses, tracked points and per-link corners
 /// (whichever the set has). Only the first `n` images are read.
 pub fn load_inputs(
     set: &ImageSet,
     scene: Option<&str>,
     n: usize,
     need_pixels: bool,
+    obstacle_threshold: u8,
 ) -> Result<ExperimentInputs, ExperimentError> {
     let views = set.views();
     let n = n.min(set.len());
@@ -751,7 +766,7 @@ pub fn load_inputs(
                 ))
             })?,
         };
-        obstacle_views.push(foreground_mask(&img, &backgrounds[v], DEFAULT_THRESHOLD)?);
+        obstacle_views.push(foreground_mask(&img, &backgrounds[v], obstacle_threshold)?);
     }
     let obstacle = ObstacleMasks::new(obstacle_views);
     obstacle.check_against(&sizes)?;
@@ -869,6 +884,11 @@ pub struct LocalPlannersArgs {
     /// workspace shapes).
     #[arg(long, value_enum, default_value = "image")]
     pub gold: CheckMode,
+    /// Obstacle foreground threshold: a pixel of the obstacle scene is obstacle when a channel
+    /// differs from the background by more than this. 0 suits rendered sets with an exact
+    /// background (it recovers the anti-aliased rim of the obstacle).
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD)]
+    pub obstacle_threshold: u8,
     /// Also write the report as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -959,7 +979,13 @@ pub fn run_local_planners(
         .metrics
         .iter()
         .any(|m| matches!(m, MetricKind::Img | MetricKind::Rp));
-    let inputs = load_inputs(&set, args.scene.as_deref(), n, need_pixels)?;
+    let inputs = load_inputs(
+        &set,
+        args.scene.as_deref(),
+        n,
+        need_pixels,
+        args.obstacle_threshold,
+    )?;
     let load_secs = t0.elapsed().as_secs_f64();
     let poses: Vec<Vec<f64>> = set.names()[..n]
         .iter()
