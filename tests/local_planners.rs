@@ -179,7 +179,7 @@ fn lts_superimposes_common_neighbours_and_falls_back_to_the_union() {
     assert!(!lts.edge_is_safe(0, 1, &obs));
     // Swept region = exact union of the support's masks, pixel by pixel.
     let swept = lts.swept_region(0, 1);
-    for view in 0..2 {
+    for (view, swept_view) in swept.iter().enumerate() {
         let want: Vec<bool> = (0..(W * H) as usize)
             .map(|i| {
                 [0u32, 1, 2]
@@ -187,7 +187,7 @@ fn lts_superimposes_common_neighbours_and_falls_back_to_the_union() {
                     .any(|&q| w.masks.get(q, view).to_bits()[i])
             })
             .collect();
-        assert_eq!(swept[view].to_bits(), want);
+        assert_eq!(swept_view.to_bits(), want);
     }
     assert!(
         Lts::new(
@@ -239,8 +239,8 @@ fn edge_tests_equal_the_pixelwise_and_of_the_swept_images() {
                     "planner {k} edge {u}-{v}"
                 );
                 // The swept image always holds both end images.
-                for view in 0..2 {
-                    for (i, (&s, (&a, &b))) in swept[view]
+                for (view, swept_view) in swept.iter().enumerate() {
+                    for (i, (&s, (&a, &b))) in swept_view
                         .to_bits()
                         .iter()
                         .zip(

@@ -164,7 +164,7 @@ impl TrackedPoints {
     /// Number of nodes.
     pub fn node_count(&self) -> usize {
         let p = self.points_per_node();
-        if p == 0 { 0 } else { self.coords.len() / p }
+        self.coords.len().checked_div(p).unwrap_or(0)
     }
 
     /// Points per node, all views together.

@@ -60,7 +60,7 @@ impl Default for ShiTomasiParams {
 impl ShiTomasiParams {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<(), ShiTomasiError> {
-        if self.block_size == 0 || self.block_size % 2 == 0 {
+        if self.block_size == 0 || self.block_size.is_multiple_of(2) {
             return Err(ShiTomasiError::BadBlockSize(self.block_size));
         }
         if !(self.quality_level > 0.0 && self.quality_level <= 1.0) {

@@ -317,7 +317,7 @@ fn knn_edges<M: Metric>(
         .map(|(a, b, w)| (ids[a as usize] as NodeId, ids[b as usize] as NodeId, w))
         .map(|(u, v, w)| if u < v { (u, v, w) } else { (v, u, w) })
         .collect();
-    out.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    out.sort_by_key(|a| (a.0, a.1));
     Ok(out)
 }
 
@@ -712,11 +712,11 @@ pub fn load_inputs(
     let n = n.min(set.len());
     // Backgrounds: given, else the mean image.
     let mut backgrounds = Vec::new();
-    for v in 0..views.len() {
+    for (v, view) in views.iter().enumerate() {
         let bg = match set.load_background(v)? {
             Some(b) => b,
             None => {
-                let mut mean = MeanBackground::new(views[v].width, views[v].height);
+                let mut mean = MeanBackground::new(view.width, view.height);
                 for i in 0..set.len() {
                     mean.add(&set.load_image(v, i)?)?;
                 }
@@ -925,12 +925,12 @@ impl LocalPlannersArgs {
         };
         sizes.sort_unstable();
         sizes.dedup();
-        if let Some(&big) = sizes.last() {
-            if big > n {
-                return Err(ExperimentError::BadOption(format!(
-                    "--sizes asks for {big} images but the set has {n}; generate more or lower --sizes"
-                )));
-            }
+        if let Some(&big) = sizes.last()
+            && big > n
+        {
+            return Err(ExperimentError::BadOption(format!(
+                "--sizes asks for {big} images but the set has {n}; generate more or lower --sizes"
+            )));
         }
         if sizes.first().is_some_and(|&s| s <= self.k) {
             return Err(ExperimentError::BadOption(format!(
