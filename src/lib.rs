@@ -19,9 +19,13 @@ pub mod features;
 pub mod graph;
 pub mod imageset;
 pub mod matrix;
+pub mod planning;
 pub mod repr;
 pub mod roadmap;
 pub mod knn;
 pub mod local_planner;
+pub mod bake;
+pub mod semantics;
+pub mod idle;
 
 pub use graph::{Graph, NodeId, NodeMask};

@@ -15,7 +15,7 @@
 //! ```
 
 use super::{CollisionError, NodeMasks, ObstacleMasks, RleMask};
-use crate::graph::{NodeId, NodeMask};
+use crate::graph::{Graph, NodeId, NodeMask};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -24,7 +24,7 @@ use std::sync::Arc;
 pub type ObstacleId = u32;
 
 /// Tile edge length in pixels of the touch index.
-const TILE: u32 = 8;
+const TILE: u32 = 4;
 
 /// Per view, per tile, the nodes whose mask has a pixel in that tile (CSR).
 #[derive(Debug, Clone)]
@@ -93,35 +93,67 @@ impl TouchIndex {
                         fill[t as usize] += 1;
                     }
                 }
-                TileLists { width: w, tiles_x, offsets, nodes: list }
+                TileLists {
+                    width: w,
+                    tiles_x,
+                    offsets,
+                    nodes: list,
+                }
             })
             .collect();
         TouchIndex { views }
     }
 
-    /// Nodes touching `changed[v]` in some view `v`, sorted, each once.
-    fn candidates(&self, changed: &[RleMask], stamp: &mut [bool]) -> Vec<NodeId> {
+    /// Nodes touching `changed` in view `view`, each once (unsorted).
+    fn candidates(&self, view: usize, changed: &RleMask, stamp: &mut [bool]) -> Vec<NodeId> {
+        let lists = &self.views[view];
+        debug_assert_eq!(lists.width, changed.width());
         let mut out = Vec::new();
-        for (lists, mask) in self.views.iter().zip(changed) {
-            debug_assert_eq!(lists.width, mask.width());
-            let mut seen_tile = vec![false; lists.offsets.len() - 1];
-            for_each_tile(mask, lists.tiles_x, |t| {
-                if !std::mem::replace(&mut seen_tile[t as usize], true) {
-                    let (a, b) = (lists.offsets[t as usize] as usize, lists.offsets[t as usize + 1] as usize);
-                    for &u in &lists.nodes[a..b] {
-                        if !std::mem::replace(&mut stamp[u as usize], true) {
-                            out.push(u);
-                        }
+        let mut seen_tile = vec![false; lists.offsets.len() - 1];
+        for_each_tile(changed, lists.tiles_x, |t| {
+            if !std::mem::replace(&mut seen_tile[t as usize], true) {
+                let (a, b) = (
+                    lists.offsets[t as usize] as usize,
+                    lists.offsets[t as usize + 1] as usize,
+                );
+                for &u in &lists.nodes[a..b] {
+                    if !std::mem::replace(&mut stamp[u as usize], true) {
+                        out.push(u);
                     }
                 }
-            });
-        }
+            }
+        });
         for &u in &out {
             stamp[u as usize] = false;
         }
-        out.sort_unstable();
         out
     }
+}
+
+/// Per node per view overlap state of one obstacle.
+const UNKNOWN: u8 = 0;
+const NO: u8 = 1;
+const YES: u8 = 2;
+
+/// The multi-view rule with remembered per-view results: views are evaluated in order only
+/// while unknown, stopping at the first view without overlap.
+fn eval(obstacle: &ObstacleMasks, robot: &[RleMask], state: &mut [u8]) -> bool {
+    if obstacle.views.is_empty() {
+        return false;
+    }
+    for (v, s) in state.iter_mut().enumerate() {
+        if *s == UNKNOWN {
+            *s = if robot[v].overlaps(&obstacle.views[v]) {
+                YES
+            } else {
+                NO
+            };
+        }
+        if *s == NO {
+            return false;
+        }
+    }
+    true
 }
 
 /// What one obstacle update did.
@@ -137,6 +169,10 @@ pub struct Update {
 struct Tracked {
     masks: ObstacleMasks,
     colliding: Vec<bool>,
+    /// `state[u * views + v]`: does node `u` overlap the obstacle in view `v` (UNKNOWN / NO /
+    /// YES). A move resets only the views whose changed pixels the node touches, so a node
+    /// already known clear in an untouched view is settled without a merge walk.
+    state: Vec<u8>,
 }
 
 /// The free-space mask of a roadmap under several obstacles that appear, move and vanish,
@@ -191,7 +227,13 @@ impl FreeSpaceTracker {
         ObstacleMasks::union_all(self.obstacles.values().map(|t| &t.masks))
     }
 
-    fn apply(&mut self, nodes: &[NodeId], now: &[bool], colliding: &mut [bool], changed: &mut Vec<NodeId>) {
+    fn apply(
+        &mut self,
+        nodes: &[NodeId],
+        now: &[bool],
+        colliding: &mut [bool],
+        changed: &mut Vec<NodeId>,
+    ) {
         for (&u, &c) in nodes.iter().zip(now) {
             let was = std::mem::replace(&mut colliding[u as usize], c);
             if was == c {
@@ -199,7 +241,11 @@ impl FreeSpaceTracker {
             }
             let b = &mut self.blocked_by[u as usize];
             let before = *b == 0;
-            if c { *b += 1 } else { *b -= 1 }
+            if c {
+                *b += 1
+            } else {
+                *b -= 1
+            }
             let after = *b == 0;
             if before != after {
                 self.free.set(u, after);
@@ -218,34 +264,118 @@ impl FreeSpaceTracker {
     /// # Complexity
     /// New: O(n * V * r). Move: O(r_old + r_new) for the difference plus O(m * V * r) for the
     /// m candidate nodes.
-    pub fn set_obstacle(&mut self, id: ObstacleId, masks: ObstacleMasks) -> Result<Update, CollisionError> {
+    pub fn set_obstacle(
+        &mut self,
+        id: ObstacleId,
+        masks: ObstacleMasks,
+    ) -> Result<Update, CollisionError> {
         masks.check_against(self.nodes.sizes())?;
         let nodes = Arc::clone(&self.nodes);
-        let (candidates, mut colliding) = match self.obstacles.remove(&id) {
+        let (n, views) = (nodes.node_count(), nodes.view_count());
+        let (candidates, mut colliding, mut state) = match self.obstacles.remove(&id) {
             Some(old) => {
-                let diff: Vec<RleMask> =
-                    old.masks.views.iter().zip(&masks.views).map(|(a, b)| a.symmetric_difference(b)).collect();
-                (self.index.candidates(&diff, &mut self.stamp), old.colliding)
+                let mut state = old.state;
+                let mut all = Vec::new();
+                for (v, (a, b)) in old.masks.views.iter().zip(&masks.views).enumerate() {
+                    let diff = a.symmetric_difference(b);
+                    for u in self.index.candidates(v, &diff, &mut self.stamp) {
+                        state[u as usize * views + v] = UNKNOWN;
+                        all.push(u);
+                    }
+                }
+                all.sort_unstable();
+                all.dedup();
+                (all, old.colliding, state)
             }
-            None => ((0..nodes.node_count() as NodeId).collect(), vec![false; nodes.node_count()]),
+            None => (
+                (0..n as NodeId).collect(),
+                vec![false; n],
+                vec![UNKNOWN; n * views],
+            ),
         };
-        let now: Vec<bool> =
-            candidates.par_iter().with_min_len(256).map(|&u| masks.collides(nodes.node(u))).collect();
+        let results: Vec<(bool, Vec<u8>)> = candidates
+            .par_iter()
+            .with_min_len(256)
+            .map(|&u| {
+                let at = u as usize * views;
+                let mut st = state[at..at + views].to_vec();
+                (eval(&masks, nodes.node(u), &mut st), st)
+            })
+            .collect();
+        let mut now = Vec::with_capacity(results.len());
+        for (&u, (c, st)) in candidates.iter().zip(results) {
+            let at = u as usize * views;
+            state[at..at + views].copy_from_slice(&st);
+            now.push(c);
+        }
         let mut changed = Vec::new();
         self.apply(&candidates, &now, &mut colliding, &mut changed);
         changed.sort_unstable();
-        self.obstacles.insert(id, Tracked { masks, colliding });
-        Ok(Update { retested: candidates.len(), changed })
+        self.obstacles.insert(
+            id,
+            Tracked {
+                masks,
+                colliding,
+                state,
+            },
+        );
+        Ok(Update {
+            retested: candidates.len(),
+            changed,
+        })
     }
 
     /// Removes obstacle `id`; `None` when there is no such obstacle. O(n).
     pub fn remove_obstacle(&mut self, id: ObstacleId) -> Option<Update> {
         let mut old = self.obstacles.remove(&id)?;
-        let hit: Vec<NodeId> = (0..old.colliding.len() as NodeId).filter(|&u| old.colliding[u as usize]).collect();
+        let hit: Vec<NodeId> = (0..old.colliding.len() as NodeId)
+            .filter(|&u| old.colliding[u as usize])
+            .collect();
         let now = vec![false; hit.len()];
         let mut changed = Vec::new();
         self.apply(&hit, &now, &mut old.colliding, &mut changed);
-        Some(Update { retested: hit.len(), changed })
+        Some(Update {
+            retested: hit.len(),
+            changed,
+        })
+    }
+
+    /// The thesis's re-test set for a move of obstacle `id`: the nodes within `hops` hops in
+    /// `graph` of its boundary nodes (`max_overlap` as in [`FreeSpaceTracker::boundary_nodes`]),
+    /// boundary nodes included. Sorted. Provided to measure the thesis's rule against the exact
+    /// touch index (`docs/collision.md`); the tracker itself does not use it, because nodes
+    /// that change status can lie outside it.
+    ///
+    /// # Complexity
+    /// O(n + c * V * r) for the boundary, plus a breadth-first search over the nodes reached.
+    pub fn hop_candidates(
+        &self,
+        graph: &Graph,
+        id: ObstacleId,
+        max_overlap: u64,
+        hops: usize,
+    ) -> Vec<NodeId> {
+        let mut depth = vec![usize::MAX; graph.node_count()];
+        let mut frontier = self.boundary_nodes(id, max_overlap);
+        let mut out = frontier.clone();
+        for &u in &frontier {
+            depth[u as usize] = 0;
+        }
+        for d in 1..=hops {
+            let mut next = Vec::new();
+            for &u in &frontier {
+                for &v in graph.neighbor_ids(u) {
+                    if depth[v as usize] == usize::MAX {
+                        depth[v as usize] = d;
+                        next.push(v);
+                    }
+                }
+            }
+            out.extend_from_slice(&next);
+            frontier = next;
+        }
+        out.sort_unstable();
+        out
     }
 
     /// The thesis's boundary nodes of obstacle `id`: nodes colliding with it whose degree of
@@ -259,7 +389,9 @@ impl FreeSpaceTracker {
             return Vec::new();
         };
         (0..t.colliding.len() as NodeId)
-            .filter(|&u| t.colliding[u as usize] && t.masks.penetration(self.nodes.node(u)) <= max_overlap)
+            .filter(|&u| {
+                t.colliding[u as usize] && t.masks.penetration(self.nodes.node(u)) <= max_overlap
+            })
             .collect()
     }
 }

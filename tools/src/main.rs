@@ -1,1 +1,76 @@
-fn main() {}
+//! `roadmap`: bake visual roadmaps from image sets, generate synthetic worlds, inspect and
+//! export. A thin shell: every command is a library call in `roadmap_tools`.
+
+use clap::{Parser, Subcommand};
+use roadmap_tools::commands::{bake, export, inspect};
+use roadmap_tools::worlds::{office, robots};
+use std::process::ExitCode;
+use tracing_subscriber::EnvFilter;
+
+/// Visual roadmaps: motion planned on graphs of images.
+#[derive(Debug, Parser)]
+#[command(name = "roadmap", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Bake a k-NN visual roadmap from an image set.
+    Bake(bake::BakeArgs),
+    /// Print the summary of a baked roadmap.
+    Inspect(inspect::InspectArgs),
+    /// Export a baked roadmap's edges (and more) as CSV.
+    Export(export::ExportArgs),
+    /// Generate synthetic image sets with ground truth (robots, the virtual office).
+    #[command(subcommand)]
+    Generate(Generate),
+    /// Check edges and paths against a generated world's ground truth.
+    #[command(subcommand)]
+    Truth(Truth),
+    /// Write a contact sheet (grid of images) of a robot image set.
+    ContactSheet(robots::cli::ContactSheetArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum Generate {
+    /// A robot world: mobile, arm2, arm3, scara or spatial3.
+    Robot(robots::cli::GenerateRobotArgs),
+    /// The virtual office: gaze-space and head images of an avatar at a desk.
+    Office(office::cli::GenerateOfficeArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum Truth {
+    /// Gold-standard local planner: interpolate joints at 1 degree between two images'
+    /// configurations and test each pose.
+    EdgeCheck(robots::cli::EdgeCheckArgs),
+    /// Check every edge of a path (image names) with the gold standard.
+    PathCheck(robots::cli::PathCheckArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(EnvFilter::try_from_env("ROADMAP_LOG").unwrap_or_else(|_| EnvFilter::new("warn")))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Bake(a) => bake::run(a),
+        Command::Inspect(a) => inspect::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Generate(Generate::Robot(a)) => robots::cli::run_generate(a),
+        Command::Generate(Generate::Office(a)) => office::cli::run(a),
+        Command::Truth(Truth::EdgeCheck(a)) => robots::cli::run_edge_check(a),
+        Command::Truth(Truth::PathCheck(a)) => robots::cli::run_path_check(a),
+        Command::ContactSheet(a) => robots::cli::run_contact_sheet(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -2,3 +2,4 @@
 
 pub mod robots;
 pub mod writer;
+pub mod office;

@@ -1,0 +1,456 @@
+//! The bake pipeline: image set -> representation -> k-NN graph -> [`Roadmap`].
+//!
+//! `roadmap bake` is a thin shell over [`bake`]; tests and other tools call it directly.
+
+use crate::graph::Components;
+use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
+use crate::knn::{self, ApproxParams, KnnError, KnnLists, Metric};
+use crate::matrix::{F32Rows, U8Rows};
+use crate::repr::projection::{F32L2, GaussianProjection};
+use crate::repr::pixels::PixelL2;
+use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric, PoseParam};
+use crate::roadmap::{BakeParams, Builder, Roadmap, RoadmapFileError, ViewInfo};
+use std::path::Path;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+/// Pairs sampled to measure each combined-metric term's scale.
+const SCALE_PAIRS: usize = 4096;
+/// Seed of the scale sampling (fixed: bakes are deterministic).
+const SCALE_SEED: u64 = 0x5CA1E;
+
+/// Which k-NN builder to use.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BuilderChoice {
+    /// Exact k-NN.
+    Exact,
+    /// Approximate k-NN (random projection candidates, exact re-rank); with `measure_recall`
+    /// the exact graph is built too and the recall reported.
+    Fast {
+        /// Parameters of the approximate builder.
+        params: ApproxParams,
+        /// Dimensions of the candidate projection.
+        projection_dims: usize,
+        /// Seed of the candidate projection.
+        seed: u64,
+        /// Also build the exact graph and report recall against it.
+        measure_recall: bool,
+    },
+}
+
+/// Everything `bake` needs besides the image set.
+#[derive(Debug, Clone)]
+pub struct BakeOptions {
+    /// Neighbours per node (thesis: 10).
+    pub k: usize,
+    /// The representation and metric.
+    pub metric: MetricSpec,
+    /// The builder.
+    pub builder: BuilderChoice,
+    /// Accept a disconnected graph (a warning instead of an error).
+    pub allow_disconnected: bool,
+    /// Semantic labelling from the set's `exemplars.ron` (thesis Algorithm "Learning
+    /// Probabilities of Semantic Categories"); `None` skips it.
+    pub labels: Option<LabelOptions>,
+}
+
+/// How images are labelled from exemplars.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelOptions {
+    /// Exemplar votes per image (the k nearest exemplars).
+    pub k: usize,
+    /// The metric for finding exemplars; `None` = the roadmap's own metric (the thesis).
+    pub metric: Option<MetricSpec>,
+}
+
+impl Default for LabelOptions {
+    fn default() -> Self {
+        LabelOptions { k: 5, metric: None }
+    }
+}
+
+/// Progress reporting for long stages (the CLI shows bars; tests pass [`NoProgress`]).
+pub trait Progress: Sync {
+    /// A stage of `total` units starts.
+    fn start(&self, stage: &str, total: u64);
+    /// `n` more units are done.
+    fn inc(&self, n: u64);
+    /// The current stage is done.
+    fn finish(&self);
+}
+
+/// Reports nothing.
+pub struct NoProgress;
+impl Progress for NoProgress {
+    fn start(&self, _: &str, _: u64) {}
+    fn inc(&self, _: u64) {}
+    fn finish(&self) {}
+}
+
+/// What a bake did, for the summary.
+#[derive(Debug, Clone)]
+pub struct BakeReport {
+    /// Nodes.
+    pub nodes: usize,
+    /// Undirected edges.
+    pub edges: usize,
+    /// Smallest and largest degree.
+    pub degree_range: (usize, usize),
+    /// Connected-component sizes, largest first.
+    pub components: Vec<usize>,
+    /// Wall time per stage.
+    pub stages: Vec<(String, Duration)>,
+    /// Recall@k of the fast builder against exact, when measured.
+    pub recall: Option<knn::Recall>,
+    /// Notes from reading the set (skipped files) and warnings.
+    pub notes: Vec<String>,
+}
+
+/// Why a bake failed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum BakeError {
+    /// Reading the image set failed.
+    #[error(transparent)]
+    ImageSet(#[from] ImageSetError),
+    /// The k-NN search failed (e.g. k >= n).
+    #[error(transparent)]
+    Knn(#[from] KnnError),
+    /// The metric cannot be used with this set.
+    #[error("{0}")]
+    Metric(String),
+    /// The graph is disconnected.
+    #[error("the k = {k} roadmap is disconnected: {count} components of sizes {sizes}. Raise -k (e.g. -k {suggest}) so every image links to the rest, or pass --allow-disconnected to keep it")]
+    Disconnected {
+        /// k used.
+        k: usize,
+        /// Number of components.
+        count: usize,
+        /// Their sizes (abbreviated).
+        sizes: String,
+        /// A k to try.
+        suggest: usize,
+    },
+    /// Building the roadmap failed.
+    #[error(transparent)]
+    File(#[from] RoadmapFileError),
+    /// Labelling from exemplars failed.
+    #[error("labelling from {}: {source}", .path.display())]
+    Semantics {
+        /// The exemplars file.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        source: crate::semantics::SemanticsError,
+    },
+}
+
+/// Bakes a roadmap of `set`. `out_dir` is the folder the roadmap will be written to (the
+/// image-set path is recorded relative to it).
+///
+/// # Complexity
+/// Dominated by the k-NN search: exact O(n^2 d) time, O(n d) memory for n images of d
+/// values; fast O(n d D + n^2 D + n c d) for projection dims D and c candidates.
+pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn Progress) -> Result<(Roadmap, BakeReport), BakeError> {
+    let n = set.len();
+    if opts.k == 0 {
+        return Err(BakeError::Metric("k must be at least 1".into()));
+    }
+    if opts.k >= n {
+        return Err(KnnError::KTooLarge { k: opts.k, n }.into());
+    }
+    let mut stages = Vec::new();
+    let mut notes: Vec<String> = set.notes().to_vec();
+    let t = Instant::now();
+    let built = build_metric(set, &opts.metric, None, progress)?;
+    let metric = built.metric()?;
+    stages.push(("load + represent".to_string(), t.elapsed()));
+
+    let inc = |d: u64| progress.inc(d);
+    let t = Instant::now();
+    let (lists, recall) = match &opts.builder {
+        BuilderChoice::Exact => {
+            progress.start("k-NN (exact)", knn::exact_progress_total(n));
+            let l = knn::exact(metric.as_ref(), opts.k, &inc)?;
+            progress.finish();
+            (l, None)
+        }
+        BuilderChoice::Fast { params, projection_dims, seed, measure_recall } => match coarse_space(&built, *projection_dims, *seed)? {
+            None => {
+                notes.push("the metric has no pixel term: the fast builder has nothing to speed up, used the exact builder".into());
+                progress.start("k-NN (exact)", knn::exact_progress_total(n));
+                let l = knn::exact(metric.as_ref(), opts.k, &inc)?;
+                progress.finish();
+                (l, None)
+            }
+            Some(coarse) => {
+                progress.start("k-NN (fast)", 2 * n as u64);
+                let l = knn::approximate(metric.as_ref(), &coarse, opts.k, params, &inc)?;
+                progress.finish();
+                let recall = if *measure_recall {
+                    progress.start("k-NN (exact, for recall)", knn::exact_progress_total(n));
+                    let e = knn::exact(metric.as_ref(), opts.k, &inc)?;
+                    progress.finish();
+                    Some(knn::recall(&l, &e))
+                } else {
+                    None
+                };
+                (l, recall)
+            }
+        },
+    };
+    stages.push(("k-NN graph".to_string(), t.elapsed()));
+    let graph = lists.to_graph();
+    let comps = Components::compute(&graph, None);
+    if !comps.is_connected() {
+        let sizes = abbreviate(&comps.sizes);
+        if !opts.allow_disconnected {
+            return Err(BakeError::Disconnected { k: opts.k, count: comps.count(), sizes, suggest: (opts.k * 2).min(n - 1) });
+        }
+        notes.push(format!("warning: the roadmap is disconnected ({} components of sizes {sizes})", comps.count()));
+    }
+
+    let builder = match &opts.builder {
+        BuilderChoice::Exact => Builder::Exact,
+        BuilderChoice::Fast { params, projection_dims, seed, .. } => {
+            Builder::Fast { projection_dims: *projection_dims, candidates: params.candidates, seed: *seed }
+        }
+    };
+    let bake = BakeParams {
+        k: opts.k,
+        metric: opts.metric.clone(),
+        metric_scales: built.scales().to_vec(),
+        builder,
+        allow_disconnected: opts.allow_disconnected,
+    };
+    let views = set.views().iter().map(|v| ViewInfo { name: v.name.clone(), width: v.width, height: v.height }).collect();
+    let (params, poses): (Vec<PoseParam>, Option<&[f64]>) = match set.poses() {
+        Some(p) => (p.params().to_vec(), Some(p.values())),
+        None => (Vec::new(), None),
+    };
+    let rel = crate::roadmap::relative_path(set.root(), out_dir);
+    let report = BakeReport {
+        nodes: n,
+        edges: graph.edge_count(),
+        degree_range: graph.degree_range(),
+        components: comps.sizes.clone(),
+        stages,
+        recall,
+        notes,
+    };
+    let mut roadmap = Roadmap::new(rel, bake, views, params, set.names().to_vec(), poses, graph)?;
+    let mut report = report;
+    if let (Some(lo), Some(ex)) = (&opts.labels, set.exemplars()) {
+        let t = Instant::now();
+        let exemplars: Vec<(String, Vec<usize>)> = ex.categories().iter().map(|c| (c.name.clone(), c.nodes.clone())).collect();
+        let err = |source| BakeError::Semantics { path: set.root().join("exemplars.ron"), source };
+        progress.start("labels from exemplars", 1);
+        let labels = match &lo.metric {
+            None => crate::semantics::learn_labels(metric.as_ref(), &exemplars, lo.k).map_err(err)?,
+            Some(spec) => {
+                let built = build_metric(set, spec, None, progress)?;
+                let m = built.metric()?;
+                crate::semantics::learn_labels(m.as_ref(), &exemplars, lo.k).map_err(err)?
+            }
+        };
+        progress.finish();
+        roadmap.set_semantics(labels)?;
+        report.stages.push(("labels".to_string(), t.elapsed()));
+    }
+    Ok((roadmap, report))
+}
+
+fn abbreviate(sizes: &[usize]) -> String {
+    let mut s: Vec<String> = sizes.iter().take(8).map(|x| x.to_string()).collect();
+    if sizes.len() > 8 {
+        s.push(format!("... ({} more)", sizes.len() - 8));
+    }
+    s.join(", ")
+}
+
+/// A metric's data built over an image set (pixels, projections, pose tables); the
+/// [`Metric`] itself borrows it ([`BuiltMetric::metric`]).
+pub struct BuiltMetric {
+    terms: Vec<(f64, TermData)>,
+    /// Per-term scales (empty for a single, uncombined term).
+    scales: Vec<f64>,
+}
+
+enum TermData {
+    Pixels(std::sync::Arc<U8Rows>),
+    Projected(F32Rows),
+    Pose(PoseMetric),
+}
+
+impl TermData {
+    fn metric(&self) -> Result<Box<dyn Metric + Send + '_>, BakeError> {
+        Ok(match self {
+            TermData::Pixels(rows) => Box::new(PixelL2::new(rows)),
+            TermData::Projected(rows) => Box::new(F32L2::new(rows).map_err(|e| BakeError::Metric(e.to_string()))?),
+            TermData::Pose(m) => Box::new(m.clone()),
+        })
+    }
+}
+
+impl BuiltMetric {
+    /// The metric over the built data.
+    pub fn metric(&self) -> Result<Box<dyn Metric + Send + '_>, BakeError> {
+        if self.scales.is_empty() {
+            return self.terms[0].1.metric();
+        }
+        let terms = self.terms.iter().map(|(w, t)| Ok((*w, t.metric()?))).collect::<Result<Vec<_>, BakeError>>()?;
+        Ok(Box::new(Combined::new(terms, self.scales.clone())))
+    }
+
+    /// Per-term scales (empty for a single term).
+    pub fn scales(&self) -> &[f64] {
+        &self.scales
+    }
+}
+
+/// Builds the metric `spec` over the images of `set`. `scales` given (from a baked roadmap)
+/// are used as they are; otherwise they are measured.
+pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, progress: &dyn Progress) -> Result<BuiltMetric, BakeError> {
+    let mut terms = Vec::new();
+    let mut pixel_cache: Vec<(PixelSpec, std::sync::Arc<U8Rows>)> = Vec::new();
+    for (w, term) in spec.terms() {
+        let data = match term {
+            MetricSpec::Pixels(px) | MetricSpec::Projection { pixels: px, .. } => {
+                let rows = match pixel_cache.iter().find(|(p, _)| p == px) {
+                    Some((_, r)) => r.clone(),
+                    None => {
+                        let r = std::sync::Arc::new(load_pixels(set, px, progress)?);
+                        pixel_cache.push((px.clone(), r.clone()));
+                        r
+                    }
+                };
+                if let MetricSpec::Projection { dims, seed, .. } = term {
+                    progress.start("random projection", 1);
+                    let p = project(&rows, *dims, *seed)?;
+                    progress.finish();
+                    TermData::Projected(p)
+                } else {
+                    TermData::Pixels(rows)
+                }
+            }
+            MetricSpec::Pose { params } => TermData::Pose(pose_metric(set, params)?),
+            MetricSpec::Combined(_) => return Err(BakeError::Metric("a combined metric cannot contain another combination".into())),
+        };
+        terms.push((w, data));
+    }
+    if !matches!(spec, MetricSpec::Combined(_)) {
+        return Ok(BuiltMetric { terms, scales: Vec::new() });
+    }
+    let scales: Vec<f64> = match scales {
+        Some(s) if s.len() == terms.len() => s.to_vec(),
+        Some(s) => return Err(BakeError::Metric(format!("{} scales recorded for a metric of {} terms", s.len(), terms.len()))),
+        None => terms
+            .iter()
+            .map(|(_, t)| Ok(Combined::measure_scale(t.metric()?.as_ref(), SCALE_PAIRS, SCALE_SEED)))
+            .collect::<Result<_, BakeError>>()?,
+    };
+    Ok(BuiltMetric { terms, scales })
+}
+
+fn project(rows: &U8Rows, dims: usize, seed: u64) -> Result<F32Rows, BakeError> {
+    let e = |e: crate::repr::ProjectionError| BakeError::Metric(e.to_string());
+    GaussianProjection::new(rows.dim(), dims, seed).map_err(e)?.project(rows).map_err(e)
+}
+
+fn load_pixels(set: &ImageSet, px: &PixelSpec, progress: &dyn Progress) -> Result<U8Rows, BakeError> {
+    let opts = PixelOptions { grayscale: px.grayscale, downscale: px.downscale };
+    let views: Vec<usize> = if px.views.is_empty() {
+        (0..set.views().len()).collect()
+    } else {
+        px.views
+            .iter()
+            .map(|name| {
+                set.view_index(name).ok_or_else(|| {
+                    let known: Vec<String> = set.views().iter().map(|v| format!("{:?}", v.name)).collect();
+                    BakeError::Metric(format!("view {name:?} is not in {} (views: {})", set.root().display(), known.join(", ")))
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    progress.start("decode images", set.len() as u64);
+    let inc = |d: u64| progress.inc(d);
+    let rows = set.load_pixels_of(&views, &opts, &inc)?;
+    progress.finish();
+    Ok(rows)
+}
+
+fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeError> {
+    let poses = set.poses().ok_or_else(|| {
+        BakeError::Metric(format!("the pose metric needs {}, which this set does not have", set.root().join("poses.csv").display()))
+    })?;
+    let all = poses.params();
+    let cols: Vec<usize> = if params.is_empty() {
+        (0..all.len()).collect()
+    } else {
+        params
+            .iter()
+            .map(|name| {
+                poses.param_index(name).ok_or_else(|| {
+                    let known: Vec<&str> = all.iter().map(|p| p.name.as_str()).collect();
+                    BakeError::Metric(format!("pose column {name:?} is not in poses.csv (columns: {})", known.join(", ")))
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let mut values = Vec::with_capacity(set.len() * cols.len());
+    for i in 0..set.len() {
+        let row = poses.row(i);
+        values.extend(cols.iter().map(|&c| row[c]));
+    }
+    Ok(PoseMetric::new(cols.iter().map(|&c| all[c].clone()).collect(), values))
+}
+
+/// The cheap space the fast builder searches for candidates: every pixel term projected to
+/// `dims` dimensions, every term scaled by its weight / scale, poses embedded (angles as
+/// points on a circle of that radius, so small chords match arcs). `None` when no term reads
+/// pixels (then exact search is as cheap).
+fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Result<Option<F32Rows>, BakeError> {
+    if !built.terms.iter().any(|(_, t)| matches!(t, TermData::Pixels(..))) {
+        return Ok(None);
+    }
+    let mut parts: Vec<(F32Rows, f64)> = Vec::new();
+    for (i, (w, t)) in built.terms.iter().enumerate() {
+        let w = w / built.scales.get(i).copied().unwrap_or(1.0);
+        match t {
+            TermData::Pixels(rows) => parts.push((project(rows, dims, seed)?, w)),
+            TermData::Projected(p) => parts.push((p.clone(), w)),
+            TermData::Pose(m) => {
+                let ps = m.params();
+                let dim: usize = ps.iter().map(|p| if p.is_angle() { 2 } else { 1 }).sum();
+                let mut v = Vec::with_capacity(m.len() * dim);
+                for i in 0..m.len() {
+                    for (p, &x) in ps.iter().zip(m.row(i)) {
+                        if p.is_angle() {
+                            let r = p.to_radians(x);
+                            v.extend([r.cos() as f32, r.sin() as f32]);
+                        } else {
+                            v.push(x as f32);
+                        }
+                    }
+                }
+                parts.push((F32Rows::new(m.len(), dim, v), w));
+            }
+        }
+    }
+    if parts.len() == 1 && parts[0].1 == 1.0 {
+        return Ok(parts.pop().map(|p| p.0));
+    }
+    let n = parts[0].0.len();
+    let dim: usize = parts.iter().map(|(p, _)| p.dim()).sum();
+    let mut out = Vec::with_capacity(n * dim);
+    for i in 0..n {
+        for (p, w) in &parts {
+            out.extend(p.row(i).iter().map(|&x| (x as f64 * w) as f32));
+        }
+    }
+    Ok(Some(F32Rows::new(n, dim, out)))
+}
+
+/// Convenience: the exact k-NN lists of `metric` (used by evaluation tools).
+pub fn exact_lists(metric: &dyn Metric, k: usize) -> Result<KnnLists, KnnError> {
+    knn::exact(metric, k, &|_| {})
+}
