@@ -109,6 +109,10 @@ pub struct TrackedPoints {
 impl TrackedPoints {
     /// Builds from per-view keys and per-node rows (each `P = Σ keys[v].len()` points, views
     /// concatenated in order).
+    ///
+    /// # Panics
+    /// If a row has another length (a programming error; files go through
+    /// [`TrackedPoints::read`], which reports bad data as errors).
     pub fn new(
         views: Vec<String>,
         keys: Vec<Vec<(String, String)>>,
