@@ -15,6 +15,7 @@
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 
 pub mod collision;
+pub mod features;
 pub mod graph;
 pub mod imageset;
 pub mod matrix;
@@ -22,6 +23,7 @@ pub mod planning;
 pub mod repr;
 pub mod roadmap;
 pub mod knn;
+pub mod local_planner;
 pub mod bake;
 pub mod semantics;
 pub mod idle;

@@ -15,13 +15,15 @@
 //! `1*pixels + 1*pose` weighs both equally on average and the weights mean what they say.
 
 pub mod combined;
+pub mod hausdorff;
 pub mod pixels;
 pub mod pose;
 pub mod projection;
 
 pub use combined::{Combined, PoseMetric};
-pub use pose::{ParamKind, PoseParam};
+pub use hausdorff::{ItpL2, StHausdorff};
 pub use pixels::PixelL2;
+pub use pose::{ParamKind, PoseParam};
 pub use projection::{F32L2, GaussianProjection, ProjectionError};
 
 use serde::{Deserialize, Serialize};
