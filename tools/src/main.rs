@@ -28,6 +28,9 @@ enum Command {
     /// Measure a roadmap: idle-motion realism.
     #[command(subcommand)]
     Evaluate(evaluate::Evaluate),
+    /// Experiments reproducing the thesis's tables.
+    #[command(subcommand)]
+    Experiment(Experiment),
     /// Generate synthetic image sets with ground truth (robots, the virtual office).
     #[command(subcommand)]
     Generate(Generate),
@@ -36,6 +39,13 @@ enum Command {
     Truth(Truth),
     /// Write a contact sheet (grid of images) of a robot image set.
     ContactSheet(robots::cli::ContactSheetArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum Experiment {
+    /// The thesis's table "% bad edges remaining" (local planners x metrics) and the unsafe
+    /// fraction against the number of images, on a generated arm set.
+    LocalPlanners(roadmap_tools::experiment::LocalPlannersArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -67,6 +77,9 @@ fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Evaluate(a) => evaluate::run(a),
+        Command::Experiment(Experiment::LocalPlanners(a)) => roadmap_tools::experiment::run_local_planners(a, &|line| eprintln!("{line}"))
+            .map(|r| print!("{}", roadmap_tools::experiment::format_report(&r)))
+            .map_err(anyhow::Error::from),
         Command::Generate(Generate::Robot(a)) => robots::cli::run_generate(a),
         Command::Generate(Generate::Office(a)) => office::cli::run(a),
         Command::Truth(Truth::EdgeCheck(a)) => robots::cli::run_edge_check(a),

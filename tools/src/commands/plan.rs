@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::{ObstacleMasks, foreground_mask, free_space};
+use visual_roadmap::collision::{LocalPlanner, ObstacleMasks, foreground_mask, free_space};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::imageset::PixelOptions;
 use visual_roadmap::planning::{Endpoint, ImageEndpoint, PlanError, Planner, render_path};
@@ -34,6 +34,12 @@ pub struct PlanArgs {
     /// Goal.
     #[arg(long)]
     pub to: String,
+    /// Local planner checking the path's edges against the obstacles (thesis "Local Planner
+    /// in VRM"): lts (superimposed common neighbourhood, needs only the roadmap), itp
+    /// (segments between tracked points, needs the set's points/), jnst (joined Shi-Tomasi
+    /// corners per link, needs links.ron and the images), or none (node checks only).
+    #[arg(long, default_value = "lts", value_parser = ["none", "lts", "itp", "jnst"])]
+    pub local_planner: String,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -90,7 +96,11 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     }
     let from = endpoint(&args.from, &r, &bgs).with_context(|| format!("--from {}", args.from))?;
     let to = endpoint(&args.to, &r, &bgs).with_context(|| format!("--to {}", args.to))?;
+    let local = local_planner(&args.local_planner, &r)?;
     let mut planner = Planner::new(r.graph()).with_node_masks(masks)?;
+    if let Some(lp) = &local {
+        planner = planner.with_local_planner(lp.as_ref());
+    }
     if let Some(poses) = r.poses() {
         planner = planner.with_poses(r.pose_params(), poses);
     }
@@ -132,6 +142,37 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         std::process::exit(2);
     }
     Ok(())
+}
+
+/// Builds the named local planner over the roadmap (and, for ITP / JNST, its image set).
+pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlanner>>> {
+    use std::sync::Arc;
+    use visual_roadmap::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
+    use visual_roadmap::local_planner::{Itp, Jnst, Lts};
+    let Some(masks) = r.masks() else {
+        bail!("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`");
+    };
+    let set = r.image_set_path();
+    let views: Vec<String> = r.views().iter().map(|v| v.name.clone()).collect();
+    let names: Vec<String> = (0..r.len() as NodeId).map(|u| r.name(u).to_string()).collect();
+    Ok(match name {
+        "none" => None,
+        "lts" => Some(Box::new(Lts::new(Arc::new(r.graph().clone()), masks.clone())?)),
+        "itp" => {
+            let points = TrackedPoints::read(&set, &views, &names)
+                .with_context(|| format!("ITP needs tracked points in {}", set.join("points").display()))?;
+            Some(Box::new(Itp::with_default_radius(masks.clone(), Arc::new(points))?))
+        }
+        "jnst" => {
+            let palette = LinkPalette::read(&set.join("links.ron")).context("JNST needs the set's links.ron (one colour per link)")?;
+            let image_set = visual_roadmap::imageset::ImageSet::open(&set)?;
+            let corners = LinkCornerSets::compute(views.clone(), &palette, &ShiTomasiParams::default(), r.len(), |i| {
+                (0..views.len()).map(|v| image_set.load_image(v, i).map_err(anyhow::Error::from)).collect::<Result<Vec<_>>>()
+            })?;
+            Some(Box::new(Jnst::with_default_radius(masks.clone(), Arc::new(corners))?))
+        }
+        other => bail!("unknown local planner {other:?} (none, lts, itp, jnst)"),
+    })
 }
 
 /// The error with node ids also given as image names.
