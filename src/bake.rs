@@ -155,6 +155,9 @@ pub enum BakeError {
     /// Computing masks failed.
     #[error(transparent)]
     Collision(#[from] crate::collision::CollisionError),
+    /// Reading link colours failed.
+    #[error(transparent)]
+    Links(#[from] crate::features::LinksError),
     /// Labelling from exemplars failed.
     #[error("labelling from {}: {source}", .path.display())]
     Semantics {
@@ -367,6 +370,8 @@ enum TermData {
     Pixels(std::sync::Arc<U8Rows>),
     Projected(F32Rows),
     Pose(PoseMetric),
+    Points(crate::features::TrackedPoints),
+    Corners(crate::features::LinkCornerSets, f32),
 }
 
 impl TermData {
@@ -375,6 +380,8 @@ impl TermData {
             TermData::Pixels(rows) => Box::new(PixelL2::new(rows)),
             TermData::Projected(rows) => Box::new(F32L2::new(rows).map_err(|e| BakeError::Metric(e.to_string()))?),
             TermData::Pose(m) => Box::new(m.clone()),
+            TermData::Points(p) => Box::new(crate::repr::hausdorff::ItpL2::new(p)),
+            TermData::Corners(c, penalty) => Box::new(crate::repr::hausdorff::StHausdorff::new(c, *penalty)),
         })
     }
 }
@@ -421,6 +428,33 @@ pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, p
                 }
             }
             MetricSpec::Pose { params } => TermData::Pose(pose_metric(set, params)?),
+            MetricSpec::TrackedPoints => {
+                let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
+                let points = crate::features::TrackedPoints::read(set.root(), &views, set.names())
+                    .map_err(|e| BakeError::Metric(format!("the itp metric needs tracked points: {e}")))?;
+                TermData::Points(points)
+            }
+            MetricSpec::CornerHausdorff => {
+                let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
+                let palette = crate::features::LinkPalette::read(&set.root().join("links.ron"))
+                    .map_err(|e| BakeError::Metric(format!("the st-h metric needs the set's links.ron: {e}")))?;
+                progress.start("Shi-Tomasi corners", set.len() as u64);
+                let corners = crate::features::LinkCornerSets::compute(
+                    views.clone(),
+                    &palette,
+                    &crate::features::ShiTomasiParams::default(),
+                    set.len(),
+                    |i| {
+                        let imgs = (0..views.len()).map(|v| set.load_image(v, i)).collect::<Result<Vec<_>, _>>().map_err(BakeError::from);
+                        progress.inc(1);
+                        imgs
+                    },
+                )?;
+                progress.finish();
+                let v = &set.views()[0];
+                let diagonal = ((v.width as f32).powi(2) + (v.height as f32).powi(2)).sqrt();
+                TermData::Corners(corners, diagonal)
+            }
             MetricSpec::Combined(_) => return Err(BakeError::Metric("a combined metric cannot contain another combination".into())),
         };
         terms.push((w, data));
@@ -506,6 +540,7 @@ fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Result<Option<F3
         match t {
             TermData::Pixels(rows) => parts.push((project(rows, dims, seed)?, w)),
             TermData::Projected(p) => parts.push((p.clone(), w)),
+            TermData::Points(_) | TermData::Corners(..) => {}
             TermData::Pose(m) => {
                 let ps = m.params();
                 let dim: usize = ps.iter().map(|p| if p.is_angle() { 2 } else { 1 }).sum();

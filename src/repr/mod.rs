@@ -8,6 +8,8 @@
 //! | `pixels` | raw pixels (u8, RGB or gray, optional downscale) | L2 | "Img L2" |
 //! | `projection:D` | Gaussian random projection of the pixels to D dims | L2 | "RP L2" |
 //! | `pose` | `poses.csv` parameters | circular for angles, summed; L2 for the rest | "theta-G" |
+//! | `itp` | ideal tracked points (`points/<view>.csv`) | L2 over coordinates | "ITP L2" |
+//! | `st-h` | Shi-Tomasi corners per link (`links.ron` colours) | Hausdorff, summed over links | "ST-H" |
 //! | `a*pixels + b*pose` | several of the above | weighted sum of normalised terms | ch. 5 joint manifold |
 //!
 //! In a combination every term is divided by its *scale*, the mean distance between random
@@ -74,6 +76,13 @@ pub enum MetricSpec {
         #[serde(default)]
         params: Vec<String>,
     },
+    /// Ideal tracked points on the body (`points/<view>.csv`), L2 over their image
+    /// coordinates (thesis "ITP L2").
+    TrackedPoints,
+    /// Shi-Tomasi corners per link (links separated by their `links.ron` colours), the sum
+    /// over links of the Hausdorff distance between the two images' corner sets (thesis
+    /// "ST-H"); a link with corners in one image only adds the image diagonal.
+    CornerHausdorff,
     /// Weighted sum of normalised terms (thesis ch. 5, d = alpha d_images + gamma d_pose).
     Combined(Vec<WeightedMetric>),
 }
@@ -92,7 +101,7 @@ pub struct WeightedMetric {
 #[non_exhaustive]
 pub enum MetricSpecError {
     /// The text is not a metric.
-    #[error("metric {text:?}: {why}. Write e.g. `pixels`, `projection:2000`, `pose`, or `1*pixels + 0.5*pose`")]
+    #[error("metric {text:?}: {why}. Write e.g. `pixels`, `projection:2000`, `pose`, `itp`, `st-h`, or `1*pixels + 0.5*pose`")]
     Syntax {
         /// The text given.
         text: String,
@@ -140,9 +149,11 @@ impl MetricSpec {
                 ("pose" | "theta", Some(cols)) => {
                     MetricSpec::Pose { params: cols.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect() }
                 }
+                ("itp" | "points", None) => MetricSpec::TrackedPoints,
+                ("st-h" | "sth" | "corners", None) => MetricSpec::CornerHausdorff,
                 ("", _) => return Err(err("an empty term".into())),
                 (h, Some(_)) if h == "pixels" => return Err(err("`pixels` takes no `:` argument".into())),
-                (h, _) => return Err(err(format!("unknown term {h:?} (known: pixels, projection[:D], pose[:col,col])"))),
+                (h, _) => return Err(err(format!("unknown term {h:?} (known: pixels, projection[:D], pose[:col,col], itp, st-h)"))),
             };
             parsed.push(WeightedMetric { weight, metric: spec });
         }
@@ -193,6 +204,8 @@ impl MetricSpec {
             MetricSpec::Projection { pixels, dims, seed } => format!("projection{}:{dims} (seed {seed}) L2", px(pixels)),
             MetricSpec::Pose { params } if params.is_empty() => "pose (theta-G)".into(),
             MetricSpec::Pose { params } => format!("pose[{}] (theta-G)", params.join(",")),
+            MetricSpec::TrackedPoints => "tracked points (ITP) L2".into(),
+            MetricSpec::CornerHausdorff => "Shi-Tomasi corners per link, Hausdorff (ST-H)".into(),
             MetricSpec::Combined(ts) => ts.iter().map(|t| format!("{}*{}", t.weight, t.metric.describe())).collect::<Vec<_>>().join(" + "),
         }
     }
@@ -220,6 +233,8 @@ mod tests {
             ])
         );
         assert!(c.uses_pixels() && c.uses_poses());
+        assert_eq!(MetricSpec::parse("st-h", &base, 1).unwrap(), MetricSpec::CornerHausdorff);
+        assert_eq!(MetricSpec::parse("itp", &base, 1).unwrap(), MetricSpec::TrackedPoints);
     }
 
     #[test]

@@ -97,3 +97,27 @@ fn planned_paths_use_free_nodes_and_roadmap_edges() {
     assert!(plan::endpoint("no-such.png", &r, &bgs).is_err());
     assert!(plan::endpoint("999999", &r, &bgs).unwrap_err().to_string().contains("does not exist"));
 }
+
+#[test]
+fn thesis_metrics_bake_from_a_generated_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    generate(&GenerateConfig { kind: RobotKind::Arm3, count: 120, size: 48, seed: 2, out: set.clone(), overwrite: false }).unwrap();
+    let set = ImageSet::open(&set).unwrap();
+    for (text, spec) in [("itp", MetricSpec::TrackedPoints), ("st-h", MetricSpec::CornerHausdorff)] {
+        let metric = MetricSpec::parse(text, &PixelSpec::default(), 0).unwrap();
+        assert_eq!(metric, spec);
+        let opts = BakeOptions {
+            k: 8,
+            metric,
+            builder: BuilderChoice::Exact,
+            allow_disconnected: true,
+            labels: None,
+            masks: MaskChoice::Off,
+            mask_threshold: 24,
+        };
+        let (r, report) = bake(&set, &opts, dir.path(), &NoProgress).unwrap();
+        assert_eq!(report.nodes, 120);
+        assert!(r.graph().degree_range().0 >= 8, "{text}: every node keeps its k neighbours");
+    }
+}
