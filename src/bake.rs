@@ -78,12 +78,24 @@ pub struct LabelOptions {
     /// Exemplar votes per image (the k nearest exemplars).
     pub k: usize,
     /// The metric for finding exemplars; `None` = the roadmap's own metric (the thesis).
+    /// Used by [`LabelMethod::Votes`].
     pub metric: Option<MetricSpec>,
+    /// How labels are assigned.
+    pub method: LabelMethod,
+}
+
+/// Labelling algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LabelMethod {
+    /// The thesis: the majority of the k nearest exemplars under a metric.
+    Votes,
+    /// The nearest exemplar along the baked roadmap (geodesic distance on the k-NN graph).
+    Geodesic,
 }
 
 impl Default for LabelOptions {
     fn default() -> Self {
-        LabelOptions { k: 3, metric: None }
+        LabelOptions { k: 3, metric: None, method: LabelMethod::Votes }
     }
 }
 
@@ -269,6 +281,7 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
         let err = |source| BakeError::Semantics { path: set.root().join("exemplars.ron"), source };
         progress.start("labels from exemplars", 1);
         let labels = match &lo.metric {
+            _ if lo.method == LabelMethod::Geodesic => crate::semantics::geodesic_labels(roadmap.graph(), &exemplars).map_err(err)?,
             None => crate::semantics::learn_labels(metric.as_ref(), &exemplars, lo.k).map_err(err)?,
             Some(spec) => {
                 let built = build_metric(set, spec, None, progress)?;

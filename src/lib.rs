@@ -29,3 +29,8 @@ pub mod semantics;
 pub mod idle;
 
 pub use graph::{Graph, NodeId, NodeMask};
+
+// The README's Rust example is compiled as a doctest so it stays true.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

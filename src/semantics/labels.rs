@@ -163,52 +163,12 @@ pub struct LabelAccuracy {
     pub truth_probabilities: Vec<f64>,
 }
 
-/// Labels every image with the category most frequent among its `k` nearest exemplars
-/// (thesis Algorithm "Learning Probabilities of Semantic Categories"). Exemplars keep their
-/// own category with confidence 1.
-///
-/// Tie rules (deterministic): the k nearest exemplars are taken by (distance, node index);
-/// when two categories get the same number of votes, the one whose voting exemplars have the
-/// smaller summed distance wins, then the one listed first. With fewer than `k` exemplars in
-/// all, every exemplar votes.
-///
-/// # Arguments
-/// * `metric` - distances between the images (e.g. the gaze view), `metric.len()` = n.
-/// * `exemplars` - `(category, exemplar node indices)` in the order categories are reported.
-/// * `k` - number of nearest exemplars voting (>= 1).
-///
-/// # Returns
-/// The [`Labels`], or an error naming the offending category / node.
-///
-/// # Complexity
-/// O(n E) distance evaluations and O(n E log E) time for n images and E exemplars
-/// (parallel over images); O(n + E) auxiliary space per thread.
-///
-/// # Example
-/// ```
-/// use visual_roadmap::knn::Metric;
-/// use visual_roadmap::semantics::learn_labels;
-/// struct Line(Vec<f32>);
-/// impl Metric for Line {
-///     fn len(&self) -> usize { self.0.len() }
-///     fn distance(&self, i: usize, j: usize) -> f32 { (self.0[i] - self.0[j]).abs() }
-/// }
-/// let m = Line(vec![0.0, 1.0, 2.0, 8.0, 9.0, 10.0]);
-/// let ex = vec![("left".to_string(), vec![0]), ("right".to_string(), vec![5])];
-/// let labels = learn_labels(&m, &ex, 1).unwrap();
-/// assert_eq!(labels.category_name(2), "left");
-/// assert_eq!(labels.category_name(3), "right");
-/// assert_eq!(labels.probabilities(), vec![0.5, 0.5]);
-/// ```
-pub fn learn_labels<M: Metric + ?Sized>(
-    metric: &M,
+/// Validates exemplar lists over `n` images: returns the owning category of every exemplar
+/// node and the `(node, category)` pairs, or the first problem found.
+pub(super) fn exemplar_owners(
     exemplars: &[(String, Vec<usize>)],
-    k: usize,
-) -> Result<Labels, SemanticsError> {
-    let n = metric.len();
-    if k == 0 {
-        return Err(SemanticsError::ZeroK);
-    }
+    n: usize,
+) -> Result<(Vec<Option<u16>>, Vec<(usize, u16)>), SemanticsError> {
     if exemplars.is_empty() {
         return Err(SemanticsError::NoCategories);
     }
@@ -261,6 +221,56 @@ pub fn learn_labels<M: Metric + ?Sized>(
             flat.push((node, ci as u16));
         }
     }
+    Ok((owner, flat))
+}
+
+/// Labels every image with the category most frequent among its `k` nearest exemplars
+/// (thesis Algorithm "Learning Probabilities of Semantic Categories"). Exemplars keep their
+/// own category with confidence 1.
+///
+/// Tie rules (deterministic): the k nearest exemplars are taken by (distance, node index);
+/// when two categories get the same number of votes, the one whose voting exemplars have the
+/// smaller summed distance wins, then the one listed first. With fewer than `k` exemplars in
+/// all, every exemplar votes.
+///
+/// # Arguments
+/// * `metric` - distances between the images (e.g. the gaze view), `metric.len()` = n.
+/// * `exemplars` - `(category, exemplar node indices)` in the order categories are reported.
+/// * `k` - number of nearest exemplars voting (>= 1).
+///
+/// # Returns
+/// The [`Labels`], or an error naming the offending category / node.
+///
+/// # Complexity
+/// O(n E) distance evaluations and O(n E log E) time for n images and E exemplars
+/// (parallel over images); O(n + E) auxiliary space per thread.
+///
+/// # Example
+/// ```
+/// use visual_roadmap::knn::Metric;
+/// use visual_roadmap::semantics::learn_labels;
+/// struct Line(Vec<f32>);
+/// impl Metric for Line {
+///     fn len(&self) -> usize { self.0.len() }
+///     fn distance(&self, i: usize, j: usize) -> f32 { (self.0[i] - self.0[j]).abs() }
+/// }
+/// let m = Line(vec![0.0, 1.0, 2.0, 8.0, 9.0, 10.0]);
+/// let ex = vec![("left".to_string(), vec![0]), ("right".to_string(), vec![5])];
+/// let labels = learn_labels(&m, &ex, 1).unwrap();
+/// assert_eq!(labels.category_name(2), "left");
+/// assert_eq!(labels.category_name(3), "right");
+/// assert_eq!(labels.probabilities(), vec![0.5, 0.5]);
+/// ```
+pub fn learn_labels<M: Metric + ?Sized>(
+    metric: &M,
+    exemplars: &[(String, Vec<usize>)],
+    k: usize,
+) -> Result<Labels, SemanticsError> {
+    let n = metric.len();
+    if k == 0 {
+        return Err(SemanticsError::ZeroK);
+    }
+    let (owner, mut flat) = exemplar_owners(exemplars, n)?;
     // Exemplars sorted by node index: the secondary key of the neighbour order.
     flat.sort_unstable();
     let kk = k.min(flat.len());
@@ -308,6 +318,20 @@ pub fn learn_labels<M: Metric + ?Sized>(
 }
 
 impl Labels {
+    /// Assembles labels from their parts (for other labelling methods in this module),
+    /// validated.
+    pub(super) fn from_parts(
+        categories: Vec<String>,
+        node_category: Vec<u16>,
+        confidence: Vec<f32>,
+        exemplar: Vec<bool>,
+        k: usize,
+    ) -> Result<Labels, SemanticsError> {
+        let labels = Labels { categories, node_category, confidence, exemplar, k };
+        labels.validate()?;
+        Ok(labels)
+    }
+
     /// Builds labels directly from per-node category indices (confidence 1, no exemplars):
     /// for synthetic worlds whose truth is known, and for tests.
     pub fn from_assignment(

@@ -8,7 +8,10 @@
 //!  gaze metric  ──┘                                                 └─> P(s) = share of images
 //! ```
 
+mod geodesic;
 mod labels;
+
+pub use geodesic::geodesic_labels;
 
 pub use labels::{
     LabelAccuracy, Labels, SemanticsError, THESIS_PROBABILITIES, TruthLabels, learn_labels,

@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use visual_roadmap::bake::{BakeOptions, BuilderChoice, LabelOptions, MaskChoice, bake};
+use visual_roadmap::bake::{BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, bake};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::knn::ApproxParams;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
@@ -71,6 +71,10 @@ pub struct BakeArgs {
     /// metric, as the thesis). E.g. `--label-views gaze`: label by what the avatar sees.
     #[arg(long, value_delimiter = ',')]
     pub label_views: Vec<String>,
+    /// Labelling: `votes` (the thesis: majority of the k nearest exemplars) or `geodesic`
+    /// (nearest exemplar along the roadmap).
+    #[arg(long, default_value = "votes", value_parser = ["votes", "geodesic"])]
+    pub label_method: String,
     /// Output file (default: `<set name>.roadmap.ron` in the current folder).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -108,6 +112,7 @@ impl BakeArgs {
             bail!("--label-k 0: each image needs at least one exemplar vote; use e.g. --label-k 5");
         }
         let labels = (!self.no_labels).then(|| LabelOptions {
+            method: if self.label_method == "geodesic" { LabelMethod::Geodesic } else { LabelMethod::Votes },
             k: self.label_k,
             metric: (!self.label_views.is_empty()).then(|| {
                 MetricSpec::Pixels(PixelSpec { views: self.label_views.clone(), grayscale: self.grayscale, downscale: self.downscale })
