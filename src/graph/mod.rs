@@ -154,10 +154,10 @@ impl Graph {
     /// # Complexity
     /// O((n + m) log n) time in the worst case, O(n) auxiliary space.
     pub fn shortest_path(&self, source: NodeId, target: NodeId, mask: Option<&NodeMask>) -> Option<Path> {
-        if let Some(m) = mask {
-            if !m.is_free(source) || !m.is_free(target) {
-                return None;
-            }
+        if let Some(m) = mask
+            && (!m.is_free(source) || !m.is_free(target))
+        {
+            return None;
         }
         ShortestPaths::compute(self, source, mask, Some(target)).path_to(target)
     }

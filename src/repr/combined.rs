@@ -20,7 +20,7 @@ impl PoseMetric {
     /// # Panics
     /// If `values.len()` is not a multiple of `params.len()` (a programming error).
     pub fn new(params: Vec<PoseParam>, values: Vec<f64>) -> PoseMetric {
-        assert!(!params.is_empty() && values.len() % params.len() == 0, "pose table shape");
+        assert!(!params.is_empty() && values.len().is_multiple_of(params.len()), "pose table shape");
         PoseMetric { params, values }
     }
 

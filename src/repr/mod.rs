@@ -152,7 +152,7 @@ impl MetricSpec {
                 ("itp" | "points", None) => MetricSpec::TrackedPoints,
                 ("st-h" | "sth" | "corners", None) => MetricSpec::CornerHausdorff,
                 ("", _) => return Err(err("an empty term".into())),
-                (h, Some(_)) if h == "pixels" => return Err(err("`pixels` takes no `:` argument".into())),
+                ("pixels", Some(_)) => return Err(err("`pixels` takes no `:` argument".into())),
                 (h, _) => return Err(err(format!("unknown term {h:?} (known: pixels, projection[:D], pose[:col,col], itp, st-h)"))),
             };
             parsed.push(WeightedMetric { weight, metric: spec });

@@ -163,12 +163,15 @@ pub struct LabelAccuracy {
     pub truth_probabilities: Vec<f64>,
 }
 
+/// The owning category of every exemplar node, and the `(node, category)` pairs.
+pub(super) type ExemplarOwners = (Vec<Option<u16>>, Vec<(usize, u16)>);
+
 /// Validates exemplar lists over `n` images: returns the owning category of every exemplar
 /// node and the `(node, category)` pairs, or the first problem found.
 pub(super) fn exemplar_owners(
     exemplars: &[(String, Vec<usize>)],
     n: usize,
-) -> Result<(Vec<Option<u16>>, Vec<(usize, u16)>), SemanticsError> {
+) -> Result<ExemplarOwners, SemanticsError> {
     if exemplars.is_empty() {
         return Err(SemanticsError::NoCategories);
     }
