@@ -23,12 +23,14 @@ pub struct ShortestPaths {
 
 const NONE: NodeId = NodeId::MAX;
 
-#[derive(PartialEq)]
-struct Entry(f32, NodeId);
+/// A `BinaryHeap` entry that pops the smallest `(distance, node)` first: equal distances
+/// settle the smaller id first, so every Dijkstra of the crate is deterministic when several
+/// paths are equally short.
+#[derive(PartialEq, Debug, Clone, Copy)]
+pub(crate) struct MinEntry(pub f32, pub NodeId);
+use MinEntry as Entry;
 impl Eq for Entry {}
 impl Ord for Entry {
-    // Min-heap on (distance, node): equal distances settle the smaller id first, so paths
-    // are deterministic when several are equally short.
     fn cmp(&self, o: &Self) -> Ordering {
         o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
     }

@@ -19,6 +19,7 @@ mod dijkstra;
 
 pub use components::Components;
 pub use dijkstra::{Path, ShortestPaths};
+pub(crate) use dijkstra::MinEntry;
 
 use thiserror::Error;
 

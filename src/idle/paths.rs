@@ -8,7 +8,6 @@
 
 use crate::graph::{Graph, NodeId};
 use rayon::prelude::*;
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 const NONE: u16 = u16::MAX;
@@ -24,19 +23,7 @@ pub struct PathTrees {
     slot: Vec<u16>,
 }
 
-#[derive(PartialEq)]
-struct Entry(f32, NodeId);
-impl Eq for Entry {}
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
-}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
+use crate::graph::MinEntry as Entry;
 
 /// Dijkstra from `root`, returning each node's predecessor (its next hop towards `root`).
 fn tree_from(graph: &Graph, root: NodeId) -> Vec<NodeId> {

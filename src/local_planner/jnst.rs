@@ -109,13 +109,7 @@ impl Jnst {
 
     /// The swept image of edge (u, v), one mask per view.
     pub fn swept_region(&self, u: NodeId, v: NodeId) -> Vec<RleMask> {
-        (0..self.masks.view_count())
-            .map(|view| {
-                self.segments_mask(u, v, view)
-                    .union(self.masks.get(u, view))
-                    .union(self.masks.get(v, view))
-            })
-            .collect()
+        super::swept::swept_with_ends(&self.masks, u, v, |view| self.segments_mask(u, v, view))
     }
 }
 
@@ -125,15 +119,9 @@ impl LocalPlanner for Jnst {
     }
 
     fn edge_is_safe(&self, u: NodeId, v: NodeId, obstacle: &ObstacleMasks) -> bool {
-        if obstacle.views.is_empty() {
-            return true;
-        }
-        let unsafe_all_views = obstacle.views.iter().enumerate().all(|(view, o)| {
-            self.masks.get(u, view).overlaps(o)
-                || self.masks.get(v, view).overlaps(o)
-                || self.segments_mask(u, v, view).overlaps(o)
-        });
-        !unsafe_all_views
+        super::swept::segments_edge_is_safe(&self.masks, u, v, obstacle, |view| {
+            self.segments_mask(u, v, view)
+        })
     }
 }
 

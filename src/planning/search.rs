@@ -8,7 +8,6 @@
 //! the nodes of a one-sided search with early exit (measured in `docs/planning.md`).
 
 use crate::graph::{Graph, NodeId, NodeMask};
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 const NONE: NodeId = NodeId::MAX;
@@ -24,19 +23,7 @@ pub enum Strategy {
     Bidirectional,
 }
 
-#[derive(PartialEq, Debug, Clone)]
-struct Entry(f32, NodeId);
-impl Eq for Entry {}
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
-}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
+use crate::graph::MinEntry as Entry;
 
 /// Reusable buffers for [`SearchSpace::search`]: O(n) memory allocated once, reset in O(1) per
 /// query by a generation counter.

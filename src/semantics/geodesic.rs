@@ -57,28 +57,15 @@ pub fn geodesic_labels(graph: &Graph, exemplars: &[(String, Vec<usize>)]) -> Res
 }
 
 fn multi_source(graph: &Graph, sources: impl Iterator<Item = NodeId>) -> Vec<f32> {
-    use std::cmp::Reverse;
+    use crate::graph::MinEntry;
     use std::collections::BinaryHeap;
-    #[derive(PartialEq)]
-    struct Key(f32);
-    impl Eq for Key {}
-    impl PartialOrd for Key {
-        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-            Some(self.cmp(o))
-        }
-    }
-    impl Ord for Key {
-        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-            self.0.total_cmp(&o.0)
-        }
-    }
     let mut dist = vec![f32::INFINITY; graph.node_count()];
     let mut heap = BinaryHeap::new();
     for s in sources {
         dist[s as usize] = 0.0;
-        heap.push(Reverse((Key(0.0), s)));
+        heap.push(MinEntry(0.0, s));
     }
-    while let Some(Reverse((Key(d), u))) = heap.pop() {
+    while let Some(MinEntry(d, u)) = heap.pop() {
         if d > dist[u as usize] {
             continue;
         }
@@ -86,7 +73,7 @@ fn multi_source(graph: &Graph, sources: impl Iterator<Item = NodeId>) -> Vec<f32
             let nd = d + w;
             if nd < dist[v as usize] {
                 dist[v as usize] = nd;
-                heap.push(Reverse((Key(nd), v)));
+                heap.push(MinEntry(nd, v));
             }
         }
     }
