@@ -1,0 +1,145 @@
+//! # bevy_visual_roadmap
+//!
+//! The Bevy 0.19 layer of [`visual_roadmap`]: baked roadmaps (`*.roadmap.ron`) load as
+//! [`RoadmapAsset`]s, and an [`IdleHeadMotion`] component makes an avatar's head move with
+//! the thesis's idle "working at a desk" motion (ch. 6). The plugin is glue only: the core's
+//! [`IdleCursor`] does the work; the plugin copies ECS state in, steps the cursor, and writes
+//! the head's `Transform` back.
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_visual_roadmap::{IdleHeadMotion, VisualRoadmapPlugin};
+//!
+//! fn setup(mut commands: Commands, assets: Res<AssetServer>) {
+//!     let roadmap = assets.load("office.roadmap.ron");
+//!     commands.spawn((Transform::default(), IdleHeadMotion::new(roadmap, 7)));
+//! }
+//!
+//! App::new()
+//!     .add_plugins((MinimalPlugins, AssetPlugin::default(), VisualRoadmapPlugin::default()))
+//!     .add_systems(Startup, setup)
+//!     .run();
+//! ```
+//!
+//! ## Systems
+//! All run in [`PostUpdate`], in the chained sets
+//! `VisualRoadmapSystems::Sync -> Step -> Writeback`, before `TransformSystems::Propagate`
+//! (so the written rotations reach `GlobalTransform` in the same frame):
+//!
+//! ```text
+//!  Sync:      new / changed IdleHeadMotion -> IdleHeadState (one IdleCursor each);
+//!             AssetEvent::Modified (hot reload) -> cursors rebind to the new model
+//!  Step:      LookAtRequest messages -> IdleCursor::look_at_*; advance every cursor by
+//!             Time::delta_secs_f64() x time_scale; GazeShifted / TargetUnreachable messages
+//!  Writeback: head Transform.rotation = rest * from_euler(YXZ, yaw, pitch, 0)
+//! ```
+//!
+//! Hook in with `.before(VisualRoadmapSystems::Sync)` to send requests the same frame, or
+//! `.after(VisualRoadmapSystems::Writeback)` to read the frame's [`IdleHeadState`].
+
+mod avatar;
+mod loader;
+
+pub use avatar::{
+    GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest,
+    TargetUnreachable, gaze_angles_towards,
+};
+pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
+pub use visual_roadmap;
+
+use bevy::prelude::*;
+use bevy::transform::TransformSystems;
+use visual_roadmap::idle::BehaviourConfig;
+#[cfg(doc)]
+use visual_roadmap::idle::IdleCursor;
+
+/// The plugin: registers the asset and its loader, the components, messages and the
+/// [`VisualRoadmapSettings`] resource, and the systems (see the crate's "Systems").
+#[derive(Debug, Clone, Default)]
+pub struct VisualRoadmapPlugin {
+    behaviour: BehaviourConfig,
+}
+
+impl VisualRoadmapPlugin {
+    /// The behaviour config every roadmap's idle model is built with, unless the asset's load
+    /// settings ([`RoadmapLoaderSettings::behaviour`]) give another. Default:
+    /// `BehaviourConfig::default()` (the thesis's office behaviour).
+    pub fn with_behaviour(mut self, behaviour: BehaviourConfig) -> Self {
+        self.behaviour = behaviour;
+        self
+    }
+}
+
+/// The plugin's public, chained system sets (in [`PostUpdate`], before
+/// `TransformSystems::Propagate`).
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VisualRoadmapSystems {
+    /// ECS state -> core state: cursors created, rebound on hot reload.
+    Sync,
+    /// The core steps: look-at requests, cursor advance, messages.
+    Step,
+    /// Core state -> ECS: head transforms written.
+    Writeback,
+}
+
+/// Runtime tunables.
+#[derive(Resource, Reflect, Debug, Clone, PartialEq)]
+#[reflect(Resource)]
+pub struct VisualRoadmapSettings {
+    /// Whether cursors advance at all (false freezes every avatar). Default: `true`.
+    pub enabled: bool,
+    /// Factor on the frame's `Time::delta_secs_f64()` (1 = real time, 0.5 = half speed);
+    /// negative or non-finite values count as 0. Default: `1.0`.
+    pub time_scale: f64,
+    /// Longest step one frame may advance a cursor, in seconds (a hitch or a paused window
+    /// does not fast-forward the motion beyond this). Default: `0.25`.
+    pub max_step_secs: f64,
+}
+
+impl Default for VisualRoadmapSettings {
+    fn default() -> Self {
+        VisualRoadmapSettings {
+            enabled: true,
+            time_scale: 1.0,
+            max_step_secs: 0.25,
+        }
+    }
+}
+
+impl Plugin for VisualRoadmapPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_asset::<RoadmapAsset>()
+            .register_asset_loader(RoadmapLoader {
+                behaviour: self.behaviour.clone(),
+            })
+            .init_resource::<VisualRoadmapSettings>()
+            .register_type::<VisualRoadmapSettings>()
+            .register_type::<IdleHeadMotion>()
+            .register_type::<GazeAxis>()
+            .add_message::<LookAtRequest>()
+            .add_message::<GazeShifted>()
+            .add_message::<TargetUnreachable>()
+            .configure_sets(
+                PostUpdate,
+                (
+                    VisualRoadmapSystems::Sync,
+                    VisualRoadmapSystems::Step,
+                    VisualRoadmapSystems::Writeback,
+                )
+                    .chain()
+                    .before(TransformSystems::Propagate),
+            )
+            .add_systems(
+                PostUpdate,
+                (
+                    (avatar::bind_cursors, avatar::rebind_on_reload)
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Sync),
+                    (avatar::apply_look_at, avatar::advance_cursors)
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Step),
+                    avatar::write_head_rotation.in_set(VisualRoadmapSystems::Writeback),
+                ),
+            );
+    }
+}
