@@ -148,6 +148,11 @@ fn column(params: &[PoseParam], name: &str) -> Option<(usize, ParamKind)> {
         .map(|i| (i, params[i].kind))
 }
 
+/// Marks an avatar whose roadmap loaded without semantics (warned once; removed when the
+/// component changes to a roadmap that has them).
+#[derive(Component, Debug, Clone, Copy, Default)]
+pub struct NoIdleModel;
+
 /// What to look at.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GazeTarget {
@@ -200,24 +205,32 @@ fn model_of<'a>(assets: &'a Assets<RoadmapAsset>, id: AssetId<RoadmapAsset>) -> 
 pub(crate) fn bind_cursors(
     mut commands: Commands,
     assets: Res<Assets<RoadmapAsset>>,
-    avatars: Query<(Entity, Ref<IdleHeadMotion>, Option<&IdleHeadState>)>,
+    avatars: Query<(
+        Entity,
+        Ref<IdleHeadMotion>,
+        Option<&IdleHeadState>,
+        Has<NoIdleModel>,
+    )>,
 ) {
-    for (entity, motion, state) in &avatars {
+    for (entity, motion, state, no_model) in &avatars {
         let id = motion.roadmap.id();
-        if state.is_some_and(|s| s.asset == id) && !motion.is_changed() {
+        let bound = state.is_some_and(|s| s.asset == id) || no_model;
+        if bound && !motion.is_changed() {
             continue;
         }
         let Some(asset) = assets.get(id) else { continue };
         let Some(model) = asset.idle.as_ref() else {
-            if state.is_some() || motion.is_added() {
-                warn!(
-                    "entity {entity}: roadmap {:?} has no semantics, so no idle motion; bake it with --label-views",
-                    motion.roadmap.path()
-                );
-                commands.entity(entity).remove::<IdleHeadState>();
-            }
+            warn!(
+                "entity {entity}: roadmap {:?} has no semantics, so no idle motion; bake it with --label-views",
+                motion.roadmap.path()
+            );
+            commands
+                .entity(entity)
+                .remove::<IdleHeadState>()
+                .insert(NoIdleModel);
             continue;
         };
+        commands.entity(entity).remove::<NoIdleModel>();
         let params = model.pose_params();
         commands.entity(entity).insert(IdleHeadState {
             cursor: IdleCursor::new(model, motion.seed, motion.personality),

@@ -41,7 +41,7 @@ mod avatar;
 mod loader;
 
 pub use avatar::{
-    GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest,
+    GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
     TargetUnreachable, gaze_angles_towards,
 };
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};

@@ -10,7 +10,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{
-    GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, RoadmapAsset,
+    GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel, RoadmapAsset,
     TargetUnreachable, VisualRoadmapPlugin, gaze_angles_towards,
 };
 use visual_roadmap::graph::{Graph, NodeId};
@@ -25,6 +25,11 @@ const FRAME: Duration = Duration::from_micros(16_667);
 /// A 3-degree yaw/pitch grid (yaw -60..60 + `offset`, pitch -30..30), 8-neighbour edges
 /// weighted by the pose distance, labelled by region like the office set.
 fn grid_roadmap(offset: f64) -> Roadmap {
+    grid(offset, true)
+}
+
+/// The grid, with or without semantics.
+fn grid(offset: f64, labelled: bool) -> Roadmap {
     let params = vec![PoseParam::from_name("yaw_deg"), PoseParam::from_name("pitch_deg")];
     let step = 3.0;
     let (ny, np) = (41usize, 21usize);
@@ -79,7 +84,9 @@ fn grid_roadmap(offset: f64) -> Roadmap {
     )
     .unwrap();
     let names = ["screen", "keyboard", "mouse", "wall", "space"].map(String::from).to_vec();
-    r.set_semantics(Labels::from_assignment(names, cats).unwrap()).unwrap();
+    if labelled {
+        r.set_semantics(Labels::from_assignment(names, cats).unwrap()).unwrap();
+    }
     r
 }
 
@@ -299,4 +306,23 @@ fn a_corrupt_roadmap_file_gives_the_loaders_error() {
         app.update();
         assert!(app.world().get::<IdleHeadState>(avatar).is_none());
     }
+}
+
+#[test]
+fn a_roadmap_without_semantics_loads_but_gives_no_idle_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    grid(0.0, false).save(dir.path().join("plain.roadmap.ron")).unwrap();
+    let mut app = app(dir.path());
+    let handle: Handle<RoadmapAsset> = app.world().resource::<AssetServer>().load("plain.roadmap.ron");
+    let avatar = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 3))).id();
+    assert!(matches!(wait_loaded(&mut app, &handle), LoadState::Loaded));
+    for _ in 0..5 {
+        app.update();
+    }
+    let asset = app.world().resource::<Assets<RoadmapAsset>>().get(&handle).unwrap();
+    assert!(asset.idle.is_none());
+    assert_eq!(asset.roadmap.len(), 41 * 21);
+    assert!(app.world().get::<NoIdleModel>(avatar).is_some());
+    assert!(app.world().get::<IdleHeadState>(avatar).is_none());
+    assert_eq!(app.world().get::<Transform>(avatar).unwrap().rotation, Quat::IDENTITY);
 }
