@@ -17,7 +17,10 @@ use visual_roadmap::semantics::Labels;
 
 /// A 2-degree yaw/pitch grid (yaw -60..60, pitch -30..30) labelled like the office set.
 fn grid_roadmap() -> Roadmap {
-    let params = vec![PoseParam::from_name("yaw_deg"), PoseParam::from_name("pitch_deg")];
+    let params = vec![
+        PoseParam::from_name("yaw_deg"),
+        PoseParam::from_name("pitch_deg"),
+    ];
     let (ny, np, step) = (61usize, 31usize, 2.0);
     let mut poses = Vec::new();
     let mut cats = Vec::new();
@@ -42,7 +45,11 @@ fn grid_roadmap() -> Roadmap {
                 let (a, b) = (i + di, j.wrapping_add(dj));
                 if a < ny && b < np {
                     let (u, v) = (id(i, j), id(a, b));
-                    let w = pose_distance(&params, &poses[u as usize * 2..][..2], &poses[v as usize * 2..][..2]);
+                    let w = pose_distance(
+                        &params,
+                        &poses[u as usize * 2..][..2],
+                        &poses[v as usize * 2..][..2],
+                    );
                     edges.push((u, v, w as f32));
                 }
             }
@@ -59,15 +66,22 @@ fn grid_roadmap() -> Roadmap {
     let mut r = Roadmap::new(
         "set".into(),
         bake,
-        vec![ViewInfo { name: "head".into(), width: 4, height: 4 }],
+        vec![ViewInfo {
+            name: "head".into(),
+            width: 4,
+            height: 4,
+        }],
         params,
         (0..n).map(|i| format!("{i:05}.png")).collect(),
         Some(&poses),
         Graph::from_edges(n, &edges).unwrap(),
     )
     .unwrap();
-    let names = ["screen", "keyboard", "mouse", "wall", "space"].map(String::from).to_vec();
-    r.set_semantics(Labels::from_assignment(names, cats).unwrap()).unwrap();
+    let names = ["screen", "keyboard", "mouse", "wall", "space"]
+        .map(String::from)
+        .to_vec();
+    r.set_semantics(Labels::from_assignment(names, cats).unwrap())
+        .unwrap();
     r
 }
 
@@ -75,22 +89,36 @@ fn app_with(dir: &std::path::Path, avatars: u64) -> App {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin { file_path: dir.to_string_lossy().into_owned(), ..default() },
+        AssetPlugin {
+            file_path: dir.to_string_lossy().into_owned(),
+            ..default()
+        },
         VisualRoadmapPlugin::default(),
     ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(16_667)));
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
+        16_667,
+    )));
     app.finish();
     app.cleanup();
-    let handle: Handle<RoadmapAsset> = app.world().resource::<AssetServer>().load("grid.roadmap.ron");
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.roadmap.ron");
     for _ in 0..10_000 {
         app.update();
-        if matches!(app.world().resource::<AssetServer>().load_state(&handle), LoadState::Loaded) {
+        if matches!(
+            app.world().resource::<AssetServer>().load_state(&handle),
+            LoadState::Loaded
+        ) {
             break;
         }
         std::thread::sleep(Duration::from_millis(1));
     }
     for seed in 0..avatars {
-        app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), seed)));
+        app.world_mut().spawn((
+            Transform::default(),
+            IdleHeadMotion::new(handle.clone(), seed),
+        ));
     }
     // Bind the cursors and warm up.
     for _ in 0..10 {
@@ -101,7 +129,9 @@ fn app_with(dir: &std::path::Path, avatars: u64) -> App {
 
 fn frames(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
-    grid_roadmap().save(dir.path().join("grid.roadmap.ron")).unwrap();
+    grid_roadmap()
+        .save(dir.path().join("grid.roadmap.ron"))
+        .unwrap();
     let mut group = c.benchmark_group("idle_avatars_frame");
     for n in [0u64, 1_000, 10_000] {
         let mut app = app_with(dir.path(), n);

@@ -197,20 +197,23 @@ pub struct TargetUnreachable {
 }
 
 /// The idle model of a loaded asset, or why there is none.
-fn model_of<'a>(assets: &'a Assets<RoadmapAsset>, id: AssetId<RoadmapAsset>) -> Option<&'a IdleModel> {
+fn model_of(assets: &Assets<RoadmapAsset>, id: AssetId<RoadmapAsset>) -> Option<&IdleModel> {
     assets.get(id)?.idle.as_ref()
 }
+
+/// What `bind_cursors` reads of an avatar.
+type AvatarBinding = (
+    Entity,
+    Ref<'static, IdleHeadMotion>,
+    Option<&'static IdleHeadState>,
+    Has<NoIdleModel>,
+);
 
 /// Sync: builds a cursor for each new or changed [`IdleHeadMotion`] whose roadmap is loaded.
 pub(crate) fn bind_cursors(
     mut commands: Commands,
     assets: Res<Assets<RoadmapAsset>>,
-    avatars: Query<(
-        Entity,
-        Ref<IdleHeadMotion>,
-        Option<&IdleHeadState>,
-        Has<NoIdleModel>,
-    )>,
+    avatars: Query<AvatarBinding>,
 ) {
     for (entity, motion, state, no_model) in &avatars {
         let id = motion.roadmap.id();
@@ -218,7 +221,9 @@ pub(crate) fn bind_cursors(
         if bound && !motion.is_changed() {
             continue;
         }
-        let Some(asset) = assets.get(id) else { continue };
+        let Some(asset) = assets.get(id) else {
+            continue;
+        };
         let Some(model) = asset.idle.as_ref() else {
             warn!(
                 "entity {entity}: roadmap {:?} has no semantics, so no idle motion; bake it with --label-views",
@@ -251,8 +256,12 @@ pub(crate) fn rebind_on_reload(
     mut avatars: Query<(&IdleHeadMotion, &mut IdleHeadState)>,
 ) {
     for event in events.read() {
-        let AssetEvent::Modified { id } = *event else { continue };
-        let Some(model) = model_of(&assets, id) else { continue };
+        let AssetEvent::Modified { id } = *event else {
+            continue;
+        };
+        let Some(model) = model_of(&assets, id) else {
+            continue;
+        };
         for (motion, mut state) in &mut avatars {
             if state.asset != id {
                 continue;
@@ -288,10 +297,15 @@ pub(crate) fn apply_look_at(
 ) {
     for req in requests.read() {
         let Ok((motion, mut state)) = avatars.get_mut(req.entity) else {
-            warn!("look-at request for entity {} which has no loaded IdleHeadMotion", req.entity);
+            warn!(
+                "look-at request for entity {} which has no loaded IdleHeadMotion",
+                req.entity
+            );
             continue;
         };
-        let Some(model) = model_of(&assets, state.asset) else { continue };
+        let Some(model) = model_of(&assets, state.asset) else {
+            continue;
+        };
         let head = motion.head.unwrap_or(req.entity);
         let point = match &req.target {
             GazeTarget::Point(p) => Some(*p),
@@ -306,7 +320,8 @@ pub(crate) fn apply_look_at(
                     (Some(p), Ok((g, local))) => {
                         let (_, world_rot, eye) = g.to_scale_rotation_translation();
                         // The frame the rest rotation lives in: the head's parent.
-                        let parent = world_rot * local.map_or(Quat::IDENTITY, |t| t.rotation).inverse();
+                        let parent =
+                            world_rot * local.map_or(Quat::IDENTITY, |t| t.rotation).inverse();
                         gaze_angles_towards(eye, parent * motion.rest, p)
                     }
                     _ => None,
@@ -361,14 +376,27 @@ pub(crate) fn advance_cursors(
     if !settings.enabled {
         return;
     }
-    let scale = if settings.time_scale.is_finite() { settings.time_scale.max(0.0) } else { 0.0 };
-    let max = if settings.max_step_secs.is_finite() { settings.max_step_secs.max(0.0) } else { 0.25 };
+    let scale = if settings.time_scale.is_finite() {
+        settings.time_scale.max(0.0)
+    } else {
+        0.0
+    };
+    let max = if settings.max_step_secs.is_finite() {
+        settings.max_step_secs.max(0.0)
+    } else {
+        0.25
+    };
     let dt = (time.delta_secs_f64() * scale).min(max);
     for (entity, mut state) in &mut avatars {
-        let Some(model) = model_of(&assets, state.asset) else { continue };
+        let Some(model) = model_of(&assets, state.asset) else {
+            continue;
+        };
         let state = &mut *state;
         let sample = state.cursor.advance(model, dt);
-        if state.category != u16::MAX && sample.category != state.category && sample.phase == Phase::Shifting {
+        if state.category != u16::MAX
+            && sample.category != state.category
+            && sample.phase == Phase::Shifting
+        {
             shifted.write(GazeShifted {
                 entity,
                 from: state.category,

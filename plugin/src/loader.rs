@@ -72,7 +72,9 @@ pub enum RoadmapLoaderError {
         source: std::io::Error,
     },
     /// The file is not UTF-8 text.
-    #[error("{path}: not UTF-8 text at byte {valid_up_to}: this is not a baked roadmap; re-bake it with `roadmap bake`")]
+    #[error(
+        "{path}: not UTF-8 text at byte {valid_up_to}: this is not a baked roadmap; re-bake it with `roadmap bake`"
+    )]
     NotText {
         /// The asset path.
         path: PathBuf,
@@ -118,7 +120,8 @@ impl AssetLoader for RoadmapLoader {
         })?;
         let roadmap = Roadmap::from_ron_str(&text, &path)?;
         let behaviour = settings.behaviour.as_ref().unwrap_or(&self.behaviour);
-        RoadmapAsset::new(roadmap, behaviour).map_err(|source| RoadmapLoaderError::Idle { path, source })
+        RoadmapAsset::new(roadmap, behaviour)
+            .map_err(|source| RoadmapLoaderError::Idle { path, source })
     }
 
     fn extensions(&self) -> &[&str] {

@@ -10,8 +10,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{
-    GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel, RoadmapAsset,
-    TargetUnreachable, VisualRoadmapPlugin, gaze_angles_towards,
+    GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
+    RoadmapAsset, TargetUnreachable, VisualRoadmapPlugin, gaze_angles_towards,
 };
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::idle::{BehaviourConfig, IdleCursor, Personality};
@@ -30,7 +30,10 @@ fn grid_roadmap(offset: f64) -> Roadmap {
 
 /// The grid, with or without semantics.
 fn grid(offset: f64, labelled: bool) -> Roadmap {
-    let params = vec![PoseParam::from_name("yaw_deg"), PoseParam::from_name("pitch_deg")];
+    let params = vec![
+        PoseParam::from_name("yaw_deg"),
+        PoseParam::from_name("pitch_deg"),
+    ];
     let step = 3.0;
     let (ny, np) = (41usize, 21usize);
     let mut poses = Vec::new();
@@ -60,7 +63,11 @@ fn grid(offset: f64, labelled: bool) -> Roadmap {
                     continue;
                 }
                 let (u, v) = (id(i, j), id(a, b));
-                let w = pose_distance(&params, &poses[u as usize * 2..][..2], &poses[v as usize * 2..][..2]);
+                let w = pose_distance(
+                    &params,
+                    &poses[u as usize * 2..][..2],
+                    &poses[v as usize * 2..][..2],
+                );
                 edges.push((u, v, w as f32));
             }
         }
@@ -76,16 +83,23 @@ fn grid(offset: f64, labelled: bool) -> Roadmap {
     let mut r = Roadmap::new(
         "set".into(),
         bake,
-        vec![ViewInfo { name: "head".into(), width: 4, height: 4 }],
+        vec![ViewInfo {
+            name: "head".into(),
+            width: 4,
+            height: 4,
+        }],
         params,
         (0..n).map(|i| format!("{i:05}.png")).collect(),
         Some(&poses),
         Graph::from_edges(n, &edges).unwrap(),
     )
     .unwrap();
-    let names = ["screen", "keyboard", "mouse", "wall", "space"].map(String::from).to_vec();
+    let names = ["screen", "keyboard", "mouse", "wall", "space"]
+        .map(String::from)
+        .to_vec();
     if labelled {
-        r.set_semantics(Labels::from_assignment(names, cats).unwrap()).unwrap();
+        r.set_semantics(Labels::from_assignment(names, cats).unwrap())
+            .unwrap();
     }
     r
 }
@@ -94,7 +108,10 @@ fn app(dir: &Path) -> App {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin { file_path: dir.to_string_lossy().into_owned(), ..default() },
+        AssetPlugin {
+            file_path: dir.to_string_lossy().into_owned(),
+            ..default()
+        },
         VisualRoadmapPlugin::default(),
     ))
     .insert_resource(TimeUpdateStrategy::ManualDuration(FRAME));
@@ -118,9 +135,14 @@ fn wait_loaded(app: &mut App, handle: &Handle<RoadmapAsset>) -> LoadState {
 
 /// An app with `grid.roadmap.ron` loaded.
 fn loaded_app(dir: &tempfile::TempDir) -> (App, Handle<RoadmapAsset>) {
-    grid_roadmap(0.0).save(dir.path().join("grid.roadmap.ron")).unwrap();
+    grid_roadmap(0.0)
+        .save(dir.path().join("grid.roadmap.ron"))
+        .unwrap();
     let mut app = app(dir.path());
-    let handle = app.world().resource::<AssetServer>().load("grid.roadmap.ron");
+    let handle = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.roadmap.ron");
     assert!(matches!(wait_loaded(&mut app, &handle), LoadState::Loaded));
     (app, handle)
 }
@@ -128,7 +150,10 @@ fn loaded_app(dir: &tempfile::TempDir) -> (App, Handle<RoadmapAsset>) {
 /// The rotation the plugin's convention gives for a sample pose (yaw, pitch degrees).
 fn expected(rest: Quat, pose: &[f64]) -> Quat {
     let lim = 90f32.to_radians();
-    let (y, p) = ((pose[0].to_radians() as f32).clamp(-lim, lim), (pose[1].to_radians() as f32).clamp(-lim, lim));
+    let (y, p) = (
+        (pose[0].to_radians() as f32).clamp(-lim, lim),
+        (pose[1].to_radians() as f32).clamp(-lim, lim),
+    );
     rest * Quat::from_euler(EulerRot::YXZ, y, p, 0.0)
 }
 
@@ -140,7 +165,14 @@ fn dt(app: &App) -> f64 {
 fn head_rotation_follows_the_core_cursor_exactly_and_is_continuous() {
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let model = app.world().resource::<Assets<RoadmapAsset>>().get(&handle).unwrap().idle.clone().unwrap();
+    let model = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap()
+        .idle
+        .clone()
+        .unwrap();
     let rest = Quat::from_rotation_y(0.3);
     let head = app.world_mut().spawn(Transform::default()).id();
     let mut motion = IdleHeadMotion::new(handle.clone(), 42);
@@ -156,21 +188,38 @@ fn head_rotation_follows_the_core_cursor_exactly_and_is_continuous() {
         let s = oracle.advance(&model, dt(&app).min(0.25));
         let want = expected(rest, s.pose.unwrap().as_slice());
         let got = app.world().get::<Transform>(head).unwrap().rotation;
-        assert!(got.abs_diff_eq(want, 1e-6), "frame {frame}: {got:?} vs {want:?}");
+        assert!(
+            got.abs_diff_eq(want, 1e-6),
+            "frame {frame}: {got:?} vs {want:?}"
+        );
         // The avatar's own transform is untouched (the head is another entity).
-        assert_eq!(app.world().get::<Transform>(avatar).unwrap().rotation, Quat::IDENTITY);
+        assert_eq!(
+            app.world().get::<Transform>(avatar).unwrap().rotation,
+            Quat::IDENTITY
+        );
         let state = app.world().get::<IdleHeadState>(avatar).unwrap();
         assert_eq!(state.sample().unwrap().node, s.node);
         categories_seen.insert(s.category);
         if let Some(p) = prev {
             // Peak shift speed 4 rad/s (default config) => under 0.07 rad a frame; a jump
             // between grid nodes would be at least one 3-degree hop at once.
-            assert!(p.angle_between(got) < 0.08, "frame {frame}: jump of {} rad", p.angle_between(got));
+            assert!(
+                p.angle_between(got) < 0.08,
+                "frame {frame}: jump of {} rad",
+                p.angle_between(got)
+            );
         }
         prev = Some(got);
-        shifts += app.world().resource::<Messages<GazeShifted>>().iter_current_update_messages().count();
+        shifts += app
+            .world()
+            .resource::<Messages<GazeShifted>>()
+            .iter_current_update_messages()
+            .count();
     }
-    assert!(shifts >= 3, "15 s of idling should shift the gaze several times, got {shifts}");
+    assert!(
+        shifts >= 3,
+        "15 s of idling should shift the gaze several times, got {shifts}"
+    );
     assert!(categories_seen.len() >= 2);
 }
 
@@ -178,9 +227,18 @@ fn head_rotation_follows_the_core_cursor_exactly_and_is_continuous() {
 fn two_seeds_move_differently_and_same_seed_alike() {
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let a = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 1))).id();
-    let b = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 2))).id();
-    let c = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 1))).id();
+    let a = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 1)))
+        .id();
+    let b = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 2)))
+        .id();
+    let c = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 1)))
+        .id();
     let mut differ = 0;
     for _ in 0..600 {
         app.update();
@@ -190,14 +248,20 @@ fn two_seeds_move_differently_and_same_seed_alike() {
         }
         assert_eq!(r(a), r(c));
     }
-    assert!(differ > 500, "seeds 1 and 2 differ in only {differ} of 600 frames");
+    assert!(
+        differ > 500,
+        "seeds 1 and 2 differ in only {differ} of 600 frames"
+    );
 }
 
 #[test]
 fn hot_reload_mid_motion_rebinds_without_a_jump() {
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let avatar = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 9))).id();
+    let avatar = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 9)))
+        .id();
     let rot = |app: &App| app.world().get::<Transform>(avatar).unwrap().rotation;
     // The first frame moves the head from the spawn rotation to the cursor's start pose.
     app.update();
@@ -207,11 +271,18 @@ fn hot_reload_mid_motion_rebinds_without_a_jump() {
         if frame == 200 {
             // A re-baked roadmap (every yaw 1.5 degrees off): AssetEvent::Modified.
             let new = RoadmapAsset::new(grid_roadmap(1.5), &BehaviourConfig::default()).unwrap();
-            app.world_mut().resource_mut::<Assets<RoadmapAsset>>().insert(&handle, new).unwrap();
+            app.world_mut()
+                .resource_mut::<Assets<RoadmapAsset>>()
+                .insert(&handle, new)
+                .unwrap();
         }
         app.update();
         let now = rot(&app);
-        assert!(prev.angle_between(now) < 0.08, "frame {frame}: jump of {} rad", prev.angle_between(now));
+        assert!(
+            prev.angle_between(now) < 0.08,
+            "frame {frame}: jump of {} rad",
+            prev.angle_between(now)
+        );
         if frame > 200 {
             moved_after += prev.angle_between(now);
         }
@@ -219,19 +290,28 @@ fn hot_reload_mid_motion_rebinds_without_a_jump() {
     }
     let state = app.world().get::<IdleHeadState>(avatar).unwrap();
     assert_eq!(state.cursor().stats().rebinds, 1);
-    assert!(moved_after > 0.1, "the avatar should keep idling after the reload ({moved_after} rad)");
+    assert!(
+        moved_after > 0.1,
+        "the avatar should keep idling after the reload ({moved_after} rad)"
+    );
     // The pose now lies on the new grid (yaw = 1.5 + 3k degrees) or between two of its nodes.
     let node = state.sample().unwrap().node;
     let assets = app.world().resource::<Assets<RoadmapAsset>>();
     let yaw = assets.get(&handle).unwrap().roadmap.pose(node)[0];
-    assert!(((yaw - 1.5) / 3.0 - ((yaw - 1.5) / 3.0).round()).abs() < 1e-9, "node yaw {yaw}");
+    assert!(
+        ((yaw - 1.5) / 3.0 - ((yaw - 1.5) / 3.0).round()).abs() < 1e-9,
+        "node yaw {yaw}"
+    );
 }
 
 #[test]
 fn look_at_turns_holds_and_resumes_and_bad_targets_are_reported() {
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let avatar = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 5))).id();
+    let avatar = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 5)))
+        .id();
     for _ in 0..30 {
         app.update();
     }
@@ -250,18 +330,38 @@ fn look_at_turns_holds_and_resumes_and_bad_targets_are_reported() {
     // Holding on the node nearest (-45, 21), with fixational micro-moves of at most one
     // 3-degree grid hop.
     let v = pose.as_slice();
-    assert!((v[0] + 45.0).abs() <= 3.0 + 1e-6 && (v[1] - 21.0).abs() <= 3.0 + 1e-6, "{pose:?}");
+    assert!(
+        (v[0] + 45.0).abs() <= 3.0 + 1e-6 && (v[1] - 21.0).abs() <= 3.0 + 1e-6,
+        "{pose:?}"
+    );
     let got = app.world().get::<Transform>(avatar).unwrap().rotation;
     assert!(got.abs_diff_eq(expected(Quat::IDENTITY, v), 1e-6));
     for _ in 0..240 {
         app.update();
     }
-    assert!(!app.world().get::<IdleHeadState>(avatar).unwrap().sample().unwrap().looking_at, "resumes idling after the hold");
+    assert!(
+        !app.world()
+            .get::<IdleHeadState>(avatar)
+            .unwrap()
+            .sample()
+            .unwrap()
+            .looking_at,
+        "resumes idling after the hold"
+    );
     // A node that does not exist, and a pose of the wrong length: reported, never a panic.
     for target in [GazeTarget::Node(1_000_000), GazeTarget::Pose(vec![1.0])] {
-        app.world_mut().write_message(LookAtRequest { entity: avatar, target, hold_secs: 1.0 });
+        app.world_mut().write_message(LookAtRequest {
+            entity: avatar,
+            target,
+            hold_secs: 1.0,
+        });
         app.update();
-        let msgs: Vec<_> = app.world().resource::<Messages<TargetUnreachable>>().iter_current_update_messages().copied().collect();
+        let msgs: Vec<_> = app
+            .world()
+            .resource::<Messages<TargetUnreachable>>()
+            .iter_current_update_messages()
+            .copied()
+            .collect();
         assert_eq!(msgs, vec![TargetUnreachable { entity: avatar }]);
     }
 }
@@ -272,7 +372,8 @@ fn gaze_angles_follow_the_axis_convention() {
     // Straight ahead is -Z; left is -X; up is +Y.
     let (y, p) = gaze_angles_towards(eye, Quat::IDENTITY, eye + Vec3::NEG_Z).unwrap();
     assert!(y.abs() < 1e-6 && p.abs() < 1e-6);
-    let (y, p) = gaze_angles_towards(eye, Quat::IDENTITY, eye + Vec3::new(-1.0, 0.0, -1.0)).unwrap();
+    let (y, p) =
+        gaze_angles_towards(eye, Quat::IDENTITY, eye + Vec3::new(-1.0, 0.0, -1.0)).unwrap();
     assert!((y - std::f32::consts::FRAC_PI_4).abs() < 1e-6 && p.abs() < 1e-6);
     let (y, p) = gaze_angles_towards(eye, Quat::IDENTITY, eye + Vec3::new(0.0, 1.0, -1.0)).unwrap();
     assert!(y.abs() < 1e-6 && (p - std::f32::consts::FRAC_PI_4).abs() < 1e-6);
@@ -290,9 +391,16 @@ fn a_corrupt_roadmap_file_gives_the_loaders_error() {
     let dir = tempfile::tempdir().unwrap();
     let good = grid_roadmap(0.0).to_ron_string().unwrap();
     std::fs::write(dir.path().join("cut.roadmap.ron"), &good[..good.len() / 2]).unwrap();
-    std::fs::write(dir.path().join("binary.roadmap.ron"), [0xff, 0xfe, 0x00, 0x12]).unwrap();
+    std::fs::write(
+        dir.path().join("binary.roadmap.ron"),
+        [0xff, 0xfe, 0x00, 0x12],
+    )
+    .unwrap();
     let mut app = app(dir.path());
-    for (name, want) in [("cut.roadmap.ron", "not a valid baked roadmap"), ("binary.roadmap.ron", "not UTF-8 text")] {
+    for (name, want) in [
+        ("cut.roadmap.ron", "not a valid baked roadmap"),
+        ("binary.roadmap.ron", "not UTF-8 text"),
+    ] {
         let handle: Handle<RoadmapAsset> = app.world().resource::<AssetServer>().load(name);
         match wait_loaded(&mut app, &handle) {
             LoadState::Failed(e) => {
@@ -302,7 +410,10 @@ fn a_corrupt_roadmap_file_gives_the_loaders_error() {
             other => panic!("{name}: {other:?}"),
         }
         // An avatar on the failed roadmap just does not move.
-        let avatar = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle, 3))).id();
+        let avatar = app
+            .world_mut()
+            .spawn((Transform::default(), IdleHeadMotion::new(handle, 3)))
+            .id();
         app.update();
         assert!(app.world().get::<IdleHeadState>(avatar).is_none());
     }
@@ -311,18 +422,33 @@ fn a_corrupt_roadmap_file_gives_the_loaders_error() {
 #[test]
 fn a_roadmap_without_semantics_loads_but_gives_no_idle_motion() {
     let dir = tempfile::tempdir().unwrap();
-    grid(0.0, false).save(dir.path().join("plain.roadmap.ron")).unwrap();
+    grid(0.0, false)
+        .save(dir.path().join("plain.roadmap.ron"))
+        .unwrap();
     let mut app = app(dir.path());
-    let handle: Handle<RoadmapAsset> = app.world().resource::<AssetServer>().load("plain.roadmap.ron");
-    let avatar = app.world_mut().spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 3))).id();
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("plain.roadmap.ron");
+    let avatar = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 3)))
+        .id();
     assert!(matches!(wait_loaded(&mut app, &handle), LoadState::Loaded));
     for _ in 0..5 {
         app.update();
     }
-    let asset = app.world().resource::<Assets<RoadmapAsset>>().get(&handle).unwrap();
+    let asset = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap();
     assert!(asset.idle.is_none());
     assert_eq!(asset.roadmap.len(), 41 * 21);
     assert!(app.world().get::<NoIdleModel>(avatar).is_some());
     assert!(app.world().get::<IdleHeadState>(avatar).is_none());
-    assert_eq!(app.world().get::<Transform>(avatar).unwrap().rotation, Quat::IDENTITY);
+    assert_eq!(
+        app.world().get::<Transform>(avatar).unwrap().rotation,
+        Quat::IDENTITY
+    );
 }
