@@ -104,6 +104,8 @@ impl IdleHeadMotion {
 pub struct IdleHeadState {
     cursor: IdleCursor,
     asset: AssetId<RoadmapAsset>,
+    /// Fingerprint of the model the cursor is on (a reload to an identical model is a no-op).
+    fingerprint: u64,
     yaw: Option<(usize, ParamKind)>,
     pitch: Option<(usize, ParamKind)>,
     sample: Option<Sample>,
@@ -240,6 +242,7 @@ pub(crate) fn bind_cursors(
         commands.entity(entity).insert(IdleHeadState {
             cursor: IdleCursor::new(model, motion.seed, motion.personality),
             asset: id,
+            fingerprint: model.fingerprint(),
             yaw: column(params, &motion.yaw.param),
             pitch: column(params, &motion.pitch.param),
             sample: None,
@@ -269,7 +272,11 @@ pub(crate) fn rebind_on_reload(
             let params = model.pose_params();
             state.yaw = column(params, &motion.yaw.param);
             state.pitch = column(params, &motion.pitch.param);
-            state.cursor.rebind(model);
+            // `advance` may already have rebound (the asset changed before its event).
+            if state.fingerprint != model.fingerprint() {
+                state.cursor.rebind(model);
+                state.fingerprint = model.fingerprint();
+            }
         }
     }
 }
@@ -393,6 +400,7 @@ pub(crate) fn advance_cursors(
         };
         let state = &mut *state;
         let sample = state.cursor.advance(model, dt);
+        state.fingerprint = model.fingerprint();
         if state.category != u16::MAX
             && sample.category != state.category
             && sample.phase == Phase::Shifting

@@ -23,7 +23,8 @@
 //!
 //! ## Systems
 //! All run in [`PostUpdate`], in the chained sets
-//! `VisualRoadmapSystems::Sync -> Step -> Writeback`, before `TransformSystems::Propagate`
+//! `VisualRoadmapSystems::Sync -> Step -> Writeback`, after `AssetEventSystems` and before
+//! `TransformSystems::Propagate`
 //! (so the written rotations reach `GlobalTransform` in the same frame):
 //!
 //! ```text
@@ -47,6 +48,7 @@ pub use avatar::{
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
 pub use visual_roadmap;
 
+use bevy::asset::AssetEventSystems;
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
 use visual_roadmap::idle::BehaviourConfig;
@@ -128,6 +130,11 @@ impl Plugin for VisualRoadmapPlugin {
                 )
                     .chain()
                     .before(TransformSystems::Propagate),
+            )
+            // Hot-reload events of this frame are visible to Sync.
+            .configure_sets(
+                PostUpdate,
+                VisualRoadmapSystems::Sync.after(AssetEventSystems),
             )
             .add_systems(
                 PostUpdate,

@@ -112,6 +112,7 @@ fn app(dir: &Path) -> App {
             file_path: dir.to_string_lossy().into_owned(),
             ..default()
         },
+        bevy::transform::TransformPlugin,
         VisualRoadmapPlugin::default(),
     ))
     .insert_resource(TimeUpdateStrategy::ManualDuration(FRAME));
@@ -451,4 +452,65 @@ fn a_roadmap_without_semantics_loads_but_gives_no_idle_motion() {
         app.world().get::<Transform>(avatar).unwrap().rotation,
         Quat::IDENTITY
     );
+}
+
+#[test]
+fn look_at_a_world_point_and_an_entity_turns_the_head_towards_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, handle) = loaded_app(&dir);
+    // Avatar at (0, 0, 5) facing -Z; the head a child 1.6 m up.
+    let head = app
+        .world_mut()
+        .spawn(Transform::from_xyz(0.0, 1.6, 0.0))
+        .id();
+    let mut motion = IdleHeadMotion::new(handle.clone(), 11);
+    motion.head = Some(head);
+    let avatar = app
+        .world_mut()
+        .spawn((Transform::from_xyz(0.0, 0.0, 5.0), motion))
+        .add_child(head)
+        .id();
+    let target = app
+        .world_mut()
+        .spawn(Transform::from_xyz(-3.0, 2.6, 2.0))
+        .id();
+    for _ in 0..20 {
+        app.update();
+    }
+    // Seen from the eye (0, 1.6, 5): dx = -3, dy = 1, dz = -3 -> yaw 45 deg left, pitch 13.3 up.
+    let want_pitch = 1f64.atan2(18f64.sqrt()).to_degrees();
+    for target in [
+        GazeTarget::Entity(target),
+        GazeTarget::Point(Vec3::new(-3.0, 2.6, 2.0)),
+    ] {
+        app.world_mut().write_message(LookAtRequest {
+            entity: avatar,
+            target,
+            hold_secs: 4.0,
+        });
+        for _ in 0..150 {
+            app.update();
+        }
+        let s = *app
+            .world()
+            .get::<IdleHeadState>(avatar)
+            .unwrap()
+            .sample()
+            .unwrap();
+        assert!(s.looking_at);
+        let v = s.pose.unwrap();
+        let v = v.as_slice();
+        assert!(
+            (v[0] - 45.0).abs() <= 3.0 + 1e-6 && (v[1] - want_pitch).abs() <= 3.0 + 1e-6,
+            "{v:?}"
+        );
+        // The head's world forward points within a grid hop of the target.
+        let g = app.world().get::<GlobalTransform>(head).unwrap();
+        let fwd = g.rotation() * Vec3::NEG_Z;
+        let to = (Vec3::new(-3.0, 2.6, 2.0) - g.translation()).normalize();
+        assert!(
+            fwd.angle_between(to) < 4.5f32.to_radians(),
+            "{fwd:?} vs {to:?}"
+        );
+    }
 }
