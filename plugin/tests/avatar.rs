@@ -514,3 +514,67 @@ fn look_at_a_world_point_and_an_entity_turns_the_head_towards_them() {
         );
     }
 }
+
+#[test]
+fn components_and_settings_are_registered_for_reflection() {
+    use bevy::ecs::reflect::{ReflectComponent, ReflectResource};
+    use bevy_visual_roadmap::{GazeAxis, VisualRoadmapSettings};
+    use std::any::TypeId;
+    let dir = tempfile::tempdir().unwrap();
+    let app = app(dir.path());
+    let registry = app.world().resource::<AppTypeRegistry>().read();
+    let has = |t: TypeId| registry.get(t).is_some();
+    assert!(has(TypeId::of::<GazeAxis>()));
+    let motion = registry.get(TypeId::of::<IdleHeadMotion>()).unwrap();
+    assert!(motion.data::<ReflectComponent>().is_some());
+    let settings = registry.get(TypeId::of::<VisualRoadmapSettings>()).unwrap();
+    assert!(settings.data::<ReflectResource>().is_some());
+    let s = app.world().resource::<VisualRoadmapSettings>();
+    assert_eq!(
+        (s.enabled, s.time_scale, s.max_step_secs),
+        (true, 1.0, 0.25)
+    );
+}
+
+#[test]
+fn settings_freeze_and_scale_time() {
+    use bevy_visual_roadmap::VisualRoadmapSettings;
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, handle) = loaded_app(&dir);
+    let model = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap()
+        .idle
+        .clone()
+        .unwrap();
+    let avatar = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle, 21)))
+        .id();
+    app.world_mut()
+        .resource_mut::<VisualRoadmapSettings>()
+        .time_scale = 0.5;
+    let mut oracle = IdleCursor::new(&model, 21, Personality::from_seed(21));
+    for frame in 0..300 {
+        app.update();
+        let s = oracle.advance(&model, dt(&app) * 0.5);
+        let got = app.world().get::<Transform>(avatar).unwrap().rotation;
+        assert!(
+            got.abs_diff_eq(expected(Quat::IDENTITY, s.pose.unwrap().as_slice()), 1e-6),
+            "frame {frame}"
+        );
+    }
+    app.world_mut()
+        .resource_mut::<VisualRoadmapSettings>()
+        .enabled = false;
+    let frozen = app.world().get::<Transform>(avatar).unwrap().rotation;
+    for _ in 0..60 {
+        app.update();
+        assert_eq!(
+            app.world().get::<Transform>(avatar).unwrap().rotation,
+            frozen
+        );
+    }
+}
