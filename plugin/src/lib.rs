@@ -4,7 +4,8 @@
 //! [`RoadmapAsset`]s, and an [`IdleHeadMotion`] component makes an avatar's head move with
 //! the thesis's idle "working at a desk" motion (ch. 6). The plugin is glue only: the core's
 //! [`IdleCursor`] does the work; the plugin copies ECS state in, steps the cursor, and writes
-//! the head's `Transform` back.
+//! the head's `Transform` back. A [`RobotPlayback`] robot plays planned paths (the core's
+//! `DynamicPlanner`) on its joints, around [`VisualObstacle`]s.
 //!
 //! ```no_run
 //! use bevy::prelude::*;
@@ -29,10 +30,15 @@
 //!
 //! ```text
 //!  Sync:      new / changed IdleHeadMotion -> IdleHeadState (one IdleCursor each);
-//!             AssetEvent::Modified (hot reload) -> cursors rebind to the new model
+//!             AssetEvent::Modified (hot reload) -> cursors rebind to the new model;
+//!             new RobotPlayback -> RobotState (one DynamicPlanner each);
+//!             changed / removed VisualObstacle -> set_obstacle / remove_obstacle
 //!  Step:      LookAtRequest messages -> IdleCursor::look_at_*; advance every cursor by
-//!             Time::delta_secs_f64() x time_scale; GazeShifted / TargetUnreachable messages
-//!  Writeback: head Transform.rotation = rest * from_euler(YXZ, yaw, pitch, 0)
+//!             Time::delta_secs_f64() x time_scale; GazeShifted / TargetUnreachable messages;
+//!             PlanRequest -> set_goal; joints move towards the next waypoint, the planner
+//!             steps at each; PathStarted / PathFinished / PathBlocked / Replanned / Waiting
+//!  Writeback: head Transform.rotation = rest * from_euler(YXZ, yaw, pitch, 0);
+//!             joint Transform.rotation = from_axis_angle(axis, angle)
 //! ```
 //!
 //! Hook in with `.before(VisualRoadmapSystems::Sync)` to send requests the same frame, or
@@ -40,12 +46,17 @@
 
 mod avatar;
 mod loader;
+mod robot;
 
 pub use avatar::{
     GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
     TargetUnreachable, gaze_angles_towards,
 };
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
+pub use robot::{
+    PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RobotPlayback,
+    RobotState, VisualObstacle, Waiting,
+};
 pub use visual_roadmap;
 
 use bevy::asset::AssetEventSystems;
@@ -121,6 +132,13 @@ impl Plugin for VisualRoadmapPlugin {
             .add_message::<LookAtRequest>()
             .add_message::<GazeShifted>()
             .add_message::<TargetUnreachable>()
+            .register_type::<RobotPlayback>()
+            .add_message::<PlanRequest>()
+            .add_message::<PathStarted>()
+            .add_message::<PathFinished>()
+            .add_message::<PathBlocked>()
+            .add_message::<Replanned>()
+            .add_message::<Waiting>()
             .configure_sets(
                 PostUpdate,
                 (
@@ -142,10 +160,17 @@ impl Plugin for VisualRoadmapPlugin {
                     (avatar::bind_cursors, avatar::rebind_on_reload)
                         .chain()
                         .in_set(VisualRoadmapSystems::Sync),
+                    (robot::bind_robots, robot::sync_obstacles)
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Sync),
                     (avatar::apply_look_at, avatar::advance_cursors)
                         .chain()
                         .in_set(VisualRoadmapSystems::Step),
-                    avatar::write_head_rotation.in_set(VisualRoadmapSystems::Writeback),
+                    (robot::apply_plan_requests, robot::step_robots)
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Step),
+                    (avatar::write_head_rotation, robot::write_joints)
+                        .in_set(VisualRoadmapSystems::Writeback),
                 ),
             );
     }
