@@ -380,20 +380,9 @@ pub(crate) fn advance_cursors(
     mut avatars: Query<(Entity, &mut IdleHeadState)>,
     mut shifted: MessageWriter<GazeShifted>,
 ) {
-    if !settings.enabled {
+    let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
         return;
-    }
-    let scale = if settings.time_scale.is_finite() {
-        settings.time_scale.max(0.0)
-    } else {
-        0.0
     };
-    let max = if settings.max_step_secs.is_finite() {
-        settings.max_step_secs.max(0.0)
-    } else {
-        0.25
-    };
-    let dt = (time.delta_secs_f64() * scale).min(max);
     for (entity, mut state) in &mut avatars {
         let Some(model) = model_of(&assets, state.asset) else {
             continue;

@@ -109,6 +109,20 @@ pub struct VisualRoadmapSettings {
     pub max_step_secs: f64,
 }
 
+impl VisualRoadmapSettings {
+    /// The step the plugin's systems take this frame for a frame time of `delta_secs`:
+    /// scaled by `time_scale`, capped at `max_step_secs` (non-finite or negative settings count
+    /// as 0 and 0.25 s); `None` while `enabled` is false.
+    pub fn frame_dt(&self, delta_secs: f64) -> Option<f64> {
+        if !self.enabled {
+            return None;
+        }
+        let scale = if self.time_scale.is_finite() { self.time_scale.max(0.0) } else { 0.0 };
+        let max = if self.max_step_secs.is_finite() { self.max_step_secs.max(0.0) } else { 0.25 };
+        Some((delta_secs * scale).min(max))
+    }
+}
+
 impl Default for VisualRoadmapSettings {
     fn default() -> Self {
         VisualRoadmapSettings {

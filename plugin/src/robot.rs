@@ -347,20 +347,9 @@ pub(crate) fn step_robots(
     mut robots: Query<(Entity, &RobotPlayback, &mut RobotState)>,
     mut out: RobotMessages,
 ) {
-    if !settings.enabled {
+    let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
         return;
-    }
-    let scale = if settings.time_scale.is_finite() {
-        settings.time_scale.max(0.0)
-    } else {
-        0.0
     };
-    let max = if settings.max_step_secs.is_finite() {
-        settings.max_step_secs.max(0.0)
-    } else {
-        0.25
-    };
-    let dt = (time.delta_secs_f64() * scale).min(max);
     for (entity, robot, mut state) in &mut robots {
         let Some(asset) = assets.get(state.asset) else {
             continue;
