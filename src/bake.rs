@@ -2,14 +2,14 @@
 //!
 //! `roadmap bake` is a thin shell over [`bake`]; tests and other tools call it directly.
 
+use crate::collision::{NodeMasks, RleMask};
 use crate::graph::Components;
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
 use crate::knn::{self, ApproxParams, KnnError, KnnLists, Metric};
 use crate::matrix::{F32Rows, U8Rows};
-use crate::repr::projection::{F32L2, GaussianProjection};
 use crate::repr::pixels::PixelL2;
+use crate::repr::projection::{F32L2, GaussianProjection};
 use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric, PoseParam};
-use crate::collision::{NodeMasks, RleMask};
 use crate::roadmap::{BakeParams, Builder, MaskSource, Roadmap, RoadmapFileError, ViewInfo};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -95,7 +95,11 @@ pub enum LabelMethod {
 
 impl Default for LabelOptions {
     fn default() -> Self {
-        LabelOptions { k: 3, metric: None, method: LabelMethod::Votes }
+        LabelOptions {
+            k: 3,
+            metric: None,
+            method: LabelMethod::Votes,
+        }
     }
 }
 
@@ -150,7 +154,9 @@ pub enum BakeError {
     #[error("{0}")]
     Metric(String),
     /// The graph is disconnected.
-    #[error("the k = {k} roadmap is disconnected: {count} components of sizes {sizes}. Raise -k (e.g. -k {suggest}) so every image links to the rest, or pass --allow-disconnected to keep it")]
+    #[error(
+        "the k = {k} roadmap is disconnected: {count} components of sizes {sizes}. Raise -k (e.g. -k {suggest}) so every image links to the rest, or pass --allow-disconnected to keep it"
+    )]
     Disconnected {
         /// k used.
         k: usize,
@@ -186,7 +192,12 @@ pub enum BakeError {
 /// # Complexity
 /// Dominated by the k-NN search: exact O(n^2 d) time, O(n d) memory for n images of d
 /// values; fast O(n d D + n^2 D + n c d) for projection dims D and c candidates.
-pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn Progress) -> Result<(Roadmap, BakeReport), BakeError> {
+pub fn bake(
+    set: &ImageSet,
+    opts: &BakeOptions,
+    out_dir: &Path,
+    progress: &dyn Progress,
+) -> Result<(Roadmap, BakeReport), BakeError> {
     let n = set.len();
     if opts.k == 0 {
         return Err(BakeError::Metric("k must be at least 1".into()));
@@ -210,7 +221,12 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
             progress.finish();
             (l, None)
         }
-        BuilderChoice::Fast { params, projection_dims, seed, measure_recall } => match coarse_space(&built, *projection_dims, *seed)? {
+        BuilderChoice::Fast {
+            params,
+            projection_dims,
+            seed,
+            measure_recall,
+        } => match coarse_space(&built, *projection_dims, *seed)? {
             None => {
                 notes.push("the metric has no pixel term: the fast builder has nothing to speed up, used the exact builder".into());
                 progress.start("k-NN (exact)", knn::exact_progress_total(n));
@@ -240,16 +256,31 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
     if !comps.is_connected() {
         let sizes = abbreviate(&comps.sizes);
         if !opts.allow_disconnected {
-            return Err(BakeError::Disconnected { k: opts.k, count: comps.count(), sizes, suggest: (opts.k * 2).min(n - 1) });
+            return Err(BakeError::Disconnected {
+                k: opts.k,
+                count: comps.count(),
+                sizes,
+                suggest: (opts.k * 2).min(n - 1),
+            });
         }
-        notes.push(format!("warning: the roadmap is disconnected ({} components of sizes {sizes})", comps.count()));
+        notes.push(format!(
+            "warning: the roadmap is disconnected ({} components of sizes {sizes})",
+            comps.count()
+        ));
     }
 
     let builder = match &opts.builder {
         BuilderChoice::Exact => Builder::Exact,
-        BuilderChoice::Fast { params, projection_dims, seed, .. } => {
-            Builder::Fast { projection_dims: *projection_dims, candidates: params.candidates, seed: *seed }
-        }
+        BuilderChoice::Fast {
+            params,
+            projection_dims,
+            seed,
+            ..
+        } => Builder::Fast {
+            projection_dims: *projection_dims,
+            candidates: params.candidates,
+            seed: *seed,
+        },
     };
     let bake = BakeParams {
         k: opts.k,
@@ -258,7 +289,15 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
         builder,
         allow_disconnected: opts.allow_disconnected,
     };
-    let views = set.views().iter().map(|v| ViewInfo { name: v.name.clone(), width: v.width, height: v.height }).collect();
+    let views = set
+        .views()
+        .iter()
+        .map(|v| ViewInfo {
+            name: v.name.clone(),
+            width: v.width,
+            height: v.height,
+        })
+        .collect();
     let (params, poses): (Vec<PoseParam>, Option<&[f64]>) = match set.poses() {
         Some(p) => (p.params().to_vec(), Some(p.values())),
         None => (Vec::new(), None),
@@ -277,12 +316,23 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
     let mut report = report;
     if let (Some(lo), Some(ex)) = (&opts.labels, set.exemplars()) {
         let t = Instant::now();
-        let exemplars: Vec<(String, Vec<usize>)> = ex.categories().iter().map(|c| (c.name.clone(), c.nodes.clone())).collect();
-        let err = |source| BakeError::Semantics { path: set.root().join("exemplars.ron"), source };
+        let exemplars: Vec<(String, Vec<usize>)> = ex
+            .categories()
+            .iter()
+            .map(|c| (c.name.clone(), c.nodes.clone()))
+            .collect();
+        let err = |source| BakeError::Semantics {
+            path: set.root().join("exemplars.ron"),
+            source,
+        };
         progress.start("labels from exemplars", 1);
         let labels = match &lo.metric {
-            _ if lo.method == LabelMethod::Geodesic => crate::semantics::geodesic_labels(roadmap.graph(), &exemplars).map_err(err)?,
-            None => crate::semantics::learn_labels(metric.as_ref(), &exemplars, lo.k).map_err(err)?,
+            _ if lo.method == LabelMethod::Geodesic => {
+                crate::semantics::geodesic_labels(roadmap.graph(), &exemplars).map_err(err)?
+            }
+            None => {
+                crate::semantics::learn_labels(metric.as_ref(), &exemplars, lo.k).map_err(err)?
+            }
             Some(spec) => {
                 let built = build_metric(set, spec, None, progress)?;
                 let m = built.metric()?;
@@ -297,7 +347,10 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
         MaskChoice::On => true,
         MaskChoice::Off => false,
         MaskChoice::Auto => {
-            set.views().iter().any(|v| v.has_masks() || v.obstacle_scene_path().is_some()) || set.root().join("scenes").is_dir()
+            set.views()
+                .iter()
+                .any(|v| v.has_masks() || v.obstacle_scene_path().is_some())
+                || set.root().join("scenes").is_dir()
         }
     };
     if want_masks {
@@ -316,7 +369,11 @@ pub fn bake(set: &ImageSet, opts: &BakeOptions, out_dir: &Path, progress: &dyn P
 /// # Complexity
 /// O(n P) time for n configurations of P pixels, parallel; O(P) memory per thread plus the
 /// masks (O(runs)).
-pub fn node_masks(set: &ImageSet, threshold: u8, progress: &dyn Progress) -> Result<(NodeMasks, Vec<MaskSource>), BakeError> {
+pub fn node_masks(
+    set: &ImageSet,
+    threshold: u8,
+    progress: &dyn Progress,
+) -> Result<(NodeMasks, Vec<MaskSource>), BakeError> {
     use crate::collision::{MeanBackground, foreground_mask, mask_from_image};
     use rayon::prelude::*;
     let mut sources = Vec::new();
@@ -347,7 +404,9 @@ pub fn node_masks(set: &ImageSet, threshold: u8, progress: &dyn Progress) -> Res
             let masks = (0..set.views().len())
                 .map(|vi| match (&sources[vi], &backgrounds[vi]) {
                     (MaskSource::Exact, _) => {
-                        let m = set.load_mask(vi, i)?.ok_or_else(|| BakeError::Metric(format!("view {vi} lost its masks/ folder")))?;
+                        let m = set.load_mask(vi, i)?.ok_or_else(|| {
+                            BakeError::Metric(format!("view {vi} lost its masks/ folder"))
+                        })?;
                         Ok(mask_from_image(&image::DynamicImage::ImageLuma8(m)))
                     }
                     (_, Some(bg)) => Ok(foreground_mask(&set.load_image(vi, i)?, bg, threshold)?),
@@ -391,10 +450,14 @@ impl TermData {
     fn metric(&self) -> Result<Box<dyn Metric + Send + '_>, BakeError> {
         Ok(match self {
             TermData::Pixels(rows) => Box::new(PixelL2::new(rows)),
-            TermData::Projected(rows) => Box::new(F32L2::new(rows).map_err(|e| BakeError::Metric(e.to_string()))?),
+            TermData::Projected(rows) => {
+                Box::new(F32L2::new(rows).map_err(|e| BakeError::Metric(e.to_string()))?)
+            }
             TermData::Pose(m) => Box::new(m.clone()),
             TermData::Points(p) => Box::new(crate::repr::hausdorff::ItpL2::new(p)),
-            TermData::Corners(c, penalty) => Box::new(crate::repr::hausdorff::StHausdorff::new(c, *penalty)),
+            TermData::Corners(c, penalty) => {
+                Box::new(crate::repr::hausdorff::StHausdorff::new(c, *penalty))
+            }
         })
     }
 }
@@ -405,7 +468,11 @@ impl BuiltMetric {
         if self.scales.is_empty() {
             return self.terms[0].1.metric();
         }
-        let terms = self.terms.iter().map(|(w, t)| Ok((*w, t.metric()?))).collect::<Result<Vec<_>, BakeError>>()?;
+        let terms = self
+            .terms
+            .iter()
+            .map(|(w, t)| Ok((*w, t.metric()?)))
+            .collect::<Result<Vec<_>, BakeError>>()?;
         Ok(Box::new(Combined::new(terms, self.scales.clone())))
     }
 
@@ -417,7 +484,12 @@ impl BuiltMetric {
 
 /// Builds the metric `spec` over the images of `set`. `scales` given (from a baked roadmap)
 /// are used as they are; otherwise they are measured.
-pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, progress: &dyn Progress) -> Result<BuiltMetric, BakeError> {
+pub fn build_metric(
+    set: &ImageSet,
+    spec: &MetricSpec,
+    scales: Option<&[f64]>,
+    progress: &dyn Progress,
+) -> Result<BuiltMetric, BakeError> {
     let mut terms = Vec::new();
     let mut pixel_cache: Vec<(PixelSpec, std::sync::Arc<U8Rows>)> = Vec::new();
     for (w, term) in spec.terms() {
@@ -444,13 +516,17 @@ pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, p
             MetricSpec::TrackedPoints => {
                 let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
                 let points = crate::features::TrackedPoints::read(set.root(), &views, set.names())
-                    .map_err(|e| BakeError::Metric(format!("the itp metric needs tracked points: {e}")))?;
+                    .map_err(|e| {
+                        BakeError::Metric(format!("the itp metric needs tracked points: {e}"))
+                    })?;
                 TermData::Points(points)
             }
             MetricSpec::CornerHausdorff => {
                 let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
                 let palette = crate::features::LinkPalette::read(&set.root().join("links.ron"))
-                    .map_err(|e| BakeError::Metric(format!("the st-h metric needs the set's links.ron: {e}")))?;
+                    .map_err(|e| {
+                        BakeError::Metric(format!("the st-h metric needs the set's links.ron: {e}"))
+                    })?;
                 progress.start("Shi-Tomasi corners", set.len() as u64);
                 let corners = crate::features::LinkCornerSets::compute(
                     views.clone(),
@@ -458,7 +534,10 @@ pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, p
                     &crate::features::ShiTomasiParams::default(),
                     set.len(),
                     |i| {
-                        let imgs = (0..views.len()).map(|v| set.load_image(v, i)).collect::<Result<Vec<_>, _>>().map_err(BakeError::from);
+                        let imgs = (0..views.len())
+                            .map(|v| set.load_image(v, i))
+                            .collect::<Result<Vec<_>, _>>()
+                            .map_err(BakeError::from);
                         progress.inc(1);
                         imgs
                     },
@@ -468,19 +547,38 @@ pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, p
                 let diagonal = ((v.width as f32).powi(2) + (v.height as f32).powi(2)).sqrt();
                 TermData::Corners(corners, diagonal)
             }
-            MetricSpec::Combined(_) => return Err(BakeError::Metric("a combined metric cannot contain another combination".into())),
+            MetricSpec::Combined(_) => {
+                return Err(BakeError::Metric(
+                    "a combined metric cannot contain another combination".into(),
+                ));
+            }
         };
         terms.push((w, data));
     }
     if !matches!(spec, MetricSpec::Combined(_)) {
-        return Ok(BuiltMetric { terms, scales: Vec::new() });
+        return Ok(BuiltMetric {
+            terms,
+            scales: Vec::new(),
+        });
     }
     let scales: Vec<f64> = match scales {
         Some(s) if s.len() == terms.len() => s.to_vec(),
-        Some(s) => return Err(BakeError::Metric(format!("{} scales recorded for a metric of {} terms", s.len(), terms.len()))),
+        Some(s) => {
+            return Err(BakeError::Metric(format!(
+                "{} scales recorded for a metric of {} terms",
+                s.len(),
+                terms.len()
+            )));
+        }
         None => terms
             .iter()
-            .map(|(_, t)| Ok(Combined::measure_scale(t.metric()?.as_ref(), SCALE_PAIRS, SCALE_SEED)))
+            .map(|(_, t)| {
+                Ok(Combined::measure_scale(
+                    t.metric()?.as_ref(),
+                    SCALE_PAIRS,
+                    SCALE_SEED,
+                ))
+            })
             .collect::<Result<_, BakeError>>()?,
     };
     Ok(BuiltMetric { terms, scales })
@@ -488,11 +586,21 @@ pub fn build_metric(set: &ImageSet, spec: &MetricSpec, scales: Option<&[f64]>, p
 
 fn project(rows: &U8Rows, dims: usize, seed: u64) -> Result<F32Rows, BakeError> {
     let e = |e: crate::repr::ProjectionError| BakeError::Metric(e.to_string());
-    GaussianProjection::new(rows.dim(), dims, seed).map_err(e)?.project(rows).map_err(e)
+    GaussianProjection::new(rows.dim(), dims, seed)
+        .map_err(e)?
+        .project(rows)
+        .map_err(e)
 }
 
-fn load_pixels(set: &ImageSet, px: &PixelSpec, progress: &dyn Progress) -> Result<U8Rows, BakeError> {
-    let opts = PixelOptions { grayscale: px.grayscale, downscale: px.downscale };
+fn load_pixels(
+    set: &ImageSet,
+    px: &PixelSpec,
+    progress: &dyn Progress,
+) -> Result<U8Rows, BakeError> {
+    let opts = PixelOptions {
+        grayscale: px.grayscale,
+        downscale: px.downscale,
+    };
     let views: Vec<usize> = if px.views.is_empty() {
         (0..set.views().len()).collect()
     } else {
@@ -500,8 +608,16 @@ fn load_pixels(set: &ImageSet, px: &PixelSpec, progress: &dyn Progress) -> Resul
             .iter()
             .map(|name| {
                 set.view_index(name).ok_or_else(|| {
-                    let known: Vec<String> = set.views().iter().map(|v| format!("{:?}", v.name)).collect();
-                    BakeError::Metric(format!("view {name:?} is not in {} (views: {})", set.root().display(), known.join(", ")))
+                    let known: Vec<String> = set
+                        .views()
+                        .iter()
+                        .map(|v| format!("{:?}", v.name))
+                        .collect();
+                    BakeError::Metric(format!(
+                        "view {name:?} is not in {} (views: {})",
+                        set.root().display(),
+                        known.join(", ")
+                    ))
                 })
             })
             .collect::<Result<_, _>>()?
@@ -515,7 +631,10 @@ fn load_pixels(set: &ImageSet, px: &PixelSpec, progress: &dyn Progress) -> Resul
 
 fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeError> {
     let poses = set.poses().ok_or_else(|| {
-        BakeError::Metric(format!("the pose metric needs {}, which this set does not have", set.root().join("poses.csv").display()))
+        BakeError::Metric(format!(
+            "the pose metric needs {}, which this set does not have",
+            set.root().join("poses.csv").display()
+        ))
     })?;
     let all = poses.params();
     let cols: Vec<usize> = if params.is_empty() {
@@ -526,7 +645,10 @@ fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeErro
             .map(|name| {
                 poses.param_index(name).ok_or_else(|| {
                     let known: Vec<&str> = all.iter().map(|p| p.name.as_str()).collect();
-                    BakeError::Metric(format!("pose column {name:?} is not in poses.csv (columns: {})", known.join(", ")))
+                    BakeError::Metric(format!(
+                        "pose column {name:?} is not in poses.csv (columns: {})",
+                        known.join(", ")
+                    ))
                 })
             })
             .collect::<Result<_, _>>()?
@@ -536,7 +658,10 @@ fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeErro
         let row = poses.row(i);
         values.extend(cols.iter().map(|&c| row[c]));
     }
-    Ok(PoseMetric::new(cols.iter().map(|&c| all[c].clone()).collect(), values))
+    Ok(PoseMetric::new(
+        cols.iter().map(|&c| all[c].clone()).collect(),
+        values,
+    ))
 }
 
 /// The cheap space the fast builder searches for candidates: every pixel term projected to
@@ -544,7 +669,11 @@ fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeErro
 /// points on a circle of that radius, so small chords match arcs). `None` when no term reads
 /// pixels (then exact search is as cheap).
 fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Result<Option<F32Rows>, BakeError> {
-    if !built.terms.iter().any(|(_, t)| matches!(t, TermData::Pixels(..))) {
+    if !built
+        .terms
+        .iter()
+        .any(|(_, t)| matches!(t, TermData::Pixels(..)))
+    {
         return Ok(None);
     }
     let mut parts: Vec<(F32Rows, f64)> = Vec::new();

@@ -14,19 +14,19 @@
 //!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 
+pub mod bake;
 pub mod collision;
 pub mod features;
 pub mod graph;
+pub mod idle;
 pub mod imageset;
+pub mod knn;
+pub mod local_planner;
 pub mod matrix;
 pub mod planning;
 pub mod repr;
 pub mod roadmap;
-pub mod knn;
-pub mod local_planner;
-pub mod bake;
 pub mod semantics;
-pub mod idle;
 
 pub use graph::{Graph, NodeId, NodeMask};
 

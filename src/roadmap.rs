@@ -22,9 +22,9 @@
 //! everything it reads, so a truncated, corrupted, wrong-version or hand-edited file gives a
 //! [`RoadmapFileError`] naming the problem, never a panic.
 
+use crate::collision::NodeMasks;
 use crate::graph::{Graph, GraphError, NodeId};
 use crate::repr::pose::PoseParam;
-use crate::collision::NodeMasks;
 use crate::semantics::Labels;
 use base64::Engine;
 use serde::{Deserialize, Serialize};
@@ -175,7 +175,9 @@ pub enum RoadmapFileError {
         source: std::io::Error,
     },
     /// The file is not valid RON for a roadmap (truncated, corrupted, edited).
-    #[error("{path}: not a valid baked roadmap at {position}: {message}. The file may be truncated or edited by hand; re-bake it with `roadmap bake`")]
+    #[error(
+        "{path}: not a valid baked roadmap at {position}: {message}. The file may be truncated or edited by hand; re-bake it with `roadmap bake`"
+    )]
     Parse {
         /// The file.
         path: PathBuf,
@@ -185,7 +187,9 @@ pub enum RoadmapFileError {
         message: String,
     },
     /// The `format` tag is not [`FORMAT_TAG`].
-    #[error("{path}: format is {found:?}, expected {FORMAT_TAG:?}: this is not a baked visual roadmap")]
+    #[error(
+        "{path}: format is {found:?}, expected {FORMAT_TAG:?}: this is not a baked visual roadmap"
+    )]
     WrongFormat {
         /// The file.
         path: PathBuf,
@@ -193,7 +197,9 @@ pub enum RoadmapFileError {
         found: String,
     },
     /// A version this build cannot read.
-    #[error("{path}: roadmap file version {found}, this build reads version {FORMAT_VERSION}: re-bake it with this version of `roadmap bake`")]
+    #[error(
+        "{path}: roadmap file version {found}, this build reads version {FORMAT_VERSION}: re-bake it with this version of `roadmap bake`"
+    )]
     WrongVersion {
         /// The file.
         path: PathBuf,
@@ -216,27 +222,46 @@ pub enum RoadmapFileError {
 impl Roadmap {
     /// Builds a roadmap from its file contents, validating them. `path` is only used in error
     /// messages; `base_dir` is the folder `image_set` is relative to.
-    pub fn from_file(mut file: RoadmapFile, path: &Path, base_dir: Option<PathBuf>) -> Result<Roadmap, RoadmapFileError> {
-        let invalid = |what: String| RoadmapFileError::Invalid { path: path.to_path_buf(), what };
+    pub fn from_file(
+        mut file: RoadmapFile,
+        path: &Path,
+        base_dir: Option<PathBuf>,
+    ) -> Result<Roadmap, RoadmapFileError> {
+        let invalid = |what: String| RoadmapFileError::Invalid {
+            path: path.to_path_buf(),
+            what,
+        };
         if file.format != FORMAT_TAG {
-            return Err(RoadmapFileError::WrongFormat { path: path.to_path_buf(), found: file.format });
+            return Err(RoadmapFileError::WrongFormat {
+                path: path.to_path_buf(),
+                found: file.format,
+            });
         }
         if file.version != FORMAT_VERSION {
-            return Err(RoadmapFileError::WrongVersion { path: path.to_path_buf(), found: file.version });
+            return Err(RoadmapFileError::WrongVersion {
+                path: path.to_path_buf(),
+                found: file.version,
+            });
         }
         let n = file.nodes.len();
         if n == 0 {
             return Err(invalid("the roadmap has no nodes".into()));
         }
         if n > NodeId::MAX as usize {
-            return Err(invalid(format!("{n} nodes is more than the {} a roadmap supports", NodeId::MAX)));
+            return Err(invalid(format!(
+                "{n} nodes is more than the {} a roadmap supports",
+                NodeId::MAX
+            )));
         }
         if file.views.is_empty() {
             return Err(invalid("`views` is empty".into()));
         }
         for v in &file.views {
             if v.width == 0 || v.height == 0 {
-                return Err(invalid(format!("view {:?} has size {}x{}", v.name, v.width, v.height)));
+                return Err(invalid(format!(
+                    "view {:?} has size {}x{}",
+                    v.name, v.width, v.height
+                )));
             }
         }
         if file.bake.k == 0 {
@@ -247,7 +272,10 @@ impl Roadmap {
         let mut names = std::collections::HashSet::with_capacity(n);
         for (i, node) in file.nodes.iter().enumerate() {
             if !names.insert(node.name.as_str()) {
-                return Err(invalid(format!("node {i} repeats the image name {:?}", node.name)));
+                return Err(invalid(format!(
+                    "node {i} repeats the image name {:?}",
+                    node.name
+                )));
             }
             if p > 0 && node.pose.len() != p {
                 return Err(invalid(format!(
@@ -257,22 +285,35 @@ impl Roadmap {
                 )));
             }
             if p == 0 && !node.pose.is_empty() {
-                return Err(invalid(format!("node {i} ({:?}) has pose values but pose_params is empty", node.name)));
+                return Err(invalid(format!(
+                    "node {i} ({:?}) has pose values but pose_params is empty",
+                    node.name
+                )));
             }
             if let Some(bad) = node.pose.iter().find(|v| !v.is_finite()) {
-                return Err(invalid(format!("node {i} ({:?}) has a non-finite pose value {bad}", node.name)));
+                return Err(invalid(format!(
+                    "node {i} ({:?}) has a non-finite pose value {bad}",
+                    node.name
+                )));
             }
             poses.extend_from_slice(&node.pose);
         }
         for (i, &(u, v, _)) in file.edges.iter().enumerate() {
             if u >= v {
-                return Err(invalid(format!("edge {i} is ({u}, {v}); edges must have u < v")));
+                return Err(invalid(format!(
+                    "edge {i} is ({u}, {v}); edges must have u < v"
+                )));
             }
         }
         if let Some(labels) = &file.semantics {
-            labels.validate().map_err(|e| invalid(format!("semantics: {e}")))?;
+            labels
+                .validate()
+                .map_err(|e| invalid(format!("semantics: {e}")))?;
             if labels.len() != n {
-                return Err(invalid(format!("semantics labels {} images, the roadmap has {n} nodes", labels.len())));
+                return Err(invalid(format!(
+                    "semantics labels {} images, the roadmap has {n} nodes",
+                    labels.len()
+                )));
             }
         }
         let masks = match &file.masks {
@@ -281,18 +322,27 @@ impl Roadmap {
                 let bytes = base64::engine::general_purpose::STANDARD
                     .decode(section.data.as_bytes())
                     .map_err(|e| invalid(format!("masks.data is not valid base64: {e}")))?;
-                let m = NodeMasks::from_bytes(&bytes).map_err(|e| invalid(format!("masks: {e}")))?;
+                let m =
+                    NodeMasks::from_bytes(&bytes).map_err(|e| invalid(format!("masks: {e}")))?;
                 if m.node_count() != n {
-                    return Err(invalid(format!("masks cover {} nodes, the roadmap has {n}", m.node_count())));
+                    return Err(invalid(format!(
+                        "masks cover {} nodes, the roadmap has {n}",
+                        m.node_count()
+                    )));
                 }
-                let sizes: Vec<(u32, u32)> = file.views.iter().map(|v| (v.width, v.height)).collect();
+                let sizes: Vec<(u32, u32)> =
+                    file.views.iter().map(|v| (v.width, v.height)).collect();
                 if m.sizes() != &sizes[..] || section.sources.len() != sizes.len() {
-                    return Err(invalid(format!("masks are for views of sizes {:?}, the roadmap's views are {sizes:?}", m.sizes())));
+                    return Err(invalid(format!(
+                        "masks are for views of sizes {:?}, the roadmap's views are {sizes:?}",
+                        m.sizes()
+                    )));
                 }
                 Some(std::sync::Arc::new(m))
             }
         };
-        let graph = Graph::from_edges(n, &file.edges).map_err(|e: GraphError| invalid(e.to_string()))?;
+        let graph =
+            Graph::from_edges(n, &file.edges).map_err(|e: GraphError| invalid(e.to_string()))?;
         if graph.edge_count() != file.edges.len() {
             return Err(invalid("`edges` lists the same edge twice".into()));
         }
@@ -300,7 +350,13 @@ impl Roadmap {
         for node in &mut file.nodes {
             node.pose = Vec::new();
         }
-        Ok(Roadmap { meta: file, graph, poses, masks, base_dir })
+        Ok(Roadmap {
+            meta: file,
+            graph,
+            poses,
+            masks,
+            base_dir,
+        })
     }
 
     /// Parses and validates RON text. `path` names the source in errors.
@@ -310,14 +366,23 @@ impl Roadmap {
             position: format!("{}:{}", e.span.start.line, e.span.start.col),
             message: e.code.to_string(),
         })?;
-        let base = path.parent().map(|p| if p.as_os_str().is_empty() { PathBuf::from(".") } else { p.to_path_buf() });
+        let base = path.parent().map(|p| {
+            if p.as_os_str().is_empty() {
+                PathBuf::from(".")
+            } else {
+                p.to_path_buf()
+            }
+        });
         Roadmap::from_file(file, path, base)
     }
 
     /// Reads and validates a baked roadmap file.
     pub fn load(path: impl AsRef<Path>) -> Result<Roadmap, RoadmapFileError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| RoadmapFileError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| RoadmapFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let text = String::from_utf8(bytes).map_err(|e| RoadmapFileError::Parse {
             path: path.to_path_buf(),
             position: format!("byte {}", e.utf8_error().valid_up_to()),
@@ -341,8 +406,12 @@ impl Roadmap {
 
     /// The RON text of the file (deterministic).
     pub fn to_ron_string(&self) -> Result<String, RoadmapFileError> {
-        let config = ron::ser::PrettyConfig::new().depth_limit(2).new_line("\n".to_string()).indentor("  ".to_string());
-        let mut s = ron::ser::to_string_pretty(&self.to_file(), config).map_err(|e| RoadmapFileError::Serialize(e.to_string()))?;
+        let config = ron::ser::PrettyConfig::new()
+            .depth_limit(2)
+            .new_line("\n".to_string())
+            .indentor("  ".to_string());
+        let mut s = ron::ser::to_string_pretty(&self.to_file(), config)
+            .map_err(|e| RoadmapFileError::Serialize(e.to_string()))?;
         s.push('\n');
         Ok(s)
     }
@@ -352,7 +421,10 @@ impl Roadmap {
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), RoadmapFileError> {
         let path = path.as_ref();
         let text = self.to_ron_string()?;
-        write_atomic(path, text.as_bytes()).map_err(|source| RoadmapFileError::Io { path: path.to_path_buf(), source })
+        write_atomic(path, text.as_bytes()).map_err(|source| RoadmapFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     }
 
     /// The graph.
@@ -377,7 +449,11 @@ impl Roadmap {
 
     /// Node with image name `name`, if any. O(n).
     pub fn node_named(&self, name: &str) -> Option<NodeId> {
-        self.meta.nodes.iter().position(|n| n.name == name).map(|i| i as NodeId)
+        self.meta
+            .nodes
+            .iter()
+            .position(|n| n.name == name)
+            .map(|i| i as NodeId)
     }
 
     /// The camera views.
@@ -416,7 +492,11 @@ impl Roadmap {
         if labels.len() != self.len() {
             return Err(RoadmapFileError::Invalid {
                 path: PathBuf::from("<new roadmap>"),
-                what: format!("semantics labels {} images, the roadmap has {} nodes", labels.len(), self.len()),
+                what: format!(
+                    "semantics labels {} images, the roadmap has {} nodes",
+                    labels.len(),
+                    self.len()
+                ),
             });
         }
         self.meta.semantics = Some(labels);
@@ -430,17 +510,38 @@ impl Roadmap {
 
     /// Where each view's masks came from, and the threshold.
     pub fn mask_info(&self) -> Option<(&[MaskSource], u8)> {
-        self.meta.masks.as_ref().map(|m| (&m.sources[..], m.threshold))
+        self.meta
+            .masks
+            .as_ref()
+            .map(|m| (&m.sources[..], m.threshold))
     }
 
     /// Attaches foreground masks (one list of per-view masks per node).
-    pub fn set_masks(&mut self, masks: NodeMasks, sources: Vec<MaskSource>, threshold: u8) -> Result<(), RoadmapFileError> {
-        let bad = |what: String| RoadmapFileError::Invalid { path: PathBuf::from("<new roadmap>"), what };
+    pub fn set_masks(
+        &mut self,
+        masks: NodeMasks,
+        sources: Vec<MaskSource>,
+        threshold: u8,
+    ) -> Result<(), RoadmapFileError> {
+        let bad = |what: String| RoadmapFileError::Invalid {
+            path: PathBuf::from("<new roadmap>"),
+            what,
+        };
         if masks.node_count() != self.len() || sources.len() != self.views().len() {
-            return Err(bad(format!("masks for {} nodes x {} views, the roadmap has {} x {}", masks.node_count(), sources.len(), self.len(), self.views().len())));
+            return Err(bad(format!(
+                "masks for {} nodes x {} views, the roadmap has {} x {}",
+                masks.node_count(),
+                sources.len(),
+                self.len(),
+                self.views().len()
+            )));
         }
         let data = base64::engine::general_purpose::STANDARD.encode(masks.to_bytes());
-        self.meta.masks = Some(MaskSection { sources, threshold, data });
+        self.meta.masks = Some(MaskSection {
+            sources,
+            threshold,
+            data,
+        });
         self.masks = Some(std::sync::Arc::new(masks));
         Ok(())
     }
@@ -474,10 +575,26 @@ impl Roadmap {
         let nodes = names
             .into_iter()
             .enumerate()
-            .map(|(i, name)| NodeRecord { name, pose: poses.map(|ps| ps[i * p..(i + 1) * p].to_vec()).unwrap_or_default() })
+            .map(|(i, name)| NodeRecord {
+                name,
+                pose: poses
+                    .map(|ps| ps[i * p..(i + 1) * p].to_vec())
+                    .unwrap_or_default(),
+            })
             .collect();
         let edges = graph.edges().collect();
-        let file = RoadmapFile { format: FORMAT_TAG.into(), version: FORMAT_VERSION, image_set, bake, views, pose_params, nodes, edges, semantics: None, masks: None };
+        let file = RoadmapFile {
+            format: FORMAT_TAG.into(),
+            version: FORMAT_VERSION,
+            image_set,
+            bake,
+            views,
+            pose_params,
+            nodes,
+            edges,
+            semantics: None,
+            masks: None,
+        };
         Roadmap::from_file(file, Path::new("<new roadmap>"), None)
     }
 }
@@ -488,7 +605,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let file_name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let file_name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -514,6 +634,14 @@ pub fn relative_path(target: &Path, from_dir: &Path) -> String {
         return t.to_string_lossy().replace('\\', "/");
     }
     let mut parts: Vec<String> = std::iter::repeat_n("..".to_string(), fc.len() - common).collect();
-    parts.extend(tc[common..].iter().map(|c| c.as_os_str().to_string_lossy().into_owned()));
-    if parts.is_empty() { ".".into() } else { parts.join("/") }
+    parts.extend(
+        tc[common..]
+            .iter()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned()),
+    );
+    if parts.is_empty() {
+        ".".into()
+    } else {
+        parts.join("/")
+    }
 }

@@ -18,8 +18,15 @@ fn sample() -> Roadmap {
     Roadmap::new(
         "../set".into(),
         bake,
-        vec![ViewInfo { name: "top".into(), width: 8, height: 6 }],
-        vec![PoseParam::from_name("q1_deg"), PoseParam::from_name("q2_deg")],
+        vec![ViewInfo {
+            name: "top".into(),
+            width: 8,
+            height: 6,
+        }],
+        vec![
+            PoseParam::from_name("q1_deg"),
+            PoseParam::from_name("q2_deg"),
+        ],
         (0..4).map(|i| format!("{i:05}.png")).collect(),
         Some(&poses),
         g,
@@ -43,7 +50,10 @@ fn save_load_round_trip_is_byte_identical() {
     back.save(&path2).unwrap();
     assert_eq!(std::fs::read(&path2).unwrap(), text.as_bytes());
     // No temporary files left behind.
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
@@ -52,7 +62,10 @@ fn load_text(text: &str) -> RoadmapFileError {
     let path = dir.path().join("bad.roadmap.ron");
     std::fs::write(&path, text).unwrap();
     let err = Roadmap::load(&path).unwrap_err();
-    assert!(err.to_string().contains("bad.roadmap.ron"), "error names the file: {err}");
+    assert!(
+        err.to_string().contains("bad.roadmap.ron"),
+        "error names the file: {err}"
+    );
     err
 }
 
@@ -62,10 +75,16 @@ fn damaged_files_give_clear_errors() {
     // Truncated anywhere: a parse error with a position, never a panic.
     for cut in (0..good.len()).step_by(7) {
         let err = load_text(&good[..cut]);
-        assert!(matches!(err, RoadmapFileError::Parse { .. }), "cut at {cut}: {err}");
+        assert!(
+            matches!(err, RoadmapFileError::Parse { .. }),
+            "cut at {cut}: {err}"
+        );
     }
     let e = load_text(&good.replace("version: 1", "version: 99"));
-    assert!(matches!(e, RoadmapFileError::WrongVersion { found: 99, .. }), "{e}");
+    assert!(
+        matches!(e, RoadmapFileError::WrongVersion { found: 99, .. }),
+        "{e}"
+    );
     let e = load_text(&good.replace("\"visual_roadmap\"", "\"something_else\""));
     assert!(matches!(e, RoadmapFileError::WrongFormat { .. }), "{e}");
     let e = load_text(&good.replace("(2, 3, 3.0)", "(2, 9, 3.0)"));
@@ -75,7 +94,11 @@ fn damaged_files_give_clear_errors() {
     let e = load_text(&good.replace("(2, 3, 3.0)", "(2, 3, -3.0)"));
     assert!(e.to_string().contains("weight -3"), "{e}");
     let e = load_text(&good.replace("\"00002.png\"", "\"00001.png\""));
-    assert!(e.to_string().contains("repeats the image name \"00001.png\""), "{e}");
+    assert!(
+        e.to_string()
+            .contains("repeats the image name \"00001.png\""),
+        "{e}"
+    );
     let e = load_text(&good.replace("[3.25, 7.0]", "[3.25]"));
     assert!(e.to_string().contains("1 pose values"), "{e}");
     let e = load_text(&good.replace("k: 2", "k: 0"));
@@ -89,5 +112,8 @@ fn file_layout_is_readable() {
     let text = sample().to_ron_string().unwrap();
     // One node / edge per line, fields at the top level: readable and diffable.
     assert!(text.contains("\n  edges: [\n    (0, 1, 1.5),\n"), "{text}");
-    assert!(text.contains("(name: \"00002.png\", pose: [3.25, 7.0])"), "{text}");
+    assert!(
+        text.contains("(name: \"00002.png\", pose: [3.25, 7.0])"),
+        "{text}"
+    );
 }

@@ -117,8 +117,16 @@ impl VisualRoadmapSettings {
         if !self.enabled {
             return None;
         }
-        let scale = if self.time_scale.is_finite() { self.time_scale.max(0.0) } else { 0.0 };
-        let max = if self.max_step_secs.is_finite() { self.max_step_secs.max(0.0) } else { 0.25 };
+        let scale = if self.time_scale.is_finite() {
+            self.time_scale.max(0.0)
+        } else {
+            0.0
+        };
+        let max = if self.max_step_secs.is_finite() {
+            self.max_step_secs.max(0.0)
+        } else {
+            0.25
+        };
         Some((delta_secs * scale).min(max))
     }
 }

@@ -13,12 +13,10 @@ use bevy_visual_roadmap::{
     GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
     RoadmapAsset, TargetUnreachable, VisualRoadmapPlugin, gaze_angles_towards,
 };
-use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::idle::{BehaviourConfig, IdleCursor, Personality};
-use visual_roadmap::repr::pose::{PoseParam, pose_distance};
-use visual_roadmap::repr::{MetricSpec, PixelSpec};
-use visual_roadmap::roadmap::{BakeParams, Builder, Roadmap, ViewInfo};
-use visual_roadmap::semantics::Labels;
+use visual_roadmap::roadmap::Roadmap;
+
+mod common;
 
 const FRAME: Duration = Duration::from_micros(16_667);
 
@@ -30,78 +28,7 @@ fn grid_roadmap(offset: f64) -> Roadmap {
 
 /// The grid, with or without semantics.
 fn grid(offset: f64, labelled: bool) -> Roadmap {
-    let params = vec![
-        PoseParam::from_name("yaw_deg"),
-        PoseParam::from_name("pitch_deg"),
-    ];
-    let step = 3.0;
-    let (ny, np) = (41usize, 21usize);
-    let mut poses = Vec::new();
-    let mut cats = Vec::new();
-    for i in 0..ny {
-        for j in 0..np {
-            let (y, p) = (-60.0 + i as f64 * step, -30.0 + j as f64 * step);
-            poses.extend([y + offset, p]);
-            cats.push(if y <= -20.0 {
-                4
-            } else if y >= 20.0 {
-                if p <= -5.0 { 2 } else { 3 }
-            } else if p <= -5.0 {
-                1
-            } else {
-                0
-            });
-        }
-    }
-    let id = |i: usize, j: usize| (i * np + j) as NodeId;
-    let mut edges = Vec::new();
-    for i in 0..ny {
-        for j in 0..np {
-            for (di, dj) in [(1, 0), (0, 1), (1, 1), (1, usize::MAX)] {
-                let (a, b) = (i + di, j.wrapping_add(dj));
-                if a >= ny || b >= np {
-                    continue;
-                }
-                let (u, v) = (id(i, j), id(a, b));
-                let w = pose_distance(
-                    &params,
-                    &poses[u as usize * 2..][..2],
-                    &poses[v as usize * 2..][..2],
-                );
-                edges.push((u, v, w as f32));
-            }
-        }
-    }
-    let n = ny * np;
-    let bake = BakeParams {
-        k: 8,
-        metric: MetricSpec::Pixels(PixelSpec::default()),
-        metric_scales: vec![],
-        builder: Builder::Exact,
-        allow_disconnected: false,
-    };
-    let mut r = Roadmap::new(
-        "set".into(),
-        bake,
-        vec![ViewInfo {
-            name: "head".into(),
-            width: 4,
-            height: 4,
-        }],
-        params,
-        (0..n).map(|i| format!("{i:05}.png")).collect(),
-        Some(&poses),
-        Graph::from_edges(n, &edges).unwrap(),
-    )
-    .unwrap();
-    let names = ["screen", "keyboard", "mouse", "wall", "space"]
-        .map(String::from)
-        .to_vec();
-    if labelled {
-        r.set_semantics(Labels::from_assignment(names, cats).unwrap())
-            .unwrap();
-    }
-    r
+    common::yaw_pitch_grid(41, 21, 3.0, offset, labelled)
 }
 
 fn app(dir: &Path) -> App {

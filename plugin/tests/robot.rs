@@ -12,11 +12,12 @@ use bevy_visual_roadmap::{
     RobotState, VisualObstacle, VisualRoadmapPlugin, Waiting,
 };
 use visual_roadmap::collision::{NodeMasks, RleMask};
-use visual_roadmap::graph::{Graph, NodeId};
+use visual_roadmap::graph::NodeId;
 use visual_roadmap::idle::BehaviourConfig;
 use visual_roadmap::repr::pose::PoseParam;
-use visual_roadmap::repr::{MetricSpec, PixelSpec};
-use visual_roadmap::roadmap::{BakeParams, Builder, MaskSource, Roadmap, ViewInfo};
+use visual_roadmap::roadmap::{MaskSource, Roadmap};
+
+mod common;
 
 const N: u32 = 5;
 const W: u32 = 20;
@@ -43,31 +44,11 @@ fn grid_robot() -> Roadmap {
             }
         }
     }
-    let n = (N * N) as usize;
-    let bake = BakeParams {
-        k: 4,
-        metric: MetricSpec::Pixels(PixelSpec::default()),
-        metric_scales: vec![],
-        builder: Builder::Exact,
-        allow_disconnected: false,
-    };
-    let mut r = Roadmap::new(
-        "set".into(),
-        bake,
-        vec![ViewInfo {
-            name: "top".into(),
-            width: W,
-            height: W,
-        }],
-        vec![
-            PoseParam::from_name("q1_deg"),
-            PoseParam::from_name("q2_deg"),
-        ],
-        (0..n).map(|i| format!("{i:05}.png")).collect(),
-        Some(&poses),
-        Graph::from_edges(n, &edges).unwrap(),
-    )
-    .unwrap();
+    let params = vec![
+        PoseParam::from_name("q1_deg"),
+        PoseParam::from_name("q2_deg"),
+    ];
+    let mut r = common::synthetic_roadmap("top", W, 4, params, &poses, &edges);
     let masks = NodeMasks::new(
         vec![(W, W)],
         (0..N * N).map(|u| vec![block(u % N, u / N)]).collect(),

@@ -48,7 +48,10 @@ impl Components {
         for (r, &c) in order.iter().enumerate() {
             rank[c] = r as u32;
         }
-        let label = raw.iter().map(|&c| if c == u32::MAX { c } else { rank[c as usize] }).collect();
+        let label = raw
+            .iter()
+            .map(|&c| if c == u32::MAX { c } else { rank[c as usize] })
+            .collect();
         let sizes = order.iter().map(|&c| sizes[c]).collect();
         Components { label, sizes }
     }

@@ -46,7 +46,12 @@ impl ShortestPaths {
     ///
     /// # Complexity
     /// O((n + m) log n) time, O(n) space.
-    pub fn compute(graph: &Graph, source: NodeId, mask: Option<&NodeMask>, stop_at: Option<NodeId>) -> ShortestPaths {
+    pub fn compute(
+        graph: &Graph,
+        source: NodeId,
+        mask: Option<&NodeMask>,
+        stop_at: Option<NodeId>,
+    ) -> ShortestPaths {
         let n = graph.node_count();
         let mut dist = vec![f32::INFINITY; n];
         let mut pred = vec![NONE; n];
@@ -124,7 +129,12 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// Oracle: Bellman-Ford style relaxation until nothing changes.
-    fn relax_all(n: usize, edges: &[(NodeId, NodeId, f32)], s: NodeId, blocked: &[bool]) -> Vec<f32> {
+    fn relax_all(
+        n: usize,
+        edges: &[(NodeId, NodeId, f32)],
+        s: NodeId,
+        blocked: &[bool],
+    ) -> Vec<f32> {
         let mut d = vec![f32::INFINITY; n];
         if blocked[s as usize] {
             return d;
@@ -175,7 +185,11 @@ mod tests {
                     Some(p) => {
                         assert_eq!(p.length, want[t as usize]);
                         assert_eq!((p.nodes[0], *p.nodes.last().unwrap()), (s, t));
-                        let sum: f32 = p.nodes.windows(2).map(|e| g.edge_weight(e[0], e[1]).unwrap()).sum();
+                        let sum: f32 = p
+                            .nodes
+                            .windows(2)
+                            .map(|e| g.edge_weight(e[0], e[1]).unwrap())
+                            .sum();
                         assert_eq!(sum, p.length);
                         assert!(p.nodes.iter().all(|&u| mask.is_free(u)));
                     }
@@ -188,7 +202,10 @@ mod tests {
     fn masked_ends_have_no_path() {
         let g = Graph::from_edges(3, &[(0, 1, 1.0), (1, 2, 1.0)]).unwrap();
         let mut mask = NodeMask::all_free(3);
-        assert_eq!(g.shortest_path(0, 2, Some(&mask)).unwrap().nodes, vec![0, 1, 2]);
+        assert_eq!(
+            g.shortest_path(0, 2, Some(&mask)).unwrap().nodes,
+            vec![0, 1, 2]
+        );
         mask.set(1, false);
         assert!(g.shortest_path(0, 2, Some(&mask)).is_none());
         mask.set(1, true);

@@ -18,8 +18,8 @@ mod components;
 mod dijkstra;
 
 pub use components::Components;
-pub use dijkstra::{Path, ShortestPaths};
 pub(crate) use dijkstra::MinEntry;
+pub use dijkstra::{Path, ShortestPaths};
 
 use thiserror::Error;
 
@@ -31,11 +31,24 @@ pub type NodeId = u32;
 #[non_exhaustive]
 pub enum GraphError {
     /// An edge names a node that does not exist.
-    #[error("edge {index} ({u} -- {v}) names node {bad}, but the graph has only {n} nodes (valid: 0..{n})")]
-    NodeOutOfRange { index: usize, u: NodeId, v: NodeId, bad: NodeId, n: usize },
+    #[error(
+        "edge {index} ({u} -- {v}) names node {bad}, but the graph has only {n} nodes (valid: 0..{n})"
+    )]
+    NodeOutOfRange {
+        index: usize,
+        u: NodeId,
+        v: NodeId,
+        bad: NodeId,
+        n: usize,
+    },
     /// An edge has a negative, infinite or NaN weight.
     #[error("edge {index} ({u} -- {v}) has weight {weight}; weights must be finite and >= 0")]
-    BadWeight { index: usize, u: NodeId, v: NodeId, weight: f32 },
+    BadWeight {
+        index: usize,
+        u: NodeId,
+        v: NodeId,
+        weight: f32,
+    },
     /// An edge joins a node to itself.
     #[error("edge {index} joins node {u} to itself; self-loops are not allowed")]
     SelfLoop { index: usize, u: NodeId },
@@ -65,14 +78,25 @@ impl Graph {
         for (index, &(u, v, weight)) in edges.iter().enumerate() {
             for bad in [u, v] {
                 if bad as usize >= n {
-                    return Err(GraphError::NodeOutOfRange { index, u, v, bad, n });
+                    return Err(GraphError::NodeOutOfRange {
+                        index,
+                        u,
+                        v,
+                        bad,
+                        n,
+                    });
                 }
             }
             if u == v {
                 return Err(GraphError::SelfLoop { index, u });
             }
             if !(weight.is_finite() && weight >= 0.0) {
-                return Err(GraphError::BadWeight { index, u, v, weight });
+                return Err(GraphError::BadWeight {
+                    index,
+                    u,
+                    v,
+                    weight,
+                });
             }
             directed.push((u, v, weight));
             directed.push((v, u, weight));
@@ -88,7 +112,11 @@ impl Graph {
         }
         let targets = directed.iter().map(|e| e.1).collect();
         let weights = directed.iter().map(|e| e.2).collect();
-        Ok(Graph { offsets, targets, weights })
+        Ok(Graph {
+            offsets,
+            targets,
+            weights,
+        })
     }
 
     /// Number of nodes.
@@ -104,8 +132,14 @@ impl Graph {
     /// The neighbours of `u` (sorted by id) and the weights of the edges to them.
     #[inline]
     pub fn neighbors(&self, u: NodeId) -> impl ExactSizeIterator<Item = (NodeId, f32)> + '_ {
-        let (a, b) = (self.offsets[u as usize] as usize, self.offsets[u as usize + 1] as usize);
-        self.targets[a..b].iter().copied().zip(self.weights[a..b].iter().copied())
+        let (a, b) = (
+            self.offsets[u as usize] as usize,
+            self.offsets[u as usize + 1] as usize,
+        );
+        self.targets[a..b]
+            .iter()
+            .copied()
+            .zip(self.weights[a..b].iter().copied())
     }
 
     /// The neighbour ids of `u`, sorted.
@@ -128,8 +162,11 @@ impl Graph {
 
     /// Every undirected edge once, as `(u, v, weight)` with `u < v`, sorted.
     pub fn edges(&self) -> impl Iterator<Item = (NodeId, NodeId, f32)> + '_ {
-        (0..self.node_count() as NodeId)
-            .flat_map(move |u| self.neighbors(u).filter(move |&(v, _)| u < v).map(move |(v, w)| (u, v, w)))
+        (0..self.node_count() as NodeId).flat_map(move |u| {
+            self.neighbors(u)
+                .filter(move |&(v, _)| u < v)
+                .map(move |(v, w)| (u, v, w))
+        })
     }
 
     /// Smallest and largest degree (0, 0 for an empty graph).
@@ -154,7 +191,12 @@ impl Graph {
     ///
     /// # Complexity
     /// O((n + m) log n) time in the worst case, O(n) auxiliary space.
-    pub fn shortest_path(&self, source: NodeId, target: NodeId, mask: Option<&NodeMask>) -> Option<Path> {
+    pub fn shortest_path(
+        &self,
+        source: NodeId,
+        target: NodeId,
+        mask: Option<&NodeMask>,
+    ) -> Option<Path> {
         if let Some(m) = mask
             && (!m.is_free(source) || !m.is_free(target))
         {
@@ -179,7 +221,9 @@ pub struct NodeMask {
 impl NodeMask {
     /// All `n` nodes free.
     pub fn all_free(n: usize) -> NodeMask {
-        NodeMask { free: vec![true; n] }
+        NodeMask {
+            free: vec![true; n],
+        }
     }
 
     /// From one flag per node (`true` = free).
@@ -232,13 +276,17 @@ mod tests {
 
     #[test]
     fn builds_symmetric_sorted_lists_and_merges_duplicates() {
-        let g = Graph::from_edges(4, &[(2, 0, 1.0), (0, 1, 2.0), (1, 0, 1.5), (3, 2, 0.0)]).unwrap();
+        let g =
+            Graph::from_edges(4, &[(2, 0, 1.0), (0, 1, 2.0), (1, 0, 1.5), (3, 2, 0.0)]).unwrap();
         assert_eq!(g.node_count(), 4);
         assert_eq!(g.edge_count(), 3);
         assert_eq!(g.neighbors(0).collect::<Vec<_>>(), vec![(1, 1.5), (2, 1.0)]);
         assert_eq!(g.edge_weight(1, 0), Some(1.5));
         assert_eq!(g.edge_weight(3, 0), None);
-        assert_eq!(g.edges().collect::<Vec<_>>(), vec![(0, 1, 1.5), (0, 2, 1.0), (2, 3, 0.0)]);
+        assert_eq!(
+            g.edges().collect::<Vec<_>>(),
+            vec![(0, 1, 1.5), (0, 2, 1.0), (2, 3, 0.0)]
+        );
         assert_eq!(g.degree_range(), (1, 2));
     }
 
@@ -246,10 +294,25 @@ mod tests {
     fn rejects_bad_edges_with_the_offending_value() {
         assert_eq!(
             Graph::from_edges(2, &[(0, 5, 1.0)]),
-            Err(GraphError::NodeOutOfRange { index: 0, u: 0, v: 5, bad: 5, n: 2 })
+            Err(GraphError::NodeOutOfRange {
+                index: 0,
+                u: 0,
+                v: 5,
+                bad: 5,
+                n: 2
+            })
         );
-        assert!(matches!(Graph::from_edges(2, &[(0, 1, f32::NAN)]), Err(GraphError::BadWeight { .. })));
-        assert!(matches!(Graph::from_edges(2, &[(0, 1, -1.0)]), Err(GraphError::BadWeight { .. })));
-        assert_eq!(Graph::from_edges(2, &[(1, 1, 1.0)]), Err(GraphError::SelfLoop { index: 0, u: 1 }));
+        assert!(matches!(
+            Graph::from_edges(2, &[(0, 1, f32::NAN)]),
+            Err(GraphError::BadWeight { .. })
+        ));
+        assert!(matches!(
+            Graph::from_edges(2, &[(0, 1, -1.0)]),
+            Err(GraphError::BadWeight { .. })
+        ));
+        assert_eq!(
+            Graph::from_edges(2, &[(1, 1, 1.0)]),
+            Err(GraphError::SelfLoop { index: 0, u: 1 })
+        );
     }
 }

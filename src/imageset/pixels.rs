@@ -44,7 +44,10 @@ impl PixelOptions {
     pub fn pixel_row(&self, images: &[&RgbImage]) -> Vec<u8> {
         let mut row = Vec::new();
         for img in images {
-            let (w, h) = (img.width() / self.downscale.max(1), img.height() / self.downscale.max(1));
+            let (w, h) = (
+                img.width() / self.downscale.max(1),
+                img.height() / self.downscale.max(1),
+            );
             let start = row.len();
             row.resize(start + w as usize * h as usize * self.channels(), 0);
             write_view(img, self, &mut row[start..]);

@@ -185,7 +185,11 @@ pub(crate) fn swept_with_ends(
     segments: impl Fn(usize) -> RleMask,
 ) -> Vec<RleMask> {
     (0..masks.view_count())
-        .map(|view| segments(view).union(masks.get(u, view)).union(masks.get(v, view)))
+        .map(|view| {
+            segments(view)
+                .union(masks.get(u, view))
+                .union(masks.get(v, view))
+        })
         .collect()
 }
 
@@ -202,6 +206,8 @@ pub(crate) fn segments_edge_is_safe(
         return true;
     }
     !obstacle.views.iter().enumerate().all(|(view, o)| {
-        masks.get(u, view).overlaps(o) || masks.get(v, view).overlaps(o) || segments(view).overlaps(o)
+        masks.get(u, view).overlaps(o)
+            || masks.get(v, view).overlaps(o)
+            || segments(view).overlaps(o)
     })
 }

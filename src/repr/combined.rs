@@ -20,7 +20,10 @@ impl PoseMetric {
     /// # Panics
     /// If `values.len()` is not a multiple of `params.len()` (a programming error).
     pub fn new(params: Vec<PoseParam>, values: Vec<f64>) -> PoseMetric {
-        assert!(!params.is_empty() && values.len().is_multiple_of(params.len()), "pose table shape");
+        assert!(
+            !params.is_empty() && values.len().is_multiple_of(params.len()),
+            "pose table shape"
+        );
         PoseMetric { params, values }
     }
 
@@ -63,7 +66,10 @@ impl<'a> Combined<'a> {
     /// If the terms disagree on `len()` or `scales.len() != terms.len()`.
     pub fn new(terms: Vec<(f64, Box<dyn Metric + Send + 'a>)>, scales: Vec<f64>) -> Combined<'a> {
         assert_eq!(terms.len(), scales.len(), "one scale per term");
-        assert!(terms.windows(2).all(|w| w[0].1.len() == w[1].1.len()), "terms over different node counts");
+        assert!(
+            terms.windows(2).all(|w| w[0].1.len() == w[1].1.len()),
+            "terms over different node counts"
+        );
         Combined { terms, scales }
     }
 
@@ -93,7 +99,11 @@ impl<'a> Combined<'a> {
             sum += metric.distance(i, j) as f64;
         }
         let mean = sum / pairs as f64;
-        if mean > 0.0 && mean.is_finite() { mean } else { 1.0 }
+        if mean > 0.0 && mean.is_finite() {
+            mean
+        } else {
+            1.0
+        }
     }
 }
 
@@ -141,8 +151,13 @@ mod tests {
     fn combined_is_the_weighted_normalised_sum_and_block_matches_distance() {
         let a = pm(&[0.0, 90.0, 180.0, 350.0]);
         let b = PoseMetric::new(vec![PoseParam::from_name("x")], vec![0.0, 1.0, 5.0, 2.0]);
-        let expect = |i: usize, j: usize| (2.0 * a.distance(i, j) as f64 / 3.0 + 0.5 * b.distance(i, j) as f64 / 7.0) as f32;
-        let c = Combined::new(vec![(2.0, Box::new(a.clone())), (0.5, Box::new(b.clone()))], vec![3.0, 7.0]);
+        let expect = |i: usize, j: usize| {
+            (2.0 * a.distance(i, j) as f64 / 3.0 + 0.5 * b.distance(i, j) as f64 / 7.0) as f32
+        };
+        let c = Combined::new(
+            vec![(2.0, Box::new(a.clone())), (0.5, Box::new(b.clone()))],
+            vec![3.0, 7.0],
+        );
         let mut out = vec![0.0; 16];
         c.block(0..4, 0..4, &mut out);
         for i in 0..4 {

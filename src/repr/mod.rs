@@ -51,7 +51,11 @@ fn one() -> u32 {
 
 impl Default for PixelSpec {
     fn default() -> Self {
-        PixelSpec { views: Vec::new(), grayscale: false, downscale: 1 }
+        PixelSpec {
+            views: Vec::new(),
+            grayscale: false,
+            downscale: 1,
+        }
     }
 }
 
@@ -101,7 +105,9 @@ pub struct WeightedMetric {
 #[non_exhaustive]
 pub enum MetricSpecError {
     /// The text is not a metric.
-    #[error("metric {text:?}: {why}. Write e.g. `pixels`, `projection:2000`, `pose`, `itp`, `st-h`, or `1*pixels + 0.5*pose`")]
+    #[error(
+        "metric {text:?}: {why}. Write e.g. `pixels`, `projection:2000`, `pose`, `itp`, `st-h`, or `1*pixels + 0.5*pose`"
+    )]
     Syntax {
         /// The text given.
         text: String,
@@ -115,13 +121,19 @@ impl MetricSpec {
     /// `[weight*]term`. `pixels` (every pixel term) takes `base` as its pixel options (views,
     /// grayscale, downscale given separately on the command line); `seed` seeds projections.
     pub fn parse(text: &str, base: &PixelSpec, seed: u64) -> Result<MetricSpec, MetricSpecError> {
-        let err = |why: String| MetricSpecError::Syntax { text: text.to_string(), why };
+        let err = |why: String| MetricSpecError::Syntax {
+            text: text.to_string(),
+            why,
+        };
         let terms: Vec<&str> = text.split('+').map(str::trim).collect();
         let mut parsed = Vec::new();
         for term in &terms {
             let (weight, name) = match term.split_once('*') {
                 Some((w, n)) => {
-                    let w: f64 = w.trim().parse().map_err(|_| err(format!("weight {:?} is not a number", w.trim())))?;
+                    let w: f64 = w
+                        .trim()
+                        .parse()
+                        .map_err(|_| err(format!("weight {:?} is not a number", w.trim())))?;
                     if !(w.is_finite() && w >= 0.0) {
                         return Err(err(format!("weight {w} must be finite and >= 0")));
                     }
@@ -138,24 +150,41 @@ impl MetricSpec {
                 ("projection" | "rp", arg) => {
                     let dims = match arg {
                         None => 2000,
-                        Some(a) => a.parse().map_err(|_| err(format!("projection dimensions {a:?} is not a whole number")))?,
+                        Some(a) => a.parse().map_err(|_| {
+                            err(format!("projection dimensions {a:?} is not a whole number"))
+                        })?,
                     };
                     if dims == 0 {
                         return Err(err("projection dimensions must be at least 1".into()));
                     }
-                    MetricSpec::Projection { pixels: base.clone(), dims, seed }
+                    MetricSpec::Projection {
+                        pixels: base.clone(),
+                        dims,
+                        seed,
+                    }
                 }
                 ("pose" | "theta", None) => MetricSpec::Pose { params: Vec::new() },
-                ("pose" | "theta", Some(cols)) => {
-                    MetricSpec::Pose { params: cols.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect() }
-                }
+                ("pose" | "theta", Some(cols)) => MetricSpec::Pose {
+                    params: cols
+                        .split(',')
+                        .map(|c| c.trim().to_string())
+                        .filter(|c| !c.is_empty())
+                        .collect(),
+                },
                 ("itp" | "points", None) => MetricSpec::TrackedPoints,
                 ("st-h" | "sth" | "corners", None) => MetricSpec::CornerHausdorff,
                 ("", _) => return Err(err("an empty term".into())),
                 ("pixels", Some(_)) => return Err(err("`pixels` takes no `:` argument".into())),
-                (h, _) => return Err(err(format!("unknown term {h:?} (known: pixels, projection[:D], pose[:col,col], itp, st-h)"))),
+                (h, _) => {
+                    return Err(err(format!(
+                        "unknown term {h:?} (known: pixels, projection[:D], pose[:col,col], itp, st-h)"
+                    )));
+                }
             };
-            parsed.push(WeightedMetric { weight, metric: spec });
+            parsed.push(WeightedMetric {
+                weight,
+                metric: spec,
+            });
         }
         if parsed.len() == 1 && parsed[0].weight == 1.0 && !terms[0].contains('*') {
             return Ok(parsed.pop().unwrap().metric);
@@ -176,12 +205,16 @@ impl MetricSpec {
 
     /// Whether any term reads pixels.
     pub fn uses_pixels(&self) -> bool {
-        self.terms().iter().any(|(_, m)| matches!(m, MetricSpec::Pixels(_) | MetricSpec::Projection { .. }))
+        self.terms()
+            .iter()
+            .any(|(_, m)| matches!(m, MetricSpec::Pixels(_) | MetricSpec::Projection { .. }))
     }
 
     /// Whether any term reads poses.
     pub fn uses_poses(&self) -> bool {
-        self.terms().iter().any(|(_, m)| matches!(m, MetricSpec::Pose { .. }))
+        self.terms()
+            .iter()
+            .any(|(_, m)| matches!(m, MetricSpec::Pose { .. }))
     }
 
     /// A short human-readable form (`pixels`, `0.5*pixels[gray,/2] + 1*pose`).
@@ -197,16 +230,26 @@ impl MetricSpec {
             if p.downscale > 1 {
                 opts.push(format!("/{}", p.downscale));
             }
-            if opts.is_empty() { String::new() } else { format!("[{}]", opts.join(",")) }
+            if opts.is_empty() {
+                String::new()
+            } else {
+                format!("[{}]", opts.join(","))
+            }
         }
         match self {
             MetricSpec::Pixels(p) => format!("pixels{} L2", px(p)),
-            MetricSpec::Projection { pixels, dims, seed } => format!("projection{}:{dims} (seed {seed}) L2", px(pixels)),
+            MetricSpec::Projection { pixels, dims, seed } => {
+                format!("projection{}:{dims} (seed {seed}) L2", px(pixels))
+            }
             MetricSpec::Pose { params } if params.is_empty() => "pose (theta-G)".into(),
             MetricSpec::Pose { params } => format!("pose[{}] (theta-G)", params.join(",")),
             MetricSpec::TrackedPoints => "tracked points (ITP) L2".into(),
             MetricSpec::CornerHausdorff => "Shi-Tomasi corners per link, Hausdorff (ST-H)".into(),
-            MetricSpec::Combined(ts) => ts.iter().map(|t| format!("{}*{}", t.weight, t.metric.describe())).collect::<Vec<_>>().join(" + "),
+            MetricSpec::Combined(ts) => ts
+                .iter()
+                .map(|t| format!("{}*{}", t.weight, t.metric.describe()))
+                .collect::<Vec<_>>()
+                .join(" + "),
         }
     }
 }
@@ -217,24 +260,52 @@ mod tests {
 
     #[test]
     fn parses_single_and_combined_terms() {
-        let base = PixelSpec { views: vec!["head".into()], grayscale: true, downscale: 2 };
-        assert_eq!(MetricSpec::parse("pixels", &base, 1).unwrap(), MetricSpec::Pixels(base.clone()));
+        let base = PixelSpec {
+            views: vec!["head".into()],
+            grayscale: true,
+            downscale: 2,
+        };
+        assert_eq!(
+            MetricSpec::parse("pixels", &base, 1).unwrap(),
+            MetricSpec::Pixels(base.clone())
+        );
         assert_eq!(
             MetricSpec::parse("projection:256", &base, 9).unwrap(),
-            MetricSpec::Projection { pixels: base.clone(), dims: 256, seed: 9 }
+            MetricSpec::Projection {
+                pixels: base.clone(),
+                dims: 256,
+                seed: 9
+            }
         );
-        assert_eq!(MetricSpec::parse("pose", &base, 1).unwrap(), MetricSpec::Pose { params: vec![] });
+        assert_eq!(
+            MetricSpec::parse("pose", &base, 1).unwrap(),
+            MetricSpec::Pose { params: vec![] }
+        );
         let c = MetricSpec::parse("2*pixels + 0.5 * pose:yaw_deg,pitch_deg", &base, 1).unwrap();
         assert_eq!(
             c,
             MetricSpec::Combined(vec![
-                WeightedMetric { weight: 2.0, metric: MetricSpec::Pixels(base.clone()) },
-                WeightedMetric { weight: 0.5, metric: MetricSpec::Pose { params: vec!["yaw_deg".into(), "pitch_deg".into()] } },
+                WeightedMetric {
+                    weight: 2.0,
+                    metric: MetricSpec::Pixels(base.clone())
+                },
+                WeightedMetric {
+                    weight: 0.5,
+                    metric: MetricSpec::Pose {
+                        params: vec!["yaw_deg".into(), "pitch_deg".into()]
+                    }
+                },
             ])
         );
         assert!(c.uses_pixels() && c.uses_poses());
-        assert_eq!(MetricSpec::parse("st-h", &base, 1).unwrap(), MetricSpec::CornerHausdorff);
-        assert_eq!(MetricSpec::parse("itp", &base, 1).unwrap(), MetricSpec::TrackedPoints);
+        assert_eq!(
+            MetricSpec::parse("st-h", &base, 1).unwrap(),
+            MetricSpec::CornerHausdorff
+        );
+        assert_eq!(
+            MetricSpec::parse("itp", &base, 1).unwrap(),
+            MetricSpec::TrackedPoints
+        );
     }
 
     #[test]

@@ -33,7 +33,10 @@ impl PoseParam {
         } else {
             ParamKind::Linear
         };
-        PoseParam { name: name.to_string(), kind }
+        PoseParam {
+            name: name.to_string(),
+            kind,
+        }
     }
 
     /// Whether the parameter is an angle.
@@ -99,7 +102,12 @@ mod tests {
 
     #[test]
     fn distance_sums_angles_in_radians_and_takes_norm_of_linear() {
-        let ps = [PoseParam::from_name("a_deg"), PoseParam::from_name("b_deg"), PoseParam::from_name("x"), PoseParam::from_name("y")];
+        let ps = [
+            PoseParam::from_name("a_deg"),
+            PoseParam::from_name("b_deg"),
+            PoseParam::from_name("x"),
+            PoseParam::from_name("y"),
+        ];
         let d = pose_distance(&ps, &[350.0, 0.0, 0.0, 0.0], &[10.0, 90.0, 3.0, 4.0]);
         assert!((d - (20f64.to_radians() + 90f64.to_radians() + 5.0)).abs() < 1e-12);
     }

@@ -17,7 +17,10 @@ use crate::graph::{Graph, NodeId};
 ///
 /// # Complexity
 /// O(C (n + m) log n) time for C categories, n nodes and m edges; O(C n) space.
-pub fn geodesic_labels(graph: &Graph, exemplars: &[(String, Vec<usize>)]) -> Result<Labels, SemanticsError> {
+pub fn geodesic_labels(
+    graph: &Graph,
+    exemplars: &[(String, Vec<usize>)],
+) -> Result<Labels, SemanticsError> {
     let n = graph.node_count();
     let (owner, _) = super::labels::exemplar_owners(exemplars, n)?;
     let dist: Vec<Vec<f32>> = exemplars
@@ -53,7 +56,13 @@ pub fn geodesic_labels(graph: &Graph, exemplars: &[(String, Vec<usize>)]) -> Res
             0.0
         });
     }
-    Labels::from_parts(exemplars.iter().map(|(s, _)| s.clone()).collect(), category, confidence, owner.iter().map(Option::is_some).collect(), 0)
+    Labels::from_parts(
+        exemplars.iter().map(|(s, _)| s.clone()).collect(),
+        category,
+        confidence,
+        owner.iter().map(Option::is_some).collect(),
+        0,
+    )
 }
 
 fn multi_source(graph: &Graph, sources: impl Iterator<Item = NodeId>) -> Vec<f32> {
@@ -88,7 +97,18 @@ mod tests {
     fn nearest_exemplar_along_the_graph_not_across_it() {
         // A path 0-1-2-3-4-5 plus a short chord 0--5 of weight 10: node 4 is 1 from exemplar
         // 5 ("b") and 4 from exemplar 0 ("a") along the path.
-        let g = Graph::from_edges(6, &[(0, 1, 1.0), (1, 2, 1.0), (2, 3, 1.0), (3, 4, 1.0), (4, 5, 1.0), (0, 5, 10.0)]).unwrap();
+        let g = Graph::from_edges(
+            6,
+            &[
+                (0, 1, 1.0),
+                (1, 2, 1.0),
+                (2, 3, 1.0),
+                (3, 4, 1.0),
+                (4, 5, 1.0),
+                (0, 5, 10.0),
+            ],
+        )
+        .unwrap();
         let ex = vec![("a".to_string(), vec![0]), ("b".to_string(), vec![5])];
         let l = geodesic_labels(&g, &ex).unwrap();
         let names: Vec<&str> = (0..6).map(|u| l.category_name(u)).collect();

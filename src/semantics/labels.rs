@@ -330,7 +330,13 @@ impl Labels {
         exemplar: Vec<bool>,
         k: usize,
     ) -> Result<Labels, SemanticsError> {
-        let labels = Labels { categories, node_category, confidence, exemplar, k };
+        let labels = Labels {
+            categories,
+            node_category,
+            confidence,
+            exemplar,
+            k,
+        };
         labels.validate()?;
         Ok(labels)
     }

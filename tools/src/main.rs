@@ -67,7 +67,9 @@ enum Truth {
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
-        .with_env_filter(EnvFilter::try_from_env("ROADMAP_LOG").unwrap_or_else(|_| EnvFilter::new("warn")))
+        .with_env_filter(
+            EnvFilter::try_from_env("ROADMAP_LOG").unwrap_or_else(|_| EnvFilter::new("warn")),
+        )
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
@@ -77,9 +79,11 @@ fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Evaluate(a) => evaluate::run(a),
-        Command::Experiment(Experiment::LocalPlanners(a)) => roadmap_tools::experiment::run_local_planners(a, &|line| eprintln!("{line}"))
-            .map(|r| print!("{}", roadmap_tools::experiment::format_report(&r)))
-            .map_err(anyhow::Error::from),
+        Command::Experiment(Experiment::LocalPlanners(a)) => {
+            roadmap_tools::experiment::run_local_planners(a, &|line| eprintln!("{line}"))
+                .map(|r| print!("{}", roadmap_tools::experiment::format_report(&r)))
+                .map_err(anyhow::Error::from)
+        }
         Command::Generate(Generate::Robot(a)) => robots::cli::run_generate(a),
         Command::Generate(Generate::Office(a)) => office::cli::run(a),
         Command::Truth(Truth::EdgeCheck(a)) => robots::cli::run_edge_check(a),

@@ -15,7 +15,10 @@ pub struct Bars {
 impl Bars {
     /// Bars shown only when stderr is a terminal and `quiet` is false.
     pub fn new(quiet: bool) -> Bars {
-        Bars { bar: Mutex::new(None), visible: !quiet && std::io::stderr().is_terminal() }
+        Bars {
+            bar: Mutex::new(None),
+            visible: !quiet && std::io::stderr().is_terminal(),
+        }
     }
 }
 
@@ -23,7 +26,11 @@ impl Progress for Bars {
     fn start(&self, stage: &str, total: u64) {
         let bar = ProgressBar::with_draw_target(
             Some(total),
-            if self.visible { ProgressDrawTarget::stderr() } else { ProgressDrawTarget::hidden() },
+            if self.visible {
+                ProgressDrawTarget::stderr()
+            } else {
+                ProgressDrawTarget::hidden()
+            },
         );
         bar.set_style(
             ProgressStyle::with_template("{msg:>24} [{bar:40}] {pos}/{len} ({elapsed}, eta {eta})")

@@ -24,7 +24,9 @@ fn write_set(root: &Path, positions: &[(u32, u32)]) {
             }
         }
         img.save(root.join("images/a").join(&name)).unwrap();
-        image::imageops::flip_horizontal(&img).save(root.join("images/b").join(&name)).unwrap();
+        image::imageops::flip_horizontal(&img)
+            .save(root.join("images/b").join(&name))
+            .unwrap();
         poses.push_str(&format!("{name},{x},{y}\n"));
     }
     std::fs::write(root.join("poses.csv"), poses).unwrap();
@@ -72,10 +74,17 @@ fn baked_graph_equals_brute_force_union_and_is_byte_identical() {
     for i in 0..n {
         for &j in lists.neighbors(i) {
             let (u, v) = (i.min(j as usize) as u32, i.max(j as usize) as u32);
-            want.insert((u, v), knn::Metric::distance(&metric, u as usize, v as usize));
+            want.insert(
+                (u, v),
+                knn::Metric::distance(&metric, u as usize, v as usize),
+            );
         }
     }
-    let got: std::collections::BTreeMap<_, _> = roadmap.graph().edges().map(|(u, v, w)| ((u, v), w)).collect();
+    let got: std::collections::BTreeMap<_, _> = roadmap
+        .graph()
+        .edges()
+        .map(|(u, v, w)| ((u, v), w))
+        .collect();
     assert_eq!(got, want);
     assert_eq!(report.edges, want.len());
     assert_eq!(roadmap.pose(5), &[5.0, 0.0]);
@@ -85,11 +94,18 @@ fn baked_graph_equals_brute_force_union_and_is_byte_identical() {
     let b = dir.path().join("b.roadmap.ron");
     roadmap.save(&a).unwrap();
     let set2 = ImageSet::open(&set_dir).unwrap();
-    bake(&set2, &options(6, "pixels"), dir.path(), &NoProgress).unwrap().0.save(&b).unwrap();
+    bake(&set2, &options(6, "pixels"), dir.path(), &NoProgress)
+        .unwrap()
+        .0
+        .save(&b)
+        .unwrap();
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let back = Roadmap::load(&a).unwrap();
     assert_eq!(back.graph(), roadmap.graph());
-    assert_eq!(back.image_set_path().canonicalize().unwrap(), set_dir.canonicalize().unwrap());
+    assert_eq!(
+        back.image_set_path().canonicalize().unwrap(),
+        set_dir.canonicalize().unwrap()
+    );
 }
 
 #[test]
@@ -98,7 +114,12 @@ fn fast_builder_reports_recall_and_combined_metrics_work() {
     write_set(dir.path(), &grid());
     let set = ImageSet::open(dir.path()).unwrap();
     let mut opts = options(6, "pixels");
-    opts.builder = BuilderChoice::Fast { params: ApproxParams::default(), projection_dims: 32, seed: 1, measure_recall: true };
+    opts.builder = BuilderChoice::Fast {
+        params: ApproxParams::default(),
+        projection_dims: 32,
+        seed: 1,
+        measure_recall: true,
+    };
     let (_, report) = bake(&set, &opts, dir.path(), &NoProgress).unwrap();
     let recall = report.recall.expect("recall measured");
     assert!(recall.mean >= 0.95, "{recall:?}");
@@ -107,14 +128,23 @@ fn fast_builder_reports_recall_and_combined_metrics_work() {
     let (r, _) = bake(&set, &options(4, "pose"), dir.path(), &NoProgress).unwrap();
     assert!(r.graph().edge_weight(0, 1).is_some(), "(0,0) -- (1,0)");
     // A combination records one scale per term.
-    let (r, _) = bake(&set, &options(6, "1*pixels + 0.5*pose"), dir.path(), &NoProgress).unwrap();
+    let (r, _) = bake(
+        &set,
+        &options(6, "1*pixels + 0.5*pose"),
+        dir.path(),
+        &NoProgress,
+    )
+    .unwrap();
     assert_eq!(r.bake_params().metric_scales.len(), 2);
 }
 
 #[test]
 fn k_too_large_and_disconnected_sets_are_errors_with_the_fix() {
     let dir = tempfile::tempdir().unwrap();
-    write_set(dir.path(), &[(0, 0), (1, 0), (2, 0), (9, 5), (10, 5), (11, 5)]);
+    write_set(
+        dir.path(),
+        &[(0, 0), (1, 0), (2, 0), (9, 5), (10, 5), (11, 5)],
+    );
     let set = ImageSet::open(dir.path()).unwrap();
     let e = bake(&set, &options(6, "pixels"), dir.path(), &NoProgress).unwrap_err();
     assert!(e.to_string().contains("k = 6"), "{e}");
@@ -127,6 +157,15 @@ fn k_too_large_and_disconnected_sets_are_errors_with_the_fix() {
     let (_, report) = bake(&set, &o, dir.path(), &NoProgress).unwrap();
     assert_eq!(report.components, vec![3, 3]);
     let bad = MetricSpec::parse("pose:nope", &PixelSpec::default(), 0).unwrap();
-    let e = bake(&set, &BakeOptions { metric: bad, ..options(2, "pose") }, dir.path(), &NoProgress).unwrap_err();
+    let e = bake(
+        &set,
+        &BakeOptions {
+            metric: bad,
+            ..options(2, "pose")
+        },
+        dir.path(),
+        &NoProgress,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("\"nope\""), "{e}");
 }

@@ -13,7 +13,15 @@ use visual_roadmap::roadmap::Roadmap;
 fn baked(kind: RobotKind, n: usize, seed: u64) -> (tempfile::TempDir, Roadmap) {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
-    generate(&GenerateConfig { kind, count: n, size: 48, seed, out: set.clone(), overwrite: false }).unwrap();
+    generate(&GenerateConfig {
+        kind,
+        count: n,
+        size: 48,
+        seed,
+        out: set.clone(),
+        overwrite: false,
+    })
+    .unwrap();
     let opts = BakeOptions {
         k: 10,
         metric: MetricSpec::parse("pixels", &PixelSpec::default(), 0).unwrap(),
@@ -23,23 +31,37 @@ fn baked(kind: RobotKind, n: usize, seed: u64) -> (tempfile::TempDir, Roadmap) {
         masks: MaskChoice::Auto,
         mask_threshold: visual_roadmap::collision::DEFAULT_THRESHOLD,
     };
-    let (r, _) = bake(&ImageSet::open(&set).unwrap(), &opts, dir.path(), &NoProgress).unwrap();
+    let (r, _) = bake(
+        &ImageSet::open(&set).unwrap(),
+        &opts,
+        dir.path(),
+        &NoProgress,
+    )
+    .unwrap();
     let path = dir.path().join("r.roadmap.ron");
     r.save(&path).unwrap();
     (dir, Roadmap::load(&path).unwrap())
 }
 
 fn truth_overlap(set: &std::path::Path, scene: &str) -> HashMap<String, bool> {
-    let text = std::fs::read_to_string(set.join(format!("truth/scenes/{scene}/collisions.csv"))).unwrap();
+    let text =
+        std::fs::read_to_string(set.join(format!("truth/scenes/{scene}/collisions.csv"))).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = header.iter().position(|h| *h == "image_overlap").unwrap();
-    lines.map(|l| l.split(',').collect::<Vec<_>>()).map(|f| (f[0].to_string(), f[col] == "1")).collect()
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .map(|f| (f[0].to_string(), f[col] == "1"))
+        .collect()
 }
 
 #[test]
 fn no_node_marked_free_overlaps_the_exact_obstacle() {
-    for (kind, scene) in [(RobotKind::Arm3, "boxes"), (RobotKind::Arm3, "narrow"), (RobotKind::Spatial3, "occluder")] {
+    for (kind, scene) in [
+        (RobotKind::Arm3, "boxes"),
+        (RobotKind::Arm3, "narrow"),
+        (RobotKind::Spatial3, "occluder"),
+    ] {
         let (dir, r) = baked(kind, 300, 5);
         assert!(r.masks().is_some(), "robot sets are baked with masks");
         let set = dir.path().join("set");
@@ -49,12 +71,19 @@ fn no_node_marked_free_overlaps_the_exact_obstacle() {
         for line in csv.lines().skip(1) {
             let (name, free) = line.split_once(',').unwrap();
             let overlaps = truth[name];
-            assert!(!(free == "true" && overlaps), "{kind:?}/{scene}: {name} is marked free but overlaps the obstacle in every view");
+            assert!(
+                !(free == "true" && overlaps),
+                "{kind:?}/{scene}: {name} is marked free but overlaps the obstacle in every view"
+            );
             agree += ((free == "true") != overlaps) as usize;
         }
         assert!(free_count > 0);
         // Conservative, but not absurdly: most free nodes are recognised as free.
-        assert!(agree as f64 >= 0.85 * r.len() as f64, "{kind:?}/{scene}: agreement {agree}/{}", r.len());
+        assert!(
+            agree as f64 >= 0.85 * r.len() as f64,
+            "{kind:?}/{scene}: agreement {agree}/{}",
+            r.len()
+        );
     }
 }
 
@@ -64,7 +93,10 @@ fn planned_paths_use_free_nodes_and_roadmap_edges() {
     let set = dir.path().join("set");
     let bgs = obstacles::backgrounds(&r).unwrap();
     let (obs, _) = obstacles::load(&set.join("scenes/boxes"), &r, &bgs).unwrap();
-    let mut planner = Planner::new(r.graph()).with_node_masks(r.masks().unwrap()).unwrap().with_poses(r.pose_params(), r.poses().unwrap());
+    let mut planner = Planner::new(r.graph())
+        .with_node_masks(r.masks().unwrap())
+        .unwrap()
+        .with_poses(r.pose_params(), r.poses().unwrap());
     planner.set_obstacles(vec![obs.clone()]).unwrap();
     let free = planner.free().clone();
     let truth = truth_overlap(&set, "boxes");
@@ -72,39 +104,81 @@ fn planned_paths_use_free_nodes_and_roadmap_edges() {
     let (a, b) = (ends[0], *ends.last().unwrap());
     let by_name = plan::endpoint(r.name(a), &r, &bgs).unwrap();
     assert_eq!(by_name, Endpoint::Node(a));
-    assert_eq!(plan::endpoint(&b.to_string(), &r, &bgs).unwrap(), Endpoint::Node(b));
+    assert_eq!(
+        plan::endpoint(&b.to_string(), &r, &bgs).unwrap(),
+        Endpoint::Node(b)
+    );
     match planner.plan(&Endpoint::Node(a), &Endpoint::Node(b)) {
         Ok(p) => {
             assert_eq!((p.nodes[0], *p.nodes.last().unwrap()), (a, b));
             for w in p.nodes.windows(2) {
-                assert!(r.graph().edge_weight(w[0], w[1]).is_some(), "consecutive path nodes share an edge");
+                assert!(
+                    r.graph().edge_weight(w[0], w[1]).is_some(),
+                    "consecutive path nodes share an edge"
+                );
             }
             for &u in &p.nodes {
-                assert!(free.is_free(u) && !truth[r.name(u)], "path node {u} collides");
+                assert!(
+                    free.is_free(u) && !truth[r.name(u)],
+                    "path node {u} collides"
+                );
             }
             let shortest = r.graph().shortest_path(a, b, Some(&free)).unwrap();
-            assert!((p.length - shortest.length).abs() <= 1e-3 * shortest.length, "{} vs {}", p.length, shortest.length);
+            assert!(
+                (p.length - shortest.length).abs() <= 1e-3 * shortest.length,
+                "{} vs {}",
+                p.length,
+                shortest.length
+            );
         }
         Err(e) => {
             // Only acceptable if the oracle agrees there is no free path.
-            assert!(r.graph().shortest_path(a, b, Some(&free)).is_none(), "planner failed ({e}) but a free path exists");
+            assert!(
+                r.graph().shortest_path(a, b, Some(&free)).is_none(),
+                "planner failed ({e}) but a free path exists"
+            );
         }
     }
     // A pose endpoint resolves to the nearest node by pose.
     let pose = r.pose(7).to_vec();
-    let text = format!("pose:{}", pose.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
-    assert_eq!(plan::endpoint(&text, &r, &bgs).unwrap(), Endpoint::Pose(pose));
+    let text = format!(
+        "pose:{}",
+        pose.iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    assert_eq!(
+        plan::endpoint(&text, &r, &bgs).unwrap(),
+        Endpoint::Pose(pose)
+    );
     assert!(plan::endpoint("no-such.png", &r, &bgs).is_err());
-    assert!(plan::endpoint("999999", &r, &bgs).unwrap_err().to_string().contains("does not exist"));
+    assert!(
+        plan::endpoint("999999", &r, &bgs)
+            .unwrap_err()
+            .to_string()
+            .contains("does not exist")
+    );
 }
 
 #[test]
 fn thesis_metrics_bake_from_a_generated_set() {
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
-    generate(&GenerateConfig { kind: RobotKind::Arm3, count: 120, size: 48, seed: 2, out: set.clone(), overwrite: false }).unwrap();
+    generate(&GenerateConfig {
+        kind: RobotKind::Arm3,
+        count: 120,
+        size: 48,
+        seed: 2,
+        out: set.clone(),
+        overwrite: false,
+    })
+    .unwrap();
     let set = ImageSet::open(&set).unwrap();
-    for (text, spec) in [("itp", MetricSpec::TrackedPoints), ("st-h", MetricSpec::CornerHausdorff)] {
+    for (text, spec) in [
+        ("itp", MetricSpec::TrackedPoints),
+        ("st-h", MetricSpec::CornerHausdorff),
+    ] {
         let metric = MetricSpec::parse(text, &PixelSpec::default(), 0).unwrap();
         assert_eq!(metric, spec);
         let opts = BakeOptions {
@@ -118,6 +192,9 @@ fn thesis_metrics_bake_from_a_generated_set() {
         };
         let (r, report) = bake(&set, &opts, dir.path(), &NoProgress).unwrap();
         assert_eq!(report.nodes, 120);
-        assert!(r.graph().degree_range().0 >= 8, "{text}: every node keeps its k neighbours");
+        assert!(
+            r.graph().degree_range().0 >= 8,
+            "{text}: every node keeps its k neighbours"
+        );
     }
 }

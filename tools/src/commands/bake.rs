@@ -5,7 +5,9 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use visual_roadmap::bake::{BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, bake};
+use visual_roadmap::bake::{
+    BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, bake,
+};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::knn::ApproxParams;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
@@ -94,17 +96,29 @@ impl BakeArgs {
         if (self.candidates.is_some() || self.recall) && !self.fast {
             bail!("--candidates and --recall only apply with --fast");
         }
-        let base = PixelSpec { views: self.views.clone(), grayscale: self.grayscale, downscale: self.downscale };
+        let base = PixelSpec {
+            views: self.views.clone(),
+            grayscale: self.grayscale,
+            downscale: self.downscale,
+        };
         let metric = MetricSpec::parse(&self.metric, &base, self.seed)?;
         let builder = if self.fast {
             let mut params = ApproxParams::default();
             if let Some(c) = self.candidates {
                 if c < self.k {
-                    bail!("--candidates {c} is fewer than -k {}: re-ranking needs at least k candidates", self.k);
+                    bail!(
+                        "--candidates {c} is fewer than -k {}: re-ranking needs at least k candidates",
+                        self.k
+                    );
                 }
                 params.candidates = c;
             }
-            BuilderChoice::Fast { params, projection_dims: self.projection_dims, seed: self.seed, measure_recall: self.recall }
+            BuilderChoice::Fast {
+                params,
+                projection_dims: self.projection_dims,
+                seed: self.seed,
+                measure_recall: self.recall,
+            }
         } else {
             BuilderChoice::Exact
         };
@@ -112,10 +126,18 @@ impl BakeArgs {
             bail!("--label-k 0: each image needs at least one exemplar vote; use e.g. --label-k 5");
         }
         let labels = (!self.no_labels).then(|| LabelOptions {
-            method: if self.label_method == "geodesic" { LabelMethod::Geodesic } else { LabelMethod::Votes },
+            method: if self.label_method == "geodesic" {
+                LabelMethod::Geodesic
+            } else {
+                LabelMethod::Votes
+            },
             k: self.label_k,
             metric: (!self.label_views.is_empty()).then(|| {
-                MetricSpec::Pixels(PixelSpec { views: self.label_views.clone(), grayscale: self.grayscale, downscale: self.downscale })
+                MetricSpec::Pixels(PixelSpec {
+                    views: self.label_views.clone(),
+                    grayscale: self.grayscale,
+                    downscale: self.downscale,
+                })
             }),
         });
         let masks = match self.masks.as_str() {
@@ -137,8 +159,15 @@ impl BakeArgs {
     /// The output path.
     pub fn output_path(&self) -> PathBuf {
         self.output.clone().unwrap_or_else(|| {
-            let name = self.set.canonicalize().ok().and_then(|p| p.file_name().map(|s| s.to_string_lossy().into_owned()));
-            PathBuf::from(format!("{}.roadmap.ron", name.unwrap_or_else(|| "roadmap".into())))
+            let name = self
+                .set
+                .canonicalize()
+                .ok()
+                .and_then(|p| p.file_name().map(|s| s.to_string_lossy().into_owned()));
+            PathBuf::from(format!(
+                "{}.roadmap.ron",
+                name.unwrap_or_else(|| "roadmap".into())
+            ))
         })
     }
 }
@@ -154,31 +183,61 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         _ => PathBuf::from("."),
     };
     if !out_dir.is_dir() {
-        bail!("output folder {} does not exist: create it or choose another -o", out_dir.display());
+        bail!(
+            "output folder {} does not exist: create it or choose another -o",
+            out_dir.display()
+        );
     }
     let bars = Bars::new(args.quiet);
     let (roadmap, report) = bake(&set, &opts, &out_dir, &bars)?;
-    roadmap.save(&out).with_context(|| format!("writing {}", out.display()))?;
+    roadmap
+        .save(&out)
+        .with_context(|| format!("writing {}", out.display()))?;
     for note in &report.notes {
         eprintln!("note: {note}");
     }
     println!("baked {}", out.display());
-    println!("  image set    {} ({} views: {})", args.set.display(), set.views().len(), view_list(&set));
+    println!(
+        "  image set    {} ({} views: {})",
+        args.set.display(),
+        set.views().len(),
+        view_list(&set)
+    );
     println!("  metric       {} (k = {})", opts.metric.describe(), opts.k);
     println!("  nodes        {}", report.nodes);
-    println!("  edges        {} (degree {}..{}, mean {:.1})", report.edges, report.degree_range.0, report.degree_range.1, 2.0 * report.edges as f64 / report.nodes as f64);
-    println!("  components   {} (sizes {})", report.components.len(), sizes(&report.components));
+    println!(
+        "  edges        {} (degree {}..{}, mean {:.1})",
+        report.edges,
+        report.degree_range.0,
+        report.degree_range.1,
+        2.0 * report.edges as f64 / report.nodes as f64
+    );
+    println!(
+        "  components   {} (sizes {})",
+        report.components.len(),
+        sizes(&report.components)
+    );
     if let Some(r) = &report.recall {
-        println!("  recall@{}    {:.4} (worst node {} at {:.2})", opts.k, r.mean, r.worst_item, r.worst);
+        println!(
+            "  recall@{}    {:.4} (worst node {} at {:.2})",
+            opts.k, r.mean, r.worst_item, r.worst
+        );
     }
     for (stage, d) in &report.stages {
         println!("  {stage:<12} {:.2?}", d);
     }
     if let (Some(m), Some((sources, t))) = (roadmap.masks(), roadmap.mask_info()) {
-        println!("  masks        {} runs, {:?} (threshold {t})", m.run_count(), sources);
+        println!(
+            "  masks        {} runs, {:?} (threshold {t})",
+            m.run_count(),
+            sources
+        );
     }
     if let Some(labels) = roadmap.semantics() {
-        println!("  semantics    {} categories from exemplars.ron:", labels.categories().len());
+        println!(
+            "  semantics    {} categories from exemplars.ron:",
+            labels.categories().len()
+        );
         for line in labels.probability_table().lines() {
             println!("    {line}");
         }
@@ -191,7 +250,18 @@ pub fn run(args: &BakeArgs) -> Result<()> {
 }
 
 pub(crate) fn view_list(set: &ImageSet) -> String {
-    set.views().iter().map(|v| format!("{} {}x{}", if v.name.is_empty() { "(flat)" } else { &v.name }, v.width, v.height)).collect::<Vec<_>>().join(", ")
+    set.views()
+        .iter()
+        .map(|v| {
+            format!(
+                "{} {}x{}",
+                if v.name.is_empty() { "(flat)" } else { &v.name },
+                v.width,
+                v.height
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 pub(crate) fn sizes(s: &[usize]) -> String {

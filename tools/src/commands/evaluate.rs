@@ -46,12 +46,16 @@ pub fn run(cmd: &Evaluate) -> Result<()> {
 fn run_idle(a: &EvaluateIdleArgs) -> Result<()> {
     let r = Roadmap::load(&a.roadmap)?;
     let Some(labels) = r.semantics() else {
-        bail!("{} has no semantic labels: bake it from an image set with exemplars.ron", a.roadmap.display());
+        bail!(
+            "{} has no semantic labels: bake it from an image set with exemplars.ron",
+            a.roadmap.display()
+        );
     };
     let config = match &a.config {
         None => BehaviourConfig::default(),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
             BehaviourConfig::from_ron_str(&text).with_context(|| format!("in {}", p.display()))?
         }
     };
@@ -73,7 +77,8 @@ pub fn read_truth(set: &Path, r: &Roadmap) -> Result<Option<TruthLabels>> {
     if !path.is_file() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     let mut by_name = std::collections::HashMap::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         let mut f = line.split(',');
@@ -81,8 +86,16 @@ pub fn read_truth(set: &Path, r: &Roadmap) -> Result<Option<TruthLabels>> {
             (Some(name), Some(cat)) => {
                 by_name.insert(name.to_string(), cat.to_string());
             }
-            _ => bail!("{}:{}: expected `image,category,...`", path.display(), i + 1),
+            _ => bail!(
+                "{}:{}: expected `image,category,...`",
+                path.display(),
+                i + 1
+            ),
         }
     }
-    Ok(Some(TruthLabels { per_node: (0..r.len() as u32).map(|u| by_name.get(r.name(u)).cloned()).collect() }))
+    Ok(Some(TruthLabels {
+        per_node: (0..r.len() as u32)
+            .map(|u| by_name.get(r.name(u)).cloned())
+            .collect(),
+    }))
 }

@@ -30,13 +30,21 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let r = Roadmap::load(&args.roadmap)?;
     let mut wrote = false;
     if let Some(path) = &args.edges {
-        write_atomic(path, edges_csv(&r).as_bytes()).with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {} edges to {}", r.graph().edge_count(), path.display());
+        write_atomic(path, edges_csv(&r).as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!(
+            "wrote {} edges to {}",
+            r.graph().edge_count(),
+            path.display()
+        );
         wrote = true;
     }
     if let Some(path) = &args.labels {
         let Some(labels) = r.semantics() else {
-            bail!("{} has no semantic labels: bake it from an image set with exemplars.ron", args.roadmap.display());
+            bail!(
+                "{} has no semantic labels: bake it from an image set with exemplars.ron",
+                args.roadmap.display()
+            );
         };
         let names: Vec<String> = (0..r.len() as u32).map(|u| r.name(u).to_string()).collect();
         let mut buf = Vec::new();
@@ -47,19 +55,30 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     }
     if let Some(path) = &args.free {
         let (csv, free) = crate::commands::plan::free_csv(&r, &args.obstacles)?;
-        write_atomic(path, csv.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {} nodes ({free} free) to {}", r.len(), path.display());
+        write_atomic(path, csv.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!(
+            "wrote {} nodes ({free} free) to {}",
+            r.len(),
+            path.display()
+        );
         wrote = true;
     }
     if !wrote {
-        bail!("nothing to export: add --edges FILE, --labels FILE and/or --free FILE --obstacles FOLDER");
+        bail!(
+            "nothing to export: add --edges FILE, --labels FILE and/or --free FILE --obstacles FOLDER"
+        );
     }
     Ok(())
 }
 
 /// CSV-quotes a field when needed.
 pub fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
 
 /// The edge list as CSV.

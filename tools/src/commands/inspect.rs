@@ -30,31 +30,88 @@ pub fn summary(r: &Roadmap, label: &str) -> String {
     let b = r.bake_params();
     let mut s = String::new();
     let _ = writeln!(s, "roadmap {label}");
-    let _ = writeln!(s, "  image set    {} (resolved: {})", r.image_set_ref(), r.image_set_path().display());
-    let views: Vec<String> = r.views().iter().map(|v| format!("{} {}x{}", if v.name.is_empty() { "(flat)" } else { &v.name }, v.width, v.height)).collect();
+    let _ = writeln!(
+        s,
+        "  image set    {} (resolved: {})",
+        r.image_set_ref(),
+        r.image_set_path().display()
+    );
+    let views: Vec<String> = r
+        .views()
+        .iter()
+        .map(|v| {
+            format!(
+                "{} {}x{}",
+                if v.name.is_empty() { "(flat)" } else { &v.name },
+                v.width,
+                v.height
+            )
+        })
+        .collect();
     let _ = writeln!(s, "  views        {}", views.join(", "));
     let builder = match &b.builder {
         Builder::Exact => "exact".to_string(),
-        Builder::Fast { projection_dims, candidates, seed } => format!("fast (projection {projection_dims} dims, {candidates} candidates, seed {seed})"),
+        Builder::Fast {
+            projection_dims,
+            candidates,
+            seed,
+        } => format!(
+            "fast (projection {projection_dims} dims, {candidates} candidates, seed {seed})"
+        ),
     };
-    let _ = writeln!(s, "  metric       {} (k = {}, {builder})", b.metric.describe(), b.k);
+    let _ = writeln!(
+        s,
+        "  metric       {} (k = {}, {builder})",
+        b.metric.describe(),
+        b.k
+    );
     if !b.metric_scales.is_empty() {
         let _ = writeln!(s, "  term scales  {:?}", b.metric_scales);
     }
     let _ = writeln!(s, "  nodes        {}", r.len());
-    let _ = writeln!(s, "  edges        {} (degree {dmin}..{dmax}, mean {:.1})", g.edge_count(), 2.0 * g.edge_count() as f64 / r.len() as f64);
+    let _ = writeln!(
+        s,
+        "  edges        {} (degree {dmin}..{dmax}, mean {:.1})",
+        g.edge_count(),
+        2.0 * g.edge_count() as f64 / r.len() as f64
+    );
     let weights: Vec<f32> = g.edges().map(|e| e.2).collect();
     if !weights.is_empty() {
-        let (lo, hi) = weights.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), &w| (lo.min(w), hi.max(w)));
+        let (lo, hi) = weights
+            .iter()
+            .fold((f32::INFINITY, 0.0f32), |(lo, hi), &w| {
+                (lo.min(w), hi.max(w))
+            });
         let mean = weights.iter().map(|&w| w as f64).sum::<f64>() / weights.len() as f64;
         let _ = writeln!(s, "  edge weight  {lo:.4} .. {hi:.4} (mean {mean:.4})");
     }
-    let _ = writeln!(s, "  components   {} (sizes {}){}", comps.count(), sizes(&comps.sizes), if comps.is_connected() { "" } else { "  DISCONNECTED" });
+    let _ = writeln!(
+        s,
+        "  components   {} (sizes {}){}",
+        comps.count(),
+        sizes(&comps.sizes),
+        if comps.is_connected() {
+            ""
+        } else {
+            "  DISCONNECTED"
+        }
+    );
     if let (Some(m), Some((sources, t))) = (r.masks(), r.mask_info()) {
-        let _ = writeln!(s, "  masks        {} runs over {} views, {:?} (threshold {t})", m.run_count(), m.view_count(), sources);
+        let _ = writeln!(
+            s,
+            "  masks        {} runs over {} views, {:?} (threshold {t})",
+            m.run_count(),
+            m.view_count(),
+            sources
+        );
     }
     if let Some(labels) = r.semantics() {
-        let _ = writeln!(s, "  semantics    {} categories (k = {} exemplar votes); P beside the thesis's:", labels.categories().len(), labels.k());
+        let _ = writeln!(
+            s,
+            "  semantics    {} categories (k = {} exemplar votes); P beside the thesis's:",
+            labels.categories().len(),
+            labels.k()
+        );
         for line in labels.probability_table().lines() {
             let _ = writeln!(s, "    {line}");
         }
@@ -63,8 +120,14 @@ pub fn summary(r: &Roadmap, label: &str) -> String {
         let p = r.pose_params().len();
         for (c, param) in r.pose_params().iter().enumerate() {
             let col = poses.iter().skip(c).step_by(p);
-            let (lo, hi) = col.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-            let _ = writeln!(s, "  pose {:<8} {lo:.2} .. {hi:.2} ({:?})", param.name, param.kind);
+            let (lo, hi) = col.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+            let _ = writeln!(
+                s,
+                "  pose {:<8} {lo:.2} .. {hi:.2} ({:?})",
+                param.name, param.kind
+            );
         }
     }
     s

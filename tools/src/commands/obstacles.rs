@@ -13,7 +13,11 @@ use visual_roadmap::roadmap::Roadmap;
 /// (an image set or a named scene such as `<set>/scenes/narrow`), or `folder/<view>.png`. A
 /// flat one-view roadmap takes the single image there.
 pub fn scene_images(folder: &Path, roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
-    let dir = if folder.join("obstacle_scene").is_dir() { folder.join("obstacle_scene") } else { folder.to_path_buf() };
+    let dir = if folder.join("obstacle_scene").is_dir() {
+        folder.join("obstacle_scene")
+    } else {
+        folder.to_path_buf()
+    };
     let mut out = Vec::new();
     for view in roadmap.views() {
         let path = if view.name.is_empty() {
@@ -24,8 +28,15 @@ pub fn scene_images(folder: &Path, roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
                 .collect();
             match &pngs[..] {
                 [one] => one.clone(),
-                [] => bail!("{} holds no obstacle scene PNG for the roadmap's single view", dir.display()),
-                _ => bail!("{} holds {} PNGs; a one-view roadmap needs exactly one obstacle scene", dir.display(), pngs.len()),
+                [] => bail!(
+                    "{} holds no obstacle scene PNG for the roadmap's single view",
+                    dir.display()
+                ),
+                _ => bail!(
+                    "{} holds {} PNGs; a one-view roadmap needs exactly one obstacle scene",
+                    dir.display(),
+                    pngs.len()
+                ),
             }
         } else {
             dir.join(format!("{}.png", view.name))
@@ -37,7 +48,9 @@ pub fn scene_images(folder: &Path, roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
                 path.display()
             );
         }
-        let img = image::open(&path).with_context(|| format!("reading obstacle scene {}", path.display()))?.into_rgb8();
+        let img = image::open(&path)
+            .with_context(|| format!("reading obstacle scene {}", path.display()))?
+            .into_rgb8();
         if img.dimensions() != (view.width, view.height) {
             bail!(
                 "obstacle scene {} is {}x{}, the roadmap's view {:?} is {}x{}: render the scene from the same camera",
@@ -58,8 +71,12 @@ pub fn scene_images(folder: &Path, roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
 /// mean of the view's images (the thesis's background subtraction).
 pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
     let set_path = roadmap.image_set_path();
-    let set = ImageSet::open(&set_path)
-        .with_context(|| format!("opening the roadmap's image set {} for its background", set_path.display()))?;
+    let set = ImageSet::open(&set_path).with_context(|| {
+        format!(
+            "opening the roadmap's image set {} for its background",
+            set_path.display()
+        )
+    })?;
     let mut out = Vec::new();
     for (vi, view) in set.views().iter().enumerate() {
         match set.load_background(vi)? {
@@ -93,15 +110,26 @@ pub fn dilate(mask: &RleMask, r: u32) -> RleMask {
     let r = r as i64;
     RleMask::from_predicate(mask.width(), mask.height(), |i| {
         let (x, y) = ((i as i64) % w, (i as i64) / w);
-        (y - r..=y + r).any(|yy| yy >= 0 && yy < h && (x - r..=x + r).any(|xx| xx >= 0 && xx < w && bits[(yy * w + xx) as usize]))
+        (y - r..=y + r).any(|yy| {
+            yy >= 0
+                && yy < h
+                && (x - r..=x + r).any(|xx| xx >= 0 && xx < w && bits[(yy * w + xx) as usize])
+        })
     })
 }
 
 /// Obstacle masks of the scenes in `folder` for `roadmap`, by background difference at the
 /// roadmap's mask threshold. Returns the masks and the scene images (for rendering).
-pub fn load(folder: &Path, roadmap: &Roadmap, backgrounds: &[RgbImage]) -> Result<(ObstacleMasks, Vec<RgbImage>)> {
+pub fn load(
+    folder: &Path,
+    roadmap: &Roadmap,
+    backgrounds: &[RgbImage],
+) -> Result<(ObstacleMasks, Vec<RgbImage>)> {
     let scenes = scene_images(folder, roadmap)?;
-    let threshold = roadmap.mask_info().map(|m| m.1).unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
+    let threshold = roadmap
+        .mask_info()
+        .map(|m| m.1)
+        .unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
     let views = scenes
         .iter()
         .zip(backgrounds)

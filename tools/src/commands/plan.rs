@@ -84,7 +84,10 @@ pub struct PathStep {
 pub fn run(args: &PlanArgs) -> Result<()> {
     let r = Roadmap::load(&args.roadmap)?;
     let Some(masks) = r.masks() else {
-        bail!("{} has no foreground masks: re-bake it with `roadmap bake <set> --masks on`", args.roadmap.display());
+        bail!(
+            "{} has no foreground masks: re-bake it with `roadmap bake <set> --masks on`",
+            args.roadmap.display()
+        );
     };
     let bgs = obstacles::backgrounds(&r)?;
     let mut obs = Vec::new();
@@ -111,28 +114,58 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         Ok(p) => PlanOutput {
             found: true,
             reason: None,
-            path: p.nodes.iter().map(|&u| PathStep { node: u, image: r.name(u).to_string(), pose: r.pose(u).to_vec() }).collect(),
+            path: p
+                .nodes
+                .iter()
+                .map(|&u| PathStep {
+                    node: u,
+                    image: r.name(u).to_string(),
+                    pose: r.pose(u).to_vec(),
+                })
+                .collect(),
             length: p.length,
             free_nodes,
             nodes: r.len(),
         },
-        Err(e) => PlanOutput { found: false, reason: Some(explain(e, &r)), path: vec![], length: 0.0, free_nodes, nodes: r.len() },
+        Err(e) => PlanOutput {
+            found: false,
+            reason: Some(explain(e, &r)),
+            path: vec![],
+            length: 0.0,
+            free_nodes,
+            nodes: r.len(),
+        },
     };
     if let (Some(path), Some(scenes)) = (&args.render, &scenes) {
         let nodes: Vec<NodeId> = out.path.iter().map(|s| s.node).collect();
         let views = render_path(scenes, masks, &nodes)?;
         let img = visual_roadmap::planning::render::side_by_side(&views);
         let f = args.render_scale.max(1);
-        let img = image::imageops::resize(&img, img.width() * f, img.height() * f, image::imageops::FilterType::Nearest);
+        let img = image::imageops::resize(
+            &img,
+            img.width() * f,
+            img.height() * f,
+            image::imageops::FilterType::Nearest,
+        );
         save_png(&img, path)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else if out.found {
-        println!("path of {} nodes, length {:.3} ({} of {} nodes free)", out.path.len(), out.length, free_nodes, r.len());
+        println!(
+            "path of {} nodes, length {:.3} ({} of {} nodes free)",
+            out.path.len(),
+            out.length,
+            free_nodes,
+            r.len()
+        );
         let names: Vec<&str> = r.pose_params().iter().map(|p| p.name.as_str()).collect();
         for s in &out.path {
-            let pose: Vec<String> = names.iter().zip(&s.pose).map(|(n, v)| format!("{n}={v}")).collect();
+            let pose: Vec<String> = names
+                .iter()
+                .zip(&s.pose)
+                .map(|(n, v)| format!("{n}={v}"))
+                .collect();
             println!("  {:>6}  {}  {}", s.node, s.image, pose.join(" "));
         }
     } else {
@@ -150,26 +183,52 @@ pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlan
     use visual_roadmap::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
     use visual_roadmap::local_planner::{Itp, Jnst, Lts};
     let Some(masks) = r.masks() else {
-        bail!("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`");
+        bail!(
+            "the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`"
+        );
     };
     let set = r.image_set_path();
     let views: Vec<String> = r.views().iter().map(|v| v.name.clone()).collect();
-    let names: Vec<String> = (0..r.len() as NodeId).map(|u| r.name(u).to_string()).collect();
+    let names: Vec<String> = (0..r.len() as NodeId)
+        .map(|u| r.name(u).to_string())
+        .collect();
     Ok(match name {
         "none" => None,
-        "lts" => Some(Box::new(Lts::new(Arc::new(r.graph().clone()), masks.clone())?)),
+        "lts" => Some(Box::new(Lts::new(
+            Arc::new(r.graph().clone()),
+            masks.clone(),
+        )?)),
         "itp" => {
-            let points = TrackedPoints::read(&set, &views, &names)
-                .with_context(|| format!("ITP needs tracked points in {}", set.join("points").display()))?;
-            Some(Box::new(Itp::with_default_radius(masks.clone(), Arc::new(points))?))
+            let points = TrackedPoints::read(&set, &views, &names).with_context(|| {
+                format!(
+                    "ITP needs tracked points in {}",
+                    set.join("points").display()
+                )
+            })?;
+            Some(Box::new(Itp::with_default_radius(
+                masks.clone(),
+                Arc::new(points),
+            )?))
         }
         "jnst" => {
-            let palette = LinkPalette::read(&set.join("links.ron")).context("JNST needs the set's links.ron (one colour per link)")?;
+            let palette = LinkPalette::read(&set.join("links.ron"))
+                .context("JNST needs the set's links.ron (one colour per link)")?;
             let image_set = visual_roadmap::imageset::ImageSet::open(&set)?;
-            let corners = LinkCornerSets::compute(views.clone(), &palette, &ShiTomasiParams::default(), r.len(), |i| {
-                (0..views.len()).map(|v| image_set.load_image(v, i).map_err(anyhow::Error::from)).collect::<Result<Vec<_>>>()
-            })?;
-            Some(Box::new(Jnst::with_default_radius(masks.clone(), Arc::new(corners))?))
+            let corners = LinkCornerSets::compute(
+                views.clone(),
+                &palette,
+                &ShiTomasiParams::default(),
+                r.len(),
+                |i| {
+                    (0..views.len())
+                        .map(|v| image_set.load_image(v, i).map_err(anyhow::Error::from))
+                        .collect::<Result<Vec<_>>>()
+                },
+            )?;
+            Some(Box::new(Jnst::with_default_radius(
+                masks.clone(),
+                Arc::new(corners),
+            )?))
         }
         other => bail!("unknown local planner {other:?} (none, lts, itp, jnst)"),
     })
@@ -179,10 +238,15 @@ pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlan
 fn explain(e: &PlanError, r: &Roadmap) -> String {
     let mut s = e.to_string();
     match e {
-        PlanError::StartInCollision { node: Some(u) } | PlanError::GoalInCollision { node: Some(u) } => {
+        PlanError::StartInCollision { node: Some(u) }
+        | PlanError::GoalInCollision { node: Some(u) } => {
             s.push_str(&format!(" (node {u} is {})", r.name(*u)));
         }
-        PlanError::NoFreePath { from, to } => s.push_str(&format!(" (node {from} is {}, node {to} is {})", r.name(*from), r.name(*to))),
+        PlanError::NoFreePath { from, to } => s.push_str(&format!(
+            " (node {from} is {}, node {to} is {})",
+            r.name(*from),
+            r.name(*to)
+        )),
         _ => {}
     }
     s
@@ -193,7 +257,11 @@ pub fn endpoint(text: &str, r: &Roadmap, backgrounds: &[image::RgbImage]) -> Res
     if let Some(values) = text.strip_prefix("pose:") {
         let v = values
             .split(',')
-            .map(|x| x.trim().parse::<f64>().with_context(|| format!("pose value {x:?} is not a number")))
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .with_context(|| format!("pose value {x:?} is not a number"))
+            })
             .collect::<Result<Vec<_>>>()?;
         return Ok(Endpoint::Pose(v));
     }
@@ -204,45 +272,90 @@ pub fn endpoint(text: &str, r: &Roadmap, backgrounds: &[image::RgbImage]) -> Res
         if (u as usize) < r.len() {
             return Ok(Endpoint::Node(u));
         }
-        bail!("node {u} does not exist: the roadmap has {} nodes (0..{})", r.len(), r.len());
+        bail!(
+            "node {u} does not exist: the roadmap has {} nodes (0..{})",
+            r.len(),
+            r.len()
+        );
     }
     let files: Vec<&Path> = text.split(',').map(Path::new).collect();
     if files.iter().all(|f| f.is_file()) {
         return image_endpoint(&files, r, backgrounds);
     }
-    bail!("{text:?} is not an image of the roadmap, a node number, `pose:v1,v2,..`, or an existing image file")
+    bail!(
+        "{text:?} is not an image of the roadmap, a node number, `pose:v1,v2,..`, or an existing image file"
+    )
 }
 
-fn image_endpoint(files: &[&Path], r: &Roadmap, backgrounds: &[image::RgbImage]) -> Result<Endpoint> {
+fn image_endpoint(
+    files: &[&Path],
+    r: &Roadmap,
+    backgrounds: &[image::RgbImage],
+) -> Result<Endpoint> {
     let views = r.views();
     if files.len() != views.len() {
-        bail!("{} image file(s) given, the roadmap has {} views: give one image per view, comma-separated, in view order", files.len(), views.len());
+        bail!(
+            "{} image file(s) given, the roadmap has {} views: give one image per view, comma-separated, in view order",
+            files.len(),
+            views.len()
+        );
     }
     let mut imgs = Vec::new();
     for (f, v) in files.iter().zip(views) {
-        let img = image::open(f).with_context(|| format!("reading {}", f.display()))?.into_rgb8();
+        let img = image::open(f)
+            .with_context(|| format!("reading {}", f.display()))?
+            .into_rgb8();
         if img.dimensions() != (v.width, v.height) {
-            bail!("{} is {}x{}, view {:?} is {}x{}", f.display(), img.width(), img.height(), v.name, v.width, v.height);
+            bail!(
+                "{} is {}x{}, view {:?} is {}x{}",
+                f.display(),
+                img.width(),
+                img.height(),
+                v.name,
+                v.width,
+                v.height
+            );
         }
         imgs.push(img);
     }
-    let threshold = r.mask_info().map(|m| m.1).unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
-    let masks = imgs.iter().zip(backgrounds).map(|(i, b)| foreground_mask(i, b, threshold)).collect::<Result<Vec<_>, _>>()?;
+    let threshold = r
+        .mask_info()
+        .map(|m| m.1)
+        .unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
+    let masks = imgs
+        .iter()
+        .zip(backgrounds)
+        .map(|(i, b)| foreground_mask(i, b, threshold))
+        .collect::<Result<Vec<_>, _>>()?;
     let MetricSpec::Pixels(px) = &r.bake_params().metric else {
-        bail!("image endpoints need a roadmap baked with the `pixels` metric (this one: {})", r.bake_params().metric.describe());
+        bail!(
+            "image endpoints need a roadmap baked with the `pixels` metric (this one: {})",
+            r.bake_params().metric.describe()
+        );
     };
     let set = visual_roadmap::imageset::ImageSet::open(r.image_set_path())?;
     let sel: Vec<usize> = if px.views.is_empty() {
         (0..views.len()).collect()
     } else {
-        px.views.iter().filter_map(|n| views.iter().position(|v| &v.name == n)).collect()
+        px.views
+            .iter()
+            .filter_map(|n| views.iter().position(|v| &v.name == n))
+            .collect()
     };
-    let opts = PixelOptions { grayscale: px.grayscale, downscale: px.downscale };
+    let opts = PixelOptions {
+        grayscale: px.grayscale,
+        downscale: px.downscale,
+    };
     let rows = set.load_pixels_of(&sel, &opts, &|_| {})?;
     let query = opts.pixel_row(&sel.iter().map(|&v| &imgs[v]).collect::<Vec<_>>());
     let distances: Vec<f32> = (0..rows.len())
         .map(|i| {
-            let sq: u64 = rows.row(i).iter().zip(&query).map(|(&a, &b)| (a.abs_diff(b) as u64).pow(2)).sum();
+            let sq: u64 = rows
+                .row(i)
+                .iter()
+                .zip(&query)
+                .map(|(&a, &b)| (a.abs_diff(b) as u64).pow(2))
+                .sum();
             (sq as f64).sqrt() as f32
         })
         .collect();
@@ -252,7 +365,10 @@ fn image_endpoint(files: &[&Path], r: &Roadmap, backgrounds: &[image::RgbImage])
 fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
     let mut bytes = Vec::new();
     image::DynamicImage::ImageRgb8(img.clone())
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
         .context("encoding PNG")?;
     write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
@@ -260,10 +376,15 @@ fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
 /// `image,free` for every node under the obstacles of `folder`.
 pub fn free_csv(r: &Roadmap, folders: &[PathBuf]) -> Result<(String, usize)> {
     let Some(masks) = r.masks() else {
-        bail!("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`");
+        bail!(
+            "the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`"
+        );
     };
     let bgs = obstacles::backgrounds(r)?;
-    let obs: Vec<ObstacleMasks> = folders.iter().map(|f| obstacles::load(f, r, &bgs).map(|o| o.0)).collect::<Result<_>>()?;
+    let obs: Vec<ObstacleMasks> = folders
+        .iter()
+        .map(|f| obstacles::load(f, r, &bgs).map(|o| o.0))
+        .collect::<Result<_>>()?;
     let free = free_space(masks, &obs)?;
     let mut s = String::from("image,free\n");
     for u in 0..r.len() as NodeId {
