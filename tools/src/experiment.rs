@@ -597,6 +597,32 @@ fn fmt_opt(x: Option<f64>) -> String {
     x.map_or("-".to_string(), |v| format!("{v:.2}"))
 }
 
+/// One Markdown table with a row per planner and, per metric, the two columns `labels`
+/// filled by `cells(metric, planner row)`.
+fn planner_table(
+    s: &mut String,
+    r: &Report,
+    labels: (&str, &str),
+    cells: impl Fn(&MetricResult, usize) -> (String, String),
+) {
+    use std::fmt::Write as _;
+    let mut head = "| planner |".to_string();
+    let mut rule = "|---|".to_string();
+    for m in &r.table {
+        let _ = write!(head, " {} {} | {} |", m.metric.label(), labels.0, labels.1);
+        rule.push_str("---|---|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for (row, name) in PLANNERS.iter().enumerate() {
+        let mut line = format!("| {name} |");
+        for m in &r.table {
+            let (a, b) = cells(m, row);
+            let _ = write!(line, " {a} | {b} |");
+        }
+        let _ = writeln!(s, "{line}");
+    }
+}
+
 /// The report as Markdown: our table beside the thesis's, the alternative denominators, the
 /// sweep and the timings.
 pub fn format_report(r: &Report) -> String {
@@ -608,48 +634,16 @@ pub fn format_report(r: &Report) -> String {
         r.images, r.free, r.k, r.knn_on
     );
     let _ = writeln!(s);
-    let mut head = "| planner |".to_string();
-    let mut rule = "|---|".to_string();
-    for m in &r.table {
-        let _ = write!(head, " {} ours | thesis |", m.metric.label());
-        rule.push_str("---|---|");
-    }
-    let _ = writeln!(s, "{head}\n{rule}");
-    for (row, name) in PLANNERS.iter().enumerate() {
-        let mut line = format!("| {name} |");
-        for m in &r.table {
-            let _ = write!(
-                line,
-                " {} | {:.2} |",
-                fmt_opt(m.pct_of_kept(row)),
-                THESIS_TABLE[row][m.metric.column()]
-            );
-        }
-        let _ = writeln!(s, "{line}");
-    }
+    planner_table(&mut s, r, ("ours", "thesis"), |m, row| {
+        (fmt_opt(m.pct_of_kept(row)), format!("{:.2}", THESIS_TABLE[row][m.metric.column()]))
+    });
     let _ = writeln!(
         s,
         "\nSame, as % of all edges before the planner (bad and kept / all), and % of good edges rejected:\n"
     );
-    let mut head = "| planner |".to_string();
-    let mut rule = "|---|".to_string();
-    for m in &r.table {
-        let _ = write!(head, " {} bad/all | good rejected |", m.metric.label());
-        rule.push_str("---|---|");
-    }
-    let _ = writeln!(s, "{head}\n{rule}");
-    for (row, name) in PLANNERS.iter().enumerate() {
-        let mut line = format!("| {name} |");
-        for m in &r.table {
-            let _ = write!(
-                line,
-                " {} | {} |",
-                fmt_opt(m.pct_of_all(row)),
-                fmt_opt(m.pct_good_rejected(row))
-            );
-        }
-        let _ = writeln!(s, "{line}");
-    }
+    planner_table(&mut s, r, ("bad/all", "good rejected"), |m, row| {
+        (fmt_opt(m.pct_of_all(row)), fmt_opt(m.pct_good_rejected(row)))
+    });
     let _ = writeln!(s, "\nEdges (free-free) and bad edges per metric: ");
     for m in &r.table {
         let _ = writeln!(
