@@ -5,7 +5,7 @@
 use crate::collision::{NodeMasks, RleMask};
 use crate::graph::Components;
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
-use crate::knn::{self, ApproxParams, KnnError, KnnLists, Metric};
+use crate::knn::{self, ApproxParams, KnnError, Metric};
 use crate::matrix::{F32Rows, U8Rows};
 use crate::repr::pixels::PixelL2;
 use crate::repr::projection::{F32L2, GaussianProjection};
@@ -303,7 +303,7 @@ pub fn bake(
         None => (Vec::new(), None),
     };
     let rel = crate::roadmap::relative_path(set.root(), out_dir);
-    let report = BakeReport {
+    let mut report = BakeReport {
         nodes: n,
         edges: graph.edge_count(),
         degree_range: graph.degree_range(),
@@ -313,7 +313,6 @@ pub fn bake(
         notes,
     };
     let mut roadmap = Roadmap::new(rel, bake, views, params, set.names().to_vec(), poses, graph)?;
-    let mut report = report;
     if let (Some(lo), Some(ex)) = (&opts.labels, set.exemplars()) {
         let t = Instant::now();
         let exemplars: Vec<(String, Vec<usize>)> = ex
@@ -362,6 +361,24 @@ pub fn bake(
     Ok((roadmap, report))
 }
 
+/// The background of view `vi`: `background/<view>.png` when the set has it, else the mean
+/// of the view's images (the thesis's background subtraction), with which of the two it is.
+pub fn view_background(set: &ImageSet, vi: usize, progress: &dyn Progress) -> Result<(image::RgbImage, MaskSource), BakeError> {
+    if let Some(bg) = set.load_background(vi)? {
+        return Ok((bg, MaskSource::Background));
+    }
+    let view = &set.views()[vi];
+    progress.start("mean background", set.len() as u64);
+    let mut mean = crate::collision::MeanBackground::new(view.width, view.height);
+    for i in 0..set.len() {
+        mean.add(&set.load_image(vi, i)?)?;
+        progress.inc(1);
+    }
+    progress.finish();
+    let bg = mean.mean().ok_or_else(|| BakeError::Metric(format!("view {:?} has no images to average", view.name)))?;
+    Ok((bg, MaskSource::MeanImage))
+}
+
 /// The robot foreground mask of every image in every view (thesis "Collision Detection in
 /// VCS"): the set's exact `masks/` where given, else the difference from `background/`, else
 /// from the mean image of the view, above `threshold`.
@@ -374,7 +391,7 @@ pub fn node_masks(
     threshold: u8,
     progress: &dyn Progress,
 ) -> Result<(NodeMasks, Vec<MaskSource>), BakeError> {
-    use crate::collision::{MeanBackground, foreground_mask, mask_from_image};
+    use crate::collision::{foreground_mask, mask_from_image};
     use rayon::prelude::*;
     let mut sources = Vec::new();
     let mut backgrounds = Vec::new();
@@ -382,19 +399,10 @@ pub fn node_masks(
         if view.has_masks() {
             sources.push(MaskSource::Exact);
             backgrounds.push(None);
-        } else if let Some(bg) = set.load_background(vi)? {
-            sources.push(MaskSource::Background);
-            backgrounds.push(Some(bg));
         } else {
-            progress.start("mean background", set.len() as u64);
-            let mut mean = MeanBackground::new(view.width, view.height);
-            for i in 0..set.len() {
-                mean.add(&set.load_image(vi, i)?)?;
-                progress.inc(1);
-            }
-            progress.finish();
-            sources.push(MaskSource::MeanImage);
-            backgrounds.push(mean.mean());
+            let (bg, source) = view_background(set, vi, progress)?;
+            sources.push(source);
+            backgrounds.push(Some(bg));
         }
     }
     progress.start("foreground masks", set.len() as u64);
@@ -713,9 +721,4 @@ fn coarse_space(built: &BuiltMetric, dims: usize, seed: u64) -> Result<Option<F3
         }
     }
     Ok(Some(F32Rows::new(n, dim, out)))
-}
-
-/// Convenience: the exact k-NN lists of `metric` (used by evaluation tools).
-pub fn exact_lists(metric: &dyn Metric, k: usize) -> Result<KnnLists, KnnError> {
-    knn::exact(metric, k, &|_| {})
 }

@@ -104,6 +104,42 @@ pub fn rasterize_segments(width: u32, height: u32, segments: &[(Point, Point)], 
     raster.take_mask(width, height)
 }
 
+/// The swept image of an edge drawn as segments: per view, `segments(view)` united with
+/// both end masks (shared by ITP and JNST).
+pub(crate) fn swept_with_ends(
+    masks: &crate::collision::NodeMasks,
+    u: crate::graph::NodeId,
+    v: crate::graph::NodeId,
+    segments: impl Fn(usize) -> RleMask,
+) -> Vec<RleMask> {
+    (0..masks.view_count())
+        .map(|view| {
+            segments(view)
+                .union(masks.get(u, view))
+                .union(masks.get(v, view))
+        })
+        .collect()
+}
+
+/// Whether an edge drawn as segments is safe: unsafe only when, in every view, an end mask or
+/// the segments overlap the obstacle (the multi-view rule). Shared by ITP and JNST.
+pub(crate) fn segments_edge_is_safe(
+    masks: &crate::collision::NodeMasks,
+    u: crate::graph::NodeId,
+    v: crate::graph::NodeId,
+    obstacle: &crate::collision::ObstacleMasks,
+    segments: impl Fn(usize) -> RleMask,
+) -> bool {
+    if obstacle.views.is_empty() {
+        return true;
+    }
+    !obstacle.views.iter().enumerate().all(|(view, o)| {
+        masks.get(u, view).overlaps(o)
+            || masks.get(v, view).overlaps(o)
+            || segments(view).overlaps(o)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,40 +210,4 @@ mod tests {
             }
         }
     }
-}
-
-/// The swept image of an edge drawn as segments: per view, `segments(view)` united with
-/// both end masks (shared by ITP and JNST).
-pub(crate) fn swept_with_ends(
-    masks: &crate::collision::NodeMasks,
-    u: crate::graph::NodeId,
-    v: crate::graph::NodeId,
-    segments: impl Fn(usize) -> RleMask,
-) -> Vec<RleMask> {
-    (0..masks.view_count())
-        .map(|view| {
-            segments(view)
-                .union(masks.get(u, view))
-                .union(masks.get(v, view))
-        })
-        .collect()
-}
-
-/// Whether an edge drawn as segments is safe: unsafe only when, in every view, an end mask or
-/// the segments overlap the obstacle (the multi-view rule). Shared by ITP and JNST.
-pub(crate) fn segments_edge_is_safe(
-    masks: &crate::collision::NodeMasks,
-    u: crate::graph::NodeId,
-    v: crate::graph::NodeId,
-    obstacle: &crate::collision::ObstacleMasks,
-    segments: impl Fn(usize) -> RleMask,
-) -> bool {
-    if obstacle.views.is_empty() {
-        return true;
-    }
-    !obstacle.views.iter().enumerate().all(|(view, o)| {
-        masks.get(u, view).overlaps(o)
-            || masks.get(v, view).overlaps(o)
-            || segments(view).overlaps(o)
-    })
 }

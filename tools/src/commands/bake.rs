@@ -3,7 +3,7 @@
 use crate::progress::{Bars, peak_rss_bytes};
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 use visual_roadmap::bake::{
     BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, bake,
@@ -270,9 +270,4 @@ pub(crate) fn sizes(s: &[usize]) -> String {
         parts.push(format!("... {} more", s.len() - 6));
     }
     parts.join(", ")
-}
-
-/// Whether `p` looks like a baked roadmap file name.
-pub fn is_roadmap_file(p: &Path) -> bool {
-    p.to_string_lossy().ends_with(".roadmap.ron")
 }

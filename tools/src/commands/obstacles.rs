@@ -5,7 +5,8 @@
 use anyhow::{Context, Result, bail};
 use image::RgbImage;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::{MeanBackground, ObstacleMasks, RleMask, foreground_mask};
+use visual_roadmap::bake::NoProgress;
+use visual_roadmap::collision::{ObstacleMasks, RleMask, foreground_mask};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::roadmap::Roadmap;
 
@@ -77,20 +78,9 @@ pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>> {
             set_path.display()
         )
     })?;
-    let mut out = Vec::new();
-    for (vi, view) in set.views().iter().enumerate() {
-        match set.load_background(vi)? {
-            Some(bg) => out.push(bg),
-            None => {
-                let mut mean = MeanBackground::new(view.width, view.height);
-                for i in 0..set.len() {
-                    mean.add(&set.load_image(vi, i)?)?;
-                }
-                out.push(mean.mean().context("the image set has no images")?);
-            }
-        }
-    }
-    Ok(out)
+    (0..set.views().len())
+        .map(|vi| Ok(visual_roadmap::bake::view_background(&set, vi, &NoProgress)?.0))
+        .collect()
 }
 
 /// Obstacle foregrounds are grown by this many pixels (square neighbourhood): anti-aliased
@@ -136,4 +126,10 @@ pub fn load(
         .map(|(s, bg)| foreground_mask(s, bg, threshold).map(|m| dilate(&m, OBSTACLE_MARGIN_PX)))
         .collect::<Result<Vec<_>, _>>()?;
     Ok((ObstacleMasks::new(views), scenes))
+}
+
+/// The foreground threshold the roadmap's masks were made with (the default for a roadmap
+/// without masks): obstacles and query images must be cut out the same way.
+pub fn mask_threshold(roadmap: &Roadmap) -> u8 {
+    roadmap.mask_info().map(|m| m.1).unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD)
 }
