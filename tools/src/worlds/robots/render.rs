@@ -174,6 +174,19 @@ impl Renderer {
         self.world.size as f64 / (2.0 * self.half_extent())
     }
 
+    /// Masks of `obstacles` in every view, exactly as the generator renders an obstacle
+    /// scene (a pixel is set when any of its `supersample^2` sub-samples lies in an obstacle):
+    /// row-major, `true` = obstacle, in [`World::view_names`] order. This is how a game turns
+    /// an obstacle's position in its scene into the masks the planner needs (the camera model
+    /// of `world.ron`); planar obstacles count in a top-view world, boxes in a pinhole one.
+    ///
+    /// # Complexity
+    /// Top view: O(P s^2) for the P pixels near the shapes' boundaries; pinhole: O(P s^2) for
+    /// the P pixels the boxes cover.
+    pub fn obstacle_masks(&self, obstacles: &[Obstacle]) -> Vec<Vec<bool>> {
+        self.prepare_scene("", obstacles).masks
+    }
+
     /// Top view: workspace point -> image coordinates (origin top-left pixel corner).
     pub fn world_to_pixel(&self, p: [f64; 2]) -> [f64; 2] {
         let (h, s) = (self.half_extent(), self.px_per_unit());
