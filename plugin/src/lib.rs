@@ -45,12 +45,19 @@
 //! `.after(VisualRoadmapSystems::Writeback)` to read the frame's [`IdleHeadState`].
 
 mod avatar;
+#[cfg(feature = "flipbook")]
+mod flipbook;
 mod loader;
 mod robot;
 
 pub use avatar::{
     GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
     TargetUnreachable, gaze_angles_towards,
+};
+#[cfg(feature = "flipbook")]
+pub use flipbook::{
+    ATLAS_FORMAT_TAG, ATLAS_FORMAT_VERSION, FlipBook, FlipBookAtlas, FlipBookAtlasLoader,
+    FlipBookAtlasLoaderError, FlipBookFrame,
 };
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
 pub use robot::{
@@ -195,5 +202,7 @@ impl Plugin for VisualRoadmapPlugin {
                         .in_set(VisualRoadmapSystems::Writeback),
                 ),
             );
+        #[cfg(feature = "flipbook")]
+        flipbook::build(app);
     }
 }

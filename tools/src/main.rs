@@ -2,7 +2,7 @@
 //! export. A thin shell: every command is a library call in `roadmap_tools`.
 
 use clap::{Parser, Subcommand};
-use roadmap_tools::commands::{bake, evaluate, export, inspect, plan};
+use roadmap_tools::commands::{atlas, bake, evaluate, export, inspect, plan};
 use roadmap_tools::worlds::{office, robots};
 use std::process::ExitCode;
 use tracing_subscriber::EnvFilter;
@@ -23,6 +23,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Export a baked roadmap's edges (and more) as CSV.
     Export(export::ExportArgs),
+    /// Write a texture atlas (tile i = node i's image) of one view, for flip-book playback.
+    Atlas(atlas::AtlasArgs),
     /// Plan a collision-free path on a robot roadmap around obstacle scenes.
     Plan(plan::PlanArgs),
     /// Measure a roadmap: idle-motion realism.
@@ -77,6 +79,7 @@ fn main() -> ExitCode {
         Command::Bake(a) => bake::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Export(a) => export::run(a),
+        Command::Atlas(a) => atlas::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Experiment(Experiment::LocalPlanners(a)) => {

@@ -1,5 +1,6 @@
 //! One module per `roadmap` subcommand: a clap `Args` struct and its `run`.
 
+pub mod atlas;
 pub mod bake;
 pub mod evaluate;
 pub mod export;
