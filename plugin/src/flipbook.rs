@@ -290,10 +290,13 @@ impl FlipBookFrame {
     }
 }
 
+/// An (atlas, roadmap) pair in use.
+type TileKey = (AssetId<FlipBookAtlas>, AssetId<RoadmapAsset>);
+
 /// node -> tile for each (atlas, roadmap) pair in use; `u32::MAX` = no tile.
 #[derive(Resource, Default)]
 pub(crate) struct FlipBookTiles {
-    map: HashMap<(AssetId<FlipBookAtlas>, AssetId<RoadmapAsset>), Arc<[u32]>>,
+    map: HashMap<TileKey, Arc<[u32]>>,
 }
 
 const NO_TILE: u32 = u32::MAX;
