@@ -252,15 +252,13 @@ fn tiles_are_matched_by_image_name_not_by_index() {
     let mut app = app(dir.path());
     let server = app.world().resource::<AssetServer>().clone();
     let rh: Handle<RoadmapAsset> = server.load("grid.roadmap.ron");
-    let ah: Handle<FlipBookAtlas> = server.load("rev.atlas.ron");
-    assert!(matches!(
-        wait(&mut app, rh.id().untyped()),
-        LoadState::Loaded
-    ));
-    assert!(matches!(
-        wait(&mut app, ah.id().untyped()),
-        LoadState::Loaded
-    ));
+    // Played first: the grid's own atlas (tile = node); then the reversed one is swapped in
+    // under the same handle (AssetEvent::Modified, as a hot reload gives).
+    let ah: Handle<FlipBookAtlas> = server.load("grid-head.atlas.ron");
+    let rev: Handle<FlipBookAtlas> = server.load("rev.atlas.ron");
+    for id in [rh.id().untyped(), ah.id().untyped(), rev.id().untyped()] {
+        assert!(matches!(wait(&mut app, id), LoadState::Loaded));
+    }
     let avatar = app
         .world_mut()
         .spawn((
@@ -268,14 +266,33 @@ fn tiles_are_matched_by_image_name_not_by_index() {
             FlipBook::new(ah.clone()),
         ))
         .id();
-    for _ in 0..120 {
+    let mut nodes = std::collections::BTreeSet::new();
+    for tick in 0..240 {
+        if tick == 120 {
+            let swapped = app
+                .world()
+                .resource::<Assets<FlipBookAtlas>>()
+                .get(&rev)
+                .unwrap()
+                .clone();
+            app.world_mut()
+                .resource_mut::<Assets<FlipBookAtlas>>()
+                .insert(&ah, swapped)
+                .unwrap();
+        }
         app.update();
         let f = app.world().get::<FlipBookFrame>(avatar).unwrap();
-        assert_eq!(f.index, n - 1 - f.node as usize);
+        nodes.insert(f.node);
+        if tick < 120 {
+            assert_eq!(f.index, f.node as usize, "tick {tick}");
+            continue;
+        }
+        assert_eq!(f.index, n - 1 - f.node as usize, "tick {tick}");
         assert_eq!(layout.names[f.index], roadmap.name(f.node));
         let (x0, y0) = layout.tile_origin(f.index);
         assert_eq!(f.rect.min, UVec2::new(x0, y0));
     }
+    assert!(nodes.len() >= 5, "the avatar barely moved: {nodes:?}");
 }
 
 #[test]
