@@ -92,17 +92,95 @@ fn disk(paths: &[PathBuf]) -> (u64, u64) {
 
 const MIB: f64 = 1024.0 * 1024.0;
 
+/// With no arguments: a pose-free chain roadmap over each bundled set (only the node names
+/// and the image-set path matter here) and its atlas, under `target/flipbook-bench/`.
+fn bundled() -> Vec<[String; 4]> {
+    use bevy_visual_roadmap::visual_roadmap::graph::Graph;
+    use bevy_visual_roadmap::visual_roadmap::imageset::ImageSet;
+    use bevy_visual_roadmap::visual_roadmap::repr::{MetricSpec, PixelSpec};
+    use bevy_visual_roadmap::visual_roadmap::roadmap::{
+        BakeParams, Builder, ViewInfo, relative_path,
+    };
+    use roadmap_tools::commands::atlas::{AtlasOptions, write_atlas};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = std::fs::canonicalize(root).unwrap();
+    let out = root.join("target/flipbook-bench");
+    std::fs::create_dir_all(&out).unwrap();
+    let mut runs = Vec::new();
+    for (name, set_rel, view) in [
+        ("office", "assets/office/set", "gaze"),
+        ("arm3", "assets/robots/arm3", "top"),
+    ] {
+        let set = ImageSet::open(root.join(set_rel)).unwrap();
+        let n = set.len();
+        let views = set
+            .views()
+            .iter()
+            .map(|v| ViewInfo {
+                name: v.name.clone(),
+                width: v.width,
+                height: v.height,
+            })
+            .collect();
+        let edges: Vec<_> = (0..n as u32 - 1).map(|u| (u, u + 1, 1.0)).collect();
+        let bake = BakeParams {
+            k: 1,
+            metric: MetricSpec::Pixels(PixelSpec::default()),
+            metric_scales: vec![],
+            builder: Builder::Exact,
+            allow_disconnected: false,
+        };
+        let roadmap = Roadmap::new(
+            relative_path(&root.join(set_rel), &out),
+            bake,
+            views,
+            vec![],
+            set.names().to_vec(),
+            None,
+            Graph::from_edges(n, &edges).unwrap(),
+        )
+        .unwrap();
+        let file = out.join(format!("{name}.roadmap.ron"));
+        roadmap.save(&file).unwrap();
+        let roadmap = Roadmap::load(&file).unwrap();
+        let png = out.join(format!("{name}-{view}.png"));
+        let start = Instant::now();
+        write_atlas(&roadmap, Some(view), AtlasOptions::default(), &png).unwrap();
+        println!(
+            "{name}: atlas written in {:.0} ms",
+            start.elapsed().as_secs_f64() * 1e3
+        );
+        runs.push([
+            root.to_string_lossy().into_owned(),
+            format!("target/flipbook-bench/{name}.roadmap.ron"),
+            view.to_string(),
+            format!("target/flipbook-bench/{name}-{view}.atlas.ron"),
+        ]);
+    }
+    runs
+}
+
 fn main() {
     let args: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| a != "--bench")
         .collect();
-    let [root, roadmap_rel, view, atlas_rel] = &args[..] else {
-        eprintln!(
-            "usage: flipbook_load <asset root> <roadmap.ron under root> <view> <layout.atlas.ron under root>"
-        );
-        std::process::exit(2);
+    let runs = match &args[..] {
+        [] => bundled(),
+        [a, b, c, d] => vec![[a.clone(), b.clone(), c.clone(), d.clone()]],
+        _ => {
+            eprintln!(
+                "usage: flipbook_load [<asset root> <roadmap.ron under root> <view> <layout.atlas.ron under root>]"
+            );
+            std::process::exit(2);
+        }
     };
+    for [root, roadmap_rel, view, atlas_rel] in &runs {
+        measure(root, roadmap_rel, view, atlas_rel);
+    }
+}
+
+fn measure(root: &str, roadmap_rel: &str, view: &str, atlas_rel: &str) {
     let root = std::fs::canonicalize(root).unwrap();
     let roadmap = Roadmap::load(root.join(roadmap_rel)).unwrap();
     let set = std::fs::canonicalize(roadmap.image_set_path()).unwrap();
@@ -147,7 +225,7 @@ fn main() {
         let rss0 = rss_bytes();
         let start = Instant::now();
         let handle: Handle<FlipBookAtlas> =
-            b.world().resource::<AssetServer>().load(atlas_rel.clone());
+            b.world().resource::<AssetServer>().load(atlas_rel.to_string());
         let (t, frames) = wait_all(&mut b, &[handle.id().untyped()], start);
         let (n, bytes) = image_bytes(&b);
         let atlas = b
