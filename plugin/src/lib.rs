@@ -31,20 +31,26 @@
 //! ```text
 //!  Sync:      new / changed IdleHeadMotion -> IdleHeadState (one IdleCursor each);
 //!             AssetEvent::Modified (hot reload) -> cursors rebind to the new model;
-//!             new RobotPlayback -> RobotState (one DynamicPlanner each);
+//!             new RobotPlayback -> RobotState (one DynamicPlanner each, edges by LTS);
+//!             AssetEvent::Modified -> robot planners rebuilt, goals re-requested;
 //!             changed / removed VisualObstacle -> set_obstacle / remove_obstacle
 //!  Step:      LookAtRequest messages -> IdleCursor::look_at_*; advance every cursor by
 //!             Time::delta_secs_f64() x time_scale; GazeShifted / TargetUnreachable messages;
 //!             PlanRequest -> set_goal; joints move towards the next waypoint, the planner
 //!             steps at each; PathStarted / PathFinished / PathBlocked / Replanned / Waiting
 //!  Writeback: head Transform.rotation = rest * from_euler(YXZ, yaw, pitch, 0);
-//!             joint Transform.rotation = from_axis_angle(axis, angle)
+//!             revolute joint Transform.rotation = from_axis_angle(axis, angle);
+//!             prismatic joint Transform.translation = origin + axis * value
+//!  Debug:     (feature `gizmos`, setting `debug_gizmos`; after Writeback and after
+//!             TransformSystems::Propagate) gaze rays, robots' planned tip paths
 //! ```
 //!
 //! Hook in with `.before(VisualRoadmapSystems::Sync)` to send requests the same frame, or
 //! `.after(VisualRoadmapSystems::Writeback)` to read the frame's [`IdleHeadState`].
 
 mod avatar;
+#[cfg(feature = "gizmos")]
+mod gizmos;
 mod loader;
 mod robot;
 
@@ -52,10 +58,12 @@ pub use avatar::{
     GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
     TargetUnreachable, gaze_angles_towards,
 };
+#[cfg(feature = "gizmos")]
+pub use gizmos::{CATEGORY_PALETTE, GOAL_COLOR, PATH_COLOR, category_color};
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
 pub use robot::{
-    PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RobotPlayback,
-    RobotState, VisualObstacle, Waiting,
+    JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
+    RobotJoint, RobotLocalPlanner, RobotPlayback, RobotState, TipChain, VisualObstacle, Waiting,
 };
 pub use visual_roadmap;
 
@@ -93,6 +101,9 @@ pub enum VisualRoadmapSystems {
     Step,
     /// Core state -> ECS: head transforms written.
     Writeback,
+    /// Debug gizmos (feature `gizmos`, setting `debug_gizmos`): after `Writeback` and after
+    /// `TransformSystems::Propagate`, so they draw this frame's propagated poses.
+    Debug,
 }
 
 /// Runtime tunables.
@@ -107,6 +118,12 @@ pub struct VisualRoadmapSettings {
     /// Longest step one frame may advance a cursor, in seconds (a hitch or a paused window
     /// does not fast-forward the motion beyond this). Default: `0.25`.
     pub max_step_secs: f64,
+    /// Draw the debug gizmos (gaze rays, robot paths); needs the cargo feature `gizmos` and a
+    /// `GizmoPlugin` (in `DefaultPlugins`). Default: `false`.
+    pub debug_gizmos: bool,
+    /// Length of the gaze rays, in world units (metres); the markers' radius is a twentieth
+    /// of it. Default: `0.5`.
+    pub gizmo_length: f32,
 }
 
 impl VisualRoadmapSettings {
@@ -137,6 +154,8 @@ impl Default for VisualRoadmapSettings {
             enabled: true,
             time_scale: 1.0,
             max_step_secs: 0.25,
+            debug_gizmos: false,
+            gizmo_length: 0.5,
         }
     }
 }
@@ -155,6 +174,9 @@ impl Plugin for VisualRoadmapPlugin {
             .add_message::<GazeShifted>()
             .add_message::<TargetUnreachable>()
             .register_type::<RobotPlayback>()
+            .register_type::<RobotJoint>()
+            .register_type::<JointKind>()
+            .register_type::<RobotLocalPlanner>()
             .add_message::<PlanRequest>()
             .add_message::<PathStarted>()
             .add_message::<PathFinished>()
@@ -182,7 +204,11 @@ impl Plugin for VisualRoadmapPlugin {
                     (avatar::bind_cursors, avatar::rebind_on_reload)
                         .chain()
                         .in_set(VisualRoadmapSystems::Sync),
-                    (robot::bind_robots, robot::sync_obstacles)
+                    (
+                        robot::bind_robots,
+                        robot::rebuild_on_reload,
+                        robot::sync_obstacles,
+                    )
                         .chain()
                         .in_set(VisualRoadmapSystems::Sync),
                     (avatar::apply_look_at, avatar::advance_cursors)
@@ -194,6 +220,19 @@ impl Plugin for VisualRoadmapPlugin {
                     (avatar::write_head_rotation, robot::write_joints)
                         .in_set(VisualRoadmapSystems::Writeback),
                 ),
+            )
+            .configure_sets(
+                PostUpdate,
+                VisualRoadmapSystems::Debug
+                    .after(VisualRoadmapSystems::Writeback)
+                    .after(TransformSystems::Propagate),
             );
+        #[cfg(feature = "gizmos")]
+        app.add_systems(
+            PostUpdate,
+            (gizmos::draw_gaze_rays, gizmos::draw_robot_paths)
+                .run_if(gizmos::debug_gizmos_on)
+                .in_set(VisualRoadmapSystems::Debug),
+        );
     }
 }

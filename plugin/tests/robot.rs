@@ -8,8 +8,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{
-    PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, RoadmapAsset, RobotPlayback,
-    RobotState, VisualObstacle, VisualRoadmapPlugin, Waiting,
+    PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, RoadmapAsset, RobotJoint,
+    RobotLocalPlanner, RobotPlayback, RobotState, VisualObstacle, VisualRoadmapPlugin, Waiting,
 };
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::NodeId;
@@ -30,17 +30,22 @@ fn block(x: u32, y: u32) -> RleMask {
 }
 
 fn grid_robot() -> Roadmap {
+    grid(N, 0.0)
+}
+
+/// An `n` x `n` grid (4-neighbour edges, 20 degrees a hop, poses `offset` degrees off).
+fn grid(n: u32, offset: f64) -> Roadmap {
     let mut edges = Vec::new();
     let mut poses = Vec::new();
-    for y in 0..N {
-        for x in 0..N {
-            poses.extend([20.0 * x as f64, 20.0 * y as f64]);
-            let id = y * N + x;
-            if x + 1 < N {
+    for y in 0..n {
+        for x in 0..n {
+            poses.extend([20.0 * x as f64 + offset, 20.0 * y as f64 + offset]);
+            let id = y * n + x;
+            if x + 1 < n {
                 edges.push((id, id + 1, 20.0));
             }
-            if y + 1 < N {
-                edges.push((id, id + N, 20.0));
+            if y + 1 < n {
+                edges.push((id, id + n, 20.0));
             }
         }
     }
@@ -51,7 +56,7 @@ fn grid_robot() -> Roadmap {
     let mut r = common::synthetic_roadmap("top", W, 4, params, &poses, &edges);
     let masks = NodeMasks::new(
         vec![(W, W)],
-        (0..N * N).map(|u| vec![block(u % N, u / N)]).collect(),
+        (0..n * n).map(|u| vec![block(u % n, u / n)]).collect(),
     )
     .unwrap();
     r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
@@ -82,7 +87,7 @@ fn app_with_robot() -> (App, Entity, Entity) {
         .spawn(RobotPlayback::new(
             handle,
             0,
-            vec![(j1, Vec3::Z), (j2, Vec3::X)],
+            vec![RobotJoint::new(j1, Vec3::Z), RobotJoint::new(j2, Vec3::X)],
         ))
         .id();
     (app, robot, j1)
@@ -91,6 +96,12 @@ fn app_with_robot() -> (App, Entity, Entity) {
 #[test]
 fn an_obstacle_moving_onto_the_path_makes_the_robot_replan_around_it() {
     let (mut app, robot, _) = app_with_robot();
+    // Nodes only: on this 4-neighbour grid LTS falls back to N(u) ∪ N(v), which would also
+    // close every edge into the goal next to the obstacle (LTS is tested on its own below).
+    app.world_mut()
+        .get_mut::<RobotPlayback>(robot)
+        .unwrap()
+        .local_planner = RobotLocalPlanner::None;
     app.update();
     // Along the top row, 0 -> 4.
     app.world_mut().write_message(PlanRequest {
@@ -159,7 +170,7 @@ fn robot_waits_while_the_goal_is_blocked_then_reaches_it_smoothly() {
         .spawn(RobotPlayback::new(
             handle,
             0,
-            vec![(j1, Vec3::Z), (j2, Vec3::X)],
+            vec![RobotJoint::new(j1, Vec3::Z), RobotJoint::new(j2, Vec3::X)],
         ))
         .id();
     let goal: NodeId = N * N - 1;
@@ -261,4 +272,407 @@ fn robot_waits_while_the_goal_is_blocked_then_reaches_it_smoothly() {
     assert!(done);
     let state = app.world().get::<RobotState>(robot).unwrap();
     assert_eq!((state.node(), state.joints()), (10, &[0.0, 40.0][..]));
+}
+
+/// The LTS rule computed here from the node masks alone (independent of the core): the
+/// support of edge (u, v) is u, v and their common neighbours, or all their neighbours when
+/// they have none; the edge is unsafe when a support member's mask overlaps the obstacle
+/// (one view here), checked pixel by pixel.
+fn lts_rejects(r: &Roadmap, obstacle: &RleMask, u: NodeId, v: NodeId) -> bool {
+    let g = r.graph();
+    let nu: Vec<NodeId> = g.neighbor_ids(u).to_vec();
+    let nv: Vec<NodeId> = g.neighbor_ids(v).to_vec();
+    let common: Vec<NodeId> = nu
+        .iter()
+        .copied()
+        .filter(|x| nv.contains(x) && *x != u && *x != v)
+        .collect();
+    let mut support = if common.is_empty() {
+        nu.iter().chain(&nv).copied().collect()
+    } else {
+        common
+    };
+    support.extend([u, v]);
+    let masks = r.masks().unwrap();
+    support.iter().any(|&q| {
+        let m = masks.get(q, 0);
+        (0..W * W).any(|i| m.get(i % W, i / W) && obstacle.get(i % W, i / W))
+    })
+}
+
+/// Hop counts of a plain Dijkstra from `s` over the free nodes and the allowed edges
+/// (every edge weighs 20 here).
+fn dijkstra(r: &Roadmap, s: NodeId, allowed: &dyn Fn(NodeId, NodeId) -> bool) -> Vec<f64> {
+    let n = r.len();
+    let mut dist = vec![f64::INFINITY; n];
+    let mut done = vec![false; n];
+    dist[s as usize] = 0.0;
+    for _ in 0..n {
+        let Some(u) = (0..n)
+            .filter(|&u| !done[u] && dist[u].is_finite())
+            .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))
+        else {
+            break;
+        };
+        done[u] = true;
+        for &v in r.graph().neighbor_ids(u as NodeId) {
+            let w = r.graph().edge_weight(u as NodeId, v).unwrap() as f64;
+            if allowed(u as NodeId, v) && dist[u] + w < dist[v as usize] {
+                dist[v as usize] = dist[u] + w;
+            }
+        }
+    }
+    dist
+}
+
+/// Runs a robot from `start` to `goal` with one obstacle; the edges it travelled.
+fn travel(
+    local: RobotLocalPlanner,
+    obstacle: &RleMask,
+    start: NodeId,
+    goal: NodeId,
+) -> Vec<(NodeId, NodeId)> {
+    let (mut app, robot, _) = app_with_robot();
+    {
+        let mut playback = app.world_mut().get_mut::<RobotPlayback>(robot).unwrap();
+        playback.local_planner = local;
+        playback.start = start;
+        playback.joint_speed_deg_per_s = 600.0;
+    }
+    app.world_mut().spawn(VisualObstacle {
+        views: vec![obstacle.clone()],
+    });
+    app.update();
+    app.world_mut().write_message(PlanRequest {
+        entity: robot,
+        goal: PlanGoal::Node(goal),
+    });
+    let mut nodes = vec![start];
+    for _ in 0..600 {
+        app.update();
+        let node = app.world().get::<RobotState>(robot).unwrap().node();
+        if *nodes.last().unwrap() != node {
+            nodes.push(node);
+        }
+        if count::<PathFinished>(&app) == 1 {
+            return nodes.windows(2).map(|w| (w[0], w[1])).collect();
+        }
+        assert_eq!(count::<PathBlocked>(&app), 0);
+    }
+    panic!("the robot did not arrive ({nodes:?})");
+}
+
+#[test]
+fn lts_rejects_edges_whose_swept_area_crosses_an_obstacle_between_free_nodes() {
+    let r = grid_robot();
+    // The obstacle covers the centre node (2, 2) only: every other node stays free, but the
+    // swept images of the edges around it (their neighbourhoods) overlap it.
+    let obstacle = block(2, 2);
+    let blocked = |u: NodeId| {
+        let m = r.masks().unwrap().get(u, 0);
+        (0..W * W).any(|i| m.get(i % W, i / W) && obstacle.get(i % W, i / W))
+    };
+    assert_eq!((0..N * N).filter(|&u| blocked(u)).collect::<Vec<_>>(), [12]);
+    let (start, goal) = (10, 14);
+    let nodes_only = |u: NodeId, v: NodeId| !blocked(u) && !blocked(v);
+    let lts = |u: NodeId, v: NodeId| nodes_only(u, v) && !lts_rejects(&r, &obstacle, u, v);
+    let (plain, oracle) = (
+        dijkstra(&r, start, &nodes_only)[goal as usize],
+        dijkstra(&r, start, &lts)[goal as usize],
+    );
+    // Around the centre: 6 hops with node checks only, 8 once LTS closes the ring round it.
+    assert_eq!((plain, oracle), (120.0, 160.0));
+
+    let path = travel(RobotLocalPlanner::Lts, &obstacle, start, goal);
+    assert_eq!(path.len() as f64 * 20.0, oracle, "{path:?}");
+    for &(u, v) in &path {
+        assert!(lts(u, v), "edge {u}-{v} crosses the obstacle's swept area: {path:?}");
+    }
+    // Without the local planner the robot takes the shorter way over such an edge (both
+    // endpoints free).
+    let path = travel(RobotLocalPlanner::None, &obstacle, start, goal);
+    assert_eq!(path.len() as f64 * 20.0, plain, "{path:?}");
+    assert!(path.iter().any(|&(u, v)| !lts(u, v)), "{path:?}");
+}
+
+/// A mobile base on a line: 5 nodes, columns `x` (linear, metres: 0, 0.5, .., 2) and
+/// `heading_deg` (150, 170, -170, -150, -130: crossing +-180), a chain of edges.
+fn mobile_base() -> Roadmap {
+    let poses: Vec<f64> = (0..5)
+        .flat_map(|i| {
+            let h = 150.0 + 20.0 * i as f64;
+            [0.5 * i as f64, if h > 180.0 { h - 360.0 } else { h }]
+        })
+        .collect();
+    let edges: Vec<(NodeId, NodeId, f32)> = (0..4).map(|i| (i, i + 1, 1.0)).collect();
+    let params = vec![PoseParam::from_name("x"), PoseParam::from_name("heading_deg")];
+    let mut r = common::synthetic_roadmap("top", W, 2, params, &poses, &edges);
+    let masks = NodeMasks::new(vec![(W, W)], (0..5).map(|u| vec![block(u, 0)]).collect()).unwrap();
+    r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
+    r
+}
+
+#[test]
+fn linear_columns_translate_linearly_and_angles_wrap() {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin::default(),
+        VisualRoadmapPlugin::default(),
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
+        15_625,
+    )));
+    app.finish();
+    app.cleanup();
+    let asset = RoadmapAsset::new(mobile_base(), &BehaviourConfig::default()).unwrap();
+    let handle = app
+        .world_mut()
+        .resource_mut::<Assets<RoadmapAsset>>()
+        .add(asset);
+    let origin = Vec3::new(0.0, 0.25, 1.0);
+    let base = app.world_mut().spawn(Transform::default()).id();
+    let turret = app
+        .world_mut()
+        .spawn(Transform::from_xyz(0.0, 1.0, 0.0))
+        .id();
+    // The base's kind is inferred (linear column -> prismatic), the turret's explicit.
+    let mut joints = vec![
+        RobotJoint::new(base, Vec3::X),
+        RobotJoint::revolute(turret, Vec3::Y),
+    ];
+    joints[0].origin = origin;
+    let robot = app
+        .world_mut()
+        .spawn(RobotPlayback::new(handle, 0, joints))
+        .id();
+    app.update();
+    let tf = |app: &App, e| *app.world().get::<Transform>(e).unwrap();
+    assert_eq!(tf(&app, base).translation, origin);
+    assert!(
+        tf(&app, turret)
+            .rotation
+            .abs_diff_eq(Quat::from_rotation_y(150f32.to_radians()), 1e-6)
+    );
+    app.world_mut().write_message(PlanRequest {
+        entity: robot,
+        goal: PlanGoal::Node(4),
+    });
+    let (mut prev_x, mut prev_h) = (0.0f64, 150.0f64);
+    let mut finished_at = None;
+    for frame in 0..400 {
+        app.update();
+        let state = app.world().get::<RobotState>(robot).unwrap();
+        let (x, h) = (state.joints()[0], state.joints()[1]);
+        // x moves forward linearly at 1 m/s at most (1/64 m a frame), no wrap.
+        assert!(
+            (0.0..=1.0 / 64.0 + 1e-12).contains(&(x - prev_x)),
+            "frame {frame}: x {prev_x} -> {x}"
+        );
+        // The heading goes the short way through 180 at most 90 deg/s.
+        let dh = (h - prev_h + 180.0).rem_euclid(360.0) - 180.0;
+        assert!(
+            (0.0..=90.0 / 64.0 + 1e-9).contains(&dh),
+            "frame {frame}: heading {prev_h} -> {h}"
+        );
+        (prev_x, prev_h) = (x, h);
+        // The transforms follow the joint values: translation along the axis from the
+        // origin, the turret's translation untouched.
+        let b = tf(&app, base);
+        assert!((b.translation - (origin + Vec3::X * x as f32)).length() < 1e-6);
+        assert_eq!(b.rotation, Quat::IDENTITY);
+        let t = tf(&app, turret);
+        assert_eq!(t.translation, Vec3::new(0.0, 1.0, 0.0));
+        assert!(
+            t.rotation
+                .abs_diff_eq(Quat::from_rotation_y((h as f32).to_radians()), 1e-5)
+        );
+        if count::<PathFinished>(&app) == 1 {
+            finished_at = Some(frame);
+            break;
+        }
+    }
+    // Each hop: 0.5 m at 1 m/s (0.5 s) outlasts 20 degrees at 90 deg/s (0.22 s): 4 hops =
+    // 2 s = 128 frames of 1/64 s (the arrival is seen one step later).
+    let frame = finished_at.expect("the base should arrive");
+    assert!((127..=129).contains(&frame), "finished at frame {frame}");
+    let state = app.world().get::<RobotState>(robot).unwrap();
+    assert_eq!(state.joints(), &[2.0, -130.0][..]);
+    assert_eq!(tf(&app, base).translation, origin + Vec3::X * 2.0);
+}
+
+/// Frames until `PathFinished` (bounded), checking every frame that no joint moves more than
+/// the joint speed allows (90 deg/s at 60 Hz: 1.5 degrees); `on_frame` sees each frame.
+fn run_smoothly(app: &mut App, robot: Entity, mut on_frame: impl FnMut(&mut App, usize)) -> usize {
+    let joints = |app: &App| app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+    let mut prev = joints(app);
+    for frame in 0..1000 {
+        on_frame(app, frame);
+        app.update();
+        let now = joints(app);
+        if now.len() == prev.len() {
+            for (a, b) in prev.iter().zip(&now) {
+                assert!((a - b).abs() <= 1.5001, "frame {frame}: jump {prev:?} -> {now:?}");
+            }
+        }
+        prev = now;
+        if count::<PathFinished>(app) == 1 {
+            return frame;
+        }
+    }
+    panic!("the robot did not finish");
+}
+
+fn replace_roadmap(app: &mut App, robot: Entity, r: Roadmap) {
+    let handle = app
+        .world()
+        .get::<RobotPlayback>(robot)
+        .unwrap()
+        .roadmap
+        .clone();
+    let asset = RoadmapAsset::new(r, &BehaviourConfig::default()).unwrap();
+    app.world_mut()
+        .resource_mut::<Assets<RoadmapAsset>>()
+        .insert(&handle, asset)
+        .unwrap();
+}
+
+#[test]
+fn hot_reload_rebuilds_the_robot_planner_without_a_jump() {
+    let (mut app, robot, _) = app_with_robot();
+    // An obstacle on node (2, 0) stays through the reloads.
+    app.world_mut().spawn(VisualObstacle {
+        views: vec![block(2, 0)],
+    });
+    app.update();
+    app.world_mut().write_message(PlanRequest {
+        entity: robot,
+        goal: PlanGoal::Node(24),
+    });
+    let mut replanned = 0;
+    let mut visited = Vec::new();
+    run_smoothly(&mut app, robot, |app, frame| {
+        if frame == 30 {
+            // A re-bake with every pose 5 degrees off, mid-edge.
+            replace_roadmap(app, robot, grid(N, 5.0));
+        }
+        replanned += count::<bevy_visual_roadmap::Replanned>(app);
+        if let Some(s) = app.world().get::<RobotState>(robot) {
+            visited.push(s.node());
+        }
+    });
+    replanned += count::<bevy_visual_roadmap::Replanned>(&app);
+    assert_eq!(replanned, 1, "one re-request at the reload");
+    assert!(!visited.contains(&2), "the obstacle was kept: {visited:?}");
+    let state = app.world().get::<RobotState>(robot).unwrap();
+    assert_eq!((state.node(), state.joints()), (24, &[85.0, 85.0][..]));
+
+    // Travelling to node 20 when a 3 x 3 re-bake arrives: the goal is gone -> PathBlocked,
+    // the robot glides to the nearest node of the new grid and stops there.
+    app.world_mut().write_message(PlanRequest {
+        entity: robot,
+        goal: PlanGoal::Node(20),
+    });
+    for _ in 0..20 {
+        app.update();
+    }
+    let before = app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+    replace_roadmap(&mut app, robot, grid(3, 0.0));
+    app.update();
+    assert_eq!(count::<PathBlocked>(&app), 1);
+    let reason = app
+        .world()
+        .resource::<Messages<PathBlocked>>()
+        .iter_current_update_messages()
+        .next()
+        .unwrap()
+        .reason
+        .clone();
+    assert!(reason.contains("reloaded") && reason.contains("20"), "{reason}");
+    for _ in 0..200 {
+        let prev = app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+        app.update();
+        let now = app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+        assert!(prev.iter().zip(&now).all(|(a, b)| (a - b).abs() <= 1.5001));
+    }
+    let state = app.world().get::<RobotState>(robot).unwrap();
+    // Nearest node of the 3 x 3 grid (poses 0, 20, 40) to where it was.
+    let nearest = |v: f64| (v / 20.0).round().clamp(0.0, 2.0);
+    let node = (nearest(before[1]) * 3.0 + nearest(before[0])) as NodeId;
+    assert!(!state.travelling());
+    assert_eq!(state.node(), node, "from {before:?}");
+    assert_eq!(
+        state.joints(),
+        &[20.0 * (node % 3) as f64, 20.0 * (node / 3) as f64][..]
+    );
+}
+
+#[test]
+fn a_real_reload_through_the_asset_server_reaches_the_robot() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("robot.roadmap.ron");
+    grid_robot().save(&path).unwrap();
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin {
+            file_path: dir.path().to_string_lossy().into_owned(),
+            ..default()
+        },
+        VisualRoadmapPlugin::default(),
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
+        16_667,
+    )));
+    app.finish();
+    app.cleanup();
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("robot.roadmap.ron");
+    let j1 = app.world_mut().spawn(Transform::default()).id();
+    let j2 = app.world_mut().spawn(Transform::default()).id();
+    let robot = app
+        .world_mut()
+        .spawn(RobotPlayback::new(
+            handle.clone(),
+            0,
+            vec![RobotJoint::new(j1, Vec3::Z), RobotJoint::new(j2, Vec3::X)],
+        ))
+        .id();
+    for _ in 0..2000 {
+        app.update();
+        if app.world().get::<RobotState>(robot).is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(app.world().get::<RobotState>(robot).is_some(), "not loaded");
+    app.world_mut().write_message(PlanRequest {
+        entity: robot,
+        goal: PlanGoal::Node(24),
+    });
+    for _ in 0..30 {
+        app.update();
+    }
+    // Re-bake on disk (poses 5 degrees off), then reload by path.
+    grid(N, 5.0).save(&path).unwrap();
+    app.world()
+        .resource::<AssetServer>()
+        .reload("robot.roadmap.ron");
+    let mut replanned = 0;
+    for _ in 0..2000 {
+        app.update();
+        replanned += count::<bevy_visual_roadmap::Replanned>(&app);
+        if replanned > 0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(replanned, 1, "the reload should reach the robot");
+    let pose0 = app.world().resource::<Assets<RoadmapAsset>>().get(&handle).unwrap().roadmap.pose(0).to_vec();
+    assert_eq!(pose0, [5.0, 5.0]);
+    run_smoothly(&mut app, robot, |_, _| {});
+    let state = app.world().get::<RobotState>(robot).unwrap();
+    assert_eq!((state.node(), state.joints()), (24, &[85.0, 85.0][..]));
 }
