@@ -505,3 +505,59 @@ fn settings_freeze_and_scale_time() {
         );
     }
 }
+
+#[test]
+fn a_real_reload_through_the_asset_server_rebinds_avatars() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, handle) = loaded_app(&dir);
+    let avatar = app
+        .world_mut()
+        .spawn((Transform::default(), IdleHeadMotion::new(handle.clone(), 4)))
+        .id();
+    let rot = |app: &App| app.world().get::<Transform>(avatar).unwrap().rotation;
+    app.update();
+    for _ in 0..100 {
+        app.update();
+    }
+    // Re-bake on disk (every yaw 1.5 degrees off) and reload by path.
+    grid_roadmap(1.5)
+        .save(dir.path().join("grid.roadmap.ron"))
+        .unwrap();
+    app.world()
+        .resource::<AssetServer>()
+        .reload("grid.roadmap.ron");
+    let rebinds = |app: &App| {
+        app.world()
+            .get::<IdleHeadState>(avatar)
+            .unwrap()
+            .cursor()
+            .stats()
+            .rebinds
+    };
+    let mut prev = rot(&app);
+    for _ in 0..2000 {
+        app.update();
+        let now = rot(&app);
+        assert!(prev.angle_between(now) < 0.08, "jump");
+        prev = now;
+        if rebinds(&app) > 0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(rebinds(&app), 1, "the file reload should reach the avatar");
+    for _ in 0..60 {
+        app.update();
+        let now = rot(&app);
+        assert!(prev.angle_between(now) < 0.08, "jump after the reload");
+        prev = now;
+    }
+    let state = app.world().get::<IdleHeadState>(avatar).unwrap();
+    let node = state.sample().unwrap().node;
+    let assets = app.world().resource::<Assets<RoadmapAsset>>();
+    let yaw = assets.get(&handle).unwrap().roadmap.pose(node)[0];
+    assert!(
+        ((yaw - 1.5) / 3.0 - ((yaw - 1.5) / 3.0).round()).abs() < 1e-9,
+        "node yaw {yaw}"
+    );
+}

@@ -23,44 +23,15 @@ const N: u32 = 5;
 const W: u32 = 20;
 
 fn block(x: u32, y: u32) -> RleMask {
-    RleMask::from_predicate(W, W, |i| {
-        let (px, py) = (i as u32 % W, i as u32 / W);
-        (4 * x + 1..4 * x + 3).contains(&px) && (4 * y + 1..4 * y + 3).contains(&py)
-    })
+    common::grid_block(W, x, y)
 }
 
 fn grid_robot() -> Roadmap {
     grid(N, 0.0)
 }
 
-/// An `n` x `n` grid (4-neighbour edges, 20 degrees a hop, poses `offset` degrees off).
 fn grid(n: u32, offset: f64) -> Roadmap {
-    let mut edges = Vec::new();
-    let mut poses = Vec::new();
-    for y in 0..n {
-        for x in 0..n {
-            poses.extend([20.0 * x as f64 + offset, 20.0 * y as f64 + offset]);
-            let id = y * n + x;
-            if x + 1 < n {
-                edges.push((id, id + 1, 20.0));
-            }
-            if y + 1 < n {
-                edges.push((id, id + n, 20.0));
-            }
-        }
-    }
-    let params = vec![
-        PoseParam::from_name("q1_deg"),
-        PoseParam::from_name("q2_deg"),
-    ];
-    let mut r = common::synthetic_roadmap("top", W, 4, params, &poses, &edges);
-    let masks = NodeMasks::new(
-        vec![(W, W)],
-        (0..n * n).map(|u| vec![block(u % n, u / n)]).collect(),
-    )
-    .unwrap();
-    r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
-    r
+    common::joint_grid(n, offset, W)
 }
 
 fn app_with_robot() -> (App, Entity, Entity) {

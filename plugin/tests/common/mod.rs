@@ -3,10 +3,11 @@
 #![allow(dead_code)]
 
 use bevy_visual_roadmap::visual_roadmap;
+use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::repr::pose::{PoseParam, pose_distance};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
-use visual_roadmap::roadmap::{BakeParams, Builder, Roadmap, ViewInfo};
+use visual_roadmap::roadmap::{BakeParams, Builder, MaskSource, Roadmap, ViewInfo};
 use visual_roadmap::semantics::Labels;
 
 /// A roadmap over `edges` with one square view `view` of `width` pixels, images named
@@ -92,5 +93,45 @@ pub fn yaw_pitch_grid(ny: usize, np: usize, step: f64, offset: f64, labelled: bo
         r.set_semantics(Labels::from_assignment(names, cats).unwrap())
             .unwrap();
     }
+    r
+}
+
+/// The mask of grid node (x, y) in a `w` x `w` view: a 2 x 2 pixel block at (4x + 1, 4y + 1).
+pub fn grid_block(w: u32, x: u32, y: u32) -> RleMask {
+    RleMask::from_predicate(w, w, |i| {
+        let (px, py) = (i as u32 % w, i as u32 / w);
+        (4 * x + 1..4 * x + 3).contains(&px) && (4 * y + 1..4 * y + 3).contains(&py)
+    })
+}
+
+/// A two-joint robot's `n` x `n` grid roadmap: node (x, y) = `y * n + x` has the pose
+/// (`q1_deg`, `q2_deg`) = (20x + `offset`, 20y + `offset`), 4-neighbour edges of weight 20, one
+/// `w` x `w` view where the node's mask is [`grid_block`].
+pub fn joint_grid(n: u32, offset: f64, w: u32) -> Roadmap {
+    let mut edges = Vec::new();
+    let mut poses = Vec::new();
+    for y in 0..n {
+        for x in 0..n {
+            poses.extend([20.0 * x as f64 + offset, 20.0 * y as f64 + offset]);
+            let id = y * n + x;
+            if x + 1 < n {
+                edges.push((id, id + 1, 20.0));
+            }
+            if y + 1 < n {
+                edges.push((id, id + n, 20.0));
+            }
+        }
+    }
+    let params = vec![
+        PoseParam::from_name("q1_deg"),
+        PoseParam::from_name("q2_deg"),
+    ];
+    let mut r = synthetic_roadmap("top", w, 4, params, &poses, &edges);
+    let masks = NodeMasks::new(
+        vec![(w, w)],
+        (0..n * n).map(|u| vec![grid_block(w, u % n, u / n)]).collect(),
+    )
+    .unwrap();
+    r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
     r
 }
