@@ -448,8 +448,11 @@ pub(crate) fn rebuild_on_reload(
                 );
                 Vec::new()
             };
-            let start = nearest_node(r, &joints)
-                .unwrap_or(if (robot.start as usize) < r.len() { robot.start } else { 0 });
+            let start = nearest_node(r, &joints).unwrap_or(if (robot.start as usize) < r.len() {
+                robot.start
+            } else {
+                0
+            });
             let mut planner = match build_planner(robot, r, start, &obstacles) {
                 Ok(p) => p,
                 Err(e) => {
@@ -655,7 +658,8 @@ pub(crate) fn step_robots(
             }
             if let Some(w) = state.waypoint {
                 let target = r.pose(w);
-                let (need, ds) = travel(&state.kinds, &state.joints, target, deg_per_s, linear_per_s);
+                let (need, ds) =
+                    travel(&state.kinds, &state.joints, target, deg_per_s, linear_per_s);
                 if need > budget {
                     let f = budget / need;
                     for (j, d) in state.joints.iter_mut().zip(&ds) {
@@ -794,7 +798,12 @@ impl TipChain {
 
     /// The tip's world positions along a robot's remaining path: where it is now, then at
     /// each node still ahead (empty when the robot is not travelling).
-    pub fn planned_path(&self, robot: &RobotPlayback, state: &RobotState, r: &Roadmap) -> Vec<Vec3> {
+    pub fn planned_path(
+        &self,
+        robot: &RobotPlayback,
+        state: &RobotState,
+        r: &Roadmap,
+    ) -> Vec<Vec3> {
         let path = state.remaining_path();
         if path.is_empty() || r.pose_params().len() != state.kinds.len() {
             return Vec::new();

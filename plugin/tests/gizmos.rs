@@ -56,16 +56,20 @@ fn spawn_arm(app: &mut App, r: Roadmap) -> Arm {
         .add(RoadmapAsset::new(r, &BehaviourConfig::default()).unwrap());
     let w = app.world_mut();
     let tip = w.spawn(Transform::from_xyz(0.0, 0.0, 0.75)).id();
-    let j2 = w.spawn(Transform::from_xyz(0.0, 0.4, 0.0)).add_child(tip).id();
+    let j2 = w
+        .spawn(Transform::from_xyz(0.0, 0.4, 0.0))
+        .add_child(tip)
+        .id();
     let link = w
         .spawn(Transform::from_xyz(0.0, 1.0, 0.0).with_scale(Vec3::splat(1.5)))
         .add_child(j2)
         .id();
-    let j1 = w.spawn(Transform::from_xyz(0.0, 0.5, 0.0)).add_child(link).id();
+    let j1 = w
+        .spawn(Transform::from_xyz(0.0, 0.5, 0.0))
+        .add_child(link)
+        .id();
     let base = w
-        .spawn(
-            Transform::from_xyz(1.0, 0.0, -2.0).with_rotation(Quat::from_rotation_y(0.3)),
-        )
+        .spawn(Transform::from_xyz(1.0, 0.0, -2.0).with_rotation(Quat::from_rotation_y(0.3)))
         .add_child(j1)
         .id();
     let mut playback = RobotPlayback::new(
@@ -188,19 +192,18 @@ fn drawn(app: &App) -> (Vec<Vec3>, Vec<LinearRgba>, Vec<Vec3>) {
 #[cfg(feature = "gizmos")]
 #[test]
 fn debug_gizmos_draw_gaze_rays_and_tip_paths_when_switched_on() {
-    use bevy_visual_roadmap::{IdleHeadMotion, IdleHeadState, VisualRoadmapSettings, category_color};
+    use bevy_visual_roadmap::{
+        IdleHeadMotion, IdleHeadState, VisualRoadmapSettings, category_color,
+    };
     let mut app = app(true);
     let arm = spawn_arm(&mut app, common::joint_grid(3, 0.0, 12));
-    let office = app
-        .world_mut()
-        .resource_mut::<Assets<RoadmapAsset>>()
-        .add(
-            RoadmapAsset::new(
-                common::yaw_pitch_grid(13, 7, 10.0, 0.0, true),
-                &BehaviourConfig::default(),
-            )
-            .unwrap(),
-        );
+    let office = app.world_mut().resource_mut::<Assets<RoadmapAsset>>().add(
+        RoadmapAsset::new(
+            common::yaw_pitch_grid(13, 7, 10.0, 0.0, true),
+            &BehaviourConfig::default(),
+        )
+        .unwrap(),
+    );
     let head = app
         .world_mut()
         .spawn(Transform::from_xyz(0.0, 1.6, 0.0))
@@ -222,7 +225,12 @@ fn debug_gizmos_draw_gaze_rays_and_tip_paths_when_switched_on() {
     }
     // Off by default: nothing drawn.
     let (list, _, strip) = drawn(&app);
-    assert!(list.is_empty() && strip.is_empty(), "{} {}", list.len(), strip.len());
+    assert!(
+        list.is_empty() && strip.is_empty(),
+        "{} {}",
+        list.len(),
+        strip.len()
+    );
 
     app.world_mut()
         .resource_mut::<VisualRoadmapSettings>()
@@ -233,7 +241,12 @@ fn debug_gizmos_draw_gaze_rays_and_tip_paths_when_switched_on() {
     // The gaze ray: from the head along its -Z, 0.5 long, in the category's colour.
     let g = w.get::<GlobalTransform>(head).unwrap();
     let (start, end) = (g.translation(), g.translation() + g.forward() * 0.5);
-    let category = w.get::<IdleHeadState>(avatar).unwrap().sample().unwrap().category;
+    let category = w
+        .get::<IdleHeadState>(avatar)
+        .unwrap()
+        .sample()
+        .unwrap()
+        .category;
     let at = (0..list.len() / 2)
         .find(|&k| list[2 * k].distance(start) < 1e-5 && list[2 * k + 1].distance(end) < 1e-5)
         .expect("gaze ray drawn");
@@ -243,11 +256,12 @@ fn debug_gizmos_draw_gaze_rays_and_tip_paths_when_switched_on() {
     let state = w.get::<RobotState>(arm.robot).unwrap();
     assert!(state.travelling());
     let assets = w.resource::<Assets<RoadmapAsset>>();
-    let planned = chain(&app, &arm).planned_path(robot, state, &assets.get(&robot.roadmap).unwrap().roadmap);
+    let planned =
+        chain(&app, &arm).planned_path(robot, state, &assets.get(&robot.roadmap).unwrap().roadmap);
     assert!(planned.len() >= 2);
-    let found = strip.windows(planned.len()).any(|win| {
-        win.iter().zip(&planned).all(|(a, b)| a.distance(*b) < 1e-5)
-    });
+    let found = strip
+        .windows(planned.len())
+        .any(|win| win.iter().zip(&planned).all(|(a, b)| a.distance(*b) < 1e-5));
     assert!(found, "planned {planned:?} not among the strips");
     assert_eq!(category_color(1), category_color(9));
     assert_ne!(category_color(0), category_color(1));

@@ -357,7 +357,10 @@ fn lts_rejects_edges_whose_swept_area_crosses_an_obstacle_between_free_nodes() {
     let path = travel(RobotLocalPlanner::Lts, &obstacle, start, goal);
     assert_eq!(path.len() as f64 * 20.0, oracle, "{path:?}");
     for &(u, v) in &path {
-        assert!(lts(u, v), "edge {u}-{v} crosses the obstacle's swept area: {path:?}");
+        assert!(
+            lts(u, v),
+            "edge {u}-{v} crosses the obstacle's swept area: {path:?}"
+        );
     }
     // Without the local planner the robot takes the shorter way over such an edge (both
     // endpoints free).
@@ -376,7 +379,10 @@ fn mobile_base() -> Roadmap {
         })
         .collect();
     let edges: Vec<(NodeId, NodeId, f32)> = (0..4).map(|i| (i, i + 1, 1.0)).collect();
-    let params = vec![PoseParam::from_name("x"), PoseParam::from_name("heading_deg")];
+    let params = vec![
+        PoseParam::from_name("x"),
+        PoseParam::from_name("heading_deg"),
+    ];
     let mut r = common::synthetic_roadmap("top", W, 2, params, &poses, &edges);
     let masks = NodeMasks::new(vec![(W, W)], (0..5).map(|u| vec![block(u, 0)]).collect()).unwrap();
     r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
@@ -475,7 +481,13 @@ fn linear_columns_translate_linearly_and_angles_wrap() {
 /// Frames until `PathFinished` (bounded), checking every frame that no joint moves more than
 /// the joint speed allows (90 deg/s at 60 Hz: 1.5 degrees); `on_frame` sees each frame.
 fn run_smoothly(app: &mut App, robot: Entity, mut on_frame: impl FnMut(&mut App, usize)) -> usize {
-    let joints = |app: &App| app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+    let joints = |app: &App| {
+        app.world()
+            .get::<RobotState>(robot)
+            .unwrap()
+            .joints()
+            .to_vec()
+    };
     let mut prev = joints(app);
     for frame in 0..1000 {
         on_frame(app, frame);
@@ -483,7 +495,10 @@ fn run_smoothly(app: &mut App, robot: Entity, mut on_frame: impl FnMut(&mut App,
         let now = joints(app);
         if now.len() == prev.len() {
             for (a, b) in prev.iter().zip(&now) {
-                assert!((a - b).abs() <= 1.5001, "frame {frame}: jump {prev:?} -> {now:?}");
+                assert!(
+                    (a - b).abs() <= 1.5001,
+                    "frame {frame}: jump {prev:?} -> {now:?}"
+                );
             }
         }
         prev = now;
@@ -547,7 +562,12 @@ fn hot_reload_rebuilds_the_robot_planner_without_a_jump() {
     for _ in 0..20 {
         app.update();
     }
-    let before = app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+    let before = app
+        .world()
+        .get::<RobotState>(robot)
+        .unwrap()
+        .joints()
+        .to_vec();
     replace_roadmap(&mut app, robot, grid(3, 0.0));
     app.update();
     assert_eq!(count::<PathBlocked>(&app), 1);
@@ -559,11 +579,24 @@ fn hot_reload_rebuilds_the_robot_planner_without_a_jump() {
         .unwrap()
         .reason
         .clone();
-    assert!(reason.contains("reloaded") && reason.contains("20"), "{reason}");
+    assert!(
+        reason.contains("reloaded") && reason.contains("20"),
+        "{reason}"
+    );
     for _ in 0..200 {
-        let prev = app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+        let prev = app
+            .world()
+            .get::<RobotState>(robot)
+            .unwrap()
+            .joints()
+            .to_vec();
         app.update();
-        let now = app.world().get::<RobotState>(robot).unwrap().joints().to_vec();
+        let now = app
+            .world()
+            .get::<RobotState>(robot)
+            .unwrap()
+            .joints()
+            .to_vec();
         assert!(prev.iter().zip(&now).all(|(a, b)| (a - b).abs() <= 1.5001));
     }
     let state = app.world().get::<RobotState>(robot).unwrap();
@@ -641,7 +674,14 @@ fn a_real_reload_through_the_asset_server_reaches_the_robot() {
         std::thread::sleep(Duration::from_millis(1));
     }
     assert_eq!(replanned, 1, "the reload should reach the robot");
-    let pose0 = app.world().resource::<Assets<RoadmapAsset>>().get(&handle).unwrap().roadmap.pose(0).to_vec();
+    let pose0 = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap()
+        .roadmap
+        .pose(0)
+        .to_vec();
     assert_eq!(pose0, [5.0, 5.0]);
     run_smoothly(&mut app, robot, |_, _| {});
     let state = app.world().get::<RobotState>(robot).unwrap();

@@ -129,7 +129,9 @@ pub fn joint_grid(n: u32, offset: f64, w: u32) -> Roadmap {
     let mut r = synthetic_roadmap("top", w, 4, params, &poses, &edges);
     let masks = NodeMasks::new(
         vec![(w, w)],
-        (0..n * n).map(|u| vec![grid_block(w, u % n, u / n)]).collect(),
+        (0..n * n)
+            .map(|u| vec![grid_block(w, u % n, u / n)])
+            .collect(),
     )
     .unwrap();
     r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
