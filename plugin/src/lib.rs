@@ -47,6 +47,11 @@
 //!
 //! Hook in with `.before(VisualRoadmapSystems::Sync)` to send requests the same frame, or
 //! `.after(VisualRoadmapSystems::Writeback)` to read the frame's [`IdleHeadState`].
+//!
+//! ## Features
+//! `gizmos` (default): debug gizmos through bevy's gizmo API (`bevy_gizmos`, no render
+//! stack), drawn while [`VisualRoadmapSettings::debug_gizmos`] is on and a `GizmoPlugin`
+//! exists (see `docs/plugin.md`, "Debug gizmos").
 
 mod avatar;
 #[cfg(feature = "gizmos")]

@@ -782,9 +782,9 @@ impl TipChain {
     pub fn tip_position(&self, robot: &RobotPlayback, kinds: &[ParamKind], values: &[f64]) -> Vec3 {
         let mut global: Option<GlobalTransform> = None;
         for &(t, joint) in &self.links {
-            let local = match joint {
-                Some(i) if i < values.len() && i < kinds.len() => {
-                    robot.joints[i].local_transform(t, kinds[i], values[i])
+            let local = match joint.and_then(|i| Some((robot.joints.get(i)?, i))) {
+                Some((j, i)) if i < values.len() && i < kinds.len() => {
+                    j.local_transform(t, kinds[i], values[i])
                 }
                 _ => t,
             };

@@ -456,11 +456,22 @@ fn components_and_settings_are_registered_for_reflection() {
     assert!(motion.data::<ReflectComponent>().is_some());
     let settings = registry.get(TypeId::of::<VisualRoadmapSettings>()).unwrap();
     assert!(settings.data::<ReflectResource>().is_some());
+    use bevy_visual_roadmap::{JointKind, RobotJoint, RobotLocalPlanner, RobotPlayback};
+    for t in [
+        TypeId::of::<RobotJoint>(),
+        TypeId::of::<JointKind>(),
+        TypeId::of::<RobotLocalPlanner>(),
+    ] {
+        assert!(has(t));
+    }
+    let robot = registry.get(TypeId::of::<RobotPlayback>()).unwrap();
+    assert!(robot.data::<ReflectComponent>().is_some());
     let s = app.world().resource::<VisualRoadmapSettings>();
     assert_eq!(
         (s.enabled, s.time_scale, s.max_step_secs),
         (true, 1.0, 0.25)
     );
+    assert_eq!((s.debug_gizmos, s.gizmo_length), (false, 0.5));
 }
 
 #[test]
