@@ -13,7 +13,7 @@
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
-    PathFinished, PlanGoal, PlanRequest, RoadmapAsset, RobotPlayback, RobotState,
+    PathFinished, PlanGoal, PlanRequest, RoadmapAsset, RobotJoint, RobotPlayback, RobotState,
     VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems,
 };
 use rand::{Rng, SeedableRng};
@@ -83,7 +83,7 @@ fn setup(
     let mut playback = RobotPlayback::new(
         assets.load("robots/arm3.roadmap.ron"),
         0,
-        arm.joints.iter().map(|&j| (j, Vec3::Y)).collect(),
+        arm.joints.iter().map(|&j| RobotJoint::revolute(j, Vec3::Y)).collect(),
     );
     playback.tip = Some(arm.tip);
     commands.entity(arm.base).insert(playback);

@@ -138,7 +138,12 @@ struct ScreenshotProgress {
     /// `Some(ok)` once the capture was written (or failed).
     done: Option<bool>,
     done_frame: u32,
+    /// Wall-clock start of the timed frames (from frame [`TIMING_FROM_FRAME`]).
+    timed_from: Option<std::time::Instant>,
 }
+
+/// Frames left out of the frame-time figure (start-up: asset loads, pipeline compilation).
+const TIMING_FROM_FRAME: u32 = 30;
 
 /// Frames allowed after the request for the capture to arrive before giving up.
 const CAPTURE_TIMEOUT_FRAMES: u32 = 600;
@@ -153,8 +158,20 @@ fn screenshot_after_frames(
         return;
     };
     progress.frame += 1;
+    if progress.frame == TIMING_FROM_FRAME {
+        progress.timed_from = Some(std::time::Instant::now());
+    }
     if !progress.requested && progress.frame >= opts.frames {
         progress.requested = true;
+        if let Some(t0) = progress.timed_from {
+            let n = progress.frame - TIMING_FROM_FRAME;
+            let secs = t0.elapsed().as_secs_f64();
+            info!(
+                "frames {TIMING_FROM_FRAME}..{}: {:.1} ms per frame (wall clock)",
+                progress.frame,
+                1000.0 * secs / n.max(1) as f64
+            );
+        }
         commands.spawn(Screenshot::primary_window()).observe(
             move |captured: On<ScreenshotCaptured>, mut progress: ResMut<ScreenshotProgress>| {
                 let ok = match write_png_atomic(&captured.image, &path) {

@@ -16,8 +16,11 @@ use roadmap_tools::worlds::robots::world::{Body, Cameras, Obstacle};
 use roadmap_tools::worlds::robots::{Renderer, World};
 use visual_roadmap::collision::RleMask;
 
-/// Height of the links' centre line above the floor, metres.
+/// Height of the first link's centre line above the floor (workspace units).
 pub const LINK_HEIGHT: f32 = 0.09;
+/// How much higher each further link is drawn (workspace units; the planar robot's links
+/// all lie in one plane, so folded links would overlap).
+pub const LINK_LIFT: f32 = 0.012;
 
 /// Reads and validates a robot world (`world.ron`).
 pub fn load_world(path: &Path) -> Result<World, String> {
@@ -66,6 +69,15 @@ impl RobotBay {
     pub fn to_scene(&self, q: [f64; 2], y: f32) -> Vec3 {
         self.frame
             .transform_point(Vec3::new(q[0] as f32, y, -(q[1] as f32)))
+    }
+
+    /// `p` (a scene point) moved to workspace point `q`, keeping its height in the bay.
+    pub fn moved_to(&self, p: Vec3, q: [f64; 2]) -> Vec3 {
+        let affine = self.frame.compute_affine();
+        let mut local = affine.inverse().transform_point3(p);
+        local.x = q[0] as f32;
+        local.z = -(q[1] as f32);
+        affine.transform_point3(local)
     }
 
     /// The obstacle masks (one per view) of `shapes` (workspace coordinates), grown by the
@@ -193,7 +205,8 @@ pub fn spawn_arm(
         commands.entity(parent).add_child(joint);
         joints.push(joint);
         parent = joint;
-        offset = Vec3::new(len, 0.0, 0.0);
+        // Each link a little above the one before: folded links do not z-fight.
+        offset = Vec3::new(len, LINK_LIFT, 0.0);
     }
     let tip = commands
         .spawn((Name::new("tip"), Transform::from_translation(offset)))
@@ -202,8 +215,9 @@ pub fn spawn_arm(
     ArmEntities { base, joints, tip }
 }
 
-/// Spawns a box obstacle of `half` (workspace units) and `height` metres at workspace point
-/// `at`, turned `angle_deg`; the mask refresh gives it its [`VisualObstacle`].
+/// Spawns a box obstacle of `half` and `height` (workspace units, scaled with the bay) at
+/// workspace point `at`, turned `angle_deg`; the mask refresh gives it its
+/// [`VisualObstacle`].
 #[allow(clippy::too_many_arguments)]
 pub fn spawn_box_obstacle(
     commands: &mut Commands,
@@ -216,7 +230,8 @@ pub fn spawn_box_obstacle(
     height: f32,
     color: Color,
 ) -> Entity {
-    let (bay_yaw, _, _) = bay.frame.rotation.to_euler(EulerRot::YXZ);
+    let local = Transform::from_xyz(at[0] as f32, height / 2.0, -(at[1] as f32))
+        .with_rotation(Quat::from_rotation_y(angle_deg.to_radians()));
     commands
         .spawn((
             Name::new("obstacle"),
@@ -227,8 +242,7 @@ pub fn spawn_box_obstacle(
                 perceptual_roughness: 0.7,
                 ..default()
             })),
-            Transform::from_translation(bay.to_scene(at, height / 2.0))
-                .with_rotation(Quat::from_rotation_y(bay_yaw + angle_deg.to_radians())),
+            bay.frame.mul_transform(local),
         ))
         .id()
 }

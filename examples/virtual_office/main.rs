@@ -23,8 +23,9 @@ use std::collections::VecDeque;
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
-    GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, PathBlocked,
-    PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset, RobotPlayback,
+    FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, category_color, IdleHeadMotion, IdleHeadState, LookAtRequest, PathBlocked,
+    PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset, RobotJoint,
+    RobotPlayback,
     RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
     VisualRoadmapSystems, Waiting, gaze_angles_towards,
 };
@@ -37,8 +38,11 @@ use visual_roadmap_examples::robot::{self, RobotBay};
 use visual_roadmap_examples::{RunOptions, assets_root, example_app};
 
 const DESKS_PER_ROW: usize = 4;
+/// Metres per workspace unit of the robot world (its arm reaches 0.9 units).
+const BAY_SCALE: f32 = 1.3;
 const OFFICE_ROADMAP: &str = "office/office.roadmap.ron";
-const OFFICE_IMAGES: &str = "office/set/images/gaze";
+/// The gaze view's images as one texture atlas (`roadmap atlas`, docs/flipbook.md).
+const GAZE_ATLAS: &str = "office/office-gaze.atlas.ron";
 const ROBOT_ROADMAP: &str = "robots/arm3.roadmap.ron";
 /// Head yaw / pitch the avatars can turn to (the bundled set's reachable range, a little
 /// inside it).
@@ -56,17 +60,23 @@ fn main() -> AppExit {
         Ok(w) => w,
         Err(e) => return fail(&e),
     };
-    let layout = office::office_layout(&scene, DESKS_PER_ROW, 1.8, 1.0, 2.6);
-    // The robot bay: the +x end of the room, workspace square [-1, 1]^2 on the floor.
-    let bay_frame = Transform::from_xyz(layout.room_max.x - 1.45, 0.0, (layout.room_min.y + layout.room_max.y) / 2.0);
+    let layout = office::office_layout(&scene, DESKS_PER_ROW, 1.75, 0.7, 3.0);
+    // The robot bay: the front corner at +x; the workspace square [-1, 1]^2 at 1.3 m a unit.
+    let bay_frame = Transform::from_xyz(layout.room_max.x - 1.5, 0.0, layout.room_max.y - 1.5)
+        .with_scale(Vec3::splat(BAY_SCALE));
     let bay = RobotBay::new(&world, bay_frame);
     let mut app = example_app("Visual roadmaps: the virtual office", &opts);
     app.add_plugins(VisualRoadmapPlugin::default())
+        .insert_resource(VisualRoadmapSettings {
+            debug_gizmos: true,
+            ..default()
+        })
         .insert_resource(OfficeData { scene, layout })
         .insert_resource(RobotData { world })
         .insert_resource(bay)
         .insert_resource(Rng64(ChaCha8Rng::seed_from_u64(opts.seed)))
-        .init_resource::<Followed>()
+        // Start with an avatar of the row that faces the camera.
+        .insert_resource(Followed(DESKS_PER_ROW + 1))
         .init_resource::<RobotLog>()
         .add_systems(Startup, (setup_scene, setup_panel))
         .add_systems(
@@ -86,7 +96,15 @@ fn main() -> AppExit {
         )
         .add_systems(
             PostUpdate,
-            (tally_gaze, build_bars, update_panel, update_robot_text, place_follow_marker)
+            (
+                tally_gaze,
+                build_bars,
+                follow_in_panel,
+                show_flipbook.after(VisualRoadmapSystems::Writeback),
+                update_panel,
+                update_robot_text,
+                place_follow_marker,
+            )
                 .chain()
                 .after(VisualRoadmapSystems::Writeback),
         );
@@ -128,7 +146,7 @@ struct GazeTally {
 }
 
 /// Index of the avatar the panel shows.
-#[derive(Resource, Debug, Default)]
+#[derive(Resource, Debug)]
 struct Followed(usize);
 
 #[derive(Component)]
@@ -161,7 +179,8 @@ struct TheRobot;
 /// What happened to the robot lately (for the panel).
 #[derive(Resource, Debug, Default)]
 struct RobotLog {
-    lines: VecDeque<String>,
+    /// (latest time, line, repeats), newest first.
+    lines: VecDeque<(f32, String, u32)>,
     started: u32,
     finished: u32,
     replans: u32,
@@ -172,8 +191,15 @@ struct RobotLog {
 }
 
 impl RobotLog {
+    /// Logs `line` at `time`; a repeat of the latest line is counted instead.
     fn push(&mut self, time: f32, line: String) {
-        self.lines.push_front(format!("{time:6.1}s  {line}"));
+        match self.lines.front_mut() {
+            Some((t, l, n)) if *l == line => {
+                *t = time;
+                *n += 1;
+            }
+            _ => self.lines.push_front((time, line, 1)),
+        }
         self.lines.truncate(4);
     }
 }
@@ -217,7 +243,7 @@ fn setup_scene(
     }
     commands.spawn((
         FollowMarker,
-        Mesh3d(meshes.add(Cone::new(0.06, 0.14))),
+        Mesh3d(meshes.add(Cone::new(0.09, 0.22))),
         MeshMaterial3d(materials.add(StandardMaterial {
             base_color: Color::srgb(1.0, 0.85, 0.1),
             unlit: true,
@@ -268,16 +294,17 @@ fn setup_scene(
     commands.spawn((
         Mesh3d(meshes.add(Cuboid::new(2.0, 0.01, 2.0))),
         MeshMaterial3d(materials.add(Color::srgb_u8(196, 191, 181))),
-        Transform::from_translation(bay.frame.translation + Vec3::Y * 0.005).with_rotation(bay.frame.rotation),
+        bay.frame.with_translation(bay.frame.translation + Vec3::Y * 0.005),
     ));
     let arm = robot::spawn_arm(&mut commands, &mut meshes, &mut materials, world, &bay);
     let robot_roadmap: Handle<RoadmapAsset> = assets.load(ROBOT_ROADMAP);
     let mut playback = RobotPlayback::new(
         robot_roadmap,
         0,
-        arm.joints.iter().map(|&j| (j, Vec3::Y)).collect(),
+        arm.joints.iter().map(|&j| RobotJoint::revolute(j, Vec3::Y)).collect(),
     );
     playback.joint_speed_deg_per_s = 70.0;
+    playback.tip = Some(arm.tip);
     commands.entity(arm.base).insert((playback, TheRobot));
     // The static box: the first box of the set's own obstacle scene.
     robot::spawn_box_obstacle(
@@ -288,7 +315,7 @@ fn setup_scene(
         [0.55, 0.45],
         [0.12, 0.08],
         20.0,
-        0.3,
+        0.25,
         Color::srgb_u8(60, 64, 80),
     );
     let cart = robot::spawn_box_obstacle(
@@ -299,7 +326,7 @@ fn setup_scene(
         [-0.6, -0.75],
         [0.11, 0.09],
         0.0,
-        0.22,
+        0.18,
         Color::srgb_u8(210, 120, 40),
     );
     commands.entity(cart).insert(Cart {
@@ -326,7 +353,9 @@ fn setup_scene(
     let centre = Vec3::new((lo.x + hi.x) / 2.0 + 0.3, 0.7, (lo.y + hi.y) / 2.0);
     commands.spawn((
         Camera3d::default(),
-        Transform::from_translation(centre + Vec3::new(-1.2, 5.6, 6.4)).looking_at(centre + Vec3::new(0.2, 0.0, -0.2), Vec3::Y),
+        // Moved right of the room's centre: the room fills the part left of the panel.
+        Transform::from_translation(centre + Vec3::new(1.9, 7.3, 8.2))
+            .looking_at(centre + Vec3::new(1.9, 0.0, 1.1), Vec3::Y),
     ));
 }
 
@@ -359,7 +388,8 @@ fn text(s: impl Into<String>, size: f32) -> (Text, TextFont, TextColor) {
     )
 }
 
-fn setup_panel(mut commands: Commands) {
+fn setup_panel(mut commands: Commands, assets: Res<AssetServer>) {
+    let atlas: Handle<FlipBookAtlas> = assets.load(GAZE_ATLAS);
     let panel = commands
         .spawn((
             Node {
@@ -386,6 +416,8 @@ fn setup_panel(mut commands: Commands) {
                 ..default()
             },
             ImageNode::default(),
+            // Which avatar it shows is set by `follow_in_panel`.
+            FlipBook::new(atlas),
             PanelImage,
         ));
         p.spawn((text("looking at: -", 15.0), PanelCategory));
@@ -413,22 +445,6 @@ fn setup_panel(mut commands: Commands) {
         },
         BackgroundColor(Color::srgba(0.08, 0.09, 0.12, 0.7)),
     ));
-}
-
-/// A colour per category name (the colour of the scene's object of that kind).
-fn category_color(name: &str) -> Color {
-    let [r, g, b] = match name {
-        "screen" => [80, 150, 230],
-        "keyboard" => [225, 225, 225],
-        "mouse" => [215, 50, 50],
-        "pen" => [250, 225, 90],
-        "wall" => [214, 204, 178],
-        "floor" => [140, 145, 160],
-        "space" => [150, 220, 250],
-        "desk" => [190, 140, 90],
-        _ => [180, 180, 180],
-    };
-    Color::srgb_u8(r, g, b)
 }
 
 fn build_bars(
@@ -481,7 +497,7 @@ fn build_bars(
                                 height: Val::Px(if observed { 3.0 } else { 9.0 }),
                                 ..default()
                             },
-                            BackgroundColor(category_color(name)),
+                            BackgroundColor(category_color(c as u16)),
                             Bar {
                                 category: c,
                                 observed,
@@ -651,7 +667,7 @@ fn move_cart(time: Res<Time>, bay: Res<RobotBay>, mut carts: Query<(&Cart, &mut 
         let phase = (time.elapsed_secs() / cart.period_secs).fract();
         let s = 0.5 - 0.5 * (phase * std::f32::consts::TAU).cos();
         let y = cart.track.0 + (cart.track.1 - cart.track.0) * s as f64;
-        let p = bay.to_scene([cart.track.2, y], t.translation.y);
+        let p = bay.moved_to(t.translation, [cart.track.2, y]);
         if t.translation != p {
             t.translation = p;
         }
@@ -759,18 +775,14 @@ fn tally_gaze(time: Res<Time>, mut avatars: Query<(&IdleHeadState, &mut GazeTall
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn update_panel(
-    assets: Res<AssetServer>,
     roadmaps: Res<Assets<RoadmapAsset>>,
     followed: Res<Followed>,
     avatars: Query<(&Avatar, &IdleHeadMotion, Option<&IdleHeadState>, &GazeTally)>,
     mut title: Query<&mut Text, (With<PanelTitle>, Without<PanelCategory>, Without<BarValue>)>,
     mut category: Query<&mut Text, (With<PanelCategory>, Without<PanelTitle>, Without<BarValue>)>,
     mut values: Query<(&mut Text, &BarValue), (Without<PanelTitle>, Without<PanelCategory>)>,
-    mut image: Query<&mut ImageNode, With<PanelImage>>,
     mut bars: Query<(&mut Node, &Bar)>,
-    mut shown: Local<Option<(usize, NodeId)>>,
 ) {
     let Some((avatar, motion, state, tally)) = avatars.iter().find(|a| a.0.index == followed.0) else {
         return;
@@ -809,12 +821,6 @@ fn update_panel(
         };
         t.0 = format!("{doing}: {what}   (node {})", sample.node);
     }
-    if *shown != Some((avatar.index, sample.node))
-        && let Ok(mut img) = image.single_mut()
-    {
-        *shown = Some((avatar.index, sample.node));
-        img.image = assets.load(format!("{OFFICE_IMAGES}/{}", asset.roadmap.name(sample.node)));
-    }
     let learned = model.target_shares();
     let total: f64 = tally.secs.iter().sum();
     let max = learned.iter().copied().fold(0.0, f64::max).max(1e-9);
@@ -834,6 +840,30 @@ fn update_panel(
     }
 }
 
+/// Points the panel's flip-book at the followed avatar.
+fn follow_in_panel(
+    followed: Res<Followed>,
+    avatars: Query<(Entity, &Avatar)>,
+    mut books: Query<&mut FlipBook, With<PanelImage>>,
+) {
+    let Some((entity, _)) = avatars.iter().find(|(_, a)| a.index == followed.0) else {
+        return;
+    };
+    for mut book in &mut books {
+        if book.avatar != Some(entity) {
+            book.avatar = Some(entity);
+        }
+    }
+}
+
+/// The plugin's current flip-book tile into the UI image (docs/flipbook.md).
+fn show_flipbook(mut q: Query<(&FlipBookFrame, &mut ImageNode), Changed<FlipBookFrame>>) {
+    for (frame, mut node) in &mut q {
+        node.image = frame.image.clone();
+        node.texture_atlas = Some(frame.texture_atlas());
+    }
+}
+
 fn update_robot_text(log: Res<RobotLog>, robots: Query<&RobotState>, mut text: Query<&mut Text, With<RobotText>>) {
     let Ok(mut t) = text.single_mut() else { return };
     let state = match robots.iter().next() {
@@ -845,9 +875,11 @@ fn update_robot_text(log: Res<RobotLog>, robots: Query<&RobotState>, mut text: Q
         "robot: {state}\n{} paths done, {} replans, {} waits",
         log.finished, log.replans, log.waits
     );
-    for l in &log.lines {
-        s.push('\n');
-        s.push_str(l);
+    for (time, line, n) in &log.lines {
+        s.push_str(&format!("\n{time:6.1}s  {line}"));
+        if *n > 1 {
+            s.push_str(&format!(" (x{n})"));
+        }
     }
     if t.0 != s {
         t.0 = s;
