@@ -57,7 +57,9 @@ fn setup(
             ))
             .id()
     });
-    commands.entity(head).add_children(&[nose, eyes[0], eyes[1]]);
+    commands
+        .entity(head)
+        .add_children(&[nose, eyes[0], eyes[1]]);
 
     commands.spawn((
         Camera3d::default(),

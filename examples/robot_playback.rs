@@ -83,13 +83,24 @@ fn setup(
     let mut playback = RobotPlayback::new(
         assets.load("robots/arm3.roadmap.ron"),
         0,
-        arm.joints.iter().map(|&j| RobotJoint::revolute(j, Vec3::Y)).collect(),
+        arm.joints
+            .iter()
+            .map(|&j| RobotJoint::revolute(j, Vec3::Y))
+            .collect(),
     );
     playback.tip = Some(arm.tip);
     commands.entity(arm.base).insert(playback);
     let grey = Color::srgb_u8(60, 64, 80);
     robot::spawn_box_obstacle(
-        &mut commands, &mut meshes, &mut materials, &bay, [0.55, 0.45], [0.12, 0.08], 20.0, 0.3, grey,
+        &mut commands,
+        &mut meshes,
+        &mut materials,
+        &bay,
+        [0.55, 0.45],
+        [0.12, 0.08],
+        20.0,
+        0.3,
+        grey,
     );
     let orange = robot::spawn_box_obstacle(
         &mut commands,

@@ -363,7 +363,11 @@ pub fn bake(
 
 /// The background of view `vi`: `background/<view>.png` when the set has it, else the mean
 /// of the view's images (the thesis's background subtraction), with which of the two it is.
-pub fn view_background(set: &ImageSet, vi: usize, progress: &dyn Progress) -> Result<(image::RgbImage, MaskSource), BakeError> {
+pub fn view_background(
+    set: &ImageSet,
+    vi: usize,
+    progress: &dyn Progress,
+) -> Result<(image::RgbImage, MaskSource), BakeError> {
     if let Some(bg) = set.load_background(vi)? {
         return Ok((bg, MaskSource::Background));
     }
@@ -375,7 +379,9 @@ pub fn view_background(set: &ImageSet, vi: usize, progress: &dyn Progress) -> Re
         progress.inc(1);
     }
     progress.finish();
-    let bg = mean.mean().ok_or_else(|| BakeError::Metric(format!("view {:?} has no images to average", view.name)))?;
+    let bg = mean.mean().ok_or_else(|| {
+        BakeError::Metric(format!("view {:?} has no images to average", view.name))
+    })?;
     Ok((bg, MaskSource::MeanImage))
 }
 

@@ -28,6 +28,8 @@ pub struct RunOptions {
     pub frames: u32,
     /// Seed of everything random in the scene (default 2018).
     pub seed: u64,
+    /// Window size in pixels (default 1280 x 720).
+    pub window: (u32, u32),
 }
 
 /// What `--help` prints.
@@ -35,6 +37,7 @@ pub const USAGE: &str = "options:
   --screenshot <file.png>  render --frames frames at a fixed 1/30 s step, save the window, exit
   --frames <N>             frames before the screenshot (default 150)
   --seed <N>               seed of the scene (default 2018)
+  --window <W>x<H>         window size in pixels (default 1280x720)
   --help                   this text";
 
 impl RunOptions {
@@ -44,6 +47,7 @@ impl RunOptions {
             screenshot: None,
             frames: 150,
             seed: 2018,
+            window: (1280, 720),
         };
         let mut it = args.into_iter();
         while let Some(a) = it.next() {
@@ -66,6 +70,16 @@ impl RunOptions {
                     out.seed = v
                         .parse()
                         .map_err(|_| format!("--seed {v:?}: give a whole number >= 0"))?;
+                }
+                "--window" => {
+                    let v = value("--window")?;
+                    out.window = v
+                        .split_once('x')
+                        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+                        .filter(|&(w, h): &(u32, u32)| w >= 64 && h >= 64)
+                        .ok_or_else(|| {
+                            format!("--window {v:?}: give <width>x<height>, e.g. 1280x720")
+                        })?;
                 }
                 "--help" | "-h" => return Err(USAGE.to_string()),
                 other => return Err(format!("unknown option {other:?}\n{USAGE}")),
@@ -105,7 +119,7 @@ pub fn example_app(title: &str, opts: &RunOptions) -> App {
             .set(WindowPlugin {
                 primary_window: Some(Window {
                     title: title.to_string(),
-                    resolution: WindowResolution::new(1280, 720),
+                    resolution: WindowResolution::new(opts.window.0, opts.window.1),
                     ..default()
                 }),
                 ..default()
@@ -193,7 +207,11 @@ fn screenshot_after_frames(
             // One more frame so the log line is flushed, then leave.
             progress.done_frame += 1;
             if progress.done_frame > 1 {
-                exit.write(if ok { AppExit::Success } else { AppExit::error() });
+                exit.write(if ok {
+                    AppExit::Success
+                } else {
+                    AppExit::error()
+                });
             }
         }
         None if progress.requested && progress.frame > opts.frames + CAPTURE_TIMEOUT_FRAMES => {
@@ -240,7 +258,17 @@ mod tests {
         assert_eq!(parse(&[]).unwrap().frames, 150);
         assert!(parse(&["--frames", "0"]).unwrap_err().contains("--frames"));
         assert!(parse(&["--frames"]).unwrap_err().contains("needs a value"));
-        assert!(parse(&["--screenshot", "a.jpg"]).unwrap_err().contains(".png"));
+        assert!(
+            parse(&["--screenshot", "a.jpg"])
+                .unwrap_err()
+                .contains(".png")
+        );
         assert!(parse(&["--bogus"]).unwrap_err().contains("--bogus"));
+        assert_eq!(parse(&["--window", "640x360"]).unwrap().window, (640, 360));
+        assert!(
+            parse(&["--window", "640"])
+                .unwrap_err()
+                .contains("--window")
+        );
     }
 }

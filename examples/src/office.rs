@@ -8,6 +8,7 @@
 //! at yaw 0). The ceiling and the wall nearest the viewer are cut away so an overview camera
 //! sees in.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use bevy::prelude::*;
@@ -22,7 +23,10 @@ pub fn load_scene(path: &Path) -> Result<OfficeScene, String> {
 
 /// Whether an object belongs to the room (walls, floor, openings) rather than to the desk.
 pub fn is_room_object(o: &SceneObject) -> bool {
-    matches!(o.category, Category::Wall | Category::Floor | Category::Space)
+    matches!(
+        o.category,
+        Category::Wall | Category::Floor | Category::Space
+    )
 }
 
 /// Where the desks and the room are.
@@ -39,7 +43,13 @@ pub struct OfficeLayout {
 /// Desks in two facing rows of `per_row` (the second row turned half a turn, back to back
 /// with the first), `spacing` metres apart along x, and the room around them with `margin`
 /// metres of floor on every side plus `bay` extra metres on the +x side (for the robot).
-pub fn office_layout(scene: &OfficeScene, per_row: usize, spacing: f32, margin: f32, bay: f32) -> OfficeLayout {
+pub fn office_layout(
+    scene: &OfficeScene,
+    per_row: usize,
+    spacing: f32,
+    margin: f32,
+    bay: f32,
+) -> OfficeLayout {
     // The workstation's depth: from the desk's far edge to just behind the avatar.
     let far = scene
         .objects
@@ -128,6 +138,50 @@ pub fn material(color: [u8; 3], emissive: bool) -> StandardMaterial {
     }
 }
 
+/// Meshes and materials shared by every copy of an object (one per shape size, one per
+/// colour): the desks' copies batch into few draw calls.
+#[derive(Debug, Default)]
+pub struct SharedAssets {
+    meshes: HashMap<String, Handle<Mesh>>,
+    materials: HashMap<([u8; 3], bool), Handle<StandardMaterial>>,
+}
+
+impl SharedAssets {
+    /// The mesh of `shape` (shared by every shape of the same size) and its transform.
+    pub fn mesh(&mut self, meshes: &mut Assets<Mesh>, shape: &Shape) -> (Handle<Mesh>, Transform) {
+        let (mesh, transform) = shape_mesh(shape);
+        let key = match shape {
+            Shape::Cuboid { half_size, .. } => format!("cuboid {half_size:?}"),
+            Shape::Cylinder {
+                radius,
+                half_height,
+                ..
+            } => format!("cylinder {radius} {half_height}"),
+            // Unit spheres, scaled by the transform.
+            Shape::Ellipsoid { .. } => "sphere".to_string(),
+        };
+        let handle = self
+            .meshes
+            .entry(key)
+            .or_insert_with(|| meshes.add(mesh))
+            .clone();
+        (handle, transform)
+    }
+
+    /// The material of an sRGB colour ([`material`]), shared by every object of that colour.
+    pub fn material(
+        &mut self,
+        materials: &mut Assets<StandardMaterial>,
+        color: [u8; 3],
+        emissive: bool,
+    ) -> Handle<StandardMaterial> {
+        self.materials
+            .entry((color, emissive))
+            .or_insert_with(|| materials.add(material(color, emissive)))
+            .clone()
+    }
+}
+
 /// `x` moved from the old interval to the new one: near an end it keeps its distance to that
 /// end (a wall, a door on it), elsewhere it scales.
 fn remap(x: f32, old: (f32, f32), new: (f32, f32)) -> f32 {
@@ -211,15 +265,16 @@ pub fn spawn_object(
     commands: &mut Commands,
     meshes: &mut Assets<Mesh>,
     materials: &mut Assets<StandardMaterial>,
+    shared: &mut SharedAssets,
     parent: Entity,
     object: &SceneObject,
 ) {
-    let (mesh, transform) = shape_mesh(&object.shape);
+    let (mesh, transform) = shared.mesh(meshes, &object.shape);
     let child = commands
         .spawn((
             Name::new(object.name.clone()),
-            Mesh3d(meshes.add(mesh)),
-            MeshMaterial3d(materials.add(material(object.color, object.emissive))),
+            Mesh3d(mesh),
+            MeshMaterial3d(shared.material(materials, object.color, object.emissive)),
             transform,
         ))
         .id();
@@ -241,44 +296,87 @@ pub fn spawn_desk(
     commands: &mut Commands,
     meshes: &mut Assets<Mesh>,
     materials: &mut Assets<StandardMaterial>,
+    shared: &mut SharedAssets,
     scene: &OfficeScene,
     desk: Transform,
     shirt: [u8; 3],
 ) -> AvatarEntities {
-    let root = commands.spawn((Name::new("desk"), desk, Visibility::default())).id();
+    let root = commands
+        .spawn((Name::new("desk"), desk, Visibility::default()))
+        .id();
     for o in scene.objects.iter().filter(|o| !is_room_object(o)) {
-        spawn_object(commands, meshes, materials, root, o);
+        spawn_object(commands, meshes, materials, shared, root, o);
     }
     let h = Vec3::from(scene.head_center);
     let body = [
         // Chair seat and back, torso, upper arms towards the desk.
-        ("seat", [60, 60, 70], Vec3::new(0.0, 0.45, h.z + 0.12), Vec3::new(0.46, 0.05, 0.44)),
-        ("chair_back", [60, 60, 70], Vec3::new(0.0, 0.8, h.z + 0.36), Vec3::new(0.44, 0.6, 0.05)),
-        ("post", [40, 40, 44], Vec3::new(0.0, 0.22, h.z + 0.12), Vec3::new(0.05, 0.44, 0.05)),
-        ("torso", shirt, Vec3::new(0.0, h.y - 0.38, h.z + 0.06), Vec3::new(0.36, 0.5, 0.22)),
-        ("lap", [50, 55, 80], Vec3::new(0.0, 0.53, h.z - 0.1), Vec3::new(0.34, 0.12, 0.4)),
+        (
+            "seat",
+            [60, 60, 70],
+            Vec3::new(0.0, 0.45, h.z + 0.12),
+            Vec3::new(0.46, 0.05, 0.44),
+        ),
+        (
+            "chair_back",
+            [60, 60, 70],
+            Vec3::new(0.0, 0.8, h.z + 0.36),
+            Vec3::new(0.44, 0.6, 0.05),
+        ),
+        (
+            "post",
+            [40, 40, 44],
+            Vec3::new(0.0, 0.22, h.z + 0.12),
+            Vec3::new(0.05, 0.44, 0.05),
+        ),
+        (
+            "torso",
+            shirt,
+            Vec3::new(0.0, h.y - 0.38, h.z + 0.06),
+            Vec3::new(0.36, 0.5, 0.22),
+        ),
+        (
+            "lap",
+            [50, 55, 80],
+            Vec3::new(0.0, 0.53, h.z - 0.1),
+            Vec3::new(0.34, 0.12, 0.4),
+        ),
     ];
     for (name, color, center, size) in body {
         let child = commands
             .spawn((
                 Name::new(name),
-                Mesh3d(meshes.add(Cuboid::from_size(size))),
-                MeshMaterial3d(materials.add(material(color, false))),
+                Mesh3d(
+                    shared
+                        .mesh(
+                            meshes,
+                            &Shape::Cuboid {
+                                center: [0.0; 3],
+                                half_size: (size / 2.0).to_array(),
+                                yaw_deg: 0.0,
+                            },
+                        )
+                        .0,
+                ),
+                MeshMaterial3d(shared.material(materials, color, false)),
                 Transform::from_translation(center),
             ))
             .id();
         commands.entity(root).add_child(child);
     }
     let head = commands
-        .spawn((Name::new("head"), Transform::from_translation(h), Visibility::default()))
+        .spawn((
+            Name::new("head"),
+            Transform::from_translation(h),
+            Visibility::default(),
+        ))
         .id();
     for part in &scene.head {
-        let (mesh, transform) = shape_mesh(&part.shape);
+        let (mesh, transform) = shared.mesh(meshes, &part.shape);
         let child = commands
             .spawn((
                 Name::new(part.name.clone()),
-                Mesh3d(meshes.add(mesh)),
-                MeshMaterial3d(materials.add(material(part.color, false))),
+                Mesh3d(mesh),
+                MeshMaterial3d(shared.material(materials, part.color, false)),
                 transform,
             ))
             .id();
@@ -320,7 +418,12 @@ mod tests {
         let head = Vec3::from(scene.head_center);
         for d in &l.desks {
             let p = d.transform_point(head);
-            assert!(p.x > l.room_min.x && p.x < l.room_max.x && p.z > l.room_min.y && p.z < l.room_max.y);
+            assert!(
+                p.x > l.room_min.x
+                    && p.x < l.room_max.x
+                    && p.z > l.room_min.y
+                    && p.z < l.room_max.y
+            );
         }
         // Row 2 looks along +Z (turned half a turn), row 1 along -Z.
         assert!((l.desks[0].rotation * Vec3::NEG_Z).z < -0.99);
@@ -332,9 +435,17 @@ mod tests {
         let scene = bundled();
         let l = office_layout(&scene, 4, 1.8, 1.0, 2.5);
         let room = room_objects(&scene, &l);
-        assert!(room.iter().all(|o| o.name != "ceiling" && o.name != "wall_back"));
+        assert!(
+            room.iter()
+                .all(|o| o.name != "ceiling" && o.name != "wall_back")
+        );
         let floor = room.iter().find(|o| o.name == "floor").unwrap();
-        let Shape::Cuboid { center, half_size, .. } = floor.shape else { panic!() };
+        let Shape::Cuboid {
+            center, half_size, ..
+        } = floor.shape
+        else {
+            panic!()
+        };
         assert!((center[0] - half_size[0] - l.room_min.x).abs() < 1e-3);
         assert!((center[0] + half_size[0] - l.room_max.x).abs() < 1e-3);
         // The door keeps its distance to the right wall.

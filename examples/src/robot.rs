@@ -236,7 +236,11 @@ pub fn spawn_box_obstacle(
         .spawn((
             Name::new("obstacle"),
             BayObstacle { half },
-            Mesh3d(meshes.add(Cuboid::new(2.0 * half[0] as f32, height, 2.0 * half[1] as f32))),
+            Mesh3d(meshes.add(Cuboid::new(
+                2.0 * half[0] as f32,
+                height,
+                2.0 * half[1] as f32,
+            ))),
             MeshMaterial3d(materials.add(StandardMaterial {
                 base_color: color,
                 perceptual_roughness: 0.7,

@@ -23,11 +23,10 @@ use std::collections::VecDeque;
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
-    FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, category_color, IdleHeadMotion, IdleHeadState, LookAtRequest, PathBlocked,
-    PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset, RobotJoint,
-    RobotPlayback,
-    RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
-    VisualRoadmapSystems, Waiting, gaze_angles_towards,
+    FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, IdleHeadMotion, IdleHeadState,
+    LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
+    RoadmapAsset, RobotJoint, RobotPlayback, RobotState, VisualRoadmapPlugin,
+    VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -217,19 +216,40 @@ fn setup_scene(
 ) {
     let scene = &office_data.scene;
     let layout = &office_data.layout;
+    let mut shared = office::SharedAssets::default();
     // The room.
     let room = commands
-        .spawn((Name::new("room"), Transform::default(), Visibility::default()))
+        .spawn((
+            Name::new("room"),
+            Transform::default(),
+            Visibility::default(),
+        ))
         .id();
     for o in office::room_objects(scene, layout) {
-        office::spawn_object(&mut commands, &mut meshes, &mut materials, room, &o);
+        office::spawn_object(
+            &mut commands,
+            &mut meshes,
+            &mut materials,
+            &mut shared,
+            room,
+            &o,
+        );
     }
     // Desks and avatars: one roadmap, a seed each.
     let roadmap: Handle<RoadmapAsset> = assets.load(OFFICE_ROADMAP);
     for (i, desk) in layout.desks.iter().enumerate() {
         let shirt = office::SHIRTS[i % office::SHIRTS.len()];
-        let e = office::spawn_desk(&mut commands, &mut meshes, &mut materials, scene, *desk, shirt);
-        let mut idle = IdleHeadMotion::new(roadmap.clone(), opts.seed.wrapping_mul(1000) + i as u64);
+        let e = office::spawn_desk(
+            &mut commands,
+            &mut meshes,
+            &mut materials,
+            &mut shared,
+            scene,
+            *desk,
+            shirt,
+        );
+        let mut idle =
+            IdleHeadMotion::new(roadmap.clone(), opts.seed.wrapping_mul(1000) + i as u64);
         idle.head = Some(e.head);
         commands.entity(e.root).insert((
             idle,
@@ -294,14 +314,18 @@ fn setup_scene(
     commands.spawn((
         Mesh3d(meshes.add(Cuboid::new(2.0, 0.01, 2.0))),
         MeshMaterial3d(materials.add(Color::srgb_u8(196, 191, 181))),
-        bay.frame.with_translation(bay.frame.translation + Vec3::Y * 0.005),
+        bay.frame
+            .with_translation(bay.frame.translation + Vec3::Y * 0.005),
     ));
     let arm = robot::spawn_arm(&mut commands, &mut meshes, &mut materials, world, &bay);
     let robot_roadmap: Handle<RoadmapAsset> = assets.load(ROBOT_ROADMAP);
     let mut playback = RobotPlayback::new(
         robot_roadmap,
         0,
-        arm.joints.iter().map(|&j| RobotJoint::revolute(j, Vec3::Y)).collect(),
+        arm.joints
+            .iter()
+            .map(|&j| RobotJoint::revolute(j, Vec3::Y))
+            .collect(),
     );
     playback.joint_speed_deg_per_s = 70.0;
     playback.tip = Some(arm.tip);
@@ -355,7 +379,7 @@ fn setup_scene(
         Camera3d::default(),
         // Moved right of the room's centre: the room fills the part left of the panel.
         Transform::from_translation(centre + Vec3::new(1.9, 7.3, 8.2))
-            .looking_at(centre + Vec3::new(1.9, 0.0, 1.1), Vec3::Y),
+            .looking_at(centre + Vec3::new(1.9, 0.0, -0.2), Vec3::Y),
     ));
 }
 
@@ -421,7 +445,10 @@ fn setup_panel(mut commands: Commands, assets: Res<AssetServer>) {
             PanelImage,
         ));
         p.spawn((text("looking at: -", 15.0), PanelCategory));
-        p.spawn(text("category probability: learned (bar) / its time so far (thin)", 11.0));
+        p.spawn(text(
+            "category probability: learned (bar) / its time so far (thin)",
+            11.0,
+        ));
         p.spawn((
             Node {
                 flex_direction: FlexDirection::Column,
@@ -560,7 +587,10 @@ fn walk_passer_by(time: Res<Time>, mut walkers: Query<(&mut PasserBy, &mut Trans
                 step -= d;
             } else {
                 t.translation += to / d * step;
-                t.rotation = Quat::from_rotation_arc(Vec3::NEG_Z, (to / d).with_y(0.0).normalize_or(Vec3::NEG_Z));
+                t.rotation = Quat::from_rotation_arc(
+                    Vec3::NEG_Z,
+                    (to / d).with_y(0.0).normalize_or(Vec3::NEG_Z),
+                );
                 step = 0.0;
             }
         }
@@ -653,7 +683,11 @@ fn click_to_glance(
     }
 }
 
-fn fade_markers(mut commands: Commands, time: Res<Time>, mut markers: Query<(Entity, &mut GlanceMarker)>) {
+fn fade_markers(
+    mut commands: Commands,
+    time: Res<Time>,
+    mut markers: Query<(Entity, &mut GlanceMarker)>,
+) {
     for (e, mut m) in &mut markers {
         m.secs_left -= time.delta_secs();
         if m.secs_left <= 0.0 {
@@ -699,7 +733,9 @@ fn robot_goals(
         log.next_goal_in = Some(1.5);
     }
     for m in blocked.read() {
-        log.push(now, format!("blocked: {}", m.reason));
+        // The reason's first clause (the rest is advice for the roadmap's author).
+        let reason = m.reason.split(':').next().unwrap_or(&m.reason);
+        log.push(now, format!("blocked: {reason}"));
         log.next_goal_in = Some(3.0);
     }
     for _ in replanned.read() {
@@ -784,7 +820,8 @@ fn update_panel(
     mut values: Query<(&mut Text, &BarValue), (Without<PanelTitle>, Without<PanelCategory>)>,
     mut bars: Query<(&mut Node, &Bar)>,
 ) {
-    let Some((avatar, motion, state, tally)) = avatars.iter().find(|a| a.0.index == followed.0) else {
+    let Some((avatar, motion, state, tally)) = avatars.iter().find(|a| a.0.index == followed.0)
+    else {
         return;
     };
     let Some(asset) = roadmaps.get(&motion.roadmap) else {
@@ -813,7 +850,9 @@ fn update_panel(
     };
     let names = model.categories();
     if let Ok(mut t) = category.single_mut() {
-        let what = names.get(sample.category as usize).map_or("?", |s| s.as_str());
+        let what = names
+            .get(sample.category as usize)
+            .map_or("?", |s| s.as_str());
         let doing = match (sample.looking_at, sample.phase) {
             (true, _) => "glancing",
             (false, visual_roadmap::idle::Phase::Shifting) => "turning to",
@@ -864,7 +903,11 @@ fn show_flipbook(mut q: Query<(&FlipBookFrame, &mut ImageNode), Changed<FlipBook
     }
 }
 
-fn update_robot_text(log: Res<RobotLog>, robots: Query<&RobotState>, mut text: Query<&mut Text, With<RobotText>>) {
+fn update_robot_text(
+    log: Res<RobotLog>,
+    robots: Query<&RobotState>,
+    mut text: Query<&mut Text, With<RobotText>>,
+) {
     let Ok(mut t) = text.single_mut() else { return };
     let state = match robots.iter().next() {
         Some(s) if s.travelling() => format!("travelling to node {}", s.goal()),

@@ -224,8 +224,10 @@ fn measure(root: &str, roadmap_rel: &str, view: &str, atlas_rel: &str) {
         let mut b = app(&root);
         let rss0 = rss_bytes();
         let start = Instant::now();
-        let handle: Handle<FlipBookAtlas> =
-            b.world().resource::<AssetServer>().load(atlas_rel.to_string());
+        let handle: Handle<FlipBookAtlas> = b
+            .world()
+            .resource::<AssetServer>()
+            .load(atlas_rel.to_string());
         let (t, frames) = wait_all(&mut b, &[handle.id().untyped()], start);
         let (n, bytes) = image_bytes(&b);
         let atlas = b

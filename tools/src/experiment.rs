@@ -635,14 +635,20 @@ pub fn format_report(r: &Report) -> String {
     );
     let _ = writeln!(s);
     planner_table(&mut s, r, ("ours", "thesis"), |m, row| {
-        (fmt_opt(m.pct_of_kept(row)), format!("{:.2}", THESIS_TABLE[row][m.metric.column()]))
+        (
+            fmt_opt(m.pct_of_kept(row)),
+            format!("{:.2}", THESIS_TABLE[row][m.metric.column()]),
+        )
     });
     let _ = writeln!(
         s,
         "\nSame, as % of all edges before the planner (bad and kept / all), and % of good edges rejected:\n"
     );
     planner_table(&mut s, r, ("bad/all", "good rejected"), |m, row| {
-        (fmt_opt(m.pct_of_all(row)), fmt_opt(m.pct_good_rejected(row)))
+        (
+            fmt_opt(m.pct_of_all(row)),
+            fmt_opt(m.pct_good_rejected(row)),
+        )
     });
     let _ = writeln!(s, "\nEdges (free-free) and bad edges per metric: ");
     for m in &r.table {

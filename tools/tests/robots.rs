@@ -523,12 +523,10 @@ fn obstacle_masks_follow_the_obstacle_position() {
     let r = Renderer::new(&world);
     let half_extent = 1.0; // arm3's top camera: the square [-1, 1]^2 fills 64 px
     let px_per_unit = 64.0 / (2.0 * half_extent);
-    let make = |cx: f64| {
-        Shape2::Box {
-            center: [cx, 0.3],
-            half: [0.15, 0.1],
-            angle_deg: 25.0,
-        }
+    let make = |cx: f64| Shape2::Box {
+        center: [cx, 0.3],
+        half: [0.15, 0.1],
+        angle_deg: 25.0,
     };
     let masks = r.obstacle_masks(&[Obstacle::Planar(make(0.4))]);
     assert_eq!(masks.len(), 1);
@@ -542,7 +540,10 @@ fn obstacle_masks_follow_the_obstacle_position() {
             ];
             let d = make(0.4).sdf(p) * px_per_unit;
             if d < 0.0 {
-                assert!(m[py * 64 + px], "pixel ({px}, {py}) has its centre in the box");
+                assert!(
+                    m[py * 64 + px],
+                    "pixel ({px}, {py}) has its centre in the box"
+                );
                 inside += 1;
             } else if d > std::f64::consts::SQRT_2 / 2.0 + 1e-9 {
                 assert!(!m[py * 64 + px], "pixel ({px}, {py}) is clear of the box");
@@ -550,12 +551,19 @@ fn obstacle_masks_follow_the_obstacle_position() {
             }
         }
     }
-    assert!(inside > 50 && outside > 3000, "{inside} inside, {outside} outside");
+    assert!(
+        inside > 50 && outside > 3000,
+        "{inside} inside, {outside} outside"
+    );
     // 8 px to the right = 0.25 units.
     let moved = &r.obstacle_masks(&[Obstacle::Planar(make(0.4 + 8.0 / px_per_unit))])[0];
     for py in 0..64usize {
         for px in 8..64usize {
-            assert_eq!(moved[py * 64 + px], m[py * 64 + px - 8], "pixel ({px}, {py})");
+            assert_eq!(
+                moved[py * 64 + px],
+                m[py * 64 + px - 8],
+                "pixel ({px}, {py})"
+            );
         }
     }
     // No obstacle, no mask; the bundled scene's masks are what the scene renders.

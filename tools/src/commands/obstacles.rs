@@ -131,5 +131,8 @@ pub fn load(
 /// The foreground threshold the roadmap's masks were made with (the default for a roadmap
 /// without masks): obstacles and query images must be cut out the same way.
 pub fn mask_threshold(roadmap: &Roadmap) -> u8 {
-    roadmap.mask_info().map(|m| m.1).unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD)
+    roadmap
+        .mask_info()
+        .map(|m| m.1)
+        .unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD)
 }
