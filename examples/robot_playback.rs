@@ -13,7 +13,7 @@
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
-    PathFinished, PlanGoal, PlanRequest, RoadmapAsset, RobotJoint, RobotPlayback, RobotState,
+    PathFinished, PlanGoal, PlanRequest, RoadmapAsset, RobotPlayback, RobotState,
     VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems,
 };
 use rand::{Rng, SeedableRng};
@@ -74,22 +74,14 @@ fn setup(
     bay: Res<RobotBay>,
     world: Res<ArmWorld>,
 ) {
-    commands.spawn((
-        Mesh3d(meshes.add(Cuboid::new(2.0, 0.01, 2.0))),
-        MeshMaterial3d(materials.add(Color::srgb_u8(196, 191, 181))),
-        Transform::from_xyz(0.0, -0.005, 0.0),
-    ));
-    let arm = robot::spawn_arm(&mut commands, &mut meshes, &mut materials, &world.0, &bay);
-    let mut playback = RobotPlayback::new(
+    robot::spawn_robot(
+        &mut commands,
+        &mut meshes,
+        &mut materials,
+        &world.0,
+        &bay,
         assets.load("robots/arm3.roadmap.ron"),
-        0,
-        arm.joints
-            .iter()
-            .map(|&j| RobotJoint::revolute(j, Vec3::Y))
-            .collect(),
     );
-    playback.tip = Some(arm.tip);
-    commands.entity(arm.base).insert(playback);
     let grey = Color::srgb_u8(60, 64, 80);
     robot::spawn_box_obstacle(
         &mut commands,

@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use bevy::prelude::*;
-use bevy_visual_roadmap::VisualObstacle;
+use bevy_visual_roadmap::{RoadmapAsset, RobotJoint, RobotPlayback, VisualObstacle};
 use roadmap_tools::commands::obstacles::{OBSTACLE_MARGIN_PX, dilate};
 use roadmap_tools::worlds::robots::geom2::Shape2;
 use roadmap_tools::worlds::robots::world::{Body, Cameras, Obstacle};
@@ -215,6 +215,40 @@ pub fn spawn_arm(
     ArmEntities { base, joints, tip }
 }
 
+/// Spawns the bay's floor mat (the camera's workspace square) and the arm of `world` with a
+/// [`RobotPlayback`] on `roadmap` (starting at node 0, one revolute joint about +Y per pose
+/// column, the tip set so the plugin's gizmos draw its path). Returns the arm; its base
+/// carries the playback.
+pub fn spawn_robot(
+    commands: &mut Commands,
+    meshes: &mut Assets<Mesh>,
+    materials: &mut Assets<StandardMaterial>,
+    world: &World,
+    bay: &RobotBay,
+    roadmap: Handle<RoadmapAsset>,
+) -> ArmEntities {
+    let half = match world.cameras {
+        Cameras::Top { half_extent } => half_extent as f32,
+        Cameras::Pinhole(_) => 1.0,
+    };
+    commands.spawn((
+        Mesh3d(meshes.add(Cuboid::new(2.0 * half, 0.01, 2.0 * half))),
+        MeshMaterial3d(materials.add(Color::srgb_u8(196, 191, 181))),
+        bay.frame
+            .mul_transform(Transform::from_xyz(0.0, 0.005, 0.0)),
+    ));
+    let arm = spawn_arm(commands, meshes, materials, world, bay);
+    let joints = arm
+        .joints
+        .iter()
+        .map(|&j| RobotJoint::revolute(j, Vec3::Y))
+        .collect();
+    let mut playback = RobotPlayback::new(roadmap, 0, joints);
+    playback.tip = Some(arm.tip);
+    commands.entity(arm.base).insert(playback);
+    arm
+}
+
 /// Spawns a box obstacle of `half` and `height` (workspace units, scaled with the bay) at
 /// workspace point `at`, turned `angle_deg`; the mask refresh gives it its
 /// [`VisualObstacle`].
@@ -278,8 +312,9 @@ mod tests {
         let s = 64.0 / 2.0; // 64 px over [-1, 1]
         assert!(((sx / n) - (0.5 + 1.0) * s).abs() < 0.6, "{}", sx / n);
         assert!(((sy / n) - (1.0 - 0.25) * s).abs() < 0.6, "{}", sy / n);
-        // 0.2 x 0.2 units = 6.4 x 6.4 px, grown by 1 px on every side.
-        assert!((n - 8.4f64 * 8.4).abs() < 16.0, "{n}");
+        // The box spans x 44.8..51.2 px and y 20.8..27.2 px: any sub-sample inside sets 8 x 8
+        // pixels, and the 1-pixel margin grows that to 10 x 10.
+        assert_eq!(n, 100.0);
         let back = bay.to_workspace(p);
         assert!((back[0] - 0.5).abs() < 1e-5 && (back[1] - 0.25).abs() < 1e-5);
     }

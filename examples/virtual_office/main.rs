@@ -25,8 +25,8 @@ use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
     FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, IdleHeadMotion, IdleHeadState,
     LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
-    RoadmapAsset, RobotJoint, RobotPlayback, RobotState, VisualRoadmapPlugin,
-    VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
+    RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
+    VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -311,25 +311,15 @@ fn setup_scene(
 
     // The robot bay: a mat, the arm, a static box and a cart on a track.
     let world = &robot_data.world;
-    commands.spawn((
-        Mesh3d(meshes.add(Cuboid::new(2.0, 0.01, 2.0))),
-        MeshMaterial3d(materials.add(Color::srgb_u8(196, 191, 181))),
-        bay.frame
-            .with_translation(bay.frame.translation + Vec3::Y * 0.005),
-    ));
-    let arm = robot::spawn_arm(&mut commands, &mut meshes, &mut materials, world, &bay);
-    let robot_roadmap: Handle<RoadmapAsset> = assets.load(ROBOT_ROADMAP);
-    let mut playback = RobotPlayback::new(
-        robot_roadmap,
-        0,
-        arm.joints
-            .iter()
-            .map(|&j| RobotJoint::revolute(j, Vec3::Y))
-            .collect(),
+    let arm = robot::spawn_robot(
+        &mut commands,
+        &mut meshes,
+        &mut materials,
+        world,
+        &bay,
+        assets.load(ROBOT_ROADMAP),
     );
-    playback.joint_speed_deg_per_s = 70.0;
-    playback.tip = Some(arm.tip);
-    commands.entity(arm.base).insert((playback, TheRobot));
+    commands.entity(arm.base).insert(TheRobot);
     // The static box: the first box of the set's own obstacle scene.
     robot::spawn_box_obstacle(
         &mut commands,
