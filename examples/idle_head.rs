@@ -61,9 +61,20 @@ fn setup(
         .entity(head)
         .add_children(&[nose, eyes[0], eyes[1]]);
 
+    // A floor and a wall behind the head, so its turns read at a glance.
+    commands.spawn((
+        Mesh3d(meshes.add(Cuboid::new(4.0, 0.02, 4.0))),
+        MeshMaterial3d(materials.add(Color::srgb_u8(95, 100, 112))),
+        Transform::from_xyz(0.0, -0.01, 0.0),
+    ));
+    commands.spawn((
+        Mesh3d(meshes.add(Cuboid::new(4.0, 3.0, 0.05))),
+        MeshMaterial3d(materials.add(Color::srgb_u8(214, 204, 178))),
+        Transform::from_xyz(0.0, 1.5, 0.9),
+    ));
     commands.spawn((
         Camera3d::default(),
-        Transform::from_xyz(0.3, 1.35, -0.85).looking_at(Vec3::new(0.0, 1.17, 0.0), Vec3::Y),
+        Transform::from_xyz(0.25, 1.4, -0.7).looking_at(Vec3::new(0.0, 1.1, 0.0), Vec3::Y),
     ));
     commands.spawn((
         DirectionalLight::default(),

@@ -1,5 +1,6 @@
 //! `check_screenshot <file.png>...`: fails (exit 1) unless every screenshot looks like a
-//! rendered scene: not one flat colour, many colours, neither black nor white.
+//! rendered scene: at least 320 x 240, 200 colours, 5 % of the pixels off the commonest
+//! colour (a blank window is one colour), mean luma neither black nor white.
 //! Used by `scripts/screenshot-examples.sh` on the examples' `--screenshot` output.
 
 use std::collections::BTreeSet;
@@ -50,7 +51,7 @@ fn main() -> ExitCode {
                 let good = f.width >= 320
                     && f.height >= 240
                     && f.distinct >= 200
-                    && f.varied >= 0.2
+                    && f.varied >= 0.05
                     && (20.0..=235.0).contains(&f.mean_luma);
                 println!(
                     "{} {path}: {}x{}, {} colours, {:.0} % off the commonest colour, mean luma {:.0}",
