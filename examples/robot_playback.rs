@@ -13,8 +13,8 @@
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
-    PathFinished, PlanGoal, PlanRequest, RoadmapAsset, RobotPlayback, RobotState,
-    VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems,
+    PathBlocked, PathFinished, PlanGoal, PlanRequest, RoadmapAsset, RobotPlayback, RobotState,
+    VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -156,12 +156,24 @@ fn new_goals(
     time: Res<Time>,
     mut goals: ResMut<Goals>,
     mut finished: MessageReader<PathFinished>,
+    mut blocked: MessageReader<PathBlocked>,
+    mut waiting: MessageReader<Waiting>,
     robots: Query<(Entity, &RobotState, &RobotPlayback)>,
     roadmaps: Res<Assets<RoadmapAsset>>,
     mut requests: MessageWriter<PlanRequest>,
 ) {
     if finished.read().count() > 0 {
-        goals.next_in = Some(2.0);
+        goals.next_in = Some(1.0);
+    }
+    for m in blocked.read() {
+        // No free path there now: try another goal soon.
+        info!("goal blocked: {}", m.reason);
+        goals.next_in = Some(1.0);
+    }
+    if waiting.read().count() > 0 {
+        // The goal is covered or cut off: another one after a while.
+        info!("no free path to the goal now: a new goal in 3 s");
+        goals.next_in = Some(3.0);
     }
     if let Some(t) = goals.next_in.as_mut() {
         *t -= time.delta_secs();

@@ -44,5 +44,5 @@ run() { # name frames
 }
 run virtual_office "${OFFICE_FRAMES:-240}"
 run idle_head 90
-run robot_playback 150
+run robot_playback 50
 exit $status
