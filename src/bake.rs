@@ -289,15 +289,7 @@ pub fn bake(
         builder,
         allow_disconnected: opts.allow_disconnected,
     };
-    let views = set
-        .views()
-        .iter()
-        .map(|v| ViewInfo {
-            name: v.name.clone(),
-            width: v.width,
-            height: v.height,
-        })
-        .collect();
+    let views = set.views().iter().map(ViewInfo::from).collect();
     let (params, poses): (Vec<PoseParam>, Option<&[f64]>) = match set.poses() {
         Some(p) => (p.params().to_vec(), Some(p.values())),
         None => (Vec::new(), None),

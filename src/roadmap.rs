@@ -50,6 +50,17 @@ pub struct ViewInfo {
     pub height: u32,
 }
 
+impl From<&crate::imageset::View> for ViewInfo {
+    /// The roadmap's record of an image set's view (name and size).
+    fn from(v: &crate::imageset::View) -> ViewInfo {
+        ViewInfo {
+            name: v.name.clone(),
+            width: v.width,
+            height: v.height,
+        }
+    }
+}
+
 /// One node: an image (all views of one configuration) and its pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NodeRecord {

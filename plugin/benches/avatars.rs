@@ -5,9 +5,8 @@ use std::time::Duration;
 
 use bevy::asset::LoadState;
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
-use bevy_visual_roadmap::{IdleHeadMotion, RoadmapAsset, VisualRoadmapPlugin};
+use bevy_visual_roadmap::{IdleHeadMotion, RoadmapAsset};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use visual_roadmap::roadmap::Roadmap;
 
@@ -20,20 +19,7 @@ fn grid_roadmap() -> Roadmap {
 }
 
 fn app_with(dir: &std::path::Path, avatars: u64) -> App {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        AssetPlugin {
-            file_path: dir.to_string_lossy().into_owned(),
-            ..default()
-        },
-        VisualRoadmapPlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-        16_667,
-    )));
-    app.finish();
-    app.cleanup();
+    let mut app = common::headless_app(Some(dir), Duration::from_micros(16_667));
     let handle: Handle<RoadmapAsset> = app
         .world()
         .resource::<AssetServer>()

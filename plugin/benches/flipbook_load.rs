@@ -113,15 +113,7 @@ fn bundled() -> Vec<[String; 4]> {
     ] {
         let set = ImageSet::open(root.join(set_rel)).unwrap();
         let n = set.len();
-        let views = set
-            .views()
-            .iter()
-            .map(|v| ViewInfo {
-                name: v.name.clone(),
-                width: v.width,
-                height: v.height,
-            })
-            .collect();
+        let views = set.views().iter().map(ViewInfo::from).collect();
         let edges: Vec<_> = (0..n as u32 - 1).map(|u| (u, u + 1, 1.0)).collect();
         let bake = BakeParams {
             k: 1,

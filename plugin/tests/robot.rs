@@ -5,11 +5,10 @@
 use std::time::Duration;
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{
     PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, RoadmapAsset, RobotJoint,
-    RobotLocalPlanner, RobotPlayback, RobotState, VisualObstacle, VisualRoadmapPlugin, Waiting,
+    RobotLocalPlanner, RobotPlayback, RobotState, VisualObstacle, Waiting,
 };
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::NodeId;
@@ -35,17 +34,7 @@ fn grid(n: u32, offset: f64) -> Roadmap {
 }
 
 fn app_with_robot() -> (App, Entity, Entity) {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        AssetPlugin::default(),
-        VisualRoadmapPlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-        16_667,
-    )));
-    app.finish();
-    app.cleanup();
+    let mut app = common::headless_app(None, Duration::from_micros(16_667));
     let asset = RoadmapAsset::new(grid_robot(), &BehaviourConfig::default()).unwrap();
     let handle = app
         .world_mut()
@@ -117,17 +106,7 @@ fn count<M: Message>(app: &App) -> usize {
 
 #[test]
 fn robot_waits_while_the_goal_is_blocked_then_reaches_it_smoothly() {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        AssetPlugin::default(),
-        VisualRoadmapPlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-        16_667,
-    )));
-    app.finish();
-    app.cleanup();
+    let mut app = common::headless_app(None, Duration::from_micros(16_667));
     let asset = RoadmapAsset::new(grid_robot(), &BehaviourConfig::default()).unwrap();
     assert!(asset.idle.is_none());
     let handle = app
@@ -391,17 +370,7 @@ fn mobile_base() -> Roadmap {
 
 #[test]
 fn linear_columns_translate_linearly_and_angles_wrap() {
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        AssetPlugin::default(),
-        VisualRoadmapPlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-        15_625,
-    )));
-    app.finish();
-    app.cleanup();
+    let mut app = common::headless_app(None, Duration::from_micros(15_625));
     let asset = RoadmapAsset::new(mobile_base(), &BehaviourConfig::default()).unwrap();
     let handle = app
         .world_mut()
@@ -616,20 +585,7 @@ fn a_real_reload_through_the_asset_server_reaches_the_robot() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("robot.roadmap.ron");
     grid_robot().save(&path).unwrap();
-    let mut app = App::new();
-    app.add_plugins((
-        MinimalPlugins,
-        AssetPlugin {
-            file_path: dir.path().to_string_lossy().into_owned(),
-            ..default()
-        },
-        VisualRoadmapPlugin::default(),
-    ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_micros(
-        16_667,
-    )));
-    app.finish();
-    app.cleanup();
+    let mut app = common::headless_app(Some(dir.path()), Duration::from_micros(16_667));
     let handle: Handle<RoadmapAsset> = app
         .world()
         .resource::<AssetServer>()

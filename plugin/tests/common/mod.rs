@@ -2,7 +2,12 @@
 //! helper).
 #![allow(dead_code)]
 
-use bevy_visual_roadmap::visual_roadmap;
+use std::path::Path;
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_visual_roadmap::{VisualRoadmapPlugin, visual_roadmap};
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::repr::pose::{PoseParam, pose_distance};
@@ -136,4 +141,22 @@ pub fn joint_grid(n: u32, offset: f64, w: u32) -> Roadmap {
     .unwrap();
     r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
     r
+}
+
+/// A finished headless app: `MinimalPlugins`, an `AssetPlugin` on `assets` (Bevy's default
+/// folder when `None`) and the plugin, with time advancing `frame` per update.
+pub fn headless_app(assets: Option<&Path>, frame: Duration) -> App {
+    let asset_plugin = match assets {
+        Some(dir) => AssetPlugin {
+            file_path: dir.to_string_lossy().into_owned(),
+            ..default()
+        },
+        None => AssetPlugin::default(),
+    };
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, asset_plugin, VisualRoadmapPlugin::default()))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(frame));
+    app.finish();
+    app.cleanup();
+    app
 }

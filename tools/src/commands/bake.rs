@@ -201,7 +201,11 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         "  image set    {} ({} views: {})",
         args.set.display(),
         set.views().len(),
-        view_list(&set)
+        view_list(
+            set.views()
+                .iter()
+                .map(|v| (v.name.as_str(), v.width, v.height))
+        )
     );
     println!("  metric       {} (k = {})", opts.metric.describe(), opts.k);
     println!("  nodes        {}", report.nodes);
@@ -249,17 +253,12 @@ pub fn run(args: &BakeArgs) -> Result<()> {
     Ok(())
 }
 
-pub(crate) fn view_list(set: &ImageSet) -> String {
-    set.views()
-        .iter()
-        .map(|v| {
-            format!(
-                "{} {}x{}",
-                if v.name.is_empty() { "(flat)" } else { &v.name },
-                v.width,
-                v.height
-            )
-        })
+/// `"gaze 48x48, head 48x48"` (a flat set's one view is `(flat)`), for the bake report and
+/// `roadmap inspect`.
+pub(crate) fn view_list<'a>(views: impl IntoIterator<Item = (&'a str, u32, u32)>) -> String {
+    views
+        .into_iter()
+        .map(|(name, w, h)| format!("{} {w}x{h}", if name.is_empty() { "(flat)" } else { name }))
         .collect::<Vec<_>>()
         .join(", ")
 }

@@ -1,6 +1,6 @@
 //! `roadmap inspect`: the summary of a baked roadmap.
 
-use crate::commands::bake::sizes;
+use crate::commands::bake::{sizes, view_list};
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -36,19 +36,12 @@ pub fn summary(r: &Roadmap, label: &str) -> String {
         r.image_set_ref(),
         r.image_set_path().display()
     );
-    let views: Vec<String> = r
-        .views()
-        .iter()
-        .map(|v| {
-            format!(
-                "{} {}x{}",
-                if v.name.is_empty() { "(flat)" } else { &v.name },
-                v.width,
-                v.height
-            )
-        })
-        .collect();
-    let _ = writeln!(s, "  views        {}", views.join(", "));
+    let views = view_list(
+        r.views()
+            .iter()
+            .map(|v| (v.name.as_str(), v.width, v.height)),
+    );
+    let _ = writeln!(s, "  views        {views}");
     let builder = match &b.builder {
         Builder::Exact => "exact".to_string(),
         Builder::Fast {
