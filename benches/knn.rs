@@ -10,7 +10,8 @@ use criterion::{
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use visual_roadmap::knn::{self, ApproxParams, Kernel, Metric};
+use visual_roadmap::kernels::{Kernel, Metric};
+use visual_roadmap::knn::{self, ApproxParams};
 use visual_roadmap::matrix::{F32Rows, U8Rows};
 use visual_roadmap::repr::{F32L2, GaussianProjection, PixelL2};
 

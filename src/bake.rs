@@ -5,7 +5,8 @@
 use crate::collision::{NodeMasks, RleMask};
 use crate::graph::Components;
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
-use crate::knn::{self, ApproxParams, KnnError, Metric};
+use crate::kernels::Metric;
+use crate::knn::{self, ApproxParams, KnnError};
 use crate::matrix::{F32Rows, U8Rows};
 use crate::repr::pixels::PixelL2;
 use crate::repr::projection::{F32L2, GaussianProjection};

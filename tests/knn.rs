@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use visual_roadmap::knn::{self, ApproxParams, Kernel, KnnError, KnnLists, Metric};
+use visual_roadmap::kernels::{Kernel, Metric};
+use visual_roadmap::knn::{self, ApproxParams, KnnError, KnnLists};
 use visual_roadmap::matrix::{F32Rows, U8Rows};
 use visual_roadmap::repr::{F32L2, GaussianProjection, PixelL2, ProjectionError};
 

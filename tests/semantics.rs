@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
-use visual_roadmap::knn::Metric;
+use visual_roadmap::kernels::Metric;
 use visual_roadmap::semantics::{Labels, SemanticsError, TruthLabels, learn_labels};
 
 struct Points(Vec<[f32; 2]>);

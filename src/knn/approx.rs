@@ -5,8 +5,8 @@ use rayon::prelude::*;
 use super::error::{KnnError, check};
 use super::exact::exact;
 use super::lists::KnnLists;
-use super::metric::Metric;
 use super::topk::{key, unkey};
+use crate::kernels::Metric;
 use crate::matrix::F32Rows;
 use crate::repr::projection::F32L2;
 

@@ -2,7 +2,7 @@
 
 use super::error::{KnnError, check};
 use super::lists::KnnLists;
-use super::metric::Metric;
+use crate::kernels::Metric;
 
 /// Brute-force k-NN: for each `i`, all `j != i` sorted by `(distance, j)` (distance by
 /// `f32::total_cmp`), first `k`. Simple on purpose: the oracle the fast builders are

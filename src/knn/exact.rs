@@ -6,8 +6,8 @@ use rayon::prelude::*;
 
 use super::error::{KnnError, check};
 use super::lists::KnnLists;
-use super::metric::Metric;
 use super::topk::{TopK, key};
+use crate::kernels::Metric;
 
 /// Rows (and columns) per tile handed to [`Metric::block`].
 const TILE: usize = 128;

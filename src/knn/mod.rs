@@ -13,17 +13,11 @@ mod approx;
 mod brute;
 mod error;
 mod exact;
-mod kernel;
 mod lists;
-mod metric;
-pub(crate) mod simd_f32;
-pub(crate) mod simd_u8;
 mod topk;
 
 pub use approx::{ApproxParams, approximate};
 pub use brute::brute_force;
 pub use error::KnnError;
 pub use exact::{exact, exact_progress_total};
-pub use kernel::Kernel;
 pub use lists::{KnnLists, Recall, recall};
-pub use metric::Metric;

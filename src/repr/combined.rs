@@ -1,7 +1,7 @@
 //! The pose metric over a pose table, and weighted combinations of metrics.
 
 use super::pose::{PoseParam, pose_distance};
-use crate::knn::Metric;
+use crate::kernels::Metric;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::ops::Range;

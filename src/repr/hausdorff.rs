@@ -15,7 +15,7 @@
 //! contribute 0.
 
 use crate::features::{LinkCornerSets, Point, TrackedPoints};
-use crate::knn::Metric;
+use crate::kernels::Metric;
 
 /// Hausdorff distance between two point sets, in pixels. `None` when exactly one is empty;
 /// 0 when both are.

@@ -1,7 +1,7 @@
 //! Representations of configurations and their metrics (thesis Table "metrics").
 //!
 //! A [`MetricSpec`] names a representation and its distance; the bake pipeline turns it
-//! into a [`crate::knn::Metric`] over the image set:
+//! into a [`crate::kernels::Metric`] over the image set:
 //!
 //! | spec | representation | distance | thesis |
 //! |---|---|---|---|

@@ -2,8 +2,8 @@
 
 use std::ops::Range;
 
-use crate::knn::simd_u8::{self, Idx, Prepared};
-use crate::knn::{Kernel, Metric};
+use crate::kernels::simd_u8::{self, Idx, Prepared};
+use crate::kernels::{Kernel, Metric};
 use crate::matrix::U8Rows;
 
 /// L2 distance between flattened `u8` images.
@@ -18,7 +18,7 @@ use crate::matrix::U8Rows;
 ///
 /// # Example
 /// ```
-/// use visual_roadmap::{knn::Metric, matrix::U8Rows, repr::PixelL2};
+/// use visual_roadmap::{kernels::Metric, matrix::U8Rows, repr::PixelL2};
 /// let rows = U8Rows::new(2, 3, vec![0, 0, 0, 3, 4, 0]);
 /// assert_eq!(PixelL2::new(&rows).distance(0, 1), 5.0);
 /// ```

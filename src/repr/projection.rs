@@ -9,8 +9,7 @@ use rand_distr::Normal;
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::knn::simd_f32;
-use crate::knn::{Kernel, Metric};
+use crate::kernels::{Kernel, Metric, simd_f32};
 use crate::matrix::{F32Rows, U8Rows};
 
 /// Errors of random projection and of the `f32` metric.

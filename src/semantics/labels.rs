@@ -2,7 +2,7 @@
 //! category probabilities P(s) (thesis Algorithm "Learning Probabilities of Semantic
 //! Categories").
 
-use crate::knn::Metric;
+use crate::kernels::Metric;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -250,7 +250,7 @@ pub(super) fn exemplar_owners(
 ///
 /// # Example
 /// ```
-/// use visual_roadmap::knn::Metric;
+/// use visual_roadmap::kernels::Metric;
 /// use visual_roadmap::semantics::learn_labels;
 /// struct Line(Vec<f32>);
 /// impl Metric for Line {

@@ -33,7 +33,8 @@ use visual_roadmap::features::{
 };
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::imageset::{ImageSet, ImageSetError, PixelOptions};
-use visual_roadmap::knn::{KnnError, Metric, exact};
+use visual_roadmap::kernels::Metric;
+use visual_roadmap::knn::{KnnError, exact};
 use visual_roadmap::local_planner::{DEFAULT_SEGMENT_RADIUS_PX, Itp, Jnst, LocalPlannerError, Lts};
 use visual_roadmap::matrix::{F32Rows, U8Rows};
 use visual_roadmap::repr::{

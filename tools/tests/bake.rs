@@ -76,7 +76,7 @@ fn baked_graph_equals_brute_force_union_and_is_byte_identical() {
             let (u, v) = (i.min(j as usize) as u32, i.max(j as usize) as u32);
             want.insert(
                 (u, v),
-                knn::Metric::distance(&metric, u as usize, v as usize),
+                visual_roadmap::kernels::Metric::distance(&metric, u as usize, v as usize),
             );
         }
     }

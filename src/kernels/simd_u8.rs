@@ -9,7 +9,7 @@
 
 use std::ops::Range;
 
-use crate::knn::Kernel;
+use super::Kernel;
 use crate::matrix::U8Rows;
 
 /// Rows per tile.

@@ -5,7 +5,7 @@
 //! `(l_i + l_{i+8})`, `(+4)`, `(+2)`, `(+1)`. AVX-512 holds the 16 lanes in one register,
 //! AVX2 in two, the scalar path in an array, so all paths give bit-identical sums.
 
-use crate::knn::Kernel;
+use super::Kernel;
 
 /// The fixed lane reduction.
 #[inline]

@@ -1,0 +1,14 @@
+//! Metric kernels: the [`Metric`] trait every representation implements and every k-NN
+//! builder consumes, and the SIMD distance kernels behind the pixel and projected-vector
+//! metrics, with the run-time choice of instruction set ([`Kernel`]).
+//!
+//! This stage sits below both the representations (`repr`) and the k-NN builders (`knn`):
+//! it knows rows of numbers, not images or graphs.
+
+mod kernel;
+mod metric;
+pub(crate) mod simd_f32;
+pub(crate) mod simd_u8;
+
+pub use kernel::Kernel;
+pub use metric::Metric;
