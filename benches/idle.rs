@@ -12,8 +12,8 @@ use std::hint::black_box;
 use std::time::Instant;
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::idle::{BehaviourConfig, IdleCursor, IdleModel, Personality, evaluate_idle};
+use visual_roadmap::imageset::pose::{PoseParam, pose_distance};
 use visual_roadmap::kernels::Metric;
-use visual_roadmap::repr::pose::{PoseParam, pose_distance};
 use visual_roadmap::semantics::{Labels, learn_labels};
 
 const AVATARS: usize = 10_000;

@@ -4,13 +4,13 @@
 
 use crate::collision::{NodeMasks, RleMask};
 use crate::graph::Components;
-use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
+use crate::imageset::{ImageSet, ImageSetError, PixelOptions, PoseParam};
 use crate::kernels::Metric;
 use crate::knn::{self, ApproxParams, KnnError};
 use crate::matrix::{F32Rows, U8Rows};
 use crate::repr::pixels::PixelL2;
 use crate::repr::projection::{F32L2, GaussianProjection};
-use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric, PoseParam};
+use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric};
 use crate::roadmap::{BakeParams, Builder, MaskSource, Roadmap, RoadmapFileError, ViewInfo};
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -24,7 +24,7 @@
 
 use crate::collision::NodeMasks;
 use crate::graph::{Graph, GraphError, NodeId};
-use crate::repr::pose::PoseParam;
+use crate::imageset::PoseParam;
 use crate::semantics::Labels;
 use base64::Engine;
 use serde::{Deserialize, Serialize};

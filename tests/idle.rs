@@ -7,7 +7,7 @@ use visual_roadmap::idle::{
     BehaviourConfig, IdleCursor, IdleError, IdleModel, LookAt, Personality, Phase, SequenceModel,
     evaluate_idle, learn_transitions, stationary,
 };
-use visual_roadmap::repr::pose::{PoseParam, pose_distance};
+use visual_roadmap::imageset::pose::{PoseParam, pose_distance};
 use visual_roadmap::semantics::Labels;
 
 const DT: f64 = 1.0 / 60.0;

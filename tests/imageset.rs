@@ -7,8 +7,8 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use image::{GrayImage, Luma, Rgb, RgbImage};
+use visual_roadmap::imageset::ParamKind;
 use visual_roadmap::imageset::{ImageSet, ImageSetError, PixelOptions};
-use visual_roadmap::repr::pose::ParamKind;
 
 // ---------------------------------------------------------------- helpers
 

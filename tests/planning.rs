@@ -8,11 +8,11 @@ use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 use visual_roadmap::collision::{LocalPlanner, NodeMasks, ObstacleMasks, RleMask, free_space};
 use visual_roadmap::graph::{Graph, NodeId, NodeMask};
+use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::planning::render::for_each_boundary_pixel;
 use visual_roadmap::planning::{
     DynamicPlanner, Endpoint, ImageEndpoint, PlanError, Planner, StepEvent, Strategy, render_path,
 };
-use visual_roadmap::repr::PoseParam;
 
 const W: u32 = 64;
 const H: u32 = 48;

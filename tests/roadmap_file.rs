@@ -2,7 +2,8 @@
 //! error instead of a panic.
 
 use visual_roadmap::graph::Graph;
-use visual_roadmap::repr::{MetricSpec, PixelSpec, PoseParam};
+use visual_roadmap::imageset::PoseParam;
+use visual_roadmap::repr::{MetricSpec, PixelSpec};
 use visual_roadmap::roadmap::{BakeParams, Builder, Roadmap, RoadmapFileError, ViewInfo};
 
 fn sample() -> Roadmap {

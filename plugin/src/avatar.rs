@@ -3,7 +3,7 @@
 use bevy::prelude::*;
 use visual_roadmap::NodeId;
 use visual_roadmap::idle::{IdleCursor, IdleModel, LookAt, Personality, Phase, Sample};
-use visual_roadmap::repr::pose::{ParamKind, PoseParam};
+use visual_roadmap::imageset::pose::{ParamKind, PoseParam};
 
 use crate::VisualRoadmapSettings;
 use crate::loader::RoadmapAsset;

@@ -8,10 +8,10 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 use visual_roadmap::NodeId;
 use visual_roadmap::collision::{LocalPlanner, ObstacleMasks, RleMask};
+use visual_roadmap::imageset::pose::{ParamKind, pose_distance};
 use visual_roadmap::local_planner::Lts;
 use visual_roadmap::planning::PlanError;
 use visual_roadmap::planning::dynamic::{DynamicPlanner, StepEvent};
-use visual_roadmap::repr::pose::{ParamKind, pose_distance};
 use visual_roadmap::roadmap::Roadmap;
 
 use crate::VisualRoadmapSettings;

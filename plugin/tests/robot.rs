@@ -13,7 +13,7 @@ use bevy_visual_roadmap::{
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::idle::BehaviourConfig;
-use visual_roadmap::repr::pose::PoseParam;
+use visual_roadmap::imageset::pose::PoseParam;
 use visual_roadmap::roadmap::{MaskSource, Roadmap};
 
 mod common;

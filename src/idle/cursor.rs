@@ -3,9 +3,10 @@
 
 use super::config::Personality;
 use super::markov::draw;
-use super::model::{IdleModel, Inner, wrap, wrapped_delta, wrapped_distance};
+use super::model::{IdleModel, Inner};
 use super::{IdleError, MAX_POSE_PARAMS};
 use crate::graph::NodeId;
+use crate::imageset::pose::{wrap, wrapped_delta, wrapped_distance};
 use rand::rand_core::impls::fill_bytes_via_next;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};

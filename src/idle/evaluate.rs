@@ -4,7 +4,7 @@
 
 use super::{IdleCursor, IdleModel, Personality, Phase};
 use crate::graph::NodeId;
-use crate::repr::pose::pose_distance;
+use crate::imageset::pose::pose_distance;
 use crate::semantics::TruthLabels;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -250,9 +250,9 @@ pub fn evaluate_idle(
                     (0..p)
                         .map(|j| {
                             let turn = match params[j].kind {
-                                crate::repr::ParamKind::Degrees => Some(360.0),
-                                crate::repr::ParamKind::Radians => Some(std::f64::consts::TAU),
-                                crate::repr::ParamKind::Linear => None,
+                                crate::imageset::ParamKind::Degrees => Some(360.0),
+                                crate::imageset::ParamKind::Radians => Some(std::f64::consts::TAU),
+                                crate::imageset::ParamKind::Linear => None,
                             };
                             pearson(&runs[0].series[j], &b.series[j], turn)
                         })

@@ -6,7 +6,7 @@ use super::markov::{cumulative, learn_transitions, stationary};
 use super::paths::{MAX_DEGREE, PathTrees};
 use super::{IdleError, MAX_POSE_PARAMS};
 use crate::graph::{Graph, NodeId};
-use crate::repr::pose::{ParamKind, PoseParam, pose_distance};
+use crate::imageset::pose::{PoseParam, pose_distance, wrap, wrapped_distance};
 use crate::semantics::Labels;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -91,21 +91,6 @@ impl std::fmt::Debug for IdleModel {
             .field("trees", &self.inner.trees.len())
             .field("fingerprint", &self.inner.fingerprint)
             .finish()
-    }
-}
-
-#[inline]
-pub(crate) fn wrap(kind: ParamKind, v: f64) -> f64 {
-    let turn = match kind {
-        ParamKind::Degrees => 360.0,
-        ParamKind::Radians => std::f64::consts::TAU,
-        ParamKind::Linear => return v,
-    };
-    if v >= -turn / 2.0 && v < turn / 2.0 {
-        v
-    } else {
-        let w = (v + turn / 2.0).rem_euclid(turn) - turn / 2.0;
-        if w >= turn / 2.0 { w - turn } else { w }
     }
 }
 
@@ -521,44 +506,5 @@ impl Inner {
         } else {
             1.0
         }
-    }
-}
-
-/// Shortest signed difference `b - a` for values already wrapped to [-half turn, half turn)
-/// (one compare instead of `rem_euclid`: the playback hot path).
-#[inline]
-pub(crate) fn wrapped_delta(kind: ParamKind, a: f64, b: f64) -> f64 {
-    let half = match kind {
-        ParamKind::Degrees => 180.0,
-        ParamKind::Radians => std::f64::consts::PI,
-        ParamKind::Linear => return b - a,
-    };
-    let d = b - a;
-    if d >= half {
-        d - 2.0 * half
-    } else if d < -half {
-        d + 2.0 * half
-    } else {
-        d
-    }
-}
-
-/// [`pose_distance`] for wrapped values (equal up to rounding).
-#[inline]
-pub(crate) fn wrapped_distance(params: &[PoseParam], a: &[f64], b: &[f64]) -> f64 {
-    let mut angular = 0.0;
-    let mut linear_sq = 0.0;
-    for (prm, (&x, &y)) in params.iter().zip(a.iter().zip(b)) {
-        let d = wrapped_delta(prm.kind, x, y);
-        match prm.kind {
-            ParamKind::Degrees => angular += d.abs().to_radians(),
-            ParamKind::Radians => angular += d.abs(),
-            ParamKind::Linear => linear_sq += d * d,
-        }
-    }
-    if linear_sq > 0.0 {
-        angular + linear_sq.sqrt()
-    } else {
-        angular
     }
 }

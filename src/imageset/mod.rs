@@ -19,6 +19,7 @@
 mod error;
 mod exemplars;
 mod pixels;
+pub mod pose;
 mod poses;
 mod scan;
 mod scenes;
@@ -34,6 +35,7 @@ use crate::matrix::U8Rows;
 pub use error::{ImageSetError, Size};
 pub use exemplars::{Category, Exemplars};
 pub use pixels::{PixelOptions, luma};
+pub use pose::{ParamKind, PoseParam};
 pub use poses::Poses;
 
 /// One camera view: a folder of same-sized images, one per configuration.

@@ -3,9 +3,8 @@
 
 use std::path::Path;
 
-use crate::repr::pose::PoseParam;
-
 use super::error::ImageSetError;
+use super::pose::PoseParam;
 
 /// The parameters of every configuration, from `poses.csv`, in the [`ImageSet`]'s name
 /// order (row `i` belongs to `names()[i]`, whatever the file's row order).

@@ -4,7 +4,6 @@
 
 use crate::collision::RleMask;
 use crate::graph::NodeId;
-use crate::repr::pose::{PoseParam, pose_distance};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -16,7 +15,7 @@ pub enum Endpoint {
     /// An image that is not in the roadmap.
     Image(ImageEndpoint),
     /// Pose parameters, in `poses.csv` column order and units; resolved to the nearest node
-    /// by the pose metric ([`pose_distance`]).
+    /// by the pose metric ([`pose_distance`](crate::imageset::pose::pose_distance)).
     Pose(Vec<f64>),
 }
 
@@ -75,25 +74,6 @@ pub fn k_nearest(
     best
 }
 
-/// The node whose pose (row `u` of the row-major `poses`, `params.len()` values per node) is
-/// nearest to `pose` by [`pose_distance`], ties by smallest id; `None` for no nodes. Brute
-/// force: O(n d) for d parameters, under a millisecond for 20,000 nodes of a few parameters,
-/// which is why no k-d tree is built (the circular angle metric would need a custom one).
-pub fn nearest_pose(params: &[PoseParam], poses: &[f64], pose: &[f64]) -> Option<(NodeId, f64)> {
-    let d = params.len().max(1);
-    poses
-        .par_chunks(d)
-        .enumerate()
-        .map(|(u, row)| (u as NodeId, pose_distance(params, row, pose)))
-        .reduce_with(|a, b| {
-            if b.1 < a.1 || (b.1 == a.1 && b.0 < a.0) {
-                b
-            } else {
-                a
-            }
-        })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,13 +84,5 @@ mod tests {
         let got = k_nearest(&d, 3, |u| u != 5);
         assert_eq!(got, vec![(1, 1.0), (4, 1.0), (3, 3.0)]);
         assert!(k_nearest(&d, 0, |_| true).is_empty());
-    }
-
-    #[test]
-    fn nearest_pose_wraps_angles() {
-        let params = [PoseParam::from_name("a_deg")];
-        let poses = [10.0, 180.0, 355.0];
-        assert_eq!(nearest_pose(&params, &poses, &[-2.0]).unwrap().0, 2);
-        assert_eq!(nearest_pose(&params, &poses, &[100.0]).unwrap().0, 1);
     }
 }

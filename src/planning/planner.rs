@@ -3,11 +3,11 @@
 //! found, drop the unsafe ones and plan again), edge results cached.
 
 use super::PlanError;
-use super::endpoint::{Endpoint, ImageEndpoint, k_nearest, nearest_pose};
+use super::endpoint::{Endpoint, ImageEndpoint, k_nearest};
 use super::search::{SearchSpace, Strategy};
 use crate::collision::{LocalPlanner, NodeMasks, ObstacleMasks, free_space};
 use crate::graph::{Graph, NodeId, NodeMask};
-use crate::repr::pose::PoseParam;
+use crate::imageset::pose::{PoseParam, nearest_pose};
 use rayon::prelude::*;
 
 const UNKNOWN: u8 = 0;

@@ -1,6 +1,6 @@
 //! The pose metric over a pose table, and weighted combinations of metrics.
 
-use super::pose::{PoseParam, pose_distance};
+use crate::imageset::pose::{PoseParam, pose_distance};
 use crate::kernels::Metric;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

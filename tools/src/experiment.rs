@@ -1056,7 +1056,7 @@ mod tests {
                 .collect(),
         );
         let poses = PoseMetric::new(
-            vec![visual_roadmap::repr::PoseParam::from_name("x")],
+            vec![visual_roadmap::imageset::PoseParam::from_name("x")],
             xs.iter().map(|&x| x as f64).collect(),
         );
         (

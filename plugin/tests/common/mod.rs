@@ -10,7 +10,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::{VisualRoadmapPlugin, visual_roadmap};
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
-use visual_roadmap::repr::pose::{PoseParam, pose_distance};
+use visual_roadmap::imageset::pose::{PoseParam, pose_distance};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 use visual_roadmap::roadmap::{BakeParams, Builder, MaskSource, Roadmap, ViewInfo};
 use visual_roadmap::semantics::Labels;
