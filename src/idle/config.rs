@@ -5,6 +5,9 @@ use super::IdleError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// Largest supported `targets.anti_repeat`.
+pub const MAX_ANTI_REPEAT: usize = 8;
+
 /// How the sequence of gaze categories is drawn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[non_exhaustive]
@@ -369,7 +372,7 @@ impl BehaviourConfig {
             "must be in 1..=4096",
         )?;
         check(
-            t.anti_repeat <= super::cursor::MAX_ANTI_REPEAT,
+            t.anti_repeat <= MAX_ANTI_REPEAT,
             "targets.anti_repeat",
             t.anti_repeat as f64,
             "must be in 0..=8",

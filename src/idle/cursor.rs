@@ -1,7 +1,7 @@
 //! Per-avatar playback: an [`IdleCursor`] advances through gaze shifts, dwells with
 //! fixational micro-motion and look-at interruptions, yielding a [`Sample`] per frame.
 
-use super::config::Personality;
+use super::config::{MAX_ANTI_REPEAT, Personality};
 use super::markov::draw;
 use super::model::{IdleModel, Inner};
 use super::{IdleError, MAX_POSE_PARAMS};
@@ -11,8 +11,6 @@ use rand::rand_core::impls::fill_bytes_via_next;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
-/// Largest supported `targets.anti_repeat`.
-pub const MAX_ANTI_REPEAT: usize = 8;
 /// At most this many motion events (shift / dwell / micro-move boundaries) are processed by
 /// one `advance`; time beyond them is skipped (a huge `dt` is a jump, not a replay).
 pub const MAX_EVENTS_PER_ADVANCE: usize = 256;

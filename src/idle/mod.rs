@@ -19,12 +19,11 @@ mod model;
 mod paths;
 
 pub use config::{
-    BehaviourConfig, Dwell, MicroMotion, PairSpeed, Personality, SequenceModel, ShiftTiming,
-    TargetChoice,
+    BehaviourConfig, Dwell, MAX_ANTI_REPEAT, MicroMotion, PairSpeed, Personality, SequenceModel,
+    ShiftTiming, TargetChoice,
 };
 pub use cursor::{
-    CursorStats, IdleCursor, LookAt, MAX_ANTI_REPEAT, MAX_EVENTS_PER_ADVANCE, Phase, PoseValues,
-    Sample,
+    CursorStats, IdleCursor, LookAt, MAX_EVENTS_PER_ADVANCE, Phase, PoseValues, Sample,
 };
 pub use evaluate::{
     CategoryShare, ColumnCorrelation, IdleReport, evaluate_idle, longest_repeat, repeated_window,
