@@ -6,7 +6,7 @@ use super::markov::{cumulative, learn_transitions, stationary};
 use super::paths::{MAX_DEGREE, PathTrees};
 use super::{IdleError, MAX_POSE_PARAMS};
 use crate::graph::{Graph, NodeId};
-use crate::imageset::pose::{PoseParam, pose_distance, wrap, wrapped_distance};
+use crate::imageset::pose::{PoseParam, nearest_pose, wrap, wrapped_distance};
 use crate::semantics::Labels;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -470,21 +470,14 @@ impl IdleModel {
     /// without poses or for a pose of the wrong length.
     ///
     /// # Complexity
-    /// O(n p).
+    /// O(n p) ([`nearest_pose`]).
     pub fn nearest_node(&self, pose: &[f64]) -> Option<NodeId> {
         let i = &self.inner;
         let v = i.poses.as_ref()?;
         if pose.len() != i.p {
             return None;
         }
-        let mut best = (f64::INFINITY, 0u32);
-        for (u, row) in v.chunks_exact(i.p).enumerate() {
-            let d = pose_distance(&i.params, pose, row);
-            if d < best.0 {
-                best = (d, u as NodeId);
-            }
-        }
-        Some(best.1)
+        Some(nearest_pose(&i.params, v, pose).map_or(0, |(u, _)| u))
     }
 }
 
