@@ -5,29 +5,75 @@
 //! nodes are images of a robot or an avatar in sampled configurations. Planning happens on
 //! the graph of images, with no kinematic model.
 //!
-//! This crate is the engine-agnostic core. Data flows one way:
+//! This crate is the engine-agnostic core. Data flows one way, stage by stage, and the
+//! modules are declared in that order:
 //!
 //! ```text
-//! image set ──> representation (metric) ──> k-NN graph ──> baked roadmap file
-//!  imageset        repr                      knn, graph      roadmap
+//! stage                    modules
+//! image set                imageset, matrix
+//!    ▼
+//! metric kernels           kernels
+//!    ▼
+//! representations          features, repr
+//!    ▼
+//! k-NN                     knn
+//!    ▼
+//! graph                    graph
+//!    ▼
+//! semantics | collision    semantics | collision, local_planner
+//!    ▼
+//! idle | planning          idle (on semantics) | planning (on collision)
+//!    ▼
+//! baked roadmap            bake, roadmap
 //! ```
 //!
+//! - [`imageset`]: the image-set reader (views, `poses.csv` with the pose metric and angle
+//!   helpers in [`imageset::pose`], exemplars, scenes) and pixel decoding.
+//! - [`matrix`]: dense row-major `u8` / `f32` rows, one per image: the storage every stage
+//!   passes on.
+//! - [`kernels`]: the [`kernels::Metric`] trait and the SIMD distance kernels, chosen per CPU.
+//! - [`features`]: Shi-Tomasi corners, per-link segmentation and tracked points of robot
+//!   images.
+//! - [`repr`]: representations and their metrics (pixels, random projection, pose, ITP,
+//!   ST-H, weighted combinations), named by a [`repr::MetricSpec`].
+//! - [`knn`]: exact and approximate k-nearest-neighbour lists under any metric.
+//! - [`graph`]: the roadmap graph (CSR), node masks, shortest paths, components; the plain
+//!   data structure the k-NN lists are written into.
+//! - [`collision`]: run-length foreground masks, obstacles and free space, the
+//!   [`collision::LocalPlanner`] trait.
+//! - [`local_planner`]: the LTS, JNST and ITP local planners testing roadmap edges.
+//! - [`semantics`]: gaze categories of every image, learned from exemplars.
+//! - [`idle`]: idle head motion: the behaviour model and per-avatar cursors.
+//! - [`planning`]: start / goal endpoints, lazy shortest paths, dynamic obstacles, rendering.
+//! - [`bake`]: the pipeline from an image set to a baked roadmap.
+//! - [`roadmap`]: the baked roadmap file (`*.roadmap.ron`).
+//!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
+//! `tests/architecture.rs` fails if two modules, or two files of one module, import each
+//! other in a circle.
+
+// The stages, in the order of the diagram above.
+pub mod imageset;
+pub mod matrix;
+
+pub mod kernels;
+
+pub mod features;
+pub mod repr;
+
+pub mod knn;
+
+pub mod graph;
+
+pub mod collision;
+pub mod local_planner;
+pub mod semantics;
+
+pub mod idle;
+pub mod planning;
 
 pub mod bake;
-pub mod collision;
-pub mod features;
-pub mod graph;
-pub mod idle;
-pub mod imageset;
-pub mod kernels;
-pub mod knn;
-pub mod local_planner;
-pub mod matrix;
-pub mod planning;
-pub mod repr;
 pub mod roadmap;
-pub mod semantics;
 
 pub use graph::{Graph, NodeId, NodeMask};
 
