@@ -3,16 +3,17 @@
 //! `roadmap bake` is a thin shell over [`bake`]; tests and other tools call it directly.
 
 use crate::collision::{NodeMasks, RleMask};
+use crate::features::{LinksError, PointsError};
 use crate::graph::Components;
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions, PoseParam};
 use crate::kernels::Metric;
 use crate::knn::{self, ApproxParams, KnnError};
 use crate::matrix::{F32Rows, U8Rows};
 use crate::repr::pixels::PixelL2;
-use crate::repr::projection::{F32L2, GaussianProjection};
+use crate::repr::projection::{F32L2, GaussianProjection, ProjectionError};
 use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric};
 use crate::roadmap::{BakeParams, Builder, MaskSource, Roadmap, RoadmapFileError, ViewInfo};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -151,9 +152,72 @@ pub enum BakeError {
     /// The k-NN search failed (e.g. k >= n).
     #[error(transparent)]
     Knn(#[from] KnnError),
-    /// The metric cannot be used with this set.
-    #[error("{0}")]
-    Metric(String),
+    /// `k` is 0.
+    #[error("k must be at least 1")]
+    ZeroK,
+    /// A random projection or projected vectors are invalid.
+    #[error(transparent)]
+    Projection(#[from] ProjectionError),
+    /// The pixel metric names a view the set does not have.
+    #[error(
+        "view {view:?} is not in {} (views: {})",
+        .set.display(),
+        .views.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(", ")
+    )]
+    UnknownView {
+        /// The requested view.
+        view: String,
+        /// The image set's folder.
+        set: PathBuf,
+        /// The set's views.
+        views: Vec<String>,
+    },
+    /// The pose metric on a set without `poses.csv`.
+    #[error("the pose metric needs {}, which this set does not have", .path.display())]
+    NoPoses {
+        /// Where `poses.csv` was looked for.
+        path: PathBuf,
+    },
+    /// The pose metric names a column `poses.csv` does not have.
+    #[error("pose column {column:?} is not in poses.csv (columns: {})", .columns.join(", "))]
+    UnknownPoseColumn {
+        /// The requested column.
+        column: String,
+        /// The file's columns.
+        columns: Vec<String>,
+    },
+    /// The ITP metric without readable tracked points.
+    #[error("the itp metric needs tracked points: {0}")]
+    TrackedPoints(#[from] PointsError),
+    /// The ST-H metric without a readable `links.ron`.
+    #[error("the st-h metric needs the set's links.ron: {source}")]
+    LinkPalette {
+        /// Why `links.ron` could not be read.
+        source: LinksError,
+    },
+    /// A combined metric inside a combined metric.
+    #[error("a combined metric cannot contain another combination")]
+    NestedCombination,
+    /// Recorded term scales that do not match the metric's terms.
+    #[error("{recorded} scales recorded for a metric of {terms} terms")]
+    ScaleCount {
+        /// Scales recorded.
+        recorded: usize,
+        /// Terms of the metric.
+        terms: usize,
+    },
+    /// No background to compute foreground masks against: the view has no images.
+    #[error("view {view:?} has no images to average")]
+    NoImagesToAverage {
+        /// The view's name.
+        view: String,
+    },
+    /// A view's exact masks disappeared while the masks were computed.
+    #[error("view {view} lost its masks/ folder")]
+    MasksMissing {
+        /// The view's index.
+        view: usize,
+    },
     /// The graph is disconnected.
     #[error(
         "the k = {k} roadmap is disconnected: {count} components of sizes {sizes}. Raise -k (e.g. -k {suggest}) so every image links to the rest, or pass --allow-disconnected to keep it"
@@ -176,7 +240,7 @@ pub enum BakeError {
     Collision(#[from] crate::collision::CollisionError),
     /// Reading link colours failed.
     #[error(transparent)]
-    Links(#[from] crate::features::LinksError),
+    Links(#[from] LinksError),
     /// Labelling from exemplars failed.
     #[error("labelling from {}: {source}", .path.display())]
     Semantics {
@@ -201,7 +265,7 @@ pub fn bake(
 ) -> Result<(Roadmap, BakeReport), BakeError> {
     let n = set.len();
     if opts.k == 0 {
-        return Err(BakeError::Metric("k must be at least 1".into()));
+        return Err(BakeError::ZeroK);
     }
     if opts.k >= n {
         return Err(KnnError::KTooLarge { k: opts.k, n }.into());
@@ -372,8 +436,8 @@ pub fn view_background(
         progress.inc(1);
     }
     progress.finish();
-    let bg = mean.mean().ok_or_else(|| {
-        BakeError::Metric(format!("view {:?} has no images to average", view.name))
+    let bg = mean.mean().ok_or_else(|| BakeError::NoImagesToAverage {
+        view: view.name.clone(),
     })?;
     Ok((bg, MaskSource::MeanImage))
 }
@@ -393,6 +457,7 @@ pub fn node_masks(
     use crate::collision::{foreground_mask, mask_from_image};
     use rayon::prelude::*;
     let mut sources = Vec::new();
+    // `None`: the view's exact masks are read.
     let mut backgrounds = Vec::new();
     for (vi, view) in set.views().iter().enumerate() {
         if view.has_masks() {
@@ -409,15 +474,14 @@ pub fn node_masks(
         .into_par_iter()
         .map(|i| {
             let masks = (0..set.views().len())
-                .map(|vi| match (&sources[vi], &backgrounds[vi]) {
-                    (MaskSource::Exact, _) => {
-                        let m = set.load_mask(vi, i)?.ok_or_else(|| {
-                            BakeError::Metric(format!("view {vi} lost its masks/ folder"))
-                        })?;
+                .map(|vi| match &backgrounds[vi] {
+                    None => {
+                        let m = set
+                            .load_mask(vi, i)?
+                            .ok_or(BakeError::MasksMissing { view: vi })?;
                         Ok(mask_from_image(&image::DynamicImage::ImageLuma8(m)))
                     }
-                    (_, Some(bg)) => Ok(foreground_mask(&set.load_image(vi, i)?, bg, threshold)?),
-                    (_, None) => Err(BakeError::Metric("no background".into())),
+                    Some(bg) => Ok(foreground_mask(&set.load_image(vi, i)?, bg, threshold)?),
                 })
                 .collect::<Result<Vec<_>, BakeError>>();
             progress.inc(1);
@@ -457,9 +521,7 @@ impl TermData {
     fn metric(&self) -> Result<Box<dyn Metric + Send + '_>, BakeError> {
         Ok(match self {
             TermData::Pixels(rows) => Box::new(PixelL2::new(rows)),
-            TermData::Projected(rows) => {
-                Box::new(F32L2::new(rows).map_err(|e| BakeError::Metric(e.to_string()))?)
-            }
+            TermData::Projected(rows) => Box::new(F32L2::new(rows)?),
             TermData::Pose(m) => Box::new(m.clone()),
             TermData::Points(p) => Box::new(crate::repr::hausdorff::ItpL2::new(p)),
             TermData::Corners(c, penalty) => {
@@ -522,18 +584,13 @@ pub fn build_metric(
             MetricSpec::Pose { params } => TermData::Pose(pose_metric(set, params)?),
             MetricSpec::TrackedPoints => {
                 let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
-                let points = crate::features::TrackedPoints::read(set.root(), &views, set.names())
-                    .map_err(|e| {
-                        BakeError::Metric(format!("the itp metric needs tracked points: {e}"))
-                    })?;
+                let points = crate::features::TrackedPoints::read(set.root(), &views, set.names())?;
                 TermData::Points(points)
             }
             MetricSpec::CornerHausdorff => {
                 let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
                 let palette = crate::features::LinkPalette::read(&set.root().join("links.ron"))
-                    .map_err(|e| {
-                        BakeError::Metric(format!("the st-h metric needs the set's links.ron: {e}"))
-                    })?;
+                    .map_err(|source| BakeError::LinkPalette { source })?;
                 progress.start("Shi-Tomasi corners", set.len() as u64);
                 let corners = crate::features::LinkCornerSets::compute(
                     views.clone(),
@@ -555,9 +612,7 @@ pub fn build_metric(
                 TermData::Corners(corners, diagonal)
             }
             MetricSpec::Combined(_) => {
-                return Err(BakeError::Metric(
-                    "a combined metric cannot contain another combination".into(),
-                ));
+                return Err(BakeError::NestedCombination);
             }
         };
         terms.push((w, data));
@@ -571,11 +626,10 @@ pub fn build_metric(
     let scales: Vec<f64> = match scales {
         Some(s) if s.len() == terms.len() => s.to_vec(),
         Some(s) => {
-            return Err(BakeError::Metric(format!(
-                "{} scales recorded for a metric of {} terms",
-                s.len(),
-                terms.len()
-            )));
+            return Err(BakeError::ScaleCount {
+                recorded: s.len(),
+                terms: terms.len(),
+            });
         }
         None => terms
             .iter()
@@ -592,11 +646,7 @@ pub fn build_metric(
 }
 
 fn project(rows: &U8Rows, dims: usize, seed: u64) -> Result<F32Rows, BakeError> {
-    let e = |e: crate::repr::ProjectionError| BakeError::Metric(e.to_string());
-    GaussianProjection::new(rows.dim(), dims, seed)
-        .map_err(e)?
-        .project(rows)
-        .map_err(e)
+    Ok(GaussianProjection::new(rows.dim(), dims, seed)?.project(rows)?)
 }
 
 fn load_pixels(
@@ -614,17 +664,10 @@ fn load_pixels(
         px.views
             .iter()
             .map(|name| {
-                set.view_index(name).ok_or_else(|| {
-                    let known: Vec<String> = set
-                        .views()
-                        .iter()
-                        .map(|v| format!("{:?}", v.name))
-                        .collect();
-                    BakeError::Metric(format!(
-                        "view {name:?} is not in {} (views: {})",
-                        set.root().display(),
-                        known.join(", ")
-                    ))
+                set.view_index(name).ok_or_else(|| BakeError::UnknownView {
+                    view: name.clone(),
+                    set: set.root().to_path_buf(),
+                    views: set.views().iter().map(|v| v.name.clone()).collect(),
                 })
             })
             .collect::<Result<_, _>>()?
@@ -637,11 +680,8 @@ fn load_pixels(
 }
 
 fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeError> {
-    let poses = set.poses().ok_or_else(|| {
-        BakeError::Metric(format!(
-            "the pose metric needs {}, which this set does not have",
-            set.root().join("poses.csv").display()
-        ))
+    let poses = set.poses().ok_or_else(|| BakeError::NoPoses {
+        path: set.root().join("poses.csv"),
     })?;
     let all = poses.params();
     let cols: Vec<usize> = if params.is_empty() {
@@ -650,13 +690,12 @@ fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeErro
         params
             .iter()
             .map(|name| {
-                poses.param_index(name).ok_or_else(|| {
-                    let known: Vec<&str> = all.iter().map(|p| p.name.as_str()).collect();
-                    BakeError::Metric(format!(
-                        "pose column {name:?} is not in poses.csv (columns: {})",
-                        known.join(", ")
-                    ))
-                })
+                poses
+                    .param_index(name)
+                    .ok_or_else(|| BakeError::UnknownPoseColumn {
+                        column: name.clone(),
+                        columns: all.iter().map(|p| p.name.clone()).collect(),
+                    })
             })
             .collect::<Result<_, _>>()?
     };
