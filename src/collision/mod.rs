@@ -40,31 +40,51 @@ pub enum CollisionError {
          the mask data is corrupt, re-bake the roadmap"
     )]
     BadRun {
+        /// Index of the run in the mask.
         index: usize,
+        /// Its first pixel (row-major index).
         start: u32,
+        /// One past its last pixel.
         end: u32,
+        /// Mask width in pixels.
         width: u32,
+        /// Mask height in pixels.
         height: u32,
     },
     /// An image has 2^32 pixels or more.
     #[error("a {width}x{height} image has too many pixels for an RLE mask (at most 2^32 - 1)")]
-    MaskTooLarge { width: u32, height: u32 },
+    MaskTooLarge {
+        /// Image width in pixels.
+        width: u32,
+        /// Image height in pixels.
+        height: u32,
+    },
     /// An obstacle has a different number of views from the roadmap.
     #[error(
         "the obstacle has {got} view(s) but the roadmap has {expected}; give one obstacle_scene/<view>.png \
          per roadmap view"
     )]
-    ViewCount { expected: usize, got: usize },
+    ViewCount {
+        /// Views of the roadmap.
+        expected: usize,
+        /// Views of the obstacle.
+        got: usize,
+    },
     /// An obstacle mask of one view has a different size from the roadmap's images of that view.
     #[error(
         "view {view}: the obstacle mask is {got_w}x{got_h} but the roadmap's images are {want_w}x{want_h}; \
          render the obstacle scene at the roadmap's image size"
     )]
     ViewSize {
+        /// The view's index.
         view: usize,
+        /// Width of the roadmap's images of the view.
         want_w: u32,
+        /// Their height.
         want_h: u32,
+        /// Width of the obstacle mask.
         got_w: u32,
+        /// Its height.
         got_h: u32,
     },
     /// An image differs in size from its background (or from the other images of its view).
@@ -73,9 +93,13 @@ pub enum CollisionError {
          and background/<view>.png must have the same size"
     )]
     ImageSize {
+        /// Image width in pixels.
         width: u32,
+        /// Image height in pixels.
         height: u32,
+        /// Background (or reference) width.
         bg_width: u32,
+        /// Background (or reference) height.
         bg_height: u32,
     },
     /// Node masks given per node do not match the views.
@@ -83,13 +107,21 @@ pub enum CollisionError {
         "node {node} has {got} mask(s) but the roadmap has {expected} view(s); every node needs one mask per view"
     )]
     NodeViewCount {
+        /// The node.
         node: usize,
+        /// Views of the roadmap.
         expected: usize,
+        /// Masks given for the node.
         got: usize,
     },
     /// A compact node-mask blob is truncated or corrupt.
     #[error("node-mask data is corrupt at byte {offset}: {reason}; re-bake the roadmap")]
-    CorruptBytes { offset: usize, reason: &'static str },
+    CorruptBytes {
+        /// Byte offset where decoding failed.
+        offset: usize,
+        /// What was wrong there.
+        reason: &'static str,
+    },
 }
 
 /// Per-view masks of one obstacle (or of the union of several); views in the roadmap's view

@@ -35,23 +35,37 @@ pub enum GraphError {
         "edge {index} ({u} -- {v}) names node {bad}, but the graph has only {n} nodes (valid: 0..{n})"
     )]
     NodeOutOfRange {
+        /// Index of the edge in the input.
         index: usize,
+        /// Its first endpoint.
         u: NodeId,
+        /// Its second endpoint.
         v: NodeId,
+        /// The endpoint that does not exist.
         bad: NodeId,
+        /// Number of nodes.
         n: usize,
     },
     /// An edge has a negative, infinite or NaN weight.
     #[error("edge {index} ({u} -- {v}) has weight {weight}; weights must be finite and >= 0")]
     BadWeight {
+        /// Index of the edge in the input.
         index: usize,
+        /// Its first endpoint.
         u: NodeId,
+        /// Its second endpoint.
         v: NodeId,
+        /// The invalid weight.
         weight: f32,
     },
     /// An edge joins a node to itself.
     #[error("edge {index} joins node {u} to itself; self-loops are not allowed")]
-    SelfLoop { index: usize, u: NodeId },
+    SelfLoop {
+        /// Index of the edge in the input.
+        index: usize,
+        /// The node it joins to itself.
+        u: NodeId,
+    },
 }
 
 /// An undirected graph with `f32` edge weights in CSR form.

@@ -3,8 +3,13 @@
 //! metrics, with the run-time choice of instruction set ([`Kernel`]).
 //!
 //! This stage sits below both the representations (`repr`) and the k-NN builders (`knn`):
-//! it knows rows of numbers, not images or graphs.
+//! it knows rows of numbers, not images or graphs. It is the one module of the crate that
+//! may use `unsafe` (SIMD intrinsics, the matrix product); every unsafe call sits behind a
+//! safe function that checks its lengths and the CPU's support first.
 
+#![allow(unsafe_code)]
+
+pub(crate) mod gemm;
 mod kernel;
 mod metric;
 pub(crate) mod simd_f32;

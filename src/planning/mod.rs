@@ -31,23 +31,44 @@ use thiserror::Error;
 pub enum PlanError {
     /// A node id beyond the roadmap.
     #[error("node {node} does not exist: the roadmap has {n} nodes (valid: 0..{n})")]
-    UnknownNode { node: NodeId, n: usize },
+    UnknownNode {
+        /// The node given.
+        node: NodeId,
+        /// Number of roadmap nodes.
+        n: usize,
+    },
     /// The start configuration collides with an obstacle.
     #[error("the start is in collision{}: it overlaps an obstacle in every view; move the start or the obstacle", at(*node))]
-    StartInCollision { node: Option<NodeId> },
+    StartInCollision {
+        /// The start node, when the start is a node.
+        node: Option<NodeId>,
+    },
     /// The goal configuration collides with an obstacle.
     #[error("the goal is in collision{}: it overlaps an obstacle in every view; choose another goal or wait until it frees", at(*node))]
-    GoalInCollision { node: Option<NodeId> },
+    GoalInCollision {
+        /// The goal node, when the goal is a node.
+        node: Option<NodeId>,
+    },
     /// Start and goal are free but no path of free nodes and safe edges joins them.
     #[error(
         "no free path from node {from} to node {to}: the obstacles cut the roadmap between them (or the roadmap is too sparse there; bake with more images or a larger k)"
     )]
-    NoFreePath { from: NodeId, to: NodeId },
+    NoFreePath {
+        /// The start node.
+        from: NodeId,
+        /// The goal node.
+        to: NodeId,
+    },
     /// A query image could not be linked to any free node by a safe edge.
     #[error(
         "the {which} image could not be linked to the roadmap: none of its {tried} nearest free images is reachable by a safe edge"
     )]
-    NotConnected { which: &'static str, tried: usize },
+    NotConnected {
+        /// `"start"` or `"goal"`.
+        which: &'static str,
+        /// Free images tried.
+        tried: usize,
+    },
     /// A pose endpoint was given but the roadmap has no poses.
     #[error(
         "a pose was given but the roadmap has no poses (the image set had no poses.csv); give the endpoint as a node or an image"
@@ -58,23 +79,41 @@ pub enum PlanError {
         "the pose has {got} value(s) but the roadmap's poses have {expected} parameter(s) ({names})"
     )]
     PoseLength {
+        /// Pose parameters of the roadmap.
         expected: usize,
+        /// Values given.
         got: usize,
+        /// The parameters' names, comma-separated.
         names: String,
     },
     /// A pose value is not finite.
     #[error("pose parameter {index} is {value}; pose values must be finite numbers")]
-    BadPose { index: usize, value: f64 },
+    BadPose {
+        /// The parameter's index.
+        index: usize,
+        /// The value given.
+        value: f64,
+    },
     /// An image endpoint's distance list does not cover every node.
     #[error(
         "the image endpoint has {got} distance(s) but the roadmap has {expected} nodes; compute one distance per node"
     )]
-    DistanceCount { expected: usize, got: usize },
+    DistanceCount {
+        /// Number of roadmap nodes.
+        expected: usize,
+        /// Distances given.
+        got: usize,
+    },
     /// The node masks do not cover the graph's nodes.
     #[error(
         "the node masks cover {masks} nodes but the graph has {nodes}; they must come from the same baked roadmap"
     )]
-    MaskCount { masks: usize, nodes: usize },
+    MaskCount {
+        /// Nodes the masks cover.
+        masks: usize,
+        /// Nodes of the graph.
+        nodes: usize,
+    },
     /// Image endpoints and obstacle tests need the roadmap's per-node masks.
     #[error(
         "this query needs the roadmap's per-node foreground masks, which this roadmap lacks; re-bake with masks"

@@ -9,7 +9,7 @@ use rand_distr::Normal;
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::kernels::{Kernel, Metric, simd_f32};
+use crate::kernels::{Kernel, Metric, gemm, simd_f32};
 use crate::matrix::{F32Rows, U8Rows};
 
 /// Errors of random projection and of the `f32` metric.
@@ -134,25 +134,7 @@ impl GaussianProjection {
                 let nr = dst.len() / m;
                 let src = rows.rows(r0..r0 + nr);
                 let a: Vec<f32> = src.iter().map(|&x| x as f32 * (1.0 / 255.0)).collect();
-                // SAFETY: `a` is nr x d, `matrix` d x m, `dst` nr x m, all row-major and live.
-                unsafe {
-                    matrixmultiply::sgemm(
-                        nr,
-                        d,
-                        m,
-                        1.0,
-                        a.as_ptr(),
-                        d as isize,
-                        1,
-                        self.matrix.as_ptr(),
-                        m as isize,
-                        1,
-                        0.0,
-                        dst.as_mut_ptr(),
-                        m as isize,
-                        1,
-                    );
-                }
+                gemm::matmul(nr, d, m, &a, &self.matrix, dst);
             });
         Ok(F32Rows::new(rows.len(), m, out))
     }
