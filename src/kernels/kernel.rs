@@ -3,7 +3,10 @@
 //! Binaries are built for baseline x86-64; the fast paths are `#[target_feature]` functions
 //! picked by [`Kernel::detect`]. Every path returns bit-identical results (integer pixel
 //! distances are exact; `f32` sums use one fixed order), so a graph does not depend on the
-//! CPU it was built on.
+//! CPU it was built on. The CPU is asked once per process; every later check reads the
+//! cached answer.
+
+use std::sync::OnceLock;
 
 /// A distance-kernel implementation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -23,11 +26,25 @@ pub enum Kernel {
 impl Kernel {
     /// The fastest kernel this CPU supports.
     pub fn detect() -> Kernel {
-        *Kernel::available().last().unwrap_or(&Kernel::Scalar)
+        *supported().last().unwrap_or(&Kernel::Scalar)
     }
 
     /// Every kernel this CPU supports, slowest first (always starts with [`Kernel::Scalar`]).
     pub fn available() -> Vec<Kernel> {
+        supported().to_vec()
+    }
+
+    /// Whether this CPU can run the kernel.
+    #[inline]
+    pub fn is_supported(self) -> bool {
+        supported().contains(&self)
+    }
+}
+
+/// The kernels this CPU supports, slowest first; detected on the first call.
+fn supported() -> &'static [Kernel] {
+    static SUPPORTED: OnceLock<Vec<Kernel>> = OnceLock::new();
+    SUPPORTED.get_or_init(|| {
         let mut v = vec![Kernel::Scalar];
         #[cfg(target_arch = "x86_64")]
         {
@@ -42,10 +59,31 @@ impl Kernel {
             }
         }
         v
-    }
+    })
+}
 
-    /// Whether this CPU can run the kernel.
-    pub fn is_supported(self) -> bool {
-        Kernel::available().contains(&self)
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn detection_runs_once_and_agrees_with_itself() {
+        assert!(std::ptr::eq(supported(), supported()), "one cached answer");
+        let all = Kernel::available();
+        assert_eq!(all[0], Kernel::Scalar);
+        assert_eq!(Kernel::detect(), *all.last().unwrap());
+        for k in [
+            Kernel::Scalar,
+            Kernel::Avx2,
+            Kernel::Avx512,
+            Kernel::Avx512Vnni,
+        ] {
+            assert_eq!(k.is_supported(), all.contains(&k), "{k:?}");
+        }
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            Kernel::Avx2.is_supported(),
+            is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+        );
     }
 }

@@ -36,11 +36,20 @@ pub(crate) fn sq_l2_scalar(a: &[f32], b: &[f32]) -> f32 {
 
 /// Squared distances of up to 4 x 4 row pairs: `rows`/`cols` are full rows of equal length.
 /// Missing rows/columns repeat the last one (their results are ignored by the caller).
+///
+/// # Panics
+/// If the rows and columns differ in length.
 pub(crate) fn quad(kernel: Kernel, rows: [&[f32]; 4], cols: [&[f32]; 4]) -> [f32; 16] {
+    let n = rows[0].len();
+    assert!(
+        rows.iter().chain(&cols).all(|r| r.len() == n),
+        "all rows and columns of a quad must have one length"
+    );
     #[cfg(target_arch = "x86_64")]
     {
         if kernel.is_supported() {
-            // SAFETY: the kernel's features were just confirmed; all rows have one length.
+            // SAFETY: the kernel's features were just confirmed; all rows have one length
+            // (checked above).
             unsafe {
                 match kernel {
                     Kernel::Avx512 | Kernel::Avx512Vnni => return x86::quad512(rows, cols),
@@ -61,11 +70,16 @@ pub(crate) fn quad(kernel: Kernel, rows: [&[f32]; 4], cols: [&[f32]; 4]) -> [f32
 }
 
 /// One pair.
+///
+/// # Panics
+/// If `a` and `b` differ in length.
 pub(crate) fn pair(kernel: Kernel, a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len(), "a pair's rows must have one length");
     #[cfg(target_arch = "x86_64")]
     {
         if kernel.is_supported() {
-            // SAFETY: as in `quad`.
+            // SAFETY: the kernel's features were just confirmed; `a` and `b` have one length
+            // (checked above).
             unsafe {
                 match kernel {
                     Kernel::Avx512 | Kernel::Avx512Vnni => return x86::pair512(a, b),

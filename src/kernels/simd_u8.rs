@@ -104,6 +104,10 @@ pub(crate) fn block_dist(kernel: Kernel, p: &Prepared, rows: Idx, cols: Idx, out
         nr * nc,
         "block output must hold rows x cols distances"
     );
+    assert!(
+        p.norms.len() == p.data.len() && p.sums.len() == p.data.len(),
+        "one norm and one sum per row"
+    );
     if nr == 0 || nc == 0 {
         return;
     }
@@ -240,12 +244,27 @@ fn pack(kernel: Kernel, src: &[u8], dst: &mut [u8], is_col: bool) {
     }
 }
 
-/// 4 x 4 dot products of panel rows `r` (4 rows, `lp` elements each) with `c`.
+/// 4 x 4 dot products of panel rows `r` (4 rows, `lp` elements each) with `c`. Only the
+/// SIMD kernels come here: `block_dist` computes [`Kernel::Scalar`] pairs directly.
+///
+/// # Panics
+/// If a panel is shorter than 4 rows of `lp` elements of the kernel's width, or the kernel
+/// is not a SIMD kernel this CPU supports.
 fn micro(kernel: Kernel, r: &[u8], c: &[u8], lp: usize) -> [i32; 16] {
+    let (lane, esize) = panel_geometry(kernel);
+    let need = 4 * lp * esize;
+    assert!(
+        lp % lane == 0 && r.len() >= need && c.len() >= need,
+        "panels must hold 4 rows of {lp} elements padded to {lane}"
+    );
+    assert!(
+        kernel.is_supported(),
+        "{kernel:?} is not supported by this CPU"
+    );
     #[cfg(target_arch = "x86_64")]
     {
-        // SAFETY: `block_dist` only passes kernels `Kernel::is_supported` confirmed, and the
-        // panels hold 4 rows of `lp` padded elements.
+        // SAFETY: the kernel's CPU features and the panels' lengths were checked above; the
+        // micro-kernels read exactly 4 rows of `lp` elements from each panel.
         unsafe {
             match kernel {
                 Kernel::Avx512Vnni => return x86::micro_vnni(r.as_ptr(), c.as_ptr(), lp),
@@ -255,26 +274,7 @@ fn micro(kernel: Kernel, r: &[u8], c: &[u8], lp: usize) -> [i32; 16] {
             }
         }
     }
-    micro_portable(r, c, lp)
-}
-
-/// Portable micro-kernel on the `i16` panel format (used only if a SIMD kernel was asked
-/// for on a target without it; `block_dist` normally takes the scalar path).
-fn micro_portable(r: &[u8], c: &[u8], lp: usize) -> [i32; 16] {
-    let mut out = [0i32; 16];
-    let s = lp * 2;
-    for i in 0..4 {
-        for j in 0..4 {
-            let ri = &r[i * s..(i + 1) * s];
-            let cj = &c[j * s..(j + 1) * s];
-            out[i * 4 + j] = ri
-                .chunks_exact(2)
-                .zip(cj.chunks_exact(2))
-                .map(|(x, y)| x[0] as i32 * y[0] as i32)
-                .sum();
-        }
-    }
-    out
+    unreachable!("block_dist computes {kernel:?} pairs without the tiled micro-kernel")
 }
 
 #[cfg(target_arch = "x86_64")]
