@@ -6,6 +6,10 @@ use image::{Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
+
+#[path = "support/arm_image.rs"]
+mod arm_image;
+use arm_image::arm_image;
 use visual_roadmap::collision::{
     FreeSpaceTracker, MeanBackground, NodeMasks, ObstacleMasks, RleMask, foreground_mask,
     free_space, penetration_depths,
@@ -332,52 +336,6 @@ fn node_masks_bytes_round_trip_random() {
     assert_eq!(serde_json::from_str::<NodeMasks>(&json).unwrap(), nodes);
 }
 
-/// Draws a generated arm-like scene: a textured background with noise, and a dark, anti-
-/// aliased thick segment (the robot); returns the image and the exact mask (coverage >= 50%).
-fn arm_image(rng: &mut ChaCha8Rng, bg: &RgbImage, noise: i32) -> (RgbImage, Vec<bool>) {
-    let (w, h) = bg.dimensions();
-    let (x0, y0) = (
-        rng.random_range(0.3..0.7) * w as f32,
-        rng.random_range(0.3..0.7) * h as f32,
-    );
-    let a: f32 = rng.random_range(0.0..std::f32::consts::TAU);
-    let (x1, y1) = (x0 + 0.4 * w as f32 * a.cos(), y0 + 0.4 * h as f32 * a.sin());
-    let half = 3.0;
-    let color = [
-        rng.random_range(20..60),
-        rng.random_range(60..120),
-        rng.random_range(150..230),
-    ];
-    let mut img = bg.clone();
-    let mut exact = vec![false; (w * h) as usize];
-    for y in 0..h {
-        for x in 0..w {
-            // 4x4 supersampled coverage of the capsule.
-            let mut cov = 0;
-            for sy in 0..4 {
-                for sx in 0..4 {
-                    let (px, py) = (
-                        x as f32 + (sx as f32 + 0.5) / 4.0,
-                        y as f32 + (sy as f32 + 0.5) / 4.0,
-                    );
-                    let (dx, dy) = (x1 - x0, y1 - y0);
-                    let t =
-                        (((px - x0) * dx + (py - y0) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
-                    let (qx, qy) = (x0 + t * dx - px, y0 + t * dy - py);
-                    cov += i32::from(qx * qx + qy * qy <= half * half);
-                }
-            }
-            let p = img.get_pixel_mut(x, y);
-            for c in 0..3 {
-                let mixed = (i32::from(p[c]) * (16 - cov) + color[c] * cov) / 16;
-                p[c] = (mixed + rng.random_range(-noise..=noise)).clamp(0, 255) as u8;
-            }
-            exact[(y * w + x) as usize] = cov >= 8;
-        }
-    }
-    (img, exact)
-}
-
 #[test]
 fn foreground_by_background_difference_matches_exact_masks() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
@@ -411,47 +369,6 @@ fn foreground_by_background_difference_matches_exact_masks() {
         let rate = agree as f64 / total as f64;
         eprintln!("agreement {rate}");
         assert!(rate > 0.99, "agreement {rate}");
-    }
-}
-
-/// The threshold measurement of `docs/collision.md` (run by hand:
-/// `cargo test --release --test collision threshold_sweep -- --ignored --nocapture`).
-#[test]
-#[ignore]
-fn threshold_sweep() {
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let (w, h) = (100, 100);
-    let bg = RgbImage::from_fn(w, h, |x, y| {
-        Rgb([150 + (x % 7) as u8 * 5, 140 + (y % 5) as u8 * 6, 120])
-    });
-    for noise in [2, 4, 8] {
-        let imgs: Vec<(RgbImage, Vec<bool>)> =
-            (0..400).map(|_| arm_image(&mut rng, &bg, noise)).collect();
-        let mut acc = MeanBackground::new(w, h);
-        for (img, _) in &imgs {
-            acc.add(img).unwrap();
-        }
-        let mean = acc.mean().unwrap();
-        for (name, background) in [("given", &bg), ("mean", &mean)] {
-            let mut line = format!("noise ±{noise:<2} {name:<5}");
-            for t in [4u8, 8, 12, 16, 20, 24, 32, 40, 48, 64] {
-                let (mut fp, mut fn_, mut total) = (0usize, 0usize, 0usize);
-                for (img, exact) in &imgs {
-                    let m = foreground_mask(img, background, t).unwrap().to_bits();
-                    fp += m.iter().zip(exact).filter(|(a, b)| **a && !**b).count();
-                    fn_ += m.iter().zip(exact).filter(|(a, b)| !**a && **b).count();
-                    total += exact.len();
-                }
-                let pct = |k: usize| 100.0 * k as f64 / total as f64;
-                line += &format!(
-                    " | T={t}: {:.2}% ({:.2}/{:.2})",
-                    pct(total - fp - fn_),
-                    pct(fp),
-                    pct(fn_)
-                );
-            }
-            println!("{line}");
-        }
     }
 }
 

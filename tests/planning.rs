@@ -14,65 +14,9 @@ use visual_roadmap::planning::{
     DynamicPlanner, Endpoint, ImageEndpoint, PlanError, Planner, StepEvent, Strategy, render_path,
 };
 
-const W: u32 = 64;
-const H: u32 = 48;
-const R: f32 = 2.0;
-
-/// A disc robot at `(x, y)` (the image of a point robot).
-fn disc(x: f32, y: f32) -> RleMask {
-    RleMask::from_predicate(W, H, |i| {
-        let (px, py) = ((i as u32 % W) as f32 + 0.5, (i as u32 / W) as f32 + 0.5);
-        (px - x).powi(2) + (py - y).powi(2) <= R * R
-    })
-}
-
-fn rect(x0: u32, y0: u32, x1: u32, y1: u32) -> RleMask {
-    RleMask::from_predicate(W, H, |i| {
-        let (x, y) = (i as u32 % W, i as u32 / W);
-        (x0..x1).contains(&x) && (y0..y1).contains(&y)
-    })
-}
-
-/// A toy roadmap: `n` point robots at random places, k-NN edges with integer weights
-/// (10 x distance, rounded) so path lengths compare exactly.
-struct World {
-    pos: Vec<(f32, f32)>,
-    graph: Graph,
-    masks: NodeMasks,
-}
-
-fn world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> World {
-    let pos: Vec<(f32, f32)> = (0..n)
-        .map(|_| {
-            (
-                rng.random_range(1.0..W as f32 - 1.0),
-                rng.random_range(1.0..H as f32 - 1.0),
-            )
-        })
-        .collect();
-    let mut edges = Vec::new();
-    for i in 0..n {
-        let mut d: Vec<(f32, usize)> = (0..n)
-            .filter(|&j| j != i)
-            .map(|j| (dist(pos[i], pos[j]), j))
-            .collect();
-        d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for &(dd, j) in d.iter().take(k) {
-            edges.push((i as NodeId, j as NodeId, (dd * 10.0).round()));
-        }
-    }
-    let graph = Graph::from_edges(n, &edges).unwrap();
-    let masks = NodeMasks::new(
-        vec![(W, H)],
-        pos.iter().map(|&(x, y)| vec![disc(x, y)]).collect(),
-    )
-    .unwrap();
-    World { pos, graph, masks }
-}
-
-fn dist(a: (f32, f32), b: (f32, f32)) -> f32 {
-    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
-}
+#[path = "support/point_world.rs"]
+mod point_world;
+use point_world::{H, R, W, disc, dist, rect, world};
 
 /// A real local planner: the swept disc along the segment u -> v tested against the obstacle.
 struct SweptDisc {
@@ -550,54 +494,4 @@ fn hop_candidates_are_the_boundary_and_its_neighbourhood() {
     one.sort_unstable();
     one.dedup();
     assert_eq!(t.hop_candidates(&w.graph, 0, 6, 1), one);
-}
-
-/// The thesis's rule measured against the exact tracker (`docs/collision.md`, run by hand:
-/// `cargo test --release --test planning thesis_hop_rule -- --ignored --nocapture`): share of
-/// the nodes that change status on a move of at most `d` px that lie outside `h` hops of the
-/// boundary nodes (overlap <= 6 px of a 13 px disc robot).
-#[test]
-#[ignore]
-fn thesis_hop_rule_misses() {
-    let mut rng = ChaCha8Rng::seed_from_u64(15);
-    for (n, k) in [(1500, 8), (400, 8)] {
-        let w = world(&mut rng, n, k);
-        let mean_edge =
-            w.graph.edges().map(|e| e.2 / 10.0).sum::<f32>() / w.graph.edge_count() as f32;
-        for d in [1i64, 2, 3] {
-            let mut line = format!("n={n:<5} k={k} mean edge {mean_edge:.1} px, move <= {d} px:");
-            for h in [1usize, 2, 3, 4] {
-                let (mut missed, mut changed, mut retested, mut exact) =
-                    (0usize, 0usize, 0usize, 0usize);
-                for trial in 0..60 {
-                    let mut t =
-                        visual_roadmap::collision::FreeSpaceTracker::new(Arc::new(w.masks.clone()));
-                    let (x0, y0) = (rng.random_range(5..W - 20), rng.random_range(5..H - 20));
-                    let o = rect(x0, y0, x0 + 12, y0 + 10);
-                    t.set_obstacle(trial, ObstacleMasks::new(vec![o.clone()]))
-                        .unwrap();
-                    let cand = t.hop_candidates(&w.graph, trial, 6, h);
-                    let moved = o.translated(rng.random_range(-d..=d), rng.random_range(-d..=d));
-                    let up = t
-                        .set_obstacle(trial, ObstacleMasks::new(vec![moved]))
-                        .unwrap();
-                    changed += up.changed.len();
-                    retested += cand.len();
-                    exact += up.retested;
-                    missed += up
-                        .changed
-                        .iter()
-                        .filter(|u| cand.binary_search(u).is_err())
-                        .count();
-                }
-                line += &format!(
-                    " | h={h}: missed {:.1}% of {changed}, re-tests {} (exact: {})",
-                    100.0 * missed as f64 / changed.max(1) as f64,
-                    retested / 60,
-                    exact / 60
-                );
-            }
-            println!("{line}");
-        }
-    }
 }
