@@ -11,8 +11,8 @@ use std::sync::Arc;
 mod arm_image;
 use arm_image::arm_image;
 use visual_roadmap::collision::{
-    FreeSpaceTracker, MeanBackground, NodeMasks, ObstacleMasks, RleMask, foreground_mask,
-    free_space, penetration_depths,
+    CollisionError, FreeSpaceTracker, MeanBackground, NodeMasks, ObstacleMasks, RleMask,
+    foreground_mask, free_space, penetration_depths,
 };
 
 /// Random bit pattern of one of several kinds (noise, blobs, full/empty rows, single pixel).
@@ -217,9 +217,22 @@ fn multi_view_rule_cases() {
     let union = ObstacleMasks::union_all([&a, &b]).unwrap();
     assert!(!free_space(&nodes, &[union]).unwrap().is_free(0));
     // Mismatched views are errors, not panics.
-    assert!(free_space(&nodes, &[ObstacleMasks::new(vec![m("#...")])]).is_err());
+    assert!(matches!(
+        free_space(&nodes, &[ObstacleMasks::new(vec![m("#...")])]),
+        Err(CollisionError::ViewCount {
+            expected: 2,
+            got: 1
+        })
+    ));
     let wrong = ObstacleMasks::new(vec![RleMask::empty(5, 1), m("....")]);
-    assert!(free_space(&nodes, &[wrong]).is_err());
+    assert!(matches!(
+        free_space(&nodes, &[wrong]),
+        Err(CollisionError::ViewSize {
+            view: 0,
+            got_w: 5,
+            ..
+        })
+    ));
 }
 
 #[test]
@@ -389,5 +402,8 @@ fn corrupted_node_mask_bytes_never_panic() {
         }
     }
     let noise: Vec<u8> = (0..200).map(|_| rng.random()).collect();
-    assert!(NodeMasks::from_bytes(&noise).is_err());
+    assert!(matches!(
+        NodeMasks::from_bytes(&noise),
+        Err(CollisionError::CorruptBytes { .. })
+    ));
 }

@@ -589,10 +589,30 @@ fn out_of_range_indices_are_errors() {
         ),
         "{e:?}"
     );
-    assert!(set.load_image(0, 2).is_err());
-    assert!(set.load_mask(0, 5).is_err());
-    assert!(set.load_background(9).is_err());
-    assert!(set.load_obstacle_scene(9).is_err());
+    assert!(matches!(
+        set.load_image(0, 2),
+        Err(ImageSetError::NoSuchImage {
+            view: 0,
+            index: 2,
+            ..
+        })
+    ));
+    assert!(matches!(
+        set.load_mask(0, 5),
+        Err(ImageSetError::NoSuchImage {
+            view: 0,
+            index: 5,
+            ..
+        })
+    ));
+    assert!(matches!(
+        set.load_background(9),
+        Err(ImageSetError::NoSuchImage { view: 9, .. })
+    ));
+    assert!(matches!(
+        set.load_obstacle_scene(9),
+        Err(ImageSetError::NoSuchImage { view: 9, .. })
+    ));
 }
 
 // ---------------------------------------------------------------- good sets

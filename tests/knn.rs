@@ -439,7 +439,13 @@ fn errors_name_the_problem() {
             got: 3
         }
     );
-    assert!(GaussianProjection::new(4, 0, 0).is_err());
+    assert!(matches!(
+        GaussianProjection::new(4, 0, 0),
+        Err(ProjectionError::ZeroDim {
+            input_dim: 4,
+            output_dim: 0
+        })
+    ));
 }
 
 fn coarse_of(n: usize) -> F32Rows {

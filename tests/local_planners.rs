@@ -189,13 +189,13 @@ fn lts_superimposes_common_neighbours_and_falls_back_to_the_union() {
             .collect();
         assert_eq!(swept_view.to_bits(), want);
     }
-    assert!(
+    assert!(matches!(
         Lts::new(
             g,
             Arc::new(NodeMasks::new(vec![(W, H); 2], vec![]).unwrap())
-        )
-        .is_err()
-    );
+        ),
+        Err(LocalPlannerError::GraphSize { .. })
+    ));
 }
 
 #[test]

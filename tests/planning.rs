@@ -6,7 +6,9 @@ use image::{Rgb, RgbImage};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
-use visual_roadmap::collision::{LocalPlanner, NodeMasks, ObstacleMasks, RleMask, free_space};
+use visual_roadmap::collision::{
+    CollisionError, LocalPlanner, NodeMasks, ObstacleMasks, RleMask, free_space,
+};
 use visual_roadmap::graph::{Graph, NodeId, NodeMask};
 use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::planning::render::for_each_boundary_pixel;
@@ -455,7 +457,13 @@ fn render_draws_outlines_over_the_scene() {
         out[0].get_pixel(first % W, first / W),
         &Rgb(visual_roadmap::planning::render::START_COLOR)
     );
-    assert!(render_path(&[], &masks, &[0]).is_err());
+    assert!(matches!(
+        render_path(&[], &masks, &[0]),
+        Err(PlanError::Collision(CollisionError::ViewCount {
+            expected: 1,
+            got: 0
+        }))
+    ));
     assert_eq!(
         render_path(std::slice::from_ref(&scene), &masks, &[]).unwrap(),
         vec![scene.clone()]
@@ -473,8 +481,18 @@ fn render_draws_outlines_over_the_scene() {
         DynamicPlanner::new(Arc::new(other), Arc::clone(&masks), None, 0, 1),
         Err(PlanError::MaskCount { .. })
     ));
-    assert!(render_path(&[RgbImage::new(3, 3)], &masks, &[0]).is_err());
-    assert!(render_path(std::slice::from_ref(&scene), &masks, &[9999]).is_err());
+    assert!(matches!(
+        render_path(&[RgbImage::new(3, 3)], &masks, &[0]),
+        Err(PlanError::Collision(CollisionError::ViewSize {
+            got_w: 3,
+            got_h: 3,
+            ..
+        }))
+    ));
+    assert!(matches!(
+        render_path(std::slice::from_ref(&scene), &masks, &[9999]),
+        Err(PlanError::UnknownNode { node: 9999, .. })
+    ));
 }
 
 #[test]

@@ -203,7 +203,10 @@ fn csv_table_and_serde_round_trip() {
         "image,category,confidence\n0000.png,screen,1.0000\n0001.png,screen,0.5000\n\
          0002.png,desk,0.5000\n0003.png,desk,1.0000\n"
     );
-    assert!(l.write_csv(&names[..2], Vec::new()).is_err());
+    assert!(matches!(
+        l.write_csv(&names[..2], Vec::new()),
+        Err(SemanticsError::NameCount { names: 2, n: 4 })
+    ));
     let table = l.probability_table();
     assert!(
         table.contains("screen") && table.contains("0.454308") && table.contains("0.500000"),
@@ -213,5 +216,8 @@ fn csv_table_and_serde_round_trip() {
     let back: Labels = ron::from_str(&text).unwrap();
     assert_eq!(back, l);
     back.validate().unwrap();
-    assert!(Labels::from_assignment(vec!["a".into()], vec![0, 1]).is_err());
+    assert!(matches!(
+        Labels::from_assignment(vec!["a".into()], vec![0, 1]),
+        Err(SemanticsError::Inconsistent { .. })
+    ));
 }

@@ -153,7 +153,10 @@ mod tests {
         acc.add(&RgbImage::from_pixel(1, 1, Rgb([1, 11, 255])))
             .unwrap();
         assert_eq!(acc.mean().unwrap().get_pixel(0, 0), &Rgb([1, 11, 255]));
-        assert!(acc.add(&RgbImage::new(2, 1)).is_err());
+        assert!(matches!(
+            acc.add(&RgbImage::new(2, 1)),
+            Err(CollisionError::ImageSize { .. })
+        ));
         let mut g = GrayImage::new(2, 1);
         g.put_pixel(1, 0, Luma([1]));
         assert_eq!(

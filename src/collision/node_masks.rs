@@ -307,16 +307,25 @@ mod tests {
         let bytes = sample().to_bytes();
         for cut in 0..bytes.len() {
             assert!(
-                NodeMasks::from_bytes(&bytes[..cut]).is_err(),
+                matches!(
+                    NodeMasks::from_bytes(&bytes[..cut]),
+                    Err(CollisionError::CorruptBytes { .. })
+                ),
                 "truncated at {cut}"
             );
         }
         let mut extra = bytes.clone();
         extra.push(0);
-        assert!(NodeMasks::from_bytes(&extra).is_err());
+        assert!(matches!(
+            NodeMasks::from_bytes(&extra),
+            Err(CollisionError::CorruptBytes { .. })
+        ));
         let mut bad = bytes.clone();
         bad[4] = 9;
-        assert!(NodeMasks::from_bytes(&bad).is_err());
+        assert!(matches!(
+            NodeMasks::from_bytes(&bad),
+            Err(CollisionError::CorruptBytes { offset: 4, .. })
+        ));
     }
 
     #[test]

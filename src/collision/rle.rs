@@ -446,17 +446,57 @@ mod tests {
     fn from_runs_rejects_broken_invariants() {
         assert!(RleMask::from_runs(4, 4, vec![(0, 2), (3, 5)]).is_ok());
         assert!(
-            RleMask::from_runs(4, 4, vec![(0, 2), (2, 5)]).is_err(),
+            matches!(
+                RleMask::from_runs(4, 4, vec![(0, 2), (2, 5)]),
+                Err(CollisionError::BadRun {
+                    index: 1,
+                    start: 2,
+                    ..
+                })
+            ),
             "adjacent"
         );
         assert!(
-            RleMask::from_runs(4, 4, vec![(3, 5), (0, 2)]).is_err(),
+            matches!(
+                RleMask::from_runs(4, 4, vec![(3, 5), (0, 2)]),
+                Err(CollisionError::BadRun {
+                    index: 1,
+                    start: 0,
+                    ..
+                })
+            ),
             "unsorted"
         );
-        assert!(RleMask::from_runs(4, 4, vec![(3, 3)]).is_err(), "empty run");
-        assert!(RleMask::from_runs(4, 4, vec![(3, 17)]).is_err(), "outside");
+        assert!(
+            matches!(
+                RleMask::from_runs(4, 4, vec![(3, 3)]),
+                Err(CollisionError::BadRun {
+                    index: 0,
+                    start: 3,
+                    end: 3,
+                    ..
+                })
+            ),
+            "empty run"
+        );
+        assert!(
+            matches!(
+                RleMask::from_runs(4, 4, vec![(3, 17)]),
+                Err(CollisionError::BadRun {
+                    index: 0,
+                    end: 17,
+                    ..
+                })
+            ),
+            "outside"
+        );
         let text = "(width: 4, height: 4, runs: [(3, 2)])";
-        assert!(ron::from_str::<RleMask>(text).is_err());
+        let e = ron::from_str::<RleMask>(text).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("run 0 [3, 2) of a 4x4 RLE mask is invalid"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -402,7 +402,10 @@ mod tests {
         let text = ron::to_string(&s).unwrap();
         let back: LinkCornerSets = ron::from_str(&text).unwrap();
         assert_eq!(back, s);
-        assert!(s.push_node(&[]).is_err());
+        assert!(matches!(
+            s.push_node(&[]),
+            Err(LinksError::ViewCount { .. })
+        ));
     }
 
     #[test]

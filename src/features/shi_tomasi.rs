@@ -328,7 +328,10 @@ mod tests {
             quality_level: 0.0,
             ..Default::default()
         };
-        assert!(good_features_to_track(&img, &p).is_err());
+        assert!(matches!(
+            good_features_to_track(&img, &p),
+            Err(ShiTomasiError::BadQuality(..))
+        ));
     }
 
     #[test]

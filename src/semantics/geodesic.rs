@@ -115,8 +115,17 @@ mod tests {
         assert_eq!(names, ["a", "a", "a", "b", "b", "b"]);
         assert_eq!(l.confidence(1), 1.0 - 1.0 / 4.0);
         assert_eq!(l.confidence(0), 1.0);
-        assert!(geodesic_labels(&g, &[("a".into(), vec![])]).is_err());
-        assert!(geodesic_labels(&g, &[("a".into(), vec![0]), ("b".into(), vec![0])]).is_err());
-        assert!(geodesic_labels(&g, &[("a".into(), vec![9])]).is_err());
+        assert!(matches!(
+            geodesic_labels(&g, &[("a".into(), vec![])]),
+            Err(SemanticsError::EmptyCategory { .. })
+        ));
+        assert!(matches!(
+            geodesic_labels(&g, &[("a".into(), vec![0]), ("b".into(), vec![0])]),
+            Err(SemanticsError::NodeInTwoCategories { node: 0, .. })
+        ));
+        assert!(matches!(
+            geodesic_labels(&g, &[("a".into(), vec![9])]),
+            Err(SemanticsError::NodeOutOfRange { node: 9, n: 6, .. })
+        ));
     }
 }
