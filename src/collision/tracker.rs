@@ -178,7 +178,7 @@ struct Tracked {
 /// The free-space mask of a roadmap under several obstacles that appear, move and vanish,
 /// kept up to date incrementally (see the module docs for why this is exact).
 ///
-/// Equal to [`super::free_space`] over the current obstacles after every call (tested).
+/// Equal to [`super::free_space()`] over the current obstacles after every call (tested).
 #[derive(Debug, Clone)]
 pub struct FreeSpaceTracker {
     nodes: Arc<NodeMasks>,

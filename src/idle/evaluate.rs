@@ -215,7 +215,7 @@ fn r_of((sxy, sxx, syy): (f64, f64, f64)) -> f64 {
 
 /// Simulates `avatars` avatars (seeds derived from `seed`, personalities from their seeds)
 /// for `minutes` at 60 Hz and measures realism against the bars. `minutes` is clamped to
-/// [0, [`MAX_MINUTES`]] (not finite: 0); `avatars` to at least 1.
+/// [0, 600] (not finite: 0); `avatars` to at least 1.
 ///
 /// # Complexity
 /// O(avatars x frames) time (parallel over avatar pairs); O(frames x (p + 1)) memory per

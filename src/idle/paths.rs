@@ -64,8 +64,8 @@ impl PathTrees {
     /// O(R (n + m) log n) time for R roots, n nodes and m edges; 2 R n bytes.
     ///
     /// # Panics
-    /// Never on a valid graph; nodes of degree above [`MAX_DEGREE`] must be rejected by the
-    /// caller (the model does).
+    /// Never on a valid graph; nodes of degree above 65,533 (`MAX_DEGREE`) must be rejected
+    /// by the caller (the model does).
     pub fn build(graph: &Graph, roots: &[NodeId]) -> PathTrees {
         let n = graph.node_count();
         let mut slot = vec![NONE; roots.len() * n];
