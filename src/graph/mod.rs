@@ -16,6 +16,7 @@
 
 mod components;
 mod dijkstra;
+pub mod petgraph;
 
 pub use components::Components;
 pub(crate) use dijkstra::MinEntry;
