@@ -367,7 +367,10 @@ mod tests {
             .collect();
         assert_eq!(at2, vec![(2, 0, (0, 2)), (2, 3, (2, 3))]);
         assert_eq!(IntoNeighbors::neighbors(&g, 4).count(), 0);
-        assert_eq!(g.node_identifiers().collect::<Vec<_>>(), vec![0, 1, 2, 3, 4]);
+        assert_eq!(
+            g.node_identifiers().collect::<Vec<_>>(),
+            vec![0, 1, 2, 3, 4]
+        );
     }
 
     #[test]
