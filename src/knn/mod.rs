@@ -16,6 +16,7 @@ mod exact;
 mod kernel;
 mod lists;
 mod metric;
+pub mod pose_index;
 pub(crate) mod simd_f32;
 pub(crate) mod simd_u8;
 mod topk;
