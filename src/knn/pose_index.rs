@@ -53,10 +53,11 @@ use thiserror::Error;
 /// The widest pose table that gets a k-d tree; wider tables are scanned.
 pub const MAX_TREE_COLUMNS: usize = 6;
 
-/// Side of the tiles in which [`super::exact`] measures pairs. The pose distance is
-/// symmetric up to the last bit only (`rem_euclid` of `b - a` vs `a - b`), so
-/// [`PoseIndex::knn_lists`] measures each pair in the orientation that builder uses and the
-/// two produce bit-identical lists (a test compares them).
+/// Side of the tiles in which [`super::exact`] measures pairs. In `f64` the pose distance is
+/// symmetric up to the last bit only (`rem_euclid` of `b - a` vs `a - b`); after rounding to
+/// the lists' `f32` that almost never shows, but [`PoseIndex::knn_lists`] measures each pair
+/// in the orientation that builder uses (the list's owner first inside a tile, the smaller
+/// id first across tiles), so the two give bit-identical lists by construction.
 const EXACT_TILE: usize = 128;
 
 /// Today's wrap rule: angle columns (`_deg`, `_rad`) wrap, linear columns do not.
@@ -173,7 +174,10 @@ impl PoseIndex {
         let axes: Vec<Axis> = params
             .iter()
             .zip(wrap)
-            .map(|(p, &w)| Axis { kind: p.kind, wraps: w })
+            .map(|(p, &w)| Axis {
+                kind: p.kind,
+                wraps: w,
+            })
             .collect();
         let tree: Option<Box<dyn Candidates>> = if n == 0 {
             None
