@@ -1,4 +1,4 @@
-//! [`petgraph`](::petgraph) on a roadmap: `&Graph` implements petgraph's visit traits, so
+//! [`petgraph`] on a roadmap: `&Graph` implements petgraph's visit traits, so
 //! petgraph's algorithms run on a baked roadmap as it is, with no copy.
 //!
 //! | trait | on a [`Graph`] |

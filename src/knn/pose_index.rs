@@ -664,14 +664,14 @@ mod tests {
             }
         );
         assert_eq!(
-            PoseIndex::new(&[deg.clone()], &[true, true], &[1.0]).unwrap_err(),
+            PoseIndex::new(std::slice::from_ref(&deg), &[true, true], &[1.0]).unwrap_err(),
             PoseIndexError::WrapFlags {
                 flags: 2,
                 columns: 1
             }
         );
         assert_eq!(
-            PoseIndex::new(&[x.clone()], &[true], &[1.0]).unwrap_err(),
+            PoseIndex::new(std::slice::from_ref(&x), &[true], &[1.0]).unwrap_err(),
             PoseIndexError::LinearWraps { column: "x".into() }
         );
         assert!(matches!(
