@@ -3,7 +3,7 @@
 //! `visual_roadmap::graph::petgraph`: single-source to every node, point-to-point with early
 //! exit, and single-source over a free-space mask (`NodeFiltered`).
 //!
-//! `cargo bench --bench graph`
+//! `cargo bench -p visual_roadmap --bench graph`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use petgraph::algo::dijkstra;

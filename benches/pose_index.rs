@@ -8,7 +8,7 @@
 //! - `knn_graph/*`: the k = 10 pose-metric k-NN lists of all nodes (`bake --metric pose`):
 //!   `PoseIndex::knn_lists` (build included) vs `knn::exact` over `PoseMetric`.
 //!
-//! `cargo bench --bench pose_index`
+//! `cargo bench -p visual_roadmap --bench pose_index`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};

@@ -48,6 +48,7 @@ use kiddo::dist::Manhattan;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::num::NonZeroUsize;
+use std::sync::Arc;
 use thiserror::Error;
 
 /// The widest pose table that gets a k-d tree; wider tables are scanned.
@@ -106,17 +107,18 @@ pub enum PoseIndexError {
     },
 }
 
-/// Nearest nodes by pose over a fixed pose table (one row per node).
+/// Nearest nodes by pose over a fixed pose table (one row per node). Clones share the tree.
 ///
 /// Build once per roadmap (O(n log n)); each query is O(log n) for well-spread poses, the
 /// all-nodes k-NN graph O(n k log n).
+#[derive(Clone)]
 pub struct PoseIndex {
     params: Vec<PoseParam>,
     wrap: Vec<bool>,
     default_wrap: bool,
     poses: Vec<f64>,
     n: usize,
-    tree: Option<Box<dyn Candidates>>,
+    tree: Option<Arc<dyn Candidates>>,
 }
 
 impl std::fmt::Debug for PoseIndex {
@@ -179,7 +181,7 @@ impl PoseIndex {
                 wraps: w,
             })
             .collect();
-        let tree: Option<Box<dyn Candidates>> = if n == 0 {
+        let tree: Option<Arc<dyn Candidates>> = if n == 0 {
             None
         } else {
             match d {
@@ -521,7 +523,7 @@ struct KdIndex<const K: usize> {
 }
 
 impl<const K: usize> KdIndex<K> {
-    fn build(axes: &[Axis], poses: &[f64]) -> Option<Box<dyn Candidates>> {
+    fn build(axes: &[Axis], poses: &[f64]) -> Option<Arc<dyn Candidates>> {
         let axes: [Axis; K] = axes.try_into().ok()?;
         let n = poses.len() / K;
         let mut origin = [0.0; K];
@@ -548,7 +550,7 @@ impl<const K: usize> KdIndex<K> {
         if tree.size() != n {
             return None;
         }
-        Some(Box::new(KdIndex {
+        Some(Arc::new(KdIndex {
             tree,
             points,
             axes,
