@@ -350,3 +350,42 @@ fn bundled_pose_tables_agree_with_the_scan_and_the_exact_builder() {
         check_lists(&ps, &poses, &[10]);
     }
 }
+
+#[test]
+fn far_and_unnormalised_queries_and_k_beyond_n() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let ps = params(&["yaw_deg", "x", "y"]);
+    let poses = random_table(&mut rng, &ps, 400, false);
+    let index = PoseIndex::with_default_wrap(&ps, &poses).unwrap();
+    for q in [
+        [1e4, 1e5, -3.0],
+        [-7777.7, -1e5, 1e5],
+        [359.99, 2.5, -1.75],
+        [0.0, 1e9, 0.0],
+    ] {
+        assert_eq!(index.nearest(&q), nearest_pose(&ps, &poses, &q), "{q:?}");
+        let want = brute_k(|a, b| pose_distance(&ps, a, b), 3, &poses, &q, 7);
+        assert_eq!(index.k_nearest(&q, 7), want, "{q:?}");
+    }
+    let small = PoseIndex::with_default_wrap(&ps, &poses[..9]).unwrap();
+    let all = small.k_nearest(&[0.0, 0.0, 0.0], 10);
+    assert_eq!(all.len(), 3);
+    assert_eq!(
+        all,
+        brute_k(
+            |a, b| pose_distance(&ps, a, b),
+            3,
+            &poses[..9],
+            &[0.0; 3],
+            3
+        )
+    );
+    // Non-finite queries take the scan (same node, a NaN distance).
+    let q = [f64::NAN, 0.0, 0.0];
+    let (got, want) = (
+        index.nearest(&q).unwrap(),
+        nearest_pose(&ps, &poses, &q).unwrap(),
+    );
+    assert_eq!(got.0, want.0);
+    assert!(got.1.is_nan() && want.1.is_nan());
+}
