@@ -1,6 +1,6 @@
 //! The pose index against brute force: nearest and k nearest nodes vs the planner's scan
 //! (`planning::endpoint::nearest_pose`) and a full sort, the all-nodes k-NN lists vs the exact
-//! k-NN builder over `PoseMetric`, on random sets with ties and duplicates, poses at the
+//! k-NN builder over `PoseMetric` and the graph of a pose-metric bake, on random sets with ties and duplicates, poses at the
 //! +-180 seam, mixed angle / linear columns, non-wrapping angles, and the bundled pose tables.
 
 use rand::{Rng, SeedableRng};
@@ -388,4 +388,26 @@ fn far_and_unnormalised_queries_and_k_beyond_n() {
     );
     assert_eq!(got.0, want.0);
     assert!(got.1.is_nan() && want.1.is_nan());
+}
+
+#[test]
+fn a_pose_metric_bake_of_the_bundled_arm_set_is_the_index_graph() {
+    use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, bake};
+    use visual_roadmap::imageset::ImageSet;
+    use visual_roadmap::repr::MetricSpec;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/robots/arm3");
+    let set = ImageSet::open(&root).unwrap();
+    let opts = BakeOptions {
+        k: 10,
+        metric: MetricSpec::Pose { params: Vec::new() },
+        builder: BuilderChoice::Exact,
+        allow_disconnected: true,
+        masks: MaskChoice::Off,
+        mask_threshold: 0,
+        labels: None,
+    };
+    let (map, _) = bake(&set, &opts, &root, &NoProgress).unwrap();
+    let index = PoseIndex::with_default_wrap(map.pose_params(), map.poses().unwrap()).unwrap();
+    assert!(index.uses_tree() && index.len() == 3000);
+    assert_eq!(&index.knn_lists(10).unwrap().to_graph(), map.graph());
 }
