@@ -1,7 +1,8 @@
 //! The pose index against brute force: nearest and k nearest nodes vs the planner's scan
 //! (`planning::endpoint::nearest_pose`) and a full sort, the all-nodes k-NN lists vs the exact
-//! k-NN builder over `PoseMetric` and the graph of a pose-metric bake, on random sets with ties and duplicates, poses at the
-//! +-180 seam, mixed angle / linear columns, non-wrapping angles, and the bundled pose tables.
+//! k-NN builder over `PoseMetric` and the graph of a pose-metric bake, on random sets with
+//! ties and duplicates, poses at the +-180 seam, mixed angle / linear columns, non-wrapping
+//! angles, and the bundled pose tables.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
