@@ -14,6 +14,7 @@ mod brute;
 mod error;
 mod exact;
 mod lists;
+pub mod pose_index;
 mod topk;
 
 pub use approx::{ApproxParams, approximate};
