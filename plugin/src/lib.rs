@@ -221,19 +221,22 @@ impl Plugin for VisualRoadmapPlugin {
                         .chain()
                         .in_set(VisualRoadmapSystems::Sync),
                     (
-                        robot::bind_robots,
-                        robot::rebuild_on_reload,
-                        robot::sync_obstacles,
+                        robot::systems::bind_robots,
+                        robot::systems::rebuild_on_reload,
+                        robot::systems::sync_obstacles,
                     )
                         .chain()
                         .in_set(VisualRoadmapSystems::Sync),
                     (avatar::apply_look_at, avatar::advance_cursors)
                         .chain()
                         .in_set(VisualRoadmapSystems::Step),
-                    (robot::apply_plan_requests, robot::step_robots)
+                    (
+                        robot::systems::apply_plan_requests,
+                        robot::systems::step_robots,
+                    )
                         .chain()
                         .in_set(VisualRoadmapSystems::Step),
-                    (avatar::write_head_rotation, robot::write_joints)
+                    (avatar::write_head_rotation, robot::systems::write_joints)
                         .in_set(VisualRoadmapSystems::Writeback),
                 ),
             )
