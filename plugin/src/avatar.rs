@@ -36,11 +36,11 @@ impl GazeAxis {
 
     /// The written angle in radians for a column value, clamped to the limits.
     fn radians(&self, kind: ParamKind, value: f64) -> f32 {
-        let rad = match kind {
-            ParamKind::Degrees => value.to_radians(),
-            _ => value,
-        } as f32
-            * self.sign;
+        let param = PoseParam {
+            name: String::new(),
+            kind,
+        };
+        let rad = param.to_radians(value) as f32 * self.sign;
         let (lo, hi) = (self.min_deg.to_radians(), self.max_deg.to_radians());
         if lo <= hi { rad.clamp(lo, hi) } else { rad }
     }

@@ -2,7 +2,7 @@
 //! robot's tip.
 
 use bevy::prelude::*;
-use visual_roadmap::repr::pose::ParamKind;
+use visual_roadmap::repr::pose::{ParamKind, PoseParam};
 use visual_roadmap::roadmap::Roadmap;
 
 use super::components::{RobotPlayback, RobotState};
@@ -87,16 +87,17 @@ impl RobotJoint {
         if self.is_prismatic(column) {
             t.translation = self.origin + axis * value as f32;
         } else {
-            t.rotation = Quat::from_axis_angle(axis, to_radians(column, value));
+            t.rotation = Quat::from_axis_angle(axis, self::column(column).to_radians(value) as f32);
         }
         t
     }
 }
 
-fn to_radians(kind: ParamKind, v: f64) -> f32 {
-    match kind {
-        ParamKind::Degrees => v.to_radians() as f32,
-        _ => v as f32,
+/// The core's pose parameter of kind `kind` (its angle helpers: short-way deltas, radians).
+pub(crate) fn column(kind: ParamKind) -> PoseParam {
+    PoseParam {
+        name: String::new(),
+        kind,
     }
 }
 

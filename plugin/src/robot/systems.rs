@@ -10,32 +10,17 @@ use visual_roadmap::collision::{LocalPlanner, ObstacleMasks};
 use visual_roadmap::local_planner::Lts;
 use visual_roadmap::planning::PlanError;
 use visual_roadmap::planning::dynamic::{DynamicPlanner, StepEvent};
-use visual_roadmap::repr::pose::{ParamKind, pose_distance};
+use visual_roadmap::planning::endpoint::nearest_pose;
+use visual_roadmap::repr::pose::ParamKind;
 use visual_roadmap::roadmap::Roadmap;
 
 use super::components::{
     PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RobotLocalPlanner,
     RobotPlayback, RobotState, Status, VisualObstacle, Waiting,
 };
+use super::joints::column;
 use crate::VisualRoadmapSettings;
 use crate::loader::RoadmapAsset;
-
-fn turn(kind: ParamKind) -> Option<f64> {
-    match kind {
-        ParamKind::Degrees => Some(360.0),
-        ParamKind::Radians => Some(std::f64::consts::TAU),
-        ParamKind::Linear => None,
-    }
-}
-
-/// `to - from` the short way round for angles.
-fn delta(kind: ParamKind, from: f64, to: f64) -> f64 {
-    let d = to - from;
-    match turn(kind) {
-        Some(t) => (d + t / 2.0).rem_euclid(t) - t / 2.0,
-        None => d,
-    }
-}
 
 /// A planner for `robot` on roadmap `r`, at `start`, with every current obstacle.
 fn build_planner(
@@ -115,8 +100,9 @@ fn nearest_node(r: &Roadmap, joints: &[f64]) -> Option<NodeId> {
     if joints.len() != r.pose_params().len() || r.is_empty() {
         return None;
     }
-    let d = |u: NodeId| pose_distance(r.pose_params(), r.pose(u), joints);
-    (0..r.len() as NodeId).min_by(|&a, &b| d(a).total_cmp(&d(b)))
+    // No pose columns: every node is as near; the first.
+    let poses = r.poses().unwrap_or(&[]);
+    Some(nearest_pose(r.pose_params(), poses, joints).map_or(0, |(u, _)| u))
 }
 
 /// Sync: hot reload. On `AssetEvent::Modified` of a robot's roadmap its planner is rebuilt
@@ -257,17 +243,13 @@ pub(crate) fn apply_plan_requests(
             PlanGoal::Image(name) => r
                 .node_named(name)
                 .ok_or_else(|| format!("no image named {name:?} in the roadmap")),
-            PlanGoal::Pose(pose) if pose.len() == r.pose_params().len() && !r.is_empty() => {
-                let d = |u: NodeId| pose_distance(r.pose_params(), r.pose(u), pose);
-                Ok((0..r.len() as NodeId)
-                    .min_by(|&a, &b| d(a).total_cmp(&d(b)))
-                    .unwrap_or(0))
-            }
-            PlanGoal::Pose(pose) => Err(format!(
-                "goal pose has {} values, the roadmap has {} pose columns",
-                pose.len(),
-                r.pose_params().len()
-            )),
+            PlanGoal::Pose(pose) => nearest_node(r, pose).ok_or_else(|| {
+                format!(
+                    "goal pose has {} values, the roadmap has {} pose columns",
+                    pose.len(),
+                    r.pose_params().len()
+                )
+            }),
         };
         match goal.and_then(|g| {
             state
@@ -316,7 +298,7 @@ fn travel(
     let ds: Vec<f64> = kinds
         .iter()
         .enumerate()
-        .map(|(i, &k)| delta(k, from[i], to[i]))
+        .map(|(i, &k)| column(k).delta(from[i], to[i]))
         .collect();
     let mut need: f64 = 0.0;
     for (d, &k) in ds.iter().zip(kinds) {
