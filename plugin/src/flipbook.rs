@@ -395,7 +395,7 @@ pub(crate) fn write_flipbook_frames(
     }
 }
 
-/// Registers the atlas asset, its loader, the components and the Writeback system.
+/// Registers the atlas asset, its loader and the components.
 pub(crate) fn build(app: &mut App) {
     if !app.is_plugin_added::<TextureAtlasPlugin>() {
         app.add_plugins(TextureAtlasPlugin);
@@ -404,9 +404,13 @@ pub(crate) fn build(app: &mut App) {
         .register_asset_loader(FlipBookAtlasLoader)
         .init_resource::<FlipBookTiles>()
         .register_type::<FlipBook>()
-        .register_type::<FlipBookFrame>()
-        .add_systems(
-            PostUpdate,
-            write_flipbook_frames.in_set(VisualRoadmapSystems::Writeback),
-        );
+        .register_type::<FlipBookFrame>();
+}
+
+/// Adds the Writeback system that shows the avatars' nodes (it follows their idle cursors).
+pub(crate) fn add_frame_system(app: &mut App) {
+    app.add_systems(
+        PostUpdate,
+        write_flipbook_frames.in_set(VisualRoadmapSystems::Writeback),
+    );
 }

@@ -63,6 +63,7 @@ mod flipbook;
 #[cfg(feature = "gizmos")]
 mod gizmos;
 mod loader;
+mod plugins;
 mod robot;
 
 pub use avatar::{
@@ -77,35 +78,23 @@ pub use flipbook::{
 #[cfg(feature = "gizmos")]
 pub use gizmos::{CATEGORY_PALETTE, GOAL_COLOR, PATH_COLOR, category_color};
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
+#[cfg(feature = "gizmos")]
+pub use plugins::DebugGizmosPlugin;
+#[cfg(feature = "flipbook")]
+pub use plugins::FlipBookPlugin;
+pub use plugins::{
+    IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin, VisualRoadmapPlugin,
+    VisualRoadmapPlugins,
+};
 pub use robot::{
     JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
     RobotJoint, RobotLocalPlanner, RobotPlayback, RobotState, TipChain, VisualObstacle, Waiting,
 };
 pub use visual_roadmap;
 
-use bevy::asset::AssetEventSystems;
 use bevy::prelude::*;
-use bevy::transform::TransformSystems;
-use visual_roadmap::idle::BehaviourConfig;
 #[cfg(doc)]
 use visual_roadmap::idle::IdleCursor;
-
-/// The plugin: registers the asset and its loader, the components, messages and the
-/// [`VisualRoadmapSettings`] resource, and the systems (see the crate's "Systems").
-#[derive(Debug, Clone, Default)]
-pub struct VisualRoadmapPlugin {
-    behaviour: BehaviourConfig,
-}
-
-impl VisualRoadmapPlugin {
-    /// The behaviour config every roadmap's idle model is built with, unless the asset's load
-    /// settings ([`RoadmapLoaderSettings::behaviour`]) give another. Default:
-    /// `BehaviourConfig::default()` (the thesis's office behaviour).
-    pub fn with_behaviour(mut self, behaviour: BehaviourConfig) -> Self {
-        self.behaviour = behaviour;
-        self
-    }
-}
 
 /// The plugin's public, chained system sets (in [`PostUpdate`], before
 /// `TransformSystems::Propagate`).
@@ -173,87 +162,5 @@ impl Default for VisualRoadmapSettings {
             debug_gizmos: false,
             gizmo_length: 0.5,
         }
-    }
-}
-
-impl Plugin for VisualRoadmapPlugin {
-    fn build(&self, app: &mut App) {
-        app.init_asset::<RoadmapAsset>()
-            .register_asset_loader(RoadmapLoader {
-                behaviour: self.behaviour.clone(),
-            })
-            .init_resource::<VisualRoadmapSettings>()
-            .register_type::<VisualRoadmapSettings>()
-            .register_type::<IdleHeadMotion>()
-            .register_type::<GazeAxis>()
-            .add_message::<LookAtRequest>()
-            .add_message::<GazeShifted>()
-            .add_message::<TargetUnreachable>()
-            .register_type::<RobotPlayback>()
-            .register_type::<RobotJoint>()
-            .register_type::<JointKind>()
-            .register_type::<RobotLocalPlanner>()
-            .add_message::<PlanRequest>()
-            .add_message::<PathStarted>()
-            .add_message::<PathFinished>()
-            .add_message::<PathBlocked>()
-            .add_message::<Replanned>()
-            .add_message::<Waiting>()
-            .configure_sets(
-                PostUpdate,
-                (
-                    VisualRoadmapSystems::Sync,
-                    VisualRoadmapSystems::Step,
-                    VisualRoadmapSystems::Writeback,
-                )
-                    .chain()
-                    .before(TransformSystems::Propagate),
-            )
-            // Hot-reload events of this frame are visible to Sync.
-            .configure_sets(
-                PostUpdate,
-                VisualRoadmapSystems::Sync.after(AssetEventSystems),
-            )
-            .add_systems(
-                PostUpdate,
-                (
-                    (avatar::bind_cursors, avatar::rebind_on_reload)
-                        .chain()
-                        .in_set(VisualRoadmapSystems::Sync),
-                    (
-                        robot::systems::bind_robots,
-                        robot::systems::rebuild_on_reload,
-                        robot::systems::sync_obstacles,
-                    )
-                        .chain()
-                        .in_set(VisualRoadmapSystems::Sync),
-                    (avatar::apply_look_at, avatar::advance_cursors)
-                        .chain()
-                        .in_set(VisualRoadmapSystems::Step),
-                    (
-                        robot::systems::apply_plan_requests,
-                        robot::systems::step_robots,
-                    )
-                        .chain()
-                        .in_set(VisualRoadmapSystems::Step),
-                    (avatar::write_head_rotation, robot::systems::write_joints)
-                        .in_set(VisualRoadmapSystems::Writeback),
-                ),
-            )
-            .configure_sets(
-                PostUpdate,
-                VisualRoadmapSystems::Debug
-                    .after(VisualRoadmapSystems::Writeback)
-                    .after(TransformSystems::Propagate),
-            );
-        #[cfg(feature = "flipbook")]
-        flipbook::build(app);
-        #[cfg(feature = "gizmos")]
-        app.add_systems(
-            PostUpdate,
-            (gizmos::draw_gaze_rays, gizmos::draw_robot_paths)
-                .run_if(gizmos::debug_gizmos_on)
-                .in_set(VisualRoadmapSystems::Debug),
-        );
     }
 }

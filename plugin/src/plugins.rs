@@ -1,0 +1,324 @@
+//! The plugins: [`VisualRoadmapPlugins`], a group with one member per concern, and
+//! [`VisualRoadmapPlugin`], which adds the whole group.
+//!
+//! Every member configures what the members share, once, whichever comes first: the
+//! [`VisualRoadmapSettings`] resource and the chained [`VisualRoadmapSystems`] sets in
+//! [`PostUpdate`].
+
+use bevy::app::PluginGroupBuilder;
+use bevy::asset::AssetEventSystems;
+use bevy::prelude::*;
+use bevy::transform::TransformSystems;
+use visual_roadmap::idle::BehaviourConfig;
+
+use crate::avatar::{
+    self, GazeAxis, GazeShifted, IdleHeadMotion, LookAtRequest, TargetUnreachable,
+};
+#[cfg(feature = "flipbook")]
+use crate::flipbook;
+#[cfg(feature = "gizmos")]
+use crate::gizmos;
+use crate::loader::{RoadmapAsset, RoadmapLoader};
+use crate::robot::{
+    self, JointKind, PathBlocked, PathFinished, PathStarted, PlanRequest, Replanned, RobotJoint,
+    RobotLocalPlanner, RobotPlayback, Waiting,
+};
+use crate::{VisualRoadmapSettings, VisualRoadmapSystems};
+
+/// Every plugin of this crate, in the order they must be added:
+///
+/// - [`RoadmapAssetPlugin`]: the [`RoadmapAsset`] and its loader (`*.roadmap.ron`);
+/// - [`IdleHeadMotionPlugin`]: idle head motion on [`IdleHeadMotion`] avatars, look-at
+///   requests;
+/// - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots, visual obstacles;
+/// - [`FlipBookPlugin`] (feature `flipbook`): atlas flip-books of the avatars' nodes;
+/// - [`DebugGizmosPlugin`] (feature `gizmos`): gaze rays and robot paths.
+///
+/// A member can be left out (`VisualRoadmapPlugins.build().disable::<IdleHeadMotionPlugin>()`)
+/// or configured (`.set(RoadmapAssetPlugin::default().with_behaviour(b))`); members can also
+/// be added alone, the asset plugin first.
+///
+/// ```no_run
+/// use bevy::prelude::*;
+/// use bevy_visual_roadmap::{IdleHeadMotionPlugin, VisualRoadmapPlugins};
+///
+/// // Robots only: no idle-motion systems run.
+/// App::new()
+///     .add_plugins((
+///         MinimalPlugins,
+///         AssetPlugin::default(),
+///         VisualRoadmapPlugins.build().disable::<IdleHeadMotionPlugin>(),
+///     ))
+///     .run();
+/// ```
+///
+/// Adding the group and [`VisualRoadmapPlugin`] (which adds the group) panics at build time:
+/// add one of them.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct VisualRoadmapPlugins;
+
+impl PluginGroup for VisualRoadmapPlugins {
+    fn build(self) -> PluginGroupBuilder {
+        let group = PluginGroupBuilder::start::<Self>()
+            .add(RoadmapAssetPlugin::default())
+            .add(IdleHeadMotionPlugin)
+            .add(RobotPlaybackPlugin);
+        #[cfg(feature = "flipbook")]
+        let group = group.add(FlipBookPlugin);
+        #[cfg(feature = "gizmos")]
+        let group = group.add(DebugGizmosPlugin);
+        group
+    }
+}
+
+/// The whole plugin in one: adds [`VisualRoadmapPlugins`] with the given behaviour config on
+/// its [`RoadmapAssetPlugin`]. Adding it and the group panics at build time (every member
+/// would be added twice).
+#[derive(Debug, Clone, Default)]
+pub struct VisualRoadmapPlugin {
+    behaviour: BehaviourConfig,
+}
+
+impl VisualRoadmapPlugin {
+    /// The behaviour config every roadmap's idle model is built with, unless the asset's load
+    /// settings ([`RoadmapLoaderSettings::behaviour`](crate::RoadmapLoaderSettings)) give
+    /// another. Default: `BehaviourConfig::default()` (the thesis's office behaviour).
+    pub fn with_behaviour(mut self, behaviour: BehaviourConfig) -> Self {
+        self.behaviour = behaviour;
+        self
+    }
+}
+
+impl Plugin for VisualRoadmapPlugin {
+    fn build(&self, app: &mut App) {
+        if app.is_plugin_added::<RoadmapAssetPlugin>() {
+            panic!(
+                "VisualRoadmapPlugin: a RoadmapAssetPlugin was already added; VisualRoadmapPlugin \
+                 adds every member of VisualRoadmapPlugins itself, so add either the group (or \
+                 its members) or VisualRoadmapPlugin, not both"
+            );
+        }
+        app.add_plugins(VisualRoadmapPlugins.set(RoadmapAssetPlugin {
+            behaviour: self.behaviour.clone(),
+        }));
+    }
+}
+
+/// The baked roadmap as an asset: registers [`RoadmapAsset`] and its [`RoadmapLoader`]
+/// (`*.roadmap.ron`). Needs bevy's `AssetPlugin` (in `DefaultPlugins`) added before it; the
+/// idle and robot members need this one added before them.
+#[derive(Debug, Clone, Default)]
+pub struct RoadmapAssetPlugin {
+    /// The behaviour config of the roadmaps' idle models (when the asset's load settings give
+    /// none). Default: `BehaviourConfig::default()`.
+    pub behaviour: BehaviourConfig,
+}
+
+impl RoadmapAssetPlugin {
+    /// The behaviour config every roadmap's idle model is built with, unless the asset's load
+    /// settings ([`RoadmapLoaderSettings::behaviour`](crate::RoadmapLoaderSettings)) give
+    /// another.
+    pub fn with_behaviour(mut self, behaviour: BehaviourConfig) -> Self {
+        self.behaviour = behaviour;
+        self
+    }
+}
+
+impl Plugin for RoadmapAssetPlugin {
+    fn build(&self, app: &mut App) {
+        if !app.is_plugin_added::<AssetPlugin>() {
+            panic!(
+                "RoadmapAssetPlugin needs bevy's AssetPlugin (part of DefaultPlugins): add it \
+                 before RoadmapAssetPlugin"
+            );
+        }
+        shared(app);
+        app.init_asset::<RoadmapAsset>()
+            .register_asset_loader(RoadmapLoader {
+                behaviour: self.behaviour.clone(),
+            });
+    }
+}
+
+/// Idle "working at a desk" head motion (thesis ch. 6): [`IdleHeadMotion`] avatars get one
+/// core `IdleCursor` each, advanced every frame and written to the head's rotation;
+/// [`LookAtRequest`] in, [`GazeShifted`] / [`TargetUnreachable`] out. Needs
+/// [`RoadmapAssetPlugin`] added before it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IdleHeadMotionPlugin;
+
+impl Plugin for IdleHeadMotionPlugin {
+    fn build(&self, app: &mut App) {
+        require_assets(app, "IdleHeadMotionPlugin");
+        shared(app);
+        app.register_type::<IdleHeadMotion>()
+            .register_type::<GazeAxis>()
+            .add_message::<LookAtRequest>()
+            .add_message::<GazeShifted>()
+            .add_message::<TargetUnreachable>()
+            .add_systems(
+                PostUpdate,
+                (
+                    (avatar::bind_cursors, avatar::rebind_on_reload)
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Sync),
+                    (avatar::apply_look_at, avatar::advance_cursors)
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Step),
+                    avatar::write_head_rotation.in_set(VisualRoadmapSystems::Writeback),
+                ),
+            );
+    }
+}
+
+/// Robot path playback (thesis ch. 3-4): [`RobotPlayback`] robots get one core
+/// `DynamicPlanner` each on the roadmap's masks, replanning around `VisualObstacle`s, their
+/// joints moved along the path; [`PlanRequest`] in, [`PathStarted`], [`PathFinished`],
+/// [`PathBlocked`], [`Replanned`], [`Waiting`] out. Needs [`RoadmapAssetPlugin`] added before
+/// it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RobotPlaybackPlugin;
+
+impl Plugin for RobotPlaybackPlugin {
+    fn build(&self, app: &mut App) {
+        require_assets(app, "RobotPlaybackPlugin");
+        shared(app);
+        app.register_type::<RobotPlayback>()
+            .register_type::<RobotJoint>()
+            .register_type::<JointKind>()
+            .register_type::<RobotLocalPlanner>()
+            .add_message::<PlanRequest>()
+            .add_message::<PathStarted>()
+            .add_message::<PathFinished>()
+            .add_message::<PathBlocked>()
+            .add_message::<Replanned>()
+            .add_message::<Waiting>()
+            .add_systems(
+                PostUpdate,
+                (
+                    (
+                        robot::systems::bind_robots,
+                        robot::systems::rebuild_on_reload,
+                        robot::systems::sync_obstacles,
+                    )
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Sync),
+                    (
+                        robot::systems::apply_plan_requests,
+                        robot::systems::step_robots,
+                    )
+                        .chain()
+                        .in_set(VisualRoadmapSystems::Step),
+                    robot::systems::write_joints.in_set(VisualRoadmapSystems::Writeback),
+                ),
+            );
+    }
+}
+
+/// Flip-books (feature `flipbook`): the atlas asset `*.atlas.ron` ([`FlipBookAtlas`]) and its
+/// loader, and, when [`IdleHeadMotionPlugin`] is in the app too, the Writeback system that
+/// gives each [`FlipBook`](crate::FlipBook) the atlas tile of its avatar's current node (added in
+/// `Plugin::finish`, so the order of the two does not matter).
+///
+/// [`FlipBookAtlas`]: crate::FlipBookAtlas
+#[cfg(feature = "flipbook")]
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FlipBookPlugin;
+
+#[cfg(feature = "flipbook")]
+impl Plugin for FlipBookPlugin {
+    fn build(&self, app: &mut App) {
+        shared(app);
+        flipbook::build(app);
+    }
+
+    fn finish(&self, app: &mut App) {
+        if app.is_plugin_added::<IdleHeadMotionPlugin>() {
+            flipbook::add_frame_system(app);
+        } else {
+            debug!("FlipBookPlugin without IdleHeadMotionPlugin: no FlipBook frames are written");
+        }
+    }
+}
+
+/// Debug gizmos (feature `gizmos`), drawn while [`VisualRoadmapSettings::debug_gizmos`] is on
+/// and a `GizmoPlugin` exists, in [`VisualRoadmapSystems::Debug`]: the avatars' gaze rays
+/// when [`IdleHeadMotionPlugin`] is in the app, the robots' planned tip paths when
+/// [`RobotPlaybackPlugin`] is (decided in `Plugin::finish`, so the order does not matter).
+#[cfg(feature = "gizmos")]
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DebugGizmosPlugin;
+
+#[cfg(feature = "gizmos")]
+impl Plugin for DebugGizmosPlugin {
+    fn build(&self, app: &mut App) {
+        shared(app);
+    }
+
+    fn finish(&self, app: &mut App) {
+        if app.is_plugin_added::<IdleHeadMotionPlugin>() {
+            app.add_systems(
+                PostUpdate,
+                gizmos::draw_gaze_rays
+                    .run_if(gizmos::debug_gizmos_on)
+                    .in_set(VisualRoadmapSystems::Debug),
+            );
+        }
+        if app.is_plugin_added::<RobotPlaybackPlugin>() {
+            app.add_systems(
+                PostUpdate,
+                gizmos::draw_robot_paths
+                    .run_if(gizmos::debug_gizmos_on)
+                    .in_set(VisualRoadmapSystems::Debug),
+            );
+        }
+    }
+}
+
+/// Panics, naming `member`, when [`RoadmapAssetPlugin`] is not added yet.
+fn require_assets(app: &App, member: &str) {
+    if !app.is_plugin_added::<RoadmapAssetPlugin>() {
+        panic!(
+            "{member} needs RoadmapAssetPlugin: add RoadmapAssetPlugin before {member} (or add \
+             VisualRoadmapPlugins / VisualRoadmapPlugin, which add both in order)"
+        );
+    }
+}
+
+/// What the members share, configured by whichever member comes first.
+struct SharedPlugin;
+
+impl Plugin for SharedPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<VisualRoadmapSettings>()
+            .register_type::<VisualRoadmapSettings>()
+            .configure_sets(
+                PostUpdate,
+                (
+                    VisualRoadmapSystems::Sync,
+                    VisualRoadmapSystems::Step,
+                    VisualRoadmapSystems::Writeback,
+                )
+                    .chain()
+                    .before(TransformSystems::Propagate),
+            )
+            // Hot-reload events of this frame are visible to Sync.
+            .configure_sets(
+                PostUpdate,
+                VisualRoadmapSystems::Sync.after(AssetEventSystems),
+            )
+            .configure_sets(
+                PostUpdate,
+                VisualRoadmapSystems::Debug
+                    .after(VisualRoadmapSystems::Writeback)
+                    .after(TransformSystems::Propagate),
+            );
+    }
+}
+
+/// Adds [`SharedPlugin`] unless a member did already.
+fn shared(app: &mut App) {
+    if !app.is_plugin_added::<SharedPlugin>() {
+        app.add_plugins(SharedPlugin);
+    }
+}
