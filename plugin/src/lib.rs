@@ -22,6 +22,40 @@
 //!     .run();
 //! ```
 //!
+//! ## Plugins
+//! [`VisualRoadmapPlugin`] adds everything; it is the group [`VisualRoadmapPlugins`], whose
+//! members an app can also add alone (the asset member first) or leave out with
+//! `.disable::<..>()`:
+//!
+//! - [`RoadmapAssetPlugin`]: the [`RoadmapAsset`] and its [`RoadmapLoader`] (needs bevy's
+//!   `AssetPlugin`);
+//! - [`IdleHeadMotionPlugin`]: idle head motion on [`IdleHeadMotion`] avatars, look-at
+//!   requests (needs [`RoadmapAssetPlugin`]);
+//! - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots around
+//!   [`VisualObstacle`]s (needs [`RoadmapAssetPlugin`]);
+//! - `FlipBookPlugin` (feature `flipbook`): atlas flip-books of the avatars' nodes;
+//! - `DebugGizmosPlugin` (feature `gizmos`): gaze rays and robot paths.
+//!
+//! Every member shares the [`VisualRoadmapSettings`] resource and the [`VisualRoadmapSystems`]
+//! sets, configured once by whichever member comes first. A member missing what it needs
+//! panics at build time with a message naming it; so do the group and [`VisualRoadmapPlugin`]
+//! added together.
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_visual_roadmap::{RoadmapAssetPlugin, RobotPlaybackPlugin};
+//!
+//! // Robots only: no idle-motion system runs.
+//! App::new()
+//!     .add_plugins((
+//!         MinimalPlugins,
+//!         AssetPlugin::default(),
+//!         RoadmapAssetPlugin::default(),
+//!         RobotPlaybackPlugin,
+//!     ))
+//!     .run();
+//! ```
+//!
 //! ## Systems
 //! All run in [`PostUpdate`], in the chained sets
 //! `VisualRoadmapSystems::Sync -> Step -> Writeback`, after `AssetEventSystems` and before

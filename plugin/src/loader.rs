@@ -48,7 +48,7 @@ impl RoadmapAsset {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct RoadmapLoaderSettings {
     /// The behaviour of this roadmap's idle model; `None` (the default) takes the plugin's
-    /// (`VisualRoadmapPlugin::with_behaviour`).
+    /// (`RoadmapAssetPlugin::with_behaviour`, `VisualRoadmapPlugin::with_behaviour`).
     pub behaviour: Option<BehaviourConfig>,
 }
 
