@@ -129,6 +129,16 @@ pub use visual_roadmap;
 use bevy::prelude::*;
 #[cfg(doc)]
 use visual_roadmap::idle::IdleCursor;
+use visual_roadmap::repr::pose::{ParamKind, PoseParam};
+
+/// A pose column of kind `kind`, for the core's angle helpers ([`PoseParam::delta`]: the short
+/// way round; [`PoseParam::to_radians`]) where only the kind is known.
+pub(crate) fn pose_param(kind: ParamKind) -> PoseParam {
+    PoseParam {
+        name: String::new(),
+        kind,
+    }
+}
 
 /// The plugin's public, chained system sets (in [`PostUpdate`], before
 /// `TransformSystems::Propagate`).

@@ -2,10 +2,11 @@
 //! robot's tip.
 
 use bevy::prelude::*;
-use visual_roadmap::repr::pose::{ParamKind, PoseParam};
+use visual_roadmap::repr::pose::ParamKind;
 use visual_roadmap::roadmap::Roadmap;
 
 use super::components::{RobotPlayback, RobotState};
+use crate::pose_param;
 
 /// How a joint moves with its pose column.
 #[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -87,17 +88,9 @@ impl RobotJoint {
         if self.is_prismatic(column) {
             t.translation = self.origin + axis * value as f32;
         } else {
-            t.rotation = Quat::from_axis_angle(axis, self::column(column).to_radians(value) as f32);
+            t.rotation = Quat::from_axis_angle(axis, pose_param(column).to_radians(value) as f32);
         }
         t
-    }
-}
-
-/// The core's pose parameter of kind `kind` (its angle helpers: short-way deltas, radians).
-pub(crate) fn column(kind: ParamKind) -> PoseParam {
-    PoseParam {
-        name: String::new(),
-        kind,
     }
 }
 

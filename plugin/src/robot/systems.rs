@@ -18,9 +18,9 @@ use super::components::{
     PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RobotLocalPlanner,
     RobotPlayback, RobotState, Status, VisualObstacle, Waiting,
 };
-use super::joints::column;
 use crate::VisualRoadmapSettings;
 use crate::loader::RoadmapAsset;
+use crate::pose_param;
 
 /// A planner for `robot` on roadmap `r`, at `start`, with every current obstacle.
 fn build_planner(
@@ -298,7 +298,7 @@ fn travel(
     let ds: Vec<f64> = kinds
         .iter()
         .enumerate()
-        .map(|(i, &k)| column(k).delta(from[i], to[i]))
+        .map(|(i, &k)| pose_param(k).delta(from[i], to[i]))
         .collect();
     let mut need: f64 = 0.0;
     for (d, &k) in ds.iter().zip(kinds) {
