@@ -61,7 +61,7 @@ struct Goals {
 }
 
 #[derive(Resource)]
-struct ArmWorld(roadmap_tools::worlds::robots::World);
+struct ArmWorld(visual_roadmap_worlds::robots::World);
 
 #[derive(Component)]
 struct Pushable;

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use bevy::prelude::*;
-use roadmap_tools::worlds::office::scene::{Category, OfficeScene, SceneObject, Shape};
+use visual_roadmap_worlds::office::scene::{Category, OfficeScene, SceneObject, Shape};
 
 /// Reads and validates the scene file.
 pub fn load_scene(path: &Path) -> Result<OfficeScene, String> {

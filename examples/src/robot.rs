@@ -11,9 +11,9 @@ use std::path::Path;
 use bevy::prelude::*;
 use bevy_visual_roadmap::{RoadmapAsset, RobotJoint, RobotPlayback, VisualObstacle};
 use roadmap_tools::commands::obstacles::{OBSTACLE_MARGIN_PX, dilate};
-use roadmap_tools::worlds::robots::geom2::Shape2;
-use roadmap_tools::worlds::robots::world::{Body, Cameras, Obstacle};
-use roadmap_tools::worlds::robots::{Renderer, World};
+use visual_roadmap_worlds::robots::geom2::Shape2;
+use visual_roadmap_worlds::robots::world::{Body, Cameras, Obstacle};
+use visual_roadmap_worlds::robots::{Renderer, World};
 use visual_roadmap::collision::RleMask;
 
 /// Height of the first link's centre line above the floor (workspace units).

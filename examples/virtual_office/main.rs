@@ -30,8 +30,8 @@ use bevy_visual_roadmap::{
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_tools::worlds::office::scene::OfficeScene;
-use roadmap_tools::worlds::robots::World as RobotWorld;
+use visual_roadmap_worlds::office::scene::OfficeScene;
+use visual_roadmap_worlds::robots::World as RobotWorld;
 use visual_roadmap_examples::office::{self, OfficeLayout};
 use visual_roadmap_examples::robot::{self, RobotBay};
 use visual_roadmap_examples::{RunOptions, assets_root, example_app};

@@ -22,6 +22,7 @@ mod pixels;
 mod poses;
 mod scan;
 mod scenes;
+pub mod writer;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

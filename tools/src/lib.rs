@@ -2,6 +2,4 @@
 //! tests can make it too. The binary (`src/main.rs`) only parses arguments and reports.
 
 pub mod commands;
-pub mod experiment;
 pub mod progress;
-pub mod worlds;

@@ -2,8 +2,7 @@
 //! export. A thin shell: every command is a library call in `roadmap_tools`.
 
 use clap::{Parser, Subcommand};
-use roadmap_tools::commands::{atlas, bake, evaluate, export, inspect, plan};
-use roadmap_tools::worlds::{office, robots};
+use roadmap_tools::commands::{atlas, bake, evaluate, export, inspect, office, plan, robots};
 use std::process::ExitCode;
 use tracing_subscriber::EnvFilter;
 
@@ -40,31 +39,31 @@ enum Command {
     #[command(subcommand)]
     Truth(Truth),
     /// Write a contact sheet (grid of images) of a robot image set.
-    ContactSheet(robots::cli::ContactSheetArgs),
+    ContactSheet(robots::ContactSheetArgs),
 }
 
 #[derive(Debug, Subcommand)]
 enum Experiment {
     /// The thesis's table "% bad edges remaining" (local planners x metrics) and the unsafe
     /// fraction against the number of images, on a generated arm set.
-    LocalPlanners(roadmap_tools::experiment::LocalPlannersArgs),
+    LocalPlanners(visual_roadmap_worlds::experiment::LocalPlannersArgs),
 }
 
 #[derive(Debug, Subcommand)]
 enum Generate {
     /// A robot world: mobile, arm2, arm3, scara or spatial3.
-    Robot(robots::cli::GenerateRobotArgs),
+    Robot(robots::GenerateRobotArgs),
     /// The virtual office: gaze-space and head images of an avatar at a desk.
-    Office(office::cli::GenerateOfficeArgs),
+    Office(office::GenerateOfficeArgs),
 }
 
 #[derive(Debug, Subcommand)]
 enum Truth {
     /// Gold-standard local planner: interpolate joints at 1 degree between two images'
     /// configurations and test each pose.
-    EdgeCheck(robots::cli::EdgeCheckArgs),
+    EdgeCheck(robots::EdgeCheckArgs),
     /// Check every edge of a path (image names) with the gold standard.
-    PathCheck(robots::cli::PathCheckArgs),
+    PathCheck(robots::PathCheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -83,15 +82,15 @@ fn main() -> ExitCode {
         Command::Plan(a) => plan::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Experiment(Experiment::LocalPlanners(a)) => {
-            roadmap_tools::experiment::run_local_planners(a, &|line| eprintln!("{line}"))
-                .map(|r| print!("{}", roadmap_tools::experiment::format_report(&r)))
+            visual_roadmap_worlds::experiment::run_local_planners(a, &|line| eprintln!("{line}"))
+                .map(|r| print!("{}", visual_roadmap_worlds::experiment::format_report(&r)))
                 .map_err(anyhow::Error::from)
         }
-        Command::Generate(Generate::Robot(a)) => robots::cli::run_generate(a),
-        Command::Generate(Generate::Office(a)) => office::cli::run(a),
-        Command::Truth(Truth::EdgeCheck(a)) => robots::cli::run_edge_check(a),
-        Command::Truth(Truth::PathCheck(a)) => robots::cli::run_path_check(a),
-        Command::ContactSheet(a) => robots::cli::run_contact_sheet(a),
+        Command::Generate(Generate::Robot(a)) => robots::run_generate(a),
+        Command::Generate(Generate::Office(a)) => office::run(a),
+        Command::Truth(Truth::EdgeCheck(a)) => robots::run_edge_check(a),
+        Command::Truth(Truth::PathCheck(a)) => robots::run_path_check(a),
+        Command::ContactSheet(a) => robots::run_contact_sheet(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,13 +2,13 @@
 //! exact ground truth (truth/ is read only by this test, never by the product).
 
 use roadmap_tools::commands::{obstacles, plan};
-use roadmap_tools::worlds::robots::{GenerateConfig, RobotKind, generate};
 use std::collections::HashMap;
 use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, bake};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::planning::{Endpoint, Planner};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 use visual_roadmap::roadmap::Roadmap;
+use visual_roadmap_worlds::robots::{GenerateConfig, RobotKind, generate};
 
 fn baked(kind: RobotKind, n: usize, seed: u64) -> (tempfile::TempDir, Roadmap) {
     let dir = tempfile::tempdir().unwrap();

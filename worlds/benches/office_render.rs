@@ -2,9 +2,9 @@
 //! per pose, over the bundled scene's sampled poses.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use roadmap_tools::worlds::office::sampling::sample_poses;
-use roadmap_tools::worlds::office::{DEFAULT_SCENE_RON, OfficeRenderer, OfficeScene};
 use std::hint::black_box;
+use visual_roadmap_worlds::office::sampling::sample_poses;
+use visual_roadmap_worlds::office::{DEFAULT_SCENE_RON, OfficeRenderer, OfficeScene};
 
 fn bench(c: &mut Criterion) {
     let scene = OfficeScene::from_ron(DEFAULT_SCENE_RON, "bundled").unwrap();

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::worlds::robots::{CheckMode, TruthSet};
+use crate::robots::{CheckMode, TruthSet};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

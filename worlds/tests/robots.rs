@@ -4,9 +4,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use roadmap_tools::worlds::robots::geom2::Shape2;
-use roadmap_tools::worlds::robots::world::{Obstacle, Scene};
-use roadmap_tools::worlds::robots::{
+use visual_roadmap_worlds::robots::geom2::Shape2;
+use visual_roadmap_worlds::robots::world::{Obstacle, Scene};
+use visual_roadmap_worlds::robots::{
     CheckMode, GenerateConfig, Renderer, RobotError, RobotKind, TruthSet, World, generate,
 };
 
@@ -108,7 +108,7 @@ fn image_overlap_equals_mask_and_oracle() {
         let w = World::standard(kind, 40, 60, 5);
         let r = Renderer::new(&w);
         for i in 0..60 {
-            let q = roadmap_tools::worlds::robots::generate::sample_pose(&w, i);
+            let q = visual_roadmap_worlds::robots::generate::sample_pose(&w, i);
             for sc in 0..w.scenes.len() {
                 for v in 0..w.view_names().len() {
                     let mask = r.render(&q, v).mask;
@@ -155,7 +155,7 @@ fn spatial_analytic_and_occluder() {
     let occ = w.scene_index("occluder").unwrap();
     let mut cam0 = 0;
     for i in 0..80 {
-        let q = roadmap_tools::worlds::robots::generate::sample_pose(
+        let q = visual_roadmap_worlds::robots::generate::sample_pose(
             &World {
                 seed: 9,
                 ..w.clone()
@@ -352,12 +352,12 @@ fn set_layout_truth_and_checkers() {
     let p = dir.path().join("path.txt");
     std::fs::write(&p, format!("# a path\n{}\n\n{}\n", free[0], free[1])).unwrap();
     assert_eq!(
-        roadmap_tools::worlds::robots::truth::read_path_file(&p).unwrap(),
+        visual_roadmap_worlds::robots::truth::read_path_file(&p).unwrap(),
         free[..2].to_vec()
     );
     std::fs::write(&p, format!("[\"{}\", \"{}\"]", free[0], free[1])).unwrap();
     assert_eq!(
-        roadmap_tools::worlds::robots::truth::read_path_file(&p).unwrap(),
+        visual_roadmap_worlds::robots::truth::read_path_file(&p).unwrap(),
         free[..2].to_vec()
     );
     // Errors name what is wrong.
@@ -482,7 +482,7 @@ fn tracked_points_lie_on_the_rendered_robot() {
         let w = World::standard(kind, 64, 30, 2);
         let r = Renderer::new(&w);
         for i in 0..30 {
-            let q = roadmap_tools::worlds::robots::generate::sample_pose(&w, i);
+            let q = visual_roadmap_worlds::robots::generate::sample_pose(&w, i);
             for v in 0..w.view_names().len() {
                 let pts = r.tracked_points(&q, v);
                 let mask = r.render(&q, v).mask;

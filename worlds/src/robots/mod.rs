@@ -7,7 +7,7 @@
 //!
 //! # Example
 //! ```
-//! use roadmap_tools::worlds::robots::{CheckMode, GenerateConfig, RobotKind, TruthSet, generate};
+//! use visual_roadmap_worlds::robots::{CheckMode, GenerateConfig, RobotKind, TruthSet, generate};
 //! let dir = tempfile::tempdir().unwrap();
 //! let out = dir.path().join("arm2");
 //! let cfg = GenerateConfig {
@@ -22,7 +22,6 @@
 //! assert!(v.poses_tested >= 1);
 //! ```
 
-pub mod cli;
 pub mod generate;
 pub mod geom2;
 pub mod geom3;
@@ -54,7 +53,7 @@ pub enum RobotError {
     },
     /// Writing the set failed.
     #[error(transparent)]
-    Write(#[from] crate::worlds::writer::WriteError),
+    Write(#[from] visual_roadmap::imageset::writer::WriteError),
     /// A file could not be read.
     #[error("cannot read {}: {source}", path.display())]
     Read {

@@ -1,15 +1,15 @@
 //! Tests of `roadmap generate office`: analytic ground truth, pixel checks, determinism and
 //! the bundled set's exact regeneration.
 
-use roadmap_tools::worlds::office::raycast::{Rot3, Vec3};
-use roadmap_tools::worlds::office::sampling::{direction_deg, sample_poses};
-use roadmap_tools::worlds::office::scene::{GazeComponent, Shape};
-use roadmap_tools::worlds::office::{
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use visual_roadmap_worlds::office::raycast::{Rot3, Vec3};
+use visual_roadmap_worlds::office::sampling::{direction_deg, sample_poses};
+use visual_roadmap_worlds::office::scene::{GazeComponent, Shape};
+use visual_roadmap_worlds::office::{
     Category, DEFAULT_SCENE_RON, HeadPose, OfficeConfig, OfficeError, OfficeRenderer, OfficeScene,
     SceneError, generate_office, office_truth,
 };
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 
 fn scene() -> OfficeScene {
     OfficeScene::from_ron(DEFAULT_SCENE_RON, "bundled").expect("bundled scene parses")

@@ -3,7 +3,7 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
-use roadmap_tools::worlds::robots::{CheckMode, Renderer, RobotKind, World};
+use visual_roadmap_worlds::robots::{CheckMode, Renderer, RobotKind, World};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("edge_check_arm3_100px");

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use super::generate::{GenerateConfig, generate};
-use super::sheet::contact_sheet;
-use super::truth::{CheckMode, TruthSet, read_path_file};
-use super::world::RobotKind;
+use visual_roadmap_worlds::robots::generate::{GenerateConfig, generate};
+use visual_roadmap_worlds::robots::sheet::contact_sheet;
+use visual_roadmap_worlds::robots::truth::{CheckMode, TruthSet, read_path_file};
+use visual_roadmap_worlds::robots::world::RobotKind;
 
 /// Generate a synthetic robot image set with ground truth (thesis ch. 4 worlds).
 #[derive(Debug, Clone, clap::Args)]

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use super::RobotError;
 use super::render::Renderer;
 use super::world::{RobotKind, World};
-use crate::worlds::writer::ImageSetWriter;
+use visual_roadmap::imageset::writer::ImageSetWriter;
 
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,7 +5,7 @@
 //!
 //! # Example
 //! ```
-//! use roadmap_tools::worlds::office::{
+//! use visual_roadmap_worlds::office::{
 //!     Category, DEFAULT_SCENE_RON, HeadPose, OfficeRenderer, OfficeScene,
 //! };
 //! let scene = OfficeScene::from_ron(DEFAULT_SCENE_RON, "scene.ron").unwrap();
@@ -17,7 +17,6 @@
 //! assert_eq!(img.dimensions(), (48, 48));
 //! ```
 
-pub mod cli;
 pub mod generate;
 pub mod raycast;
 pub mod render;
@@ -25,10 +24,9 @@ pub mod sampling;
 pub mod scene;
 pub mod sheet;
 
-pub use cli::{GenerateOfficeArgs, run};
 pub use generate::{OfficeConfig, OfficeError, OfficeTruth, generate_office, office_truth};
 pub use render::{GazeTarget, HeadPose, OfficeRenderer};
 pub use scene::{Category, OfficeScene, SceneError};
 
 /// The bundled scene file, `assets/office/scene.ron`, as text.
-pub const DEFAULT_SCENE_RON: &str = include_str!("../../../../assets/office/scene.ron");
+pub const DEFAULT_SCENE_RON: &str = include_str!("../../../assets/office/scene.ron");

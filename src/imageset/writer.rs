@@ -1,4 +1,4 @@
-//! Atomic, deterministic writer of image sets in the contract of `IMAGESET-FORMAT.md`, shared
+//! Atomic, deterministic writer of image sets in the contract of `docs/imageset-format.md`, shared
 //! by the world generators (robots, office).
 //!
 //! Everything goes into a partial folder `<out>.partial-<pid>/` beside the target and is renamed
@@ -74,7 +74,7 @@ fn io_err<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(io::Error) -> W
     }
 }
 
-/// Writes an image set in the contract of `/work/shared/IMAGESET-FORMAT.md`, atomically: into
+/// Writes an image set in the contract of `docs/imageset-format.md`, atomically: into
 /// `<out>.partial-<pid>/`, then renamed to `<out>` by [`finish`](Self::finish). An existing
 /// non-empty `<out>` is refused unless `overwrite` is set; then it is replaced whole.
 ///
@@ -83,7 +83,7 @@ fn io_err<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(io::Error) -> W
 ///
 /// # Example
 /// ```
-/// # use roadmap_tools::worlds::writer::ImageSetWriter;
+/// # use visual_roadmap::imageset::writer::ImageSetWriter;
 /// let dir = tempfile::tempdir().unwrap();
 /// let out = dir.path().join("set");
 /// let w = ImageSetWriter::create(&out, &["top"], false).unwrap();

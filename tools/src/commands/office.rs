@@ -1,12 +1,12 @@
 //! The `roadmap generate office` command: clap arguments and the entry point the binary calls.
 
-use super::DEFAULT_SCENE_RON;
-use super::generate::{OfficeConfig, THESIS_EXEMPLARS, generate_office};
-use super::render::OfficeRenderer;
-use super::scene::{Category, OfficeScene};
-use super::sheet::{exemplar_sheet, sample_sheet, save_png_atomic};
 use anyhow::Context as _;
 use std::path::PathBuf;
+use visual_roadmap_worlds::office::DEFAULT_SCENE_RON;
+use visual_roadmap_worlds::office::generate::{OfficeConfig, THESIS_EXEMPLARS, generate_office};
+use visual_roadmap_worlds::office::render::OfficeRenderer;
+use visual_roadmap_worlds::office::scene::{Category, OfficeScene};
+use visual_roadmap_worlds::office::sheet::{exemplar_sheet, sample_sheet, save_png_atomic};
 
 /// The thesis's learned category probabilities (ch. 6, Table "probabilities"), for comparison.
 pub const THESIS_SHARES: [(Category, f64); 7] = [

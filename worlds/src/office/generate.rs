@@ -4,13 +4,13 @@
 use super::render::{GazeTarget, HeadPose, OfficeRenderer};
 use super::sampling::sample_poses;
 use super::scene::{Category, OfficeScene};
-use crate::worlds::writer::{ImageSetWriter, WriteError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use visual_roadmap::imageset::writer::{ImageSetWriter, WriteError};
 
 /// The two views of an office set.
 pub const VIEWS: [&str; 2] = ["gaze", "head"];
