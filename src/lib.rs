@@ -20,6 +20,7 @@ pub mod features;
 pub mod graph;
 pub mod idle;
 pub mod imageset;
+pub mod io;
 pub mod knn;
 pub mod local_planner;
 pub mod matrix;

@@ -24,11 +24,11 @@
 
 use crate::collision::NodeMasks;
 use crate::graph::{Graph, GraphError, NodeId};
+use crate::io::write_atomic;
 use crate::repr::pose::PoseParam;
 use crate::semantics::Labels;
 use base64::Engine;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
@@ -608,29 +608,6 @@ impl Roadmap {
         };
         Roadmap::from_file(file, Path::new("<new roadmap>"), None)
     }
-}
-
-/// Writes `bytes` to `path` atomically (temporary file in the same folder, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let file_name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
 
 /// `target` relative to the folder `from_dir`, with `/` separators; absolute `target` when

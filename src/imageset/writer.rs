@@ -336,40 +336,13 @@ impl ImageSetWriter {
     /// Renames the partial folder into place and returns the final path. With `overwrite`, an
     /// existing `<out>` is first moved aside and removed after the rename succeeds.
     pub fn finish(mut self) -> Result<PathBuf, WriteError> {
-        let mut aside = None;
-        if self.out.exists() {
-            let empty_dir = self.out.is_dir()
-                && fs::read_dir(&self.out)
-                    .map_err(io_err("read", &self.out))?
-                    .next()
-                    .is_none();
-            if empty_dir {
-                fs::remove_dir(&self.out).map_err(io_err("remove empty folder", &self.out))?;
-            } else if self.overwrite {
-                let mut name = self.out.file_name().unwrap_or_default().to_os_string();
-                name.push(format!(".old-{}", std::process::id()));
-                let old = self.out.with_file_name(name);
-                fs::rename(&self.out, &old).map_err(io_err("move aside", &self.out))?;
-                aside = Some(old);
-            } else {
-                return Err(WriteError::Exists(self.out.clone()));
+        crate::io::replace_dir(&self.tmp, &self.out, self.overwrite).map_err(|e| match e {
+            crate::io::ReplaceDirError::Exists(p) => WriteError::Exists(p),
+            crate::io::ReplaceDirError::Io { what, path, source } => {
+                WriteError::Io { what, path, source }
             }
-        }
-        if let Err(e) = fs::rename(&self.tmp, &self.out) {
-            if let Some(old) = &aside {
-                // Put the previous set back so the user loses nothing.
-                let _ = fs::rename(old, &self.out);
-            }
-            return Err(WriteError::Io {
-                what: "rename into place",
-                path: self.tmp.clone(),
-                source: e,
-            });
-        }
+        })?;
         self.finished = true;
-        if let Some(old) = aside {
-            fs::remove_dir_all(&old).map_err(io_err("remove the replaced set", &old))?;
-        }
         Ok(self.out.clone())
     }
 }

@@ -7,7 +7,6 @@
 //!             [--candidates 48] [--group 16] [--seed 1] [--out PREFIX]
 //! ```
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -109,13 +108,12 @@ fn read_npy_u8(path: &Path) -> Result<U8Rows> {
 
 fn write_ids(prefix: &Path, tag: &str, lists: &KnnLists) -> Result<()> {
     let path = PathBuf::from(format!("{}_{tag}.u32", prefix.display()));
-    let tmp = path.with_extension("u32.tmp");
-    let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-    for &j in lists.neighbors_flat() {
-        f.write_all(&j.to_le_bytes())?;
-    }
-    f.into_inner()?.sync_all()?;
-    std::fs::rename(&tmp, &path)?;
+    let bytes: Vec<u8> = lists
+        .neighbors_flat()
+        .iter()
+        .flat_map(|j| j.to_le_bytes())
+        .collect();
+    visual_roadmap::io::write_atomic(&path, &bytes)?;
     Ok(())
 }
 

@@ -20,14 +20,15 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use image::{ImageEncoder, RgbImage};
+use image::RgbImage;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use thiserror::Error;
 use visual_roadmap::imageset::{ImageSet, ImageSetError};
-use visual_roadmap::roadmap::{Roadmap, write_atomic};
+use visual_roadmap::io::write_atomic;
+use visual_roadmap::roadmap::Roadmap;
 
 /// The `format` tag of every atlas layout file.
 pub const ATLAS_FORMAT_TAG: &str = "visual_roadmap_atlas";
@@ -336,18 +337,6 @@ fn grid_layout(
     })
 }
 
-/// The PNG bytes of `atlas` (deterministic: same pixels, same bytes).
-pub fn encode_png(atlas: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
-    let mut buf = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut buf).write_image(
-        atlas.as_raw(),
-        atlas.width(),
-        atlas.height(),
-        image::ExtendedColorType::Rgb8,
-    )?;
-    Ok(buf)
-}
-
 /// Builds and writes the atlas PNG `png` and its layout file next to it (each atomically; the
 /// PNG first, so a layout never names a missing atlas). Returns the layout and its path.
 ///
@@ -370,7 +359,8 @@ pub fn write_atlas(
         }
     };
     let (atlas, layout) = build_atlas(roadmap, view, opts, &png_name)?;
-    let bytes = encode_png(&atlas).with_context(|| format!("encoding {}", png.display()))?;
+    let bytes = visual_roadmap::io::png_bytes(&atlas)
+        .with_context(|| format!("encoding {}", png.display()))?;
     write_atomic(png, &bytes).with_context(|| format!("writing {}", png.display()))?;
     let ron_path = layout_path(png);
     let text = ron::ser::to_string_pretty(&layout, ron::ser::PrettyConfig::default())

@@ -4,7 +4,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::fmt::Write;
 use std::path::PathBuf;
-use visual_roadmap::roadmap::{Roadmap, write_atomic};
+use visual_roadmap::io::write_atomic;
+use visual_roadmap::roadmap::Roadmap;
 
 /// Export parts of a baked roadmap as CSV files.
 #[derive(Debug, Args)]

@@ -10,9 +10,10 @@ use std::path::{Path, PathBuf};
 use visual_roadmap::collision::{LocalPlanner, ObstacleMasks, foreground_mask, free_space};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::imageset::PixelOptions;
+use visual_roadmap::io::write_png_atomic;
 use visual_roadmap::planning::{Endpoint, ImageEndpoint, PlanError, Planner, render_path};
 use visual_roadmap::repr::MetricSpec;
-use visual_roadmap::roadmap::{Roadmap, write_atomic};
+use visual_roadmap::roadmap::Roadmap;
 
 /// Plan a collision-free path on a baked roadmap of robot images.
 ///
@@ -147,7 +148,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             img.height() * f,
             image::imageops::FilterType::Nearest,
         );
-        save_png(&img, path)?;
+        write_png_atomic(path, &img).with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -360,17 +361,6 @@ fn image_endpoint(
         })
         .collect();
     Ok(Endpoint::Image(ImageEndpoint { masks, distances }))
-}
-
-fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageRgb8(img.clone())
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .context("encoding PNG")?;
-    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// `image,free` for every node under the obstacles of `folder`.

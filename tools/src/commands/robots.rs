@@ -188,11 +188,8 @@ pub fn run_contact_sheet(args: &ContactSheetArgs) -> anyhow::Result<()> {
         args.scale
     );
     let img = contact_sheet(&args.set, args.tiles, args.scale)?;
-    let tmp = args.out.with_extension("png.partial");
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &args.out)
-        .with_context(|| format!("renaming to {}", args.out.display()))?;
+    visual_roadmap::io::write_png_atomic(&args.out, &img)
+        .with_context(|| format!("writing {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

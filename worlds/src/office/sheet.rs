@@ -142,18 +142,5 @@ pub fn save_png_atomic(img: &RgbImage, path: &Path) -> std::io::Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir)?;
-    let tmp = dir.join(format!(
-        ".{}.partial-{}",
-        path.file_name()
-            .map_or("sheet".into(), |f| f.to_string_lossy()),
-        std::process::id()
-    ));
-    let res = img
-        .save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(std::io::Error::other)
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res
+    visual_roadmap::io::write_png_atomic(path, img)
 }
