@@ -14,8 +14,10 @@
 //!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 
+pub mod atlas;
 pub mod bake;
 pub mod collision;
+pub mod export;
 pub mod features;
 pub mod graph;
 pub mod idle;

@@ -10,11 +10,11 @@ use std::path::Path;
 
 use bevy::prelude::*;
 use bevy_visual_roadmap::{RoadmapAsset, RobotJoint, RobotPlayback, VisualObstacle};
-use roadmap_tools::commands::obstacles::{OBSTACLE_MARGIN_PX, dilate};
+use visual_roadmap::collision::RleMask;
+use visual_roadmap::collision::scene::grow_obstacle;
 use visual_roadmap_worlds::robots::geom2::Shape2;
 use visual_roadmap_worlds::robots::world::{Body, Cameras, Obstacle};
 use visual_roadmap_worlds::robots::{Renderer, World};
-use visual_roadmap::collision::RleMask;
 
 /// Height of the first link's centre line above the floor (workspace units).
 pub const LINK_HEIGHT: f32 = 0.09;
@@ -81,14 +81,14 @@ impl RobotBay {
     }
 
     /// The obstacle masks (one per view) of `shapes` (workspace coordinates), grown by the
-    /// tool's safety margin ([`OBSTACLE_MARGIN_PX`]) like `roadmap plan --obstacles`.
+    /// core's safety margin ([`grow_obstacle`]) like `roadmap plan --obstacles`.
     pub fn masks(&self, shapes: &[Shape2]) -> Vec<RleMask> {
         let obstacles: Vec<Obstacle> = shapes.iter().map(|s| Obstacle::Planar(*s)).collect();
         let size = self.renderer.world().size;
         self.renderer
             .obstacle_masks(&obstacles)
             .iter()
-            .map(|bits| dilate(&RleMask::from_bits(size, size, bits), OBSTACLE_MARGIN_PX))
+            .map(|bits| grow_obstacle(&RleMask::from_bits(size, size, bits)))
             .collect()
     }
 }

@@ -101,7 +101,7 @@ fn bundled() -> Vec<[String; 4]> {
     use bevy_visual_roadmap::visual_roadmap::roadmap::{
         BakeParams, Builder, ViewInfo, relative_path,
     };
-    use roadmap_tools::commands::atlas::{AtlasOptions, write_atlas};
+    use visual_roadmap::atlas::{AtlasOptions, write_atlas};
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let root = std::fs::canonicalize(root).unwrap();
     let out = root.join("target/flipbook-bench");

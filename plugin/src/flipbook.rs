@@ -14,18 +14,15 @@ use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext};
 use bevy::image::{TextureAtlas, TextureAtlasLayout, TextureAtlasPlugin};
 use bevy::prelude::*;
-use serde::Deserialize;
 use thiserror::Error;
 use visual_roadmap::NodeId;
+use visual_roadmap::atlas::{ATLAS_EXTENSION, AtlasLayout};
 
 use crate::VisualRoadmapSystems;
 use crate::avatar::{IdleHeadMotion, IdleHeadState};
 use crate::loader::RoadmapAsset;
 
-/// The `format` tag of an atlas layout file.
-pub const ATLAS_FORMAT_TAG: &str = "visual_roadmap_atlas";
-/// The layout-file version this build reads.
-pub const ATLAS_FORMAT_VERSION: u32 = 1;
+pub use visual_roadmap::atlas::{ATLAS_FORMAT_TAG, ATLAS_FORMAT_VERSION};
 
 /// A texture atlas of one view of an image set, loaded from `<name>.atlas.ron`.
 #[derive(Asset, TypePath, Debug, Clone)]
@@ -45,21 +42,6 @@ pub struct FlipBookAtlas {
     pub names: Arc<[String]>,
     /// Tile i's pixel rectangle in the atlas (padding excluded).
     pub rects: Arc<[URect]>,
-}
-
-/// The layout file as written by `roadmap atlas` (`docs/flipbook.md`).
-#[derive(Debug, Deserialize)]
-struct AtlasLayoutFile {
-    format: String,
-    version: u32,
-    image: String,
-    view: String,
-    tile_width: u32,
-    tile_height: u32,
-    padding: u32,
-    columns: u32,
-    rows: u32,
-    names: Vec<String>,
 }
 
 /// Loads `*.atlas.ron` layout files written by `roadmap atlas` into [`FlipBookAtlas`]es.
@@ -161,21 +143,21 @@ impl AssetLoader for FlipBookAtlasLoader {
     }
 
     fn extensions(&self) -> &[&str] {
-        &["atlas.ron"]
+        &[ATLAS_EXTENSION]
     }
 }
 
 fn parse_layout(
     bytes: &[u8],
     path: &std::path::Path,
-) -> Result<AtlasLayoutFile, FlipBookAtlasLoaderError> {
+) -> Result<AtlasLayout, FlipBookAtlasLoaderError> {
     let syntax = |message: String| FlipBookAtlasLoaderError::Syntax {
         path: path.to_path_buf(),
         message,
     };
     let text = std::str::from_utf8(bytes)
         .map_err(|e| syntax(format!("not UTF-8 text at byte {}", e.valid_up_to())))?;
-    let file: AtlasLayoutFile = ron::from_str(text).map_err(|e| syntax(e.to_string()))?;
+    let file: AtlasLayout = ron::from_str(text).map_err(|e| syntax(e.to_string()))?;
     if file.format != ATLAS_FORMAT_TAG || file.version != ATLAS_FORMAT_VERSION {
         return Err(FlipBookAtlasLoaderError::Format {
             path: path.to_path_buf(),
@@ -187,7 +169,7 @@ fn parse_layout(
 }
 
 /// The tile rectangles and atlas size of a layout, or what is wrong with it.
-fn grid_rects(f: &AtlasLayoutFile) -> Result<(Vec<URect>, UVec2), String> {
+fn grid_rects(f: &AtlasLayout) -> Result<(Vec<URect>, UVec2), String> {
     if f.tile_width == 0 || f.tile_height == 0 || f.columns == 0 || f.rows == 0 {
         return Err("tile size, columns and rows must be at least 1".into());
     }

@@ -14,7 +14,7 @@ use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{
     FlipBook, FlipBookAtlas, FlipBookFrame, IdleHeadMotion, RoadmapAsset, VisualRoadmapPlugin,
 };
-use roadmap_tools::commands::atlas::{AtlasLayout, AtlasOptions, write_atlas};
+use visual_roadmap::atlas::{AtlasLayout, AtlasOptions, write_atlas};
 use visual_roadmap::graph::Graph;
 use visual_roadmap::idle::{IdleCursor, Personality};
 use visual_roadmap::roadmap::Roadmap;

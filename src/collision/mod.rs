@@ -16,6 +16,7 @@ pub mod foreground;
 pub mod free_space;
 pub mod node_masks;
 pub mod rle;
+pub mod scene;
 pub mod tracker;
 
 pub use foreground::{DEFAULT_THRESHOLD, MeanBackground, foreground_mask, mask_from_image};

@@ -1,7 +1,7 @@
 //! `roadmap plan` / `export --free` on a generated robot world, checked against the world's
 //! exact ground truth (truth/ is read only by this test, never by the product).
 
-use roadmap_tools::commands::{obstacles, plan};
+use roadmap_tools::commands::plan;
 use std::collections::HashMap;
 use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, bake};
 use visual_roadmap::imageset::ImageSet;
@@ -65,7 +65,8 @@ fn no_node_marked_free_overlaps_the_exact_obstacle() {
         let (dir, r) = baked(kind, 300, 5);
         assert!(r.masks().is_some(), "robot sets are baked with masks");
         let set = dir.path().join("set");
-        let (csv, free_count) = plan::free_csv(&r, &[set.join("scenes").join(scene)]).unwrap();
+        let (csv, free_count) =
+            visual_roadmap::export::free_csv(&r, &[set.join("scenes").join(scene)]).unwrap();
         let truth = truth_overlap(&set, scene);
         let mut agree = 0;
         for line in csv.lines().skip(1) {
@@ -91,8 +92,8 @@ fn no_node_marked_free_overlaps_the_exact_obstacle() {
 fn planned_paths_use_free_nodes_and_roadmap_edges() {
     let (dir, r) = baked(RobotKind::Arm2, 400, 9);
     let set = dir.path().join("set");
-    let bgs = obstacles::backgrounds(&r).unwrap();
-    let (obs, _) = obstacles::load(&set.join("scenes/boxes"), &r, &bgs).unwrap();
+    let bgs = visual_roadmap::export::backgrounds(&r).unwrap();
+    let (obs, _) = visual_roadmap::export::obstacles(&set.join("scenes/boxes"), &r, &bgs).unwrap();
     let mut planner = Planner::new(r.graph())
         .with_node_masks(r.masks().unwrap())
         .unwrap()

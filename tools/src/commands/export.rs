@@ -2,8 +2,8 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use std::fmt::Write;
 use std::path::PathBuf;
+use visual_roadmap::export::{edges_csv, free_csv};
 use visual_roadmap::io::write_atomic;
 use visual_roadmap::roadmap::Roadmap;
 
@@ -55,7 +55,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         wrote = true;
     }
     if let Some(path) = &args.free {
-        let (csv, free) = crate::commands::plan::free_csv(&r, &args.obstacles)?;
+        let (csv, free) = free_csv(&r, &args.obstacles)?;
         write_atomic(path, csv.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
         println!(
@@ -71,22 +71,4 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// CSV-quotes a field when needed.
-pub fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-/// The edge list as CSV.
-pub fn edges_csv(r: &Roadmap) -> String {
-    let mut s = String::from("u,v,weight\n");
-    for (u, v, w) in r.graph().edges() {
-        let _ = writeln!(s, "{},{},{w}", csv_field(r.name(u)), csv_field(r.name(v)));
-    }
-    s
 }

@@ -5,7 +5,6 @@ pub mod bake;
 pub mod evaluate;
 pub mod export;
 pub mod inspect;
-pub mod obstacles;
 pub mod office;
 pub mod plan;
 pub mod robots;

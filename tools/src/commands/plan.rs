@@ -1,13 +1,11 @@
-//! `roadmap plan`: a collision-free path on a baked roadmap around obstacle scenes, and
-//! `roadmap export --free` support.
+//! `roadmap plan`: a collision-free path on a baked roadmap around obstacle scenes.
 
-use crate::commands::export::csv_field;
-use crate::commands::obstacles;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::{LocalPlanner, ObstacleMasks, foreground_mask, free_space};
+use visual_roadmap::collision::{LocalPlanner, foreground_mask};
+use visual_roadmap::export::{backgrounds, mask_threshold, obstacles};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::imageset::PixelOptions;
 use visual_roadmap::io::write_png_atomic;
@@ -90,11 +88,11 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             args.roadmap.display()
         );
     };
-    let bgs = obstacles::backgrounds(&r)?;
+    let bgs = backgrounds(&r)?;
     let mut obs = Vec::new();
     let mut scenes = None;
     for folder in &args.obstacles {
-        let (o, s) = obstacles::load(folder, &r, &bgs)?;
+        let (o, s) = obstacles(folder, &r, &bgs)?;
         obs.push(o);
         scenes.get_or_insert(s);
     }
@@ -319,10 +317,7 @@ fn image_endpoint(
         }
         imgs.push(img);
     }
-    let threshold = r
-        .mask_info()
-        .map(|m| m.1)
-        .unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
+    let threshold = mask_threshold(r);
     let masks = imgs
         .iter()
         .zip(backgrounds)
@@ -361,24 +356,4 @@ fn image_endpoint(
         })
         .collect();
     Ok(Endpoint::Image(ImageEndpoint { masks, distances }))
-}
-
-/// `image,free` for every node under the obstacles of `folder`.
-pub fn free_csv(r: &Roadmap, folders: &[PathBuf]) -> Result<(String, usize)> {
-    let Some(masks) = r.masks() else {
-        bail!(
-            "the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`"
-        );
-    };
-    let bgs = obstacles::backgrounds(r)?;
-    let obs: Vec<ObstacleMasks> = folders
-        .iter()
-        .map(|f| obstacles::load(f, r, &bgs).map(|o| o.0))
-        .collect::<Result<_>>()?;
-    let free = free_space(masks, &obs)?;
-    let mut s = String::from("image,free\n");
-    for u in 0..r.len() as NodeId {
-        s.push_str(&format!("{},{}\n", csv_field(r.name(u)), free.is_free(u)));
-    }
-    Ok((s, free.free_count()))
 }

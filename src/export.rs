@@ -1,0 +1,158 @@
+//! A baked roadmap's data for other tools, and its obstacle scenes: edges and free space as
+//! CSV (`roadmap export`), and the obstacles of scene folders under the roadmap's collision
+//! policy ([`crate::collision::scene`]) that `roadmap plan` and `roadmap export --free` share.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+use thiserror::Error;
+
+use crate::bake::{BakeError, NoProgress, view_background};
+use crate::collision::scene::{SceneError, obstacle_mask, scene_images};
+use crate::collision::{CollisionError, DEFAULT_THRESHOLD, ObstacleMasks, free_space};
+use crate::graph::NodeId;
+use crate::imageset::{ImageSet, ImageSetError};
+use crate::roadmap::Roadmap;
+
+/// Why a roadmap's obstacles or an export could not be made.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ExportError {
+    /// The roadmap's image set (for its backgrounds) could not be opened.
+    #[error("opening the roadmap's image set {} for its background", set.display())]
+    ImageSet {
+        /// The image-set folder.
+        set: PathBuf,
+        /// The reader's error.
+        #[source]
+        source: ImageSetError,
+    },
+    /// A view's background could not be made.
+    #[error(transparent)]
+    Background(#[from] BakeError),
+    /// The obstacle scenes could not be read.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// Masks do not fit together.
+    #[error(transparent)]
+    Collision(#[from] CollisionError),
+    /// The roadmap was baked without foreground masks.
+    #[error("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`")]
+    NoMasks,
+}
+
+/// The foreground threshold the roadmap's masks were made with (the default for a roadmap
+/// without masks): obstacles and query images must be cut out the same way.
+pub fn mask_threshold(roadmap: &Roadmap) -> u8 {
+    roadmap
+        .mask_info()
+        .map(|m| m.1)
+        .unwrap_or(DEFAULT_THRESHOLD)
+}
+
+/// The background of every view of the roadmap's image set: `background/<view>.png`, else the
+/// mean of the view's images ([`view_background`], as the roadmap's masks were made).
+///
+/// # Errors
+/// [`ExportError::ImageSet`] or [`ExportError::Background`].
+pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>, ExportError> {
+    let set_path = roadmap.image_set_path();
+    let set = ImageSet::open(&set_path).map_err(|source| ExportError::ImageSet {
+        set: set_path.clone(),
+        source,
+    })?;
+    (0..set.views().len())
+        .map(|vi| Ok(view_background(&set, vi, &NoProgress)?.0))
+        .collect()
+}
+
+/// The obstacle scenes of `folder` for the roadmap's views
+/// ([`scene_images`](crate::collision::scene::scene_images)).
+///
+/// # Errors
+/// [`ExportError::Scene`] naming the folder, view or file.
+pub fn roadmap_scene_images(
+    folder: &Path,
+    roadmap: &Roadmap,
+) -> Result<Vec<RgbImage>, ExportError> {
+    let views = roadmap.views();
+    Ok(scene_images(
+        folder,
+        views.iter().map(|v| (v.name.as_str(), v.width, v.height)),
+    )?)
+}
+
+/// The obstacle of the scenes in `folder` for `roadmap`: per view the scene's difference from
+/// `backgrounds` at the roadmap's mask threshold, grown by the safety margin
+/// ([`obstacle_mask`]). Returns the masks and the scene images (for rendering).
+///
+/// # Errors
+/// [`ExportError::Scene`] or [`ExportError::Collision`].
+pub fn obstacles(
+    folder: &Path,
+    roadmap: &Roadmap,
+    backgrounds: &[RgbImage],
+) -> Result<(ObstacleMasks, Vec<RgbImage>), ExportError> {
+    let scenes = roadmap_scene_images(folder, roadmap)?;
+    let threshold = mask_threshold(roadmap);
+    let views = scenes
+        .iter()
+        .zip(backgrounds)
+        .map(|(s, bg)| obstacle_mask(s, bg, threshold))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((ObstacleMasks::new(views), scenes))
+}
+
+/// CSV-quotes a field when needed.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The edge list as CSV: `u,v,weight` (image names), one undirected edge per row.
+pub fn edges_csv(r: &Roadmap) -> String {
+    let mut s = String::from("u,v,weight\n");
+    for (u, v, w) in r.graph().edges() {
+        let _ = writeln!(s, "{},{},{w}", csv_field(r.name(u)), csv_field(r.name(v)));
+    }
+    s
+}
+
+/// `image,free` for every node under the obstacles of all `folders` together, and the number
+/// of free nodes.
+///
+/// # Errors
+/// [`ExportError::NoMasks`] for a roadmap baked without masks, or what [`obstacles`] returns.
+pub fn free_csv(r: &Roadmap, folders: &[PathBuf]) -> Result<(String, usize), ExportError> {
+    let Some(masks) = r.masks() else {
+        return Err(ExportError::NoMasks);
+    };
+    let bgs = backgrounds(r)?;
+    let obs: Vec<ObstacleMasks> = folders
+        .iter()
+        .map(|f| obstacles(f, r, &bgs).map(|o| o.0))
+        .collect::<Result<_, _>>()?;
+    let free = free_space(masks, &obs)?;
+    let mut s = String::from("image,free\n");
+    for u in 0..r.len() as NodeId {
+        s.push_str(&format!("{},{}\n", csv_field(r.name(u)), free.is_free(u)));
+    }
+    Ok((s, free.free_count()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_fields_are_quoted_only_when_needed() {
+        assert_eq!(csv_field("00001.png"), "00001.png");
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(csv_field("two\nlines"), "\"two\nlines\"");
+    }
+}
