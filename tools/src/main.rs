@@ -2,7 +2,9 @@
 //! export. A thin shell: every command is a library call in `roadmap_tools`.
 
 use clap::{Parser, Subcommand};
-use roadmap_tools::commands::{atlas, bake, evaluate, export, inspect, office, plan, robots};
+use roadmap_tools::commands::{
+    atlas, bake, evaluate, experiment, export, inspect, office, plan, robots,
+};
 use std::process::ExitCode;
 use tracing_subscriber::EnvFilter;
 
@@ -46,7 +48,7 @@ enum Command {
 enum Experiment {
     /// The thesis's table "% bad edges remaining" (local planners x metrics) and the unsafe
     /// fraction against the number of images, on a generated arm set.
-    LocalPlanners(visual_roadmap_worlds::experiment::LocalPlannersArgs),
+    LocalPlanners(experiment::LocalPlannersArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -81,11 +83,7 @@ fn main() -> ExitCode {
         Command::Atlas(a) => atlas::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Evaluate(a) => evaluate::run(a),
-        Command::Experiment(Experiment::LocalPlanners(a)) => {
-            visual_roadmap_worlds::experiment::run_local_planners(a, &|line| eprintln!("{line}"))
-                .map(|r| print!("{}", visual_roadmap_worlds::experiment::format_report(&r)))
-                .map_err(anyhow::Error::from)
-        }
+        Command::Experiment(Experiment::LocalPlanners(a)) => experiment::run(a),
         Command::Generate(Generate::Robot(a)) => robots::run_generate(a),
         Command::Generate(Generate::Office(a)) => office::run(a),
         Command::Truth(Truth::EdgeCheck(a)) => robots::run_edge_check(a),

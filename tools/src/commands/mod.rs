@@ -3,6 +3,7 @@
 pub mod atlas;
 pub mod bake;
 pub mod evaluate;
+pub mod experiment;
 pub mod export;
 pub mod inspect;
 pub mod office;

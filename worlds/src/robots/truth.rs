@@ -10,7 +10,8 @@ use super::render::Renderer;
 use super::world::World;
 
 /// Which collision test the checkers apply.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum CheckMode {
     /// Exact workspace geometry (capsules / boxes against obstacles).
     Geometric,

@@ -7,7 +7,8 @@ use super::geom2::Shape2;
 use super::geom3::{Obb, PinholeCamera, V3};
 
 /// Which robot a world holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum RobotKind {
     /// Circular mobile robot in a planar workspace (C-space R^2; pose columns `x,y`).
     Mobile,

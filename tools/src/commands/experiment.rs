@@ -1,0 +1,106 @@
+//! `roadmap experiment local-planners`: the command-line options of the worlds crate's
+//! local-planner experiment (`visual_roadmap_worlds::experiment`).
+
+use std::path::PathBuf;
+
+use visual_roadmap::collision::DEFAULT_THRESHOLD;
+use visual_roadmap::local_planner::DEFAULT_SEGMENT_RADIUS_PX;
+use visual_roadmap::repr::{MetricSpec, PixelSpec};
+use visual_roadmap_worlds::experiment::{
+    KnnOn, LocalPlannersOptions, format_report, run_local_planners,
+};
+use visual_roadmap_worlds::robots::CheckMode;
+
+/// `roadmap experiment local-planners` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LocalPlannersArgs {
+    /// The arm image set (from `roadmap generate robot --kind arm3`; needs world.ron for the
+    /// gold standard).
+    #[arg(long)]
+    pub set: PathBuf,
+    /// Obstacle scene: `scenes/<scene>/obstacle_scene/<view>.png`; without it the set's own
+    /// `obstacle_scene/`.
+    #[arg(long)]
+    pub scene: Option<String>,
+    /// Neighbours per node (thesis: 10).
+    #[arg(short = 'k', long, default_value_t = 10)]
+    pub k: usize,
+    /// Set sizes for the unsafe-fraction sweep (prefixes of the set); the largest is the
+    /// table's. Default: 1000,2000,5000,10000,20000 cut at the set's size.
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Vec<usize>,
+    /// Metric columns (default: all five): img (Img L2), rp (RP L2), theta (theta-G), itp
+    /// (ITP L2), sth (ST-H).
+    #[arg(long, value_delimiter = ',', value_parser = ["img", "rp", "theta", "itp", "sth"])]
+    pub metrics: Vec<String>,
+    /// Random-projection dimensions (thesis: 2000).
+    #[arg(long, default_value_t = 2000)]
+    pub rp_dims: usize,
+    /// Seed of the random projection.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Half-width in pixels of the segments ITP and JNST draw.
+    #[arg(long, default_value_t = DEFAULT_SEGMENT_RADIUS_PX)]
+    pub segment_radius: f32,
+    /// Where the k-NN graph is built: `all` images then colliding nodes removed (the
+    /// thesis), or `free` nodes only.
+    #[arg(long, value_enum, default_value = "all")]
+    pub knn_on: KnnOn,
+    /// Collision test of the gold standard at each interpolated pose: `image` (robot mask
+    /// AND obstacle mask in every view, as the planners see it) or `geometric` (exact
+    /// workspace shapes).
+    #[arg(long, value_enum, default_value = "image")]
+    pub gold: CheckMode,
+    /// Obstacle foreground threshold: a pixel of the obstacle scene is obstacle when a channel
+    /// differs from the background by more than this. 0 suits rendered sets with an exact
+    /// background (it recovers the anti-aliased rim of the obstacle).
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD)]
+    pub obstacle_threshold: u8,
+    /// Also write the report as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+impl LocalPlannersArgs {
+    /// The experiment's options: each `--metrics` name as the core's [`MetricSpec`], the
+    /// projection with `--rp-dims` and `--seed`.
+    pub fn options(&self) -> LocalPlannersOptions {
+        let metrics = self
+            .metrics
+            .iter()
+            .map(|name| {
+                match MetricSpec::parse(name, &PixelSpec::default(), self.seed)
+                    .expect("the value parser admits metric names only")
+                {
+                    MetricSpec::Projection { pixels, seed, .. } => MetricSpec::Projection {
+                        pixels,
+                        dims: self.rp_dims,
+                        seed,
+                    },
+                    m => m,
+                }
+            })
+            .collect();
+        LocalPlannersOptions {
+            set: self.set.clone(),
+            scene: self.scene.clone(),
+            k: self.k,
+            sizes: self.sizes.clone(),
+            metrics,
+            rp_dims: self.rp_dims,
+            seed: self.seed,
+            segment_radius: self.segment_radius,
+            knn_on: self.knn_on,
+            gold: self.gold,
+            obstacle_threshold: self.obstacle_threshold,
+            json: self.json.clone(),
+        }
+    }
+}
+
+/// Runs `roadmap experiment local-planners`: progress on stderr, the report on stdout.
+pub fn run(args: &LocalPlannersArgs) -> anyhow::Result<()> {
+    let report = run_local_planners(&args.options(), &|line| eprintln!("{line}"))?;
+    print!("{}", format_report(&report));
+    Ok(())
+}
