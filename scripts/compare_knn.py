@@ -4,7 +4,7 @@ k-NN builders on identical u8 image data, check our exact lists against faiss, r
 recall of our approximate builder and speed ratios. Everyone gets the same thread count.
 
     python3 -m venv .venv && .venv/bin/pip install -r scripts/requirements.txt
-    cargo build --release -p roadmap --bin knn_compare
+    cargo build --release -p visual_roadmap_tools --bin knn_compare
     .venv/bin/python scripts/compare_knn.py --n 4500 --side 64 --k 10
 
 Data: smooth synthetic images (two soft coloured discs at random positions on a smooth

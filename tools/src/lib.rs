@@ -1,5 +1,6 @@
 //! Library side of the `roadmap` tool: everything the command line runs is a call here, so
 //! tests can make it too. The binary (`src/main.rs`) only parses arguments and reports.
 
+pub mod cli;
 pub mod commands;
 pub mod progress;

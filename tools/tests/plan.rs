@@ -1,13 +1,13 @@
 //! `roadmap plan` / `export --free` on a generated robot world, checked against the world's
 //! exact ground truth (truth/ is read only by this test, never by the product).
 
-use roadmap_tools::commands::plan;
 use std::collections::HashMap;
 use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, bake};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::planning::{Endpoint, Planner};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 use visual_roadmap::roadmap::Roadmap;
+use visual_roadmap_tools::commands::plan;
 use visual_roadmap_worlds::robots::{GenerateConfig, RobotKind, generate};
 
 fn baked(kind: RobotKind, n: usize, seed: u64) -> (tempfile::TempDir, Roadmap) {

@@ -12,6 +12,45 @@ use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::knn::ApproxParams;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 
+/// `--masks`: whether the bake stores robot foreground masks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MasksArg {
+    /// When the set has masks/, obstacle_scene/ or scenes/.
+    Auto,
+    /// Always.
+    On,
+    /// Never.
+    Off,
+}
+
+impl From<MasksArg> for MaskChoice {
+    fn from(m: MasksArg) -> MaskChoice {
+        match m {
+            MasksArg::Auto => MaskChoice::Auto,
+            MasksArg::On => MaskChoice::On,
+            MasksArg::Off => MaskChoice::Off,
+        }
+    }
+}
+
+/// `--label-method`: how images are labelled from exemplars.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LabelMethodArg {
+    /// The majority of the k nearest exemplars under a metric (the thesis).
+    Votes,
+    /// The nearest exemplar along the baked roadmap.
+    Geodesic,
+}
+
+impl From<LabelMethodArg> for LabelMethod {
+    fn from(m: LabelMethodArg) -> LabelMethod {
+        match m {
+            LabelMethodArg::Votes => LabelMethod::Votes,
+            LabelMethodArg::Geodesic => LabelMethod::Geodesic,
+        }
+    }
+}
+
 /// Bake a visual roadmap (k-NN graph of images) from an image set.
 #[derive(Debug, Args)]
 pub struct BakeArgs {
@@ -56,8 +95,8 @@ pub struct BakeArgs {
     pub allow_disconnected: bool,
     /// Store robot foreground masks for collision tests: auto (when the set has masks/,
     /// obstacle_scene/ or scenes/), on, off.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "on", "off"])]
-    pub masks: String,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub masks: MasksArg,
     /// Foreground threshold for masks by background difference (0-255, per channel).
     #[arg(long, default_value_t = visual_roadmap::collision::DEFAULT_THRESHOLD)]
     pub mask_threshold: u8,
@@ -75,8 +114,8 @@ pub struct BakeArgs {
     pub label_views: Vec<String>,
     /// Labelling: `votes` (the thesis: majority of the k nearest exemplars) or `geodesic`
     /// (nearest exemplar along the roadmap).
-    #[arg(long, default_value = "votes", value_parser = ["votes", "geodesic"])]
-    pub label_method: String,
+    #[arg(long, value_enum, default_value = "votes")]
+    pub label_method: LabelMethodArg,
     /// Output file (default: `<set name>.roadmap.ron` in the current folder).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -126,11 +165,7 @@ impl BakeArgs {
             bail!("--label-k 0: each image needs at least one exemplar vote; use e.g. --label-k 5");
         }
         let labels = (!self.no_labels).then(|| LabelOptions {
-            method: if self.label_method == "geodesic" {
-                LabelMethod::Geodesic
-            } else {
-                LabelMethod::Votes
-            },
+            method: self.label_method.into(),
             k: self.label_k,
             metric: (!self.label_views.is_empty()).then(|| {
                 MetricSpec::Pixels(PixelSpec {
@@ -140,11 +175,7 @@ impl BakeArgs {
                 })
             }),
         });
-        let masks = match self.masks.as_str() {
-            "on" => MaskChoice::On,
-            "off" => MaskChoice::Off,
-            _ => MaskChoice::Auto,
-        };
+        let masks = MaskChoice::from(self.masks);
         Ok(BakeOptions {
             k: self.k,
             metric,

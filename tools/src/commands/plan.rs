@@ -37,8 +37,8 @@ pub struct PlanArgs {
     /// in VRM"): lts (superimposed common neighbourhood, needs only the roadmap), itp
     /// (segments between tracked points, needs the set's points/), jnst (joined Shi-Tomasi
     /// corners per link, needs links.ron and the images), or none (node checks only).
-    #[arg(long, default_value = "lts", value_parser = ["none", "lts", "itp", "jnst"])]
-    pub local_planner: String,
+    #[arg(long, value_enum, default_value = "lts")]
+    pub local_planner: LocalPlannerArg,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -48,6 +48,19 @@ pub struct PlanArgs {
     /// Integer magnification of the rendered image (nearest neighbour).
     #[arg(long, default_value_t = 4)]
     pub render_scale: u32,
+}
+
+/// `--local-planner`: which local planner checks a path's edges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LocalPlannerArg {
+    /// Node checks only.
+    None,
+    /// Superimposed common neighbourhood (needs only the roadmap).
+    Lts,
+    /// Segments between tracked points (needs the set's points/).
+    Itp,
+    /// Joined Shi-Tomasi corners per link (needs links.ron and the images).
+    Jnst,
 }
 
 /// The result as `--json` prints it.
@@ -98,7 +111,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     }
     let from = endpoint(&args.from, &r, &bgs).with_context(|| format!("--from {}", args.from))?;
     let to = endpoint(&args.to, &r, &bgs).with_context(|| format!("--to {}", args.to))?;
-    let local = local_planner(&args.local_planner, &r)?;
+    let local = local_planner(args.local_planner, &r)?;
     let mut planner = Planner::new(r.graph()).with_node_masks(masks)?;
     if let Some(lp) = &local {
         planner = planner.with_local_planner(lp.as_ref());
@@ -177,7 +190,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
 }
 
 /// Builds the named local planner over the roadmap (and, for ITP / JNST, its image set).
-pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlanner>>> {
+pub fn local_planner(which: LocalPlannerArg, r: &Roadmap) -> Result<Option<Box<dyn LocalPlanner>>> {
     use std::sync::Arc;
     use visual_roadmap::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
     use visual_roadmap::local_planner::{Itp, Jnst, Lts};
@@ -191,13 +204,13 @@ pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlan
     let names: Vec<String> = (0..r.len() as NodeId)
         .map(|u| r.name(u).to_string())
         .collect();
-    Ok(match name {
-        "none" => None,
-        "lts" => Some(Box::new(Lts::new(
+    Ok(match which {
+        LocalPlannerArg::None => None,
+        LocalPlannerArg::Lts => Some(Box::new(Lts::new(
             Arc::new(r.graph().clone()),
             masks.clone(),
         )?)),
-        "itp" => {
+        LocalPlannerArg::Itp => {
             let points = TrackedPoints::read(&set, &views, &names).with_context(|| {
                 format!(
                     "ITP needs tracked points in {}",
@@ -209,7 +222,7 @@ pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlan
                 Arc::new(points),
             )?))
         }
-        "jnst" => {
+        LocalPlannerArg::Jnst => {
             let palette = LinkPalette::read(&set.join("links.ron"))
                 .context("JNST needs the set's links.ron (one colour per link)")?;
             let image_set = visual_roadmap::imageset::ImageSet::open(&set)?;
@@ -229,7 +242,6 @@ pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlan
                 Arc::new(corners),
             )?))
         }
-        other => bail!("unknown local planner {other:?} (none, lts, itp, jnst)"),
     })
 }
 

@@ -1,0 +1,87 @@
+//! The `roadmap` command line: the clap [`Cli`] (so tests can `Cli::try_parse_from` the
+//! documented command lines) and [`run`], which hands each subcommand to its module.
+
+use crate::commands::{atlas, bake, evaluate, experiment, export, inspect, office, plan, robots};
+use clap::{Parser, Subcommand};
+
+/// Visual roadmaps: motion planned on graphs of images.
+#[derive(Debug, Parser)]
+#[command(name = "roadmap", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    /// The subcommand.
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Bake a k-NN visual roadmap from an image set.
+    Bake(bake::BakeArgs),
+    /// Print the summary of a baked roadmap.
+    Inspect(inspect::InspectArgs),
+    /// Export a baked roadmap's edges (and more) as CSV.
+    Export(export::ExportArgs),
+    /// Write a texture atlas (tile i = node i's image) of one view, for flip-book playback.
+    Atlas(atlas::AtlasArgs),
+    /// Plan a collision-free path on a robot roadmap around obstacle scenes.
+    Plan(plan::PlanArgs),
+    /// Measure a roadmap: idle-motion realism.
+    #[command(subcommand)]
+    Evaluate(evaluate::Evaluate),
+    /// Experiments reproducing the thesis's tables.
+    #[command(subcommand)]
+    Experiment(Experiment),
+    /// Generate synthetic image sets with ground truth (robots, the virtual office).
+    #[command(subcommand)]
+    Generate(Generate),
+    /// Check edges and paths against a generated world's ground truth.
+    #[command(subcommand)]
+    Truth(Truth),
+    /// Write a contact sheet (grid of images) of a robot image set.
+    ContactSheet(robots::ContactSheetArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Experiment {
+    /// The thesis's table "% bad edges remaining" (local planners x metrics) and the unsafe
+    /// fraction against the number of images, on a generated arm set.
+    LocalPlanners(experiment::LocalPlannersArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Generate {
+    /// A robot world: mobile, arm2, arm3, scara or spatial3.
+    Robot(robots::GenerateRobotArgs),
+    /// The virtual office: gaze-space and head images of an avatar at a desk.
+    Office(office::GenerateOfficeArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Truth {
+    /// Gold-standard local planner: interpolate joints at 1 degree between two images'
+    /// configurations and test each pose.
+    EdgeCheck(robots::EdgeCheckArgs),
+    /// Check every edge of a path (image names) with the gold standard.
+    PathCheck(robots::PathCheckArgs),
+}
+
+/// Runs the parsed command line.
+///
+/// # Errors
+/// The subcommand's error, with its context.
+pub fn run(cli: &Cli) -> anyhow::Result<()> {
+    match &cli.command {
+        Command::Bake(a) => bake::run(a),
+        Command::Inspect(a) => inspect::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Atlas(a) => atlas::run(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Evaluate(a) => evaluate::run(a),
+        Command::Experiment(Experiment::LocalPlanners(a)) => experiment::run(a),
+        Command::Generate(Generate::Robot(a)) => robots::run_generate(a),
+        Command::Generate(Generate::Office(a)) => office::run(a),
+        Command::Truth(Truth::EdgeCheck(a)) => robots::run_edge_check(a),
+        Command::Truth(Truth::PathCheck(a)) => robots::run_path_check(a),
+        Command::ContactSheet(a) => robots::run_contact_sheet(a),
+    }
+}
