@@ -13,7 +13,7 @@ use visual_roadmap::knn::ApproxParams;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 
 /// `--masks`: whether the bake stores robot foreground masks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MasksArg {
     /// When the set has masks/, obstacle_scene/ or scenes/.
     Auto,
@@ -21,6 +21,21 @@ pub enum MasksArg {
     On,
     /// Never.
     Off,
+}
+
+// Choices without per-value help, so `--help` lists them on one line.
+impl clap::ValueEnum for MasksArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[MasksArg::Auto, MasksArg::On, MasksArg::Off]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(match self {
+            MasksArg::Auto => "auto",
+            MasksArg::On => "on",
+            MasksArg::Off => "off",
+        }))
+    }
 }
 
 impl From<MasksArg> for MaskChoice {
@@ -34,12 +49,26 @@ impl From<MasksArg> for MaskChoice {
 }
 
 /// `--label-method`: how images are labelled from exemplars.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LabelMethodArg {
     /// The majority of the k nearest exemplars under a metric (the thesis).
     Votes,
     /// The nearest exemplar along the baked roadmap.
     Geodesic,
+}
+
+// Choices without per-value help, so `--help` lists them on one line.
+impl clap::ValueEnum for LabelMethodArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[LabelMethodArg::Votes, LabelMethodArg::Geodesic]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(match self {
+            LabelMethodArg::Votes => "votes",
+            LabelMethodArg::Geodesic => "geodesic",
+        }))
+    }
 }
 
 impl From<LabelMethodArg> for LabelMethod {

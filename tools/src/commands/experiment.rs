@@ -11,6 +11,21 @@ use visual_roadmap_worlds::experiment::{
 };
 use visual_roadmap_worlds::robots::CheckMode;
 
+/// `--metrics`: the five metric columns of the thesis's table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MetricArg {
+    /// Raw RGB pixels, L2 ("Img L2").
+    Img,
+    /// Gaussian random projection of the pixels, L2 ("RP L2").
+    Rp,
+    /// Joint angles, circular distance summed ("theta-G").
+    Theta,
+    /// Tracked points, L2 ("ITP L2").
+    Itp,
+    /// Shi-Tomasi corners per link, Hausdorff summed ("ST-H").
+    Sth,
+}
+
 /// `roadmap experiment local-planners` options.
 #[derive(Debug, Clone, clap::Args)]
 pub struct LocalPlannersArgs {
@@ -29,10 +44,9 @@ pub struct LocalPlannersArgs {
     /// table's. Default: 1000,2000,5000,10000,20000 cut at the set's size.
     #[arg(long, value_delimiter = ',')]
     pub sizes: Vec<usize>,
-    /// Metric columns (default: all five): img (Img L2), rp (RP L2), theta (theta-G), itp
-    /// (ITP L2), sth (ST-H).
-    #[arg(long, value_delimiter = ',', value_parser = ["img", "rp", "theta", "itp", "sth"])]
-    pub metrics: Vec<String>,
+    /// Metric columns (default: all five).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub metrics: Vec<MetricArg>,
     /// Random-projection dimensions (thesis: 2000).
     #[arg(long, default_value_t = 2000)]
     pub rp_dims: usize,
@@ -62,23 +76,22 @@ pub struct LocalPlannersArgs {
 }
 
 impl LocalPlannersArgs {
-    /// The experiment's options: each `--metrics` name as the core's [`MetricSpec`], the
+    /// The experiment's options: each `--metrics` column as the core's [`MetricSpec`], the
     /// projection with `--rp-dims` and `--seed`.
     pub fn options(&self) -> LocalPlannersOptions {
         let metrics = self
             .metrics
             .iter()
-            .map(|name| {
-                match MetricSpec::parse(name, &PixelSpec::default(), self.seed)
-                    .expect("the value parser admits metric names only")
-                {
-                    MetricSpec::Projection { pixels, seed, .. } => MetricSpec::Projection {
-                        pixels,
-                        dims: self.rp_dims,
-                        seed,
-                    },
-                    m => m,
-                }
+            .map(|m| match m {
+                MetricArg::Img => MetricSpec::Pixels(PixelSpec::default()),
+                MetricArg::Rp => MetricSpec::Projection {
+                    pixels: PixelSpec::default(),
+                    dims: self.rp_dims,
+                    seed: self.seed,
+                },
+                MetricArg::Theta => MetricSpec::Pose { params: Vec::new() },
+                MetricArg::Itp => MetricSpec::TrackedPoints,
+                MetricArg::Sth => MetricSpec::CornerHausdorff,
             })
             .collect();
         LocalPlannersOptions {

@@ -51,7 +51,7 @@ pub struct PlanArgs {
 }
 
 /// `--local-planner`: which local planner checks a path's edges.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LocalPlannerArg {
     /// Node checks only.
     None,
@@ -61,6 +61,27 @@ pub enum LocalPlannerArg {
     Itp,
     /// Joined Shi-Tomasi corners per link (needs links.ron and the images).
     Jnst,
+}
+
+// Choices without per-value help, so `--help` lists them on one line.
+impl clap::ValueEnum for LocalPlannerArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            LocalPlannerArg::None,
+            LocalPlannerArg::Lts,
+            LocalPlannerArg::Itp,
+            LocalPlannerArg::Jnst,
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(match self {
+            LocalPlannerArg::None => "none",
+            LocalPlannerArg::Lts => "lts",
+            LocalPlannerArg::Itp => "itp",
+            LocalPlannerArg::Jnst => "jnst",
+        }))
+    }
 }
 
 /// The result as `--json` prints it.
