@@ -30,11 +30,11 @@ use bevy_visual_roadmap::{
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use visual_roadmap_worlds::office::scene::OfficeScene;
-use visual_roadmap_worlds::robots::World as RobotWorld;
 use visual_roadmap_examples::office::{self, OfficeLayout};
 use visual_roadmap_examples::robot::{self, RobotBay};
 use visual_roadmap_examples::{RunOptions, assets_root, example_app};
+use visual_roadmap_worlds::office::scene::OfficeScene;
+use visual_roadmap_worlds::robots::World as RobotWorld;
 
 const DESKS_PER_ROW: usize = 4;
 /// Metres per workspace unit of the robot world (its arm reaches 0.9 units).

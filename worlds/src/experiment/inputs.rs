@@ -96,7 +96,6 @@ pub fn load_inputs(
     }
     let obstacle = ObstacleMasks::new(obstacle_views);
     obstacle.check_against(masks.sizes())?;
-    let names: Vec<String> = set.names()[..n].to_vec();
     let view_names: Vec<String> = views.iter().map(|v| v.name.clone()).collect();
     let pixels = if need_pixels {
         let all = set.load_pixels(&PixelOptions::default(), &|_| {})?;
@@ -111,11 +110,14 @@ pub fn load_inputs(
         )
     });
     let points = if set.root().join("points").is_dir() {
-        Some(Arc::new(TrackedPoints::read(
-            set.root(),
-            &view_names,
-            &names,
-        )?))
+        // The files list every image of the set: read them whole, keep the first n nodes.
+        let all = TrackedPoints::read(set.root(), &view_names, set.names())?;
+        let rows = (0..n).map(|u| all.node(u).to_vec()).collect();
+        Some(Arc::new(TrackedPoints::new(
+            all.views.clone(),
+            all.keys.clone(),
+            rows,
+        )))
     } else {
         None
     };
