@@ -1,6 +1,7 @@
-//! A baked roadmap's data for other tools, and its obstacle scenes: edges and free space as
-//! CSV (`roadmap export`), and the obstacles of scene folders under the roadmap's collision
-//! policy ([`crate::collision::scene`]) that `roadmap plan` and `roadmap export --free` share.
+//! A baked roadmap against its image set and scenes, for other tools: edges and free space as
+//! CSV (`roadmap export`), the obstacles of scene folders under the roadmap's collision policy
+//! ([`crate::collision::scene`]) that `roadmap plan` and `roadmap export --free` share, and
+//! query images linked to the roadmap as planning endpoints.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -12,7 +13,9 @@ use crate::bake::{BakeError, NoProgress, view_background};
 use crate::collision::scene::{SceneError, obstacle_mask, scene_images};
 use crate::collision::{CollisionError, DEFAULT_THRESHOLD, ObstacleMasks, free_space};
 use crate::graph::NodeId;
-use crate::imageset::{ImageSet, ImageSetError};
+use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
+use crate::planning::ImageEndpoint;
+use crate::repr::MetricSpec;
 use crate::roadmap::Roadmap;
 
 /// Why a roadmap's obstacles or an export could not be made.
@@ -37,6 +40,12 @@ pub enum ExportError {
     /// Masks do not fit together.
     #[error(transparent)]
     Collision(#[from] CollisionError),
+    /// The roadmap's images could not be read for a query image's distances.
+    #[error(transparent)]
+    Pixels(ImageSetError),
+    /// Query images need a roadmap baked with the pixel metric.
+    #[error("image endpoints need a roadmap baked with the `pixels` metric (this one: {0})")]
+    NotPixelMetric(String),
     /// The roadmap was baked without foreground masks.
     #[error("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`")]
     NoMasks,
@@ -102,6 +111,66 @@ pub fn obstacles(
         .map(|(s, bg)| obstacle_mask(s, bg, threshold))
         .collect::<Result<Vec<_>, _>>()?;
     Ok((ObstacleMasks::new(views), scenes))
+}
+
+/// A query configuration given as images (one per roadmap view, each the view's size), linked
+/// to the roadmap as the thesis's "Start and Goal States" do: its foreground masks against
+/// `backgrounds` at the roadmap's mask threshold, and its pixel-L2 distance to every node
+/// under the roadmap's own pixel options.
+///
+/// # Errors
+/// [`ExportError::NotPixelMetric`] for a roadmap baked with another metric,
+/// [`ExportError::Pixels`] when its images cannot be read, [`ExportError::Collision`] for a
+/// query image of the wrong size.
+///
+/// # Complexity
+/// O(n d) for n nodes of d pixel values (the roadmap's images are decoded once).
+pub fn image_endpoint(
+    r: &Roadmap,
+    images: &[RgbImage],
+    backgrounds: &[RgbImage],
+) -> Result<ImageEndpoint, ExportError> {
+    let threshold = mask_threshold(r);
+    let masks = images
+        .iter()
+        .zip(backgrounds)
+        .map(|(i, b)| crate::collision::foreground_mask(i, b, threshold))
+        .collect::<Result<Vec<_>, _>>()?;
+    let MetricSpec::Pixels(px) = &r.bake_params().metric else {
+        return Err(ExportError::NotPixelMetric(
+            r.bake_params().metric.describe(),
+        ));
+    };
+    let views = r.views();
+    let set = ImageSet::open(r.image_set_path()).map_err(ExportError::Pixels)?;
+    let sel: Vec<usize> = if px.views.is_empty() {
+        (0..views.len()).collect()
+    } else {
+        px.views
+            .iter()
+            .filter_map(|n| views.iter().position(|v| &v.name == n))
+            .collect()
+    };
+    let opts = PixelOptions {
+        grayscale: px.grayscale,
+        downscale: px.downscale,
+    };
+    let rows = set
+        .load_pixels_of(&sel, &opts, &|_| {})
+        .map_err(ExportError::Pixels)?;
+    let query = opts.pixel_row(&sel.iter().map(|&v| &images[v]).collect::<Vec<_>>());
+    let distances: Vec<f32> = (0..rows.len())
+        .map(|i| {
+            let sq: u64 = rows
+                .row(i)
+                .iter()
+                .zip(&query)
+                .map(|(&a, &b)| (a.abs_diff(b) as u64).pow(2))
+                .sum();
+            (sq as f64).sqrt() as f32
+        })
+        .collect();
+    Ok(ImageEndpoint { masks, distances })
 }
 
 /// CSV-quotes a field when needed.

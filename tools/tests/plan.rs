@@ -160,6 +160,26 @@ fn planned_paths_use_free_nodes_and_roadmap_edges() {
             .to_string()
             .contains("does not exist")
     );
+    // An image file is linked by its pixel distance to every node: 0 to its own node, and
+    // the plain L2 between the two decoded images to another.
+    let file = |u: u32| set.join("images/top").join(r.name(u));
+    let Endpoint::Image(ie) = plan::endpoint(file(a).to_str().unwrap(), &r, &bgs).unwrap() else {
+        panic!("an image file is an image endpoint");
+    };
+    assert_eq!(ie.distances.len(), r.len());
+    assert_eq!(ie.distances[a as usize], 0.0);
+    let img = |u: u32| image::open(file(u)).unwrap().to_rgb8().into_raw();
+    let want = img(a)
+        .iter()
+        .zip(img(b))
+        .map(|(&x, y)| f64::from(x.abs_diff(y)).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        (f64::from(ie.distances[b as usize]) - want).abs() <= 1e-4 * want.max(1.0),
+        "{} vs {want}",
+        ie.distances[b as usize]
+    );
 }
 
 #[test]

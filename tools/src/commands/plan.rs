@@ -4,13 +4,11 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::{LocalPlanner, foreground_mask};
-use visual_roadmap::export::{backgrounds, mask_threshold, obstacles};
+use visual_roadmap::collision::LocalPlanner;
+use visual_roadmap::export::{backgrounds, obstacles};
 use visual_roadmap::graph::NodeId;
-use visual_roadmap::imageset::PixelOptions;
 use visual_roadmap::io::write_png_atomic;
-use visual_roadmap::planning::{Endpoint, ImageEndpoint, PlanError, Planner, render_path};
-use visual_roadmap::repr::MetricSpec;
+use visual_roadmap::planning::{Endpoint, PlanError, Planner, render_path};
 use visual_roadmap::roadmap::Roadmap;
 
 /// Plan a collision-free path on a baked roadmap of robot images.
@@ -312,14 +310,14 @@ pub fn endpoint(text: &str, r: &Roadmap, backgrounds: &[image::RgbImage]) -> Res
     }
     let files: Vec<&Path> = text.split(',').map(Path::new).collect();
     if files.iter().all(|f| f.is_file()) {
-        return image_endpoint(&files, r, backgrounds);
+        return image_files_endpoint(&files, r, backgrounds);
     }
     bail!(
         "{text:?} is not an image of the roadmap, a node number, `pose:v1,v2,..`, or an existing image file"
     )
 }
 
-fn image_endpoint(
+fn image_files_endpoint(
     files: &[&Path],
     r: &Roadmap,
     backgrounds: &[image::RgbImage],
@@ -350,43 +348,9 @@ fn image_endpoint(
         }
         imgs.push(img);
     }
-    let threshold = mask_threshold(r);
-    let masks = imgs
-        .iter()
-        .zip(backgrounds)
-        .map(|(i, b)| foreground_mask(i, b, threshold))
-        .collect::<Result<Vec<_>, _>>()?;
-    let MetricSpec::Pixels(px) = &r.bake_params().metric else {
-        bail!(
-            "image endpoints need a roadmap baked with the `pixels` metric (this one: {})",
-            r.bake_params().metric.describe()
-        );
-    };
-    let set = visual_roadmap::imageset::ImageSet::open(r.image_set_path())?;
-    let sel: Vec<usize> = if px.views.is_empty() {
-        (0..views.len()).collect()
-    } else {
-        px.views
-            .iter()
-            .filter_map(|n| views.iter().position(|v| &v.name == n))
-            .collect()
-    };
-    let opts = PixelOptions {
-        grayscale: px.grayscale,
-        downscale: px.downscale,
-    };
-    let rows = set.load_pixels_of(&sel, &opts, &|_| {})?;
-    let query = opts.pixel_row(&sel.iter().map(|&v| &imgs[v]).collect::<Vec<_>>());
-    let distances: Vec<f32> = (0..rows.len())
-        .map(|i| {
-            let sq: u64 = rows
-                .row(i)
-                .iter()
-                .zip(&query)
-                .map(|(&a, &b)| (a.abs_diff(b) as u64).pow(2))
-                .sum();
-            (sq as f64).sqrt() as f32
-        })
-        .collect();
-    Ok(Endpoint::Image(ImageEndpoint { masks, distances }))
+    Ok(Endpoint::Image(visual_roadmap::export::image_endpoint(
+        r,
+        &imgs,
+        backgrounds,
+    )?))
 }
