@@ -1,7 +1,8 @@
 //! A baked roadmap against its image set and scenes, for other tools: edges and free space as
 //! CSV (`roadmap export`), the obstacles of scene folders under the roadmap's collision policy
-//! ([`crate::collision::scene`]) that `roadmap plan` and `roadmap export --free` share, and
-//! query images linked to the roadmap as planning endpoints.
+//! ([`crate::collision::scene`]) that `roadmap plan` and `roadmap export --free` share,
+//! query images linked to the roadmap as planning endpoints, and the local planners built over
+//! the roadmap and its set.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -46,6 +47,24 @@ pub enum ExportError {
     /// Query images need a roadmap baked with the pixel metric.
     #[error("image endpoints need a roadmap baked with the `pixels` metric (this one: {0})")]
     NotPixelMetric(String),
+    /// A local planner could not be built.
+    #[error(transparent)]
+    Planner(#[from] crate::local_planner::LocalPlannerError),
+    /// ITP's tracked points could not be read.
+    #[error("ITP needs tracked points in {}", dir.display())]
+    Points {
+        /// The set's `points/` folder.
+        dir: PathBuf,
+        /// The reader's error.
+        #[source]
+        source: crate::features::PointsError,
+    },
+    /// JNST's link colours could not be read.
+    #[error("JNST needs the set's links.ron (one colour per link)")]
+    Palette(#[source] crate::features::LinksError),
+    /// JNST's per-link corners could not be computed.
+    #[error(transparent)]
+    Corners(#[from] crate::features::LinksError),
     /// The roadmap was baked without foreground masks.
     #[error("the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`")]
     NoMasks,
@@ -171,6 +190,82 @@ pub fn image_endpoint(
         })
         .collect();
     Ok(ImageEndpoint { masks, distances })
+}
+
+/// Which local planner checks a path's edges against the obstacles (thesis "Local Planner in
+/// VRM"; `roadmap plan --local-planner`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LocalPlannerKind {
+    /// Node checks only.
+    None,
+    /// Superimposed common neighbourhood (needs only the roadmap).
+    Lts,
+    /// Segments between tracked points (needs the set's `points/`).
+    Itp,
+    /// Joined Shi-Tomasi corners per link (needs `links.ron` and the images).
+    Jnst,
+}
+
+/// Builds the local planner `kind` over the roadmap (and, for ITP / JNST, its image set);
+/// `None` for [`LocalPlannerKind::None`].
+///
+/// # Errors
+/// [`ExportError::NoMasks`] for a roadmap baked without masks, or what reading the planner's
+/// data returns, naming the file.
+pub fn local_planner(
+    kind: LocalPlannerKind,
+    r: &Roadmap,
+) -> Result<Option<Box<dyn crate::collision::LocalPlanner>>, ExportError> {
+    use crate::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
+    use crate::local_planner::{Itp, Jnst, Lts};
+    use std::sync::Arc;
+    let Some(masks) = r.masks() else {
+        return Err(ExportError::NoMasks);
+    };
+    let set = r.image_set_path();
+    let views: Vec<String> = r.views().iter().map(|v| v.name.clone()).collect();
+    let names: Vec<String> = (0..r.len() as NodeId)
+        .map(|u| r.name(u).to_string())
+        .collect();
+    Ok(match kind {
+        LocalPlannerKind::None => None,
+        LocalPlannerKind::Lts => Some(Box::new(Lts::new(
+            Arc::new(r.graph().clone()),
+            masks.clone(),
+        )?)),
+        LocalPlannerKind::Itp => {
+            let points = TrackedPoints::read(&set, &views, &names).map_err(|source| {
+                ExportError::Points {
+                    dir: set.join("points"),
+                    source,
+                }
+            })?;
+            Some(Box::new(Itp::with_default_radius(
+                masks.clone(),
+                Arc::new(points),
+            )?))
+        }
+        LocalPlannerKind::Jnst => {
+            let palette =
+                LinkPalette::read(&set.join("links.ron")).map_err(ExportError::Palette)?;
+            let image_set = ImageSet::open(&set).map_err(ExportError::Pixels)?;
+            let corners = LinkCornerSets::compute(
+                views.clone(),
+                &palette,
+                &ShiTomasiParams::default(),
+                r.len(),
+                |i| {
+                    (0..views.len())
+                        .map(|v| image_set.load_image(v, i).map_err(ExportError::Pixels))
+                        .collect::<Result<Vec<_>, _>>()
+                },
+            )?;
+            Some(Box::new(Jnst::with_default_radius(
+                masks.clone(),
+                Arc::new(corners),
+            )?))
+        }
+    })
 }
 
 /// CSV-quotes a field when needed.

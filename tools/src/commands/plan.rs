@@ -4,8 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::LocalPlanner;
-use visual_roadmap::export::{backgrounds, obstacles};
+use visual_roadmap::export::{LocalPlannerKind, backgrounds, local_planner, obstacles};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::io::write_png_atomic;
 use visual_roadmap::planning::{Endpoint, PlanError, Planner, render_path};
@@ -82,6 +81,17 @@ impl clap::ValueEnum for LocalPlannerArg {
     }
 }
 
+impl From<LocalPlannerArg> for LocalPlannerKind {
+    fn from(a: LocalPlannerArg) -> LocalPlannerKind {
+        match a {
+            LocalPlannerArg::None => LocalPlannerKind::None,
+            LocalPlannerArg::Lts => LocalPlannerKind::Lts,
+            LocalPlannerArg::Itp => LocalPlannerKind::Itp,
+            LocalPlannerArg::Jnst => LocalPlannerKind::Jnst,
+        }
+    }
+}
+
 /// The result as `--json` prints it.
 #[derive(Debug, Serialize)]
 pub struct PlanOutput {
@@ -130,7 +140,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     }
     let from = endpoint(&args.from, &r, &bgs).with_context(|| format!("--from {}", args.from))?;
     let to = endpoint(&args.to, &r, &bgs).with_context(|| format!("--to {}", args.to))?;
-    let local = local_planner(args.local_planner, &r)?;
+    let local = local_planner(args.local_planner.into(), &r)?;
     let mut planner = Planner::new(r.graph()).with_node_masks(masks)?;
     if let Some(lp) = &local {
         planner = planner.with_local_planner(lp.as_ref());
@@ -206,62 +216,6 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         std::process::exit(2);
     }
     Ok(())
-}
-
-/// Builds the named local planner over the roadmap (and, for ITP / JNST, its image set).
-pub fn local_planner(which: LocalPlannerArg, r: &Roadmap) -> Result<Option<Box<dyn LocalPlanner>>> {
-    use std::sync::Arc;
-    use visual_roadmap::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
-    use visual_roadmap::local_planner::{Itp, Jnst, Lts};
-    let Some(masks) = r.masks() else {
-        bail!(
-            "the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`"
-        );
-    };
-    let set = r.image_set_path();
-    let views: Vec<String> = r.views().iter().map(|v| v.name.clone()).collect();
-    let names: Vec<String> = (0..r.len() as NodeId)
-        .map(|u| r.name(u).to_string())
-        .collect();
-    Ok(match which {
-        LocalPlannerArg::None => None,
-        LocalPlannerArg::Lts => Some(Box::new(Lts::new(
-            Arc::new(r.graph().clone()),
-            masks.clone(),
-        )?)),
-        LocalPlannerArg::Itp => {
-            let points = TrackedPoints::read(&set, &views, &names).with_context(|| {
-                format!(
-                    "ITP needs tracked points in {}",
-                    set.join("points").display()
-                )
-            })?;
-            Some(Box::new(Itp::with_default_radius(
-                masks.clone(),
-                Arc::new(points),
-            )?))
-        }
-        LocalPlannerArg::Jnst => {
-            let palette = LinkPalette::read(&set.join("links.ron"))
-                .context("JNST needs the set's links.ron (one colour per link)")?;
-            let image_set = visual_roadmap::imageset::ImageSet::open(&set)?;
-            let corners = LinkCornerSets::compute(
-                views.clone(),
-                &palette,
-                &ShiTomasiParams::default(),
-                r.len(),
-                |i| {
-                    (0..views.len())
-                        .map(|v| image_set.load_image(v, i).map_err(anyhow::Error::from))
-                        .collect::<Result<Vec<_>>>()
-                },
-            )?;
-            Some(Box::new(Jnst::with_default_radius(
-                masks.clone(),
-                Arc::new(corners),
-            )?))
-        }
-    })
 }
 
 /// The error with node ids also given as image names.
