@@ -156,3 +156,65 @@ pub fn run_local_planners(
     }
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options() -> LocalPlannersOptions {
+        LocalPlannersOptions {
+            set: PathBuf::from("set"),
+            scene: None,
+            k: 10,
+            sizes: Vec::new(),
+            metrics: Vec::new(),
+            rp_dims: 2000,
+            seed: 0,
+            segment_radius: 1.5,
+            knn_on: KnnOn::All,
+            gold: CheckMode::Image,
+            obstacle_threshold: 24,
+            json: None,
+        }
+    }
+
+    #[test]
+    fn default_sizes_are_the_thesis_steps_cut_at_the_set() {
+        let cfg = options().config(3000).unwrap();
+        assert_eq!(cfg.sizes, [1000, 2000, 3000]);
+        assert_eq!(cfg.metrics, all_columns(2000, 0));
+        assert_eq!(
+            options().config(50_000).unwrap().sizes,
+            [1000, 2000, 5000, 10000, 20000]
+        );
+    }
+
+    #[test]
+    fn out_of_range_options_are_typed_errors() {
+        let with = |f: fn(&mut LocalPlannersOptions)| {
+            let mut o = options();
+            f(&mut o);
+            o.config(3000).unwrap_err()
+        };
+        assert!(matches!(with(|o| o.k = 0), ExperimentError::ZeroK));
+        assert!(matches!(
+            with(|o| o.rp_dims = 0),
+            ExperimentError::ZeroRpDims
+        ));
+        assert!(matches!(
+            with(|o| o.segment_radius = f32::NAN),
+            ExperimentError::BadSegmentRadius(r) if r.is_nan()
+        ));
+        assert!(matches!(
+            with(|o| o.sizes = vec![500, 4000]),
+            ExperimentError::SizesAboveSet {
+                size: 4000,
+                images: 3000
+            }
+        ));
+        assert!(matches!(
+            with(|o| o.sizes = vec![10, 100]),
+            ExperimentError::SizeNotAboveK { k: 10 }
+        ));
+    }
+}
