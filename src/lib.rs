@@ -10,7 +10,7 @@
 //!
 //! ```text
 //! stage                    modules
-//! image set                imageset, matrix
+//! image set                imageset, matrix, io
 //!    ▼
 //! metric kernels           kernels
 //!    ▼
@@ -24,11 +24,12 @@
 //!    ▼
 //! idle | planning          idle (on semantics) | planning (on collision)
 //!    ▼
-//! baked roadmap            bake, roadmap
+//! baked roadmap            bake, roadmap, atlas, export
 //! ```
 //!
 //! - [`imageset`]: the image-set reader (views, `poses.csv` with the pose metric and angle
 //!   helpers in [`imageset::pose`], exemplars, scenes) and pixel decoding.
+//! - [`io`]: atomic file writes (every output of the crate goes through it).
 //! - [`matrix`]: dense row-major `u8` / `f32` rows, one per image: the storage every stage
 //!   passes on.
 //! - [`kernels`]: the [`kernels::Metric`] trait and the SIMD distance kernels, chosen per CPU.
@@ -47,6 +48,9 @@
 //! - [`planning`]: start / goal endpoints, lazy shortest paths, dynamic obstacles, rendering.
 //! - [`bake`]: the pipeline from an image set to a baked roadmap.
 //! - [`roadmap`]: the baked roadmap file (`*.roadmap.ron`).
+//! - [`atlas`]: the flip-book atlas of a roadmap's images (layout format and writer).
+//! - [`export`]: what the tools read off a baked roadmap: backgrounds, obstacles under the
+//!   collision policy, edge / free-space CSV, query-image endpoints, local planners.
 //!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 //! `tests/architecture.rs` fails if two modules, or two files of one module, import each
@@ -54,6 +58,7 @@
 
 // The stages, in the order of the diagram above.
 pub mod imageset;
+pub mod io;
 pub mod matrix;
 
 pub mod kernels;
@@ -72,7 +77,9 @@ pub mod semantics;
 pub mod idle;
 pub mod planning;
 
+pub mod atlas;
 pub mod bake;
+pub mod export;
 pub mod roadmap;
 
 pub use graph::{Graph, NodeId, NodeMask};

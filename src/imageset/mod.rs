@@ -23,6 +23,7 @@ pub mod pose;
 mod poses;
 mod scan;
 mod scenes;
+pub mod writer;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

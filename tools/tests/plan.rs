@@ -1,14 +1,14 @@
 //! `roadmap plan` / `export --free` on a generated robot world, checked against the world's
 //! exact ground truth (truth/ is read only by this test, never by the product).
 
-use roadmap_tools::commands::{obstacles, plan};
-use roadmap_tools::worlds::robots::{GenerateConfig, RobotKind, generate};
 use std::collections::HashMap;
 use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, bake};
 use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::planning::{Endpoint, Planner};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 use visual_roadmap::roadmap::Roadmap;
+use visual_roadmap_tools::commands::plan;
+use visual_roadmap_worlds::robots::{GenerateConfig, RobotKind, generate};
 
 fn baked(kind: RobotKind, n: usize, seed: u64) -> (tempfile::TempDir, Roadmap) {
     let dir = tempfile::tempdir().unwrap();
@@ -65,7 +65,8 @@ fn no_node_marked_free_overlaps_the_exact_obstacle() {
         let (dir, r) = baked(kind, 300, 5);
         assert!(r.masks().is_some(), "robot sets are baked with masks");
         let set = dir.path().join("set");
-        let (csv, free_count) = plan::free_csv(&r, &[set.join("scenes").join(scene)]).unwrap();
+        let (csv, free_count) =
+            visual_roadmap::export::free_csv(&r, &[set.join("scenes").join(scene)]).unwrap();
         let truth = truth_overlap(&set, scene);
         let mut agree = 0;
         for line in csv.lines().skip(1) {
@@ -91,8 +92,8 @@ fn no_node_marked_free_overlaps_the_exact_obstacle() {
 fn planned_paths_use_free_nodes_and_roadmap_edges() {
     let (dir, r) = baked(RobotKind::Arm2, 400, 9);
     let set = dir.path().join("set");
-    let bgs = obstacles::backgrounds(&r).unwrap();
-    let (obs, _) = obstacles::load(&set.join("scenes/boxes"), &r, &bgs).unwrap();
+    let bgs = visual_roadmap::export::backgrounds(&r).unwrap();
+    let (obs, _) = visual_roadmap::export::obstacles(&set.join("scenes/boxes"), &r, &bgs).unwrap();
     let mut planner = Planner::new(r.graph())
         .with_node_masks(r.masks().unwrap())
         .unwrap()
@@ -158,6 +159,26 @@ fn planned_paths_use_free_nodes_and_roadmap_edges() {
             .unwrap_err()
             .to_string()
             .contains("does not exist")
+    );
+    // An image file is linked by its pixel distance to every node: 0 to its own node, and
+    // the plain L2 between the two decoded images to another.
+    let file = |u: u32| set.join("images/top").join(r.name(u));
+    let Endpoint::Image(ie) = plan::endpoint(file(a).to_str().unwrap(), &r, &bgs).unwrap() else {
+        panic!("an image file is an image endpoint");
+    };
+    assert_eq!(ie.distances.len(), r.len());
+    assert_eq!(ie.distances[a as usize], 0.0);
+    let img = |u: u32| image::open(file(u)).unwrap().to_rgb8().into_raw();
+    let want = img(a)
+        .iter()
+        .zip(img(b))
+        .map(|(&x, y)| f64::from(x.abs_diff(y)).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        (f64::from(ie.distances[b as usize]) - want).abs() <= 1e-4 * want.max(1.0),
+        "{} vs {want}",
+        ie.distances[b as usize]
     );
 }
 

@@ -3,7 +3,9 @@
 pub mod atlas;
 pub mod bake;
 pub mod evaluate;
+pub mod experiment;
 pub mod export;
 pub mod inspect;
-pub mod obstacles;
+pub mod office;
 pub mod plan;
+pub mod robots;

@@ -1,18 +1,14 @@
-//! `roadmap plan`: a collision-free path on a baked roadmap around obstacle scenes, and
-//! `roadmap export --free` support.
+//! `roadmap plan`: a collision-free path on a baked roadmap around obstacle scenes.
 
-use crate::commands::export::csv_field;
-use crate::commands::obstacles;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use visual_roadmap::collision::{LocalPlanner, ObstacleMasks, foreground_mask, free_space};
+use visual_roadmap::export::{LocalPlannerKind, backgrounds, local_planner, obstacles};
 use visual_roadmap::graph::NodeId;
-use visual_roadmap::imageset::PixelOptions;
-use visual_roadmap::planning::{Endpoint, ImageEndpoint, PlanError, Planner, render_path};
-use visual_roadmap::repr::MetricSpec;
-use visual_roadmap::roadmap::{Roadmap, write_atomic};
+use visual_roadmap::io::write_png_atomic;
+use visual_roadmap::planning::{Endpoint, PlanError, Planner, render_path};
+use visual_roadmap::roadmap::Roadmap;
 
 /// Plan a collision-free path on a baked roadmap of robot images.
 ///
@@ -38,8 +34,8 @@ pub struct PlanArgs {
     /// in VRM"): lts (superimposed common neighbourhood, needs only the roadmap), itp
     /// (segments between tracked points, needs the set's points/), jnst (joined Shi-Tomasi
     /// corners per link, needs links.ron and the images), or none (node checks only).
-    #[arg(long, default_value = "lts", value_parser = ["none", "lts", "itp", "jnst"])]
-    pub local_planner: String,
+    #[arg(long, value_enum, default_value = "lts")]
+    pub local_planner: LocalPlannerArg,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -49,6 +45,51 @@ pub struct PlanArgs {
     /// Integer magnification of the rendered image (nearest neighbour).
     #[arg(long, default_value_t = 4)]
     pub render_scale: u32,
+}
+
+/// `--local-planner`: which local planner checks a path's edges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LocalPlannerArg {
+    /// Node checks only.
+    None,
+    /// Superimposed common neighbourhood (needs only the roadmap).
+    Lts,
+    /// Segments between tracked points (needs the set's points/).
+    Itp,
+    /// Joined Shi-Tomasi corners per link (needs links.ron and the images).
+    Jnst,
+}
+
+// Choices without per-value help, so `--help` lists them on one line.
+impl clap::ValueEnum for LocalPlannerArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[
+            LocalPlannerArg::None,
+            LocalPlannerArg::Lts,
+            LocalPlannerArg::Itp,
+            LocalPlannerArg::Jnst,
+        ]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(match self {
+            LocalPlannerArg::None => "none",
+            LocalPlannerArg::Lts => "lts",
+            LocalPlannerArg::Itp => "itp",
+            LocalPlannerArg::Jnst => "jnst",
+        }))
+    }
+}
+
+impl From<LocalPlannerArg> for LocalPlannerKind {
+    fn from(a: LocalPlannerArg) -> LocalPlannerKind {
+        match a {
+            LocalPlannerArg::None => LocalPlannerKind::None,
+            LocalPlannerArg::Lts => LocalPlannerKind::Lts,
+            LocalPlannerArg::Itp => LocalPlannerKind::Itp,
+            LocalPlannerArg::Jnst => LocalPlannerKind::Jnst,
+        }
+    }
 }
 
 /// The result as `--json` prints it.
@@ -89,17 +130,17 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             args.roadmap.display()
         );
     };
-    let bgs = obstacles::backgrounds(&r)?;
+    let bgs = backgrounds(&r)?;
     let mut obs = Vec::new();
     let mut scenes = None;
     for folder in &args.obstacles {
-        let (o, s) = obstacles::load(folder, &r, &bgs)?;
+        let (o, s) = obstacles(folder, &r, &bgs)?;
         obs.push(o);
         scenes.get_or_insert(s);
     }
     let from = endpoint(&args.from, &r, &bgs).with_context(|| format!("--from {}", args.from))?;
     let to = endpoint(&args.to, &r, &bgs).with_context(|| format!("--to {}", args.to))?;
-    let local = local_planner(&args.local_planner, &r)?;
+    let local = local_planner(args.local_planner.into(), &r)?;
     let mut planner = Planner::new(r.graph()).with_node_masks(masks)?;
     if let Some(lp) = &local {
         planner = planner.with_local_planner(lp.as_ref());
@@ -147,7 +188,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             img.height() * f,
             image::imageops::FilterType::Nearest,
         );
-        save_png(&img, path)?;
+        write_png_atomic(path, &img).with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -175,63 +216,6 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         std::process::exit(2);
     }
     Ok(())
-}
-
-/// Builds the named local planner over the roadmap (and, for ITP / JNST, its image set).
-pub fn local_planner(name: &str, r: &Roadmap) -> Result<Option<Box<dyn LocalPlanner>>> {
-    use std::sync::Arc;
-    use visual_roadmap::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
-    use visual_roadmap::local_planner::{Itp, Jnst, Lts};
-    let Some(masks) = r.masks() else {
-        bail!(
-            "the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`"
-        );
-    };
-    let set = r.image_set_path();
-    let views: Vec<String> = r.views().iter().map(|v| v.name.clone()).collect();
-    let names: Vec<String> = (0..r.len() as NodeId)
-        .map(|u| r.name(u).to_string())
-        .collect();
-    Ok(match name {
-        "none" => None,
-        "lts" => Some(Box::new(Lts::new(
-            Arc::new(r.graph().clone()),
-            masks.clone(),
-        )?)),
-        "itp" => {
-            let points = TrackedPoints::read(&set, &views, &names).with_context(|| {
-                format!(
-                    "ITP needs tracked points in {}",
-                    set.join("points").display()
-                )
-            })?;
-            Some(Box::new(Itp::with_default_radius(
-                masks.clone(),
-                Arc::new(points),
-            )?))
-        }
-        "jnst" => {
-            let palette = LinkPalette::read(&set.join("links.ron"))
-                .context("JNST needs the set's links.ron (one colour per link)")?;
-            let image_set = visual_roadmap::imageset::ImageSet::open(&set)?;
-            let corners = LinkCornerSets::compute(
-                views.clone(),
-                &palette,
-                &ShiTomasiParams::default(),
-                r.len(),
-                |i| {
-                    (0..views.len())
-                        .map(|v| image_set.load_image(v, i).map_err(anyhow::Error::from))
-                        .collect::<Result<Vec<_>>>()
-                },
-            )?;
-            Some(Box::new(Jnst::with_default_radius(
-                masks.clone(),
-                Arc::new(corners),
-            )?))
-        }
-        other => bail!("unknown local planner {other:?} (none, lts, itp, jnst)"),
-    })
 }
 
 /// The error with node ids also given as image names.
@@ -280,14 +264,14 @@ pub fn endpoint(text: &str, r: &Roadmap, backgrounds: &[image::RgbImage]) -> Res
     }
     let files: Vec<&Path> = text.split(',').map(Path::new).collect();
     if files.iter().all(|f| f.is_file()) {
-        return image_endpoint(&files, r, backgrounds);
+        return image_files_endpoint(&files, r, backgrounds);
     }
     bail!(
         "{text:?} is not an image of the roadmap, a node number, `pose:v1,v2,..`, or an existing image file"
     )
 }
 
-fn image_endpoint(
+fn image_files_endpoint(
     files: &[&Path],
     r: &Roadmap,
     backgrounds: &[image::RgbImage],
@@ -318,77 +302,9 @@ fn image_endpoint(
         }
         imgs.push(img);
     }
-    let threshold = r
-        .mask_info()
-        .map(|m| m.1)
-        .unwrap_or(visual_roadmap::collision::DEFAULT_THRESHOLD);
-    let masks = imgs
-        .iter()
-        .zip(backgrounds)
-        .map(|(i, b)| foreground_mask(i, b, threshold))
-        .collect::<Result<Vec<_>, _>>()?;
-    let MetricSpec::Pixels(px) = &r.bake_params().metric else {
-        bail!(
-            "image endpoints need a roadmap baked with the `pixels` metric (this one: {})",
-            r.bake_params().metric.describe()
-        );
-    };
-    let set = visual_roadmap::imageset::ImageSet::open(r.image_set_path())?;
-    let sel: Vec<usize> = if px.views.is_empty() {
-        (0..views.len()).collect()
-    } else {
-        px.views
-            .iter()
-            .filter_map(|n| views.iter().position(|v| &v.name == n))
-            .collect()
-    };
-    let opts = PixelOptions {
-        grayscale: px.grayscale,
-        downscale: px.downscale,
-    };
-    let rows = set.load_pixels_of(&sel, &opts, &|_| {})?;
-    let query = opts.pixel_row(&sel.iter().map(|&v| &imgs[v]).collect::<Vec<_>>());
-    let distances: Vec<f32> = (0..rows.len())
-        .map(|i| {
-            let sq: u64 = rows
-                .row(i)
-                .iter()
-                .zip(&query)
-                .map(|(&a, &b)| (a.abs_diff(b) as u64).pow(2))
-                .sum();
-            (sq as f64).sqrt() as f32
-        })
-        .collect();
-    Ok(Endpoint::Image(ImageEndpoint { masks, distances }))
-}
-
-fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageRgb8(img.clone())
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .context("encoding PNG")?;
-    write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
-}
-
-/// `image,free` for every node under the obstacles of `folder`.
-pub fn free_csv(r: &Roadmap, folders: &[PathBuf]) -> Result<(String, usize)> {
-    let Some(masks) = r.masks() else {
-        bail!(
-            "the roadmap has no foreground masks: re-bake it with `roadmap bake <set> --masks on`"
-        );
-    };
-    let bgs = obstacles::backgrounds(r)?;
-    let obs: Vec<ObstacleMasks> = folders
-        .iter()
-        .map(|f| obstacles::load(f, r, &bgs).map(|o| o.0))
-        .collect::<Result<_>>()?;
-    let free = free_space(masks, &obs)?;
-    let mut s = String::from("image,free\n");
-    for u in 0..r.len() as NodeId {
-        s.push_str(&format!("{},{}\n", csv_field(r.name(u)), free.is_free(u)));
-    }
-    Ok((s, free.free_count()))
+    Ok(Endpoint::Image(visual_roadmap::export::image_endpoint(
+        r,
+        &imgs,
+        backgrounds,
+    )?))
 }
