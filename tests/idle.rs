@@ -613,3 +613,36 @@ fn model_and_cursor_are_shareable_and_small() {
     assert_eq!(bytes, std::mem::size_of::<IdleCursor>());
     assert!(bytes <= 384, "{bytes}");
 }
+
+/// Look-at targets find their node through the model's pose index: the same node as the
+/// plain scan over every pose (smallest distance, smallest id on ties), also for targets
+/// beyond the grid, across the +-180 yaw seam and exactly between grid nodes.
+#[test]
+fn nearest_node_equals_the_scan() {
+    use rand::{Rng, SeedableRng};
+    use visual_roadmap::imageset::pose::nearest_pose;
+    let w = office();
+    let m = model(&w, &BehaviourConfig::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut targets: Vec<[f64; 2]> = (0..2000)
+        .map(|_| {
+            [
+                rng.random_range(-400.0..400.0),
+                rng.random_range(-100.0..100.0),
+            ]
+        })
+        .collect();
+    // Ties: half-way between grid nodes (3 degrees apart) and on the seam.
+    targets.extend([
+        [1.5, 0.0],
+        [1.5, 1.5],
+        [-1.5, -1.5],
+        [180.0, 0.0],
+        [-180.0, 0.0],
+    ]);
+    for t in targets {
+        let want = nearest_pose(&w.params, &w.poses, &t).unwrap().0;
+        assert_eq!(m.nearest_node(&t), Some(want), "target {t:?}");
+    }
+    assert_eq!(m.nearest_node(&[0.0]), None, "a pose of the wrong length");
+}

@@ -7,6 +7,7 @@ use super::paths::{MAX_DEGREE, PathTrees};
 use super::{IdleError, MAX_POSE_PARAMS};
 use crate::graph::{Graph, NodeId};
 use crate::imageset::pose::{PoseParam, nearest_pose, wrap, wrapped_distance};
+use crate::knn::pose_index::PoseIndex;
 use crate::semantics::Labels;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -57,6 +58,10 @@ pub(crate) struct Inner {
     pub params: Vec<PoseParam>,
     /// n x p poses, angles wrapped to [-half turn, half turn).
     pub poses: Option<Vec<f64>>,
+    /// The k-d index over `poses` for look-at targets ([`IdleModel::nearest_node`]); `None`
+    /// without poses or where the index does not serve (more columns than its tree holds:
+    /// then the scan).
+    pub index: Option<PoseIndex>,
     pub p: usize,
     pub node_cat: Vec<u16>,
     pub categories: Vec<String>,
@@ -352,11 +357,18 @@ impl IdleModel {
         }
         h.eat(config.to_ron_string().as_bytes());
 
+        // The pose index answers exactly as the scan (same node, smallest id on ties) and is
+        // 44-57x faster per query on the 4,500 office poses (docs/knn.md), so look-ats use it.
+        let index = poses
+            .as_deref()
+            .and_then(|v| PoseIndex::with_default_wrap(pose_params, v).ok())
+            .filter(PoseIndex::uses_tree);
         Ok(IdleModel {
             inner: Arc::new(Inner {
                 graph: graph.clone(),
                 params: pose_params.to_vec(),
                 poses,
+                index,
                 p,
                 node_cat: labels.node_categories().to_vec(),
                 categories,
@@ -470,14 +482,19 @@ impl IdleModel {
     /// without poses or for a pose of the wrong length.
     ///
     /// # Complexity
-    /// O(n p) ([`nearest_pose`]).
+    /// A k-d tree query ([`PoseIndex`]) for up to [`crate::knn::pose_index::MAX_TREE_COLUMNS`]
+    /// pose columns, else O(n p) ([`nearest_pose`]); both give the same node.
     pub fn nearest_node(&self, pose: &[f64]) -> Option<NodeId> {
         let i = &self.inner;
         let v = i.poses.as_ref()?;
         if pose.len() != i.p {
             return None;
         }
-        Some(nearest_pose(&i.params, v, pose).map_or(0, |(u, _)| u))
+        let hit = match &i.index {
+            Some(index) => index.nearest(pose),
+            None => nearest_pose(&i.params, v, pose),
+        };
+        Some(hit.map_or(0, |(u, _)| u))
     }
 }
 

@@ -13,6 +13,7 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// The subcommands of `roadmap`.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Bake a k-NN visual roadmap from an image set.
@@ -41,6 +42,7 @@ pub enum Command {
     ContactSheet(robots::ContactSheetArgs),
 }
 
+/// `roadmap experiment ...`: the thesis's experiments.
 #[derive(Debug, Subcommand)]
 pub enum Experiment {
     /// The thesis's table "% bad edges remaining" (local planners x metrics) and the unsafe
@@ -48,6 +50,7 @@ pub enum Experiment {
     LocalPlanners(experiment::LocalPlannersArgs),
 }
 
+/// `roadmap generate ...`: synthetic image sets with ground truth.
 #[derive(Debug, Subcommand)]
 pub enum Generate {
     /// A robot world: mobile, arm2, arm3, scara or spatial3.
@@ -56,6 +59,7 @@ pub enum Generate {
     Office(office::GenerateOfficeArgs),
 }
 
+/// `roadmap truth ...`: checks against a generated world's ground truth.
 #[derive(Debug, Subcommand)]
 pub enum Truth {
     /// Gold-standard local planner: interpolate joints at 1 degree between two images'
