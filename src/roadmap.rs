@@ -2,12 +2,14 @@
 //!
 //! A baked roadmap records everything needed at runtime without the images: per node the
 //! image name and pose, the k-NN graph's edges with weights, and the parameters it was
-//! baked with (so a bake can be repeated or compared). The file is RON text, versioned:
+//! baked with (so a bake can be repeated or compared). The file is RON text, versioned, after
+//! a first line carrying the CRC-32 of every byte after it:
 //!
 //! ```text
+//! // visual_roadmap crc32:1a2b3c4d
 //! (
 //!     format: "visual_roadmap",
-//!     version: 1,
+//!     version: 2,
 //!     image_set: "../assets/office/set",     // relative to the file's folder
 //!     bake: (k: 10, metric: ..., builder: Exact, ...),
 //!     views: [(name: "head", width: 48, height: 48), ...],
@@ -20,7 +22,10 @@
 //! Same inputs and parameters give a byte-identical file; files are written atomically
 //! (temporary file in the same folder, then renamed), and [`Roadmap::load`] validates
 //! everything it reads, so a truncated, corrupted, wrong-version or hand-edited file gives a
-//! [`RoadmapFileError`] naming the problem, never a panic.
+//! [`RoadmapFileError`] naming the problem, never a panic: the checksum line first (any
+//! change of the bytes after it is caught: CRC-32 detects every one-bit flip and every burst
+//! of up to 32 bits), then unknown fields (each struct denies them, the error names the
+//! nearest known one), then the contents (graph, poses, decoded masks).
 
 use crate::collision::NodeMasks;
 use crate::graph::{Graph, GraphError, NodeId};
@@ -35,12 +40,17 @@ use thiserror::Error;
 /// The `format` tag every baked roadmap starts with.
 pub const FORMAT_TAG: &str = "visual_roadmap";
 /// The file version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+/// The start of a baked roadmap's first line; the line is `// visual_roadmap crc32:` then the
+/// CRC-32 (IEEE, as `crc32fast` computes it) of every byte after the line's `\n`, as eight
+/// lowercase hex digits. A RON comment, so the file stays plain RON.
+pub const CHECKSUM_PREFIX: &str = "// visual_roadmap crc32:";
 /// The file extension (a double extension) the plugin's asset loader claims.
 pub const FILE_EXTENSION: &str = "roadmap.ron";
 
 /// One camera view of the image set.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ViewInfo {
     /// The view's folder name under `images/` (`""` for a flat one-view set).
     pub name: String,
@@ -63,6 +73,7 @@ impl From<&crate::imageset::View> for ViewInfo {
 
 /// One node: an image (all views of one configuration) and its pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct NodeRecord {
     /// The image file name, as in `images/<view>/`.
     pub name: String,
@@ -73,6 +84,7 @@ pub struct NodeRecord {
 
 /// How the roadmap was baked: recorded in the file so a bake can be reproduced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BakeParams {
     /// Neighbours per node.
     pub k: usize,
@@ -91,6 +103,7 @@ pub struct BakeParams {
 
 /// The k-NN builder used.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Builder {
     /// Exact brute-force k-NN (blocked, parallel).
     Exact,
@@ -107,6 +120,7 @@ pub enum Builder {
 
 /// The serialised twin of [`Roadmap`]: exactly what the file holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RoadmapFile {
     /// Always [`FORMAT_TAG`].
     pub format: String,
@@ -149,6 +163,7 @@ pub enum MaskSource {
 /// The stored masks: [`NodeMasks`] in their compact byte form, base64 in the RON text
 /// (RON lists of runs would be ~6x larger and slower to parse).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MaskSection {
     /// Per view, where its masks came from.
     pub sources: Vec<MaskSource>,
@@ -159,8 +174,9 @@ pub struct MaskSection {
     pub data: String,
 }
 
-/// A loaded, validated roadmap.
-#[derive(Debug, Clone)]
+/// A loaded, validated roadmap. Two roadmaps are equal when everything they hold is (the
+/// folder they were loaded from included).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Roadmap {
     /// The file's contents except the edges (kept in [`Roadmap::graph`]).
     meta: RoadmapFile,
@@ -224,6 +240,34 @@ pub enum RoadmapFileError {
         path: PathBuf,
         /// What is wrong, naming the field and value.
         what: String,
+    },
+    /// The checksum line is missing or does not match the bytes after it.
+    #[error(
+        "{path}: not a valid baked roadmap: {what}. The file is truncated, corrupted or edited by hand; re-bake it with `roadmap bake`"
+    )]
+    Checksum {
+        /// The file.
+        path: PathBuf,
+        /// What does not match (the stated and the computed CRC-32, or the missing line).
+        what: String,
+    },
+    /// A field (or enum variant) this version does not know.
+    #[error(
+        "{path}: not a valid baked roadmap at {position}: unknown {kind} `{found}`{outer}{hint}. Re-bake it with `roadmap bake` instead of editing it"
+    )]
+    UnknownField {
+        /// The file.
+        path: PathBuf,
+        /// `line:column` of the field.
+        position: String,
+        /// `field` or `variant`.
+        kind: &'static str,
+        /// The name found.
+        found: String,
+        /// ` in <struct>` when known, else empty.
+        outer: String,
+        /// `; did you mean `x`?` naming the nearest known name, else empty.
+        hint: String,
     },
     /// Serialising failed (should not happen for valid data).
     #[error("could not serialise the roadmap: {0}")]
@@ -370,13 +414,34 @@ impl Roadmap {
         })
     }
 
-    /// Parses and validates RON text. `path` names the source in errors.
+    /// Parses and validates a file's whole text (checksum line included, see
+    /// [`CHECKSUM_PREFIX`]). `path` names the source in errors and its folder is the one
+    /// `image_set` is relative to.
     pub fn from_ron_str(text: &str, path: &Path) -> Result<Roadmap, RoadmapFileError> {
-        let file: RoadmapFile = ron::from_str(text).map_err(|e| RoadmapFileError::Parse {
+        Roadmap::from_bytes(text.as_bytes(), path)
+    }
+
+    /// Parses and validates a file's bytes: the checksum line, then UTF-8, then the RON
+    /// (unknown fields are errors), then the contents ([`Roadmap::from_file`]). The
+    /// entry point of the CLI, the plugin's asset loader and the fuzz target.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Roadmap, RoadmapFileError> {
+        let body = verified_body(bytes, path)?;
+        let text = std::str::from_utf8(body).map_err(|e| RoadmapFileError::Parse {
             path: path.to_path_buf(),
-            position: format!("{}:{}", e.span.start.line, e.span.start.col),
-            message: e.code.to_string(),
+            position: format!("byte {}", bytes.len() - body.len() + e.valid_up_to()),
+            message: "the file is not UTF-8 text".into(),
         })?;
+        let file: RoadmapFile = match ron::from_str(text) {
+            Ok(f) => f,
+            Err(e) => {
+                // A file of another version fails to parse here: say so rather than name a
+                // field that version has and this one lacks.
+                if let Some(err) = probe_version(text, path) {
+                    return Err(err);
+                }
+                return Err(parse_error(e, path, 1));
+            }
+        };
         let base = path.parent().map(|p| {
             if p.as_os_str().is_empty() {
                 PathBuf::from(".")
@@ -387,19 +452,14 @@ impl Roadmap {
         Roadmap::from_file(file, path, base)
     }
 
-    /// Reads and validates a baked roadmap file.
+    /// Reads and validates a baked roadmap file ([`Roadmap::from_bytes`]).
     pub fn load(path: impl AsRef<Path>) -> Result<Roadmap, RoadmapFileError> {
         let path = path.as_ref();
         let bytes = std::fs::read(path).map_err(|source| RoadmapFileError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let text = String::from_utf8(bytes).map_err(|e| RoadmapFileError::Parse {
-            path: path.to_path_buf(),
-            position: format!("byte {}", e.utf8_error().valid_up_to()),
-            message: "the file is not UTF-8 text".into(),
-        })?;
-        Roadmap::from_ron_str(&text, path)
+        Roadmap::from_bytes(&bytes, path)
     }
 
     /// The file contents (edges included) for writing.
@@ -415,7 +475,7 @@ impl Roadmap {
         file
     }
 
-    /// The RON text of the file (deterministic).
+    /// The text of the file (deterministic): the checksum line, then the RON.
     pub fn to_ron_string(&self) -> Result<String, RoadmapFileError> {
         let config = ron::ser::PrettyConfig::new()
             .depth_limit(2)
@@ -424,7 +484,7 @@ impl Roadmap {
         let mut s = ron::ser::to_string_pretty(&self.to_file(), config)
             .map_err(|e| RoadmapFileError::Serialize(e.to_string()))?;
         s.push('\n');
-        Ok(s)
+        Ok(seal(&s))
     }
 
     /// Writes the file atomically: a temporary file in the same folder, then a rename, so a
@@ -608,6 +668,153 @@ impl Roadmap {
         };
         Roadmap::from_file(file, Path::new("<new roadmap>"), None)
     }
+}
+
+/// `body` (RON text of a [`RoadmapFile`]) preceded by its checksum line: the bytes
+/// [`Roadmap::save`] writes. For tools that generate roadmap files themselves; a file edited
+/// by hand no longer loads until it is sealed again.
+pub fn seal(body: &str) -> String {
+    format!(
+        "{CHECKSUM_PREFIX}{:08x}\n{body}",
+        crc32fast::hash(body.as_bytes())
+    )
+}
+
+/// The bytes after a valid checksum line, or why there is none.
+fn verified_body<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], RoadmapFileError> {
+    let bad = |what: String| RoadmapFileError::Checksum {
+        path: path.to_path_buf(),
+        what,
+    };
+    let prefix = CHECKSUM_PREFIX.as_bytes();
+    let Some(rest) = bytes.strip_prefix(prefix) else {
+        // No checksum line: an older file, another format, or a damaged first line. The
+        // version error is the most useful one when the RON says which.
+        if let Some(text) = std::str::from_utf8(bytes).ok()
+            && let Some(err) = probe_version(text, path)
+        {
+            return Err(err);
+        }
+        if bytes.iter().take(prefix.len()).all(|b| b.is_ascii()) && !bytes.is_empty() {
+            let first = String::from_utf8_lossy(&bytes[..bytes.len().min(40)]).into_owned();
+            let first = first.lines().next().unwrap_or("").to_string();
+            return Err(bad(format!(
+                "the first line should be `{CHECKSUM_PREFIX}<8 hex digits>`, it is {first:?}"
+            )));
+        }
+        return Err(bad(format!(
+            "the file does not start with `{CHECKSUM_PREFIX}` (it is empty or not text)"
+        )));
+    };
+    let hex = rest.get(..8).filter(|h| {
+        h.iter()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(b))
+    });
+    let (Some(hex), Some(b'\n')) = (hex, rest.get(8)) else {
+        return Err(bad(format!(
+            "the checksum line must be `{CHECKSUM_PREFIX}` then 8 lowercase hex digits and a line end"
+        )));
+    };
+    let stated = u32::from_str_radix(std::str::from_utf8(hex).unwrap_or("x"), 16)
+        .map_err(|_| bad("the checksum is not hexadecimal".into()))?;
+    let body = &rest[9..];
+    let computed = crc32fast::hash(body);
+    if stated != computed {
+        return Err(bad(format!(
+            "its checksum line states CRC-32 {stated:08x}, its contents have {computed:08x}"
+        )));
+    }
+    Ok(body)
+}
+
+/// Reads only `format` and `version` (every other field ignored); the error to report when
+/// they are not this build's, `None` when they are or cannot be read.
+fn probe_version(text: &str, path: &Path) -> Option<RoadmapFileError> {
+    #[derive(Deserialize)]
+    struct Probe {
+        format: String,
+        version: u32,
+    }
+    let p: Probe = ron::from_str(text).ok()?;
+    if p.format != FORMAT_TAG {
+        return Some(RoadmapFileError::WrongFormat {
+            path: path.to_path_buf(),
+            found: p.format,
+        });
+    }
+    (p.version != FORMAT_VERSION).then(|| RoadmapFileError::WrongVersion {
+        path: path.to_path_buf(),
+        found: p.version,
+    })
+}
+
+/// Maps ron's error to ours; `line_offset` lines precede the parsed text in the file.
+fn parse_error(e: ron::error::SpannedError, path: &Path, line_offset: usize) -> RoadmapFileError {
+    let position = format!("{}:{}", e.span.start.line + line_offset, e.span.start.col);
+    let unknown = |kind, found: &str, expected: &[&str], outer: &Option<String>| {
+        let hint = nearest(found, expected)
+            .map(|n| format!("; did you mean `{n}`?"))
+            .unwrap_or_else(|| {
+                if expected.is_empty() {
+                    String::new()
+                } else {
+                    format!("; known: {}", expected.join(", "))
+                }
+            });
+        RoadmapFileError::UnknownField {
+            path: path.to_path_buf(),
+            position: position.clone(),
+            kind,
+            found: found.to_string(),
+            outer: outer
+                .as_ref()
+                .map(|o| format!(" in `{o}`"))
+                .unwrap_or_default(),
+            hint,
+        }
+    };
+    match &e.code {
+        ron::Error::NoSuchStructField {
+            expected,
+            found,
+            outer,
+        } => unknown("field", found, expected, outer),
+        ron::Error::NoSuchEnumVariant {
+            expected,
+            found,
+            outer,
+        } => unknown("variant", found, expected, outer),
+        code => RoadmapFileError::Parse {
+            path: path.to_path_buf(),
+            position,
+            message: code.to_string(),
+        },
+    }
+}
+
+/// The name in `known` nearest to `found` by edit distance, when it is close (at most a
+/// third of the longer name's characters differ).
+fn nearest<'a>(found: &str, known: &[&'a str]) -> Option<&'a str> {
+    let d = |a: &str, b: &str| {
+        let b: Vec<char> = b.chars().collect();
+        let mut row: Vec<usize> = (0..=b.len()).collect();
+        for (i, ca) in a.chars().enumerate() {
+            let mut prev = row[0];
+            row[0] = i + 1;
+            for (j, &cb) in b.iter().enumerate() {
+                let cur = row[j + 1];
+                row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+                prev = cur;
+            }
+        }
+        row[b.len()]
+    };
+    known
+        .iter()
+        .map(|k| (d(found, k), *k))
+        .min()
+        .filter(|&(dist, k)| dist * 2 <= found.chars().count().max(k.chars().count()))
+        .map(|(_, k)| k)
 }
 
 /// `target` relative to the folder `from_dir`, with `/` separators; absolute `target` when

@@ -81,7 +81,8 @@ pub enum RoadmapLoaderError {
         /// Bytes before the first invalid one.
         valid_up_to: usize,
     },
-    /// The core rejected the file (syntax, format tag, version, consistency).
+    /// The core rejected the file (checksum, syntax, unknown fields, format tag, version,
+    /// consistency).
     #[error(transparent)]
     Roadmap(#[from] RoadmapFileError),
     /// The roadmap has semantics but its idle model could not be built.
@@ -114,11 +115,15 @@ impl AssetLoader for RoadmapLoader {
                 path: path.clone(),
                 source,
             })?;
-        let text = String::from_utf8(bytes).map_err(|e| RoadmapLoaderError::NotText {
-            path: path.clone(),
-            valid_up_to: e.utf8_error().valid_up_to(),
-        })?;
-        let roadmap = Roadmap::from_ron_str(&text, &path)?;
+        if let Err(e) = std::str::from_utf8(&bytes) {
+            return Err(RoadmapLoaderError::NotText {
+                path,
+                valid_up_to: e.valid_up_to(),
+            });
+        }
+        // The core checks the checksum line against the bytes, then the RON and the
+        // contents, as `Roadmap::load` does for the CLI.
+        let roadmap = Roadmap::from_bytes(&bytes, &path)?;
         let behaviour = settings.behaviour.as_ref().unwrap_or(&self.behaviour);
         RoadmapAsset::new(roadmap, behaviour)
             .map_err(|source| RoadmapLoaderError::Idle { path, source })

@@ -249,6 +249,14 @@ impl Reader<'_> {
                     reason: what,
                 });
             }
+            // Only the canonical encoding is accepted: no bits beyond 64, no zero final
+            // byte after a continuation (so every value has exactly one byte form).
+            if (shift == 63 && b & 0x7e != 0) || (shift > 0 && b == 0) {
+                return Err(CollisionError::CorruptBytes {
+                    offset: self.pos - 1,
+                    reason: what,
+                });
+            }
             v |= u64::from(b & 0x7f) << shift;
             if b & 0x80 == 0 {
                 return Ok(v);
@@ -326,6 +334,36 @@ mod tests {
             NodeMasks::from_bytes(&bad),
             Err(CollisionError::CorruptBytes { offset: 4, .. })
         ));
+    }
+
+    #[test]
+    fn decoding_is_canonical_under_every_bit_flip() {
+        // Whatever a one-bit flip decodes to re-encodes to exactly the flipped bytes: the
+        // decoder accepts one byte form per value (no overlong varints, runs in order and
+        // inside the image, no trailing bytes), so damage never passes as other data.
+        let bytes = sample().to_bytes();
+        let mut decoded = 0;
+        for i in 0..bytes.len() * 8 {
+            let mut b = bytes.clone();
+            b[i / 8] ^= 1 << (i % 8);
+            if let Ok(m) = NodeMasks::from_bytes(&b) {
+                decoded += 1;
+                assert_eq!(m.to_bytes(), b, "bit {i}");
+                for k in 0..m.node_count() {
+                    for v in 0..m.sizes().len() {
+                        let mask = m.get(k as NodeId, v);
+                        let n = mask.width() * mask.height();
+                        assert!(mask.runs().windows(2).all(|w| w[0].1 < w[1].0));
+                        assert!(mask.runs().iter().all(|&(s, e)| s < e && e <= n));
+                    }
+                }
+            }
+        }
+        assert!(decoded < bytes.len() * 8);
+        // Overlong forms of a valid value are refused.
+        let mut over = bytes[..5].to_vec();
+        over.extend([0x82, 0x00]); // 2 views, written in two bytes
+        assert!(NodeMasks::from_bytes(&over).is_err());
     }
 
     #[test]

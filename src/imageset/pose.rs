@@ -19,6 +19,7 @@ pub enum ParamKind {
 
 /// One pose parameter: a `poses.csv` column.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PoseParam {
     /// The column name, e.g. `yaw_deg`.
     pub name: String,

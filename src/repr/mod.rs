@@ -31,6 +31,7 @@ use thiserror::Error;
 
 /// Which pixels a pixel-based representation reads.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PixelSpec {
     /// Views to use, by name (empty = all views, stitched in view order).
     #[serde(default)]
@@ -59,6 +60,7 @@ impl Default for PixelSpec {
 
 /// A representation and its metric, as written in a baked roadmap.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum MetricSpec {
     /// Raw pixels, L2 (thesis "Img L2").
     Pixels(PixelSpec),
@@ -91,6 +93,7 @@ pub enum MetricSpec {
 
 /// One term of a [`MetricSpec::Combined`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct WeightedMetric {
     /// Its weight (>= 0).
     pub weight: f64,

@@ -128,6 +128,7 @@ pub enum SemanticsError {
 ///
 /// Stored in the baked roadmap (serde). Categories keep the order they were given in.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Labels {
     categories: Vec<String>,
     /// Category index of each node.
