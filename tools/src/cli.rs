@@ -11,6 +11,10 @@ pub struct Cli {
     #[command(subcommand)]
     /// The subcommand.
     pub command: Command,
+    /// Refuse work estimated to need more memory than this (bytes, or e.g. 512M, 8G); the
+    /// limit is the smaller of this and 80 % of RAM.
+    #[arg(long, global = true, value_parser = crate::bounds::parse_memory)]
+    pub max_memory: Option<u64>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -68,8 +72,10 @@ pub enum Truth {
 /// Runs the parsed command line.
 ///
 /// # Errors
-/// The subcommand's error, with its context.
+/// An option out of range or over the memory limit ([`crate::bounds`]), or the
+/// subcommand's error, with its context.
 pub fn run(cli: &Cli) -> anyhow::Result<()> {
+    crate::bounds::validate(cli)?;
     match &cli.command {
         Command::Bake(a) => bake::run(a),
         Command::Inspect(a) => inspect::run(a),

@@ -26,19 +26,35 @@ pub struct ExportArgs {
     pub obstacles: Vec<PathBuf>,
 }
 
-/// Runs `roadmap export`.
+/// Runs `roadmap export`. Every output is checked first (no two the same, none the roadmap
+/// or inside an obstacle folder), then every file's contents are computed, and only then
+/// are they written (each atomically): a failure leaves every existing file as it was.
 pub fn run(args: &ExportArgs) -> Result<()> {
+    let outputs: Vec<(&str, &PathBuf)> = [
+        ("--edges", &args.edges),
+        ("--labels", &args.labels),
+        ("--free", &args.free),
+    ]
+    .into_iter()
+    .filter_map(|(flag, p)| p.as_ref().map(|p| (flag, p)))
+    .collect();
+    if outputs.is_empty() {
+        bail!(
+            "nothing to export: add --edges FILE, --labels FILE and/or --free FILE --obstacles FOLDER"
+        );
+    }
+    let mut inputs = vec![("the roadmap", args.roadmap.clone())];
+    inputs.extend(args.obstacles.iter().map(|o| ("--obstacles", o.clone())));
+    crate::outputs::check(&outputs, &inputs)?;
     let r = Roadmap::load(&args.roadmap)?;
-    let mut wrote = false;
+    let mut files: Vec<(&PathBuf, Vec<u8>, String)> = Vec::new();
     if let Some(path) = &args.edges {
-        write_atomic(path, edges_csv(&r).as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
-        println!(
+        let note = format!(
             "wrote {} edges to {}",
             r.graph().edge_count(),
             path.display()
         );
-        wrote = true;
+        files.push((path, edges_csv(&r).into_bytes(), note));
     }
     if let Some(path) = &args.labels {
         let Some(labels) = r.semantics() else {
@@ -50,25 +66,24 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         let names: Vec<String> = (0..r.len() as u32).map(|u| r.name(u).to_string()).collect();
         let mut buf = Vec::new();
         labels.write_csv(&names, &mut buf)?;
-        write_atomic(path, &buf).with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {} labels to {}", r.len(), path.display());
-        wrote = true;
+        files.push((
+            path,
+            buf,
+            format!("wrote {} labels to {}", r.len(), path.display()),
+        ));
     }
     if let Some(path) = &args.free {
         let (csv, free) = free_csv(&r, &args.obstacles)?;
-        write_atomic(path, csv.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))?;
-        println!(
+        let note = format!(
             "wrote {} nodes ({free} free) to {}",
             r.len(),
             path.display()
         );
-        wrote = true;
+        files.push((path, csv.into_bytes(), note));
     }
-    if !wrote {
-        bail!(
-            "nothing to export: add --edges FILE, --labels FILE and/or --free FILE --obstacles FOLDER"
-        );
+    for (path, bytes, note) in files {
+        write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))?;
+        println!("{note}");
     }
     Ok(())
 }

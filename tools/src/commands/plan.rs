@@ -151,6 +151,13 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     planner.set_obstacles(obs)?;
     let free_nodes = planner.free().free_count();
     let result = planner.plan(&from, &to);
+    // A malformed query (wrong pose length, non-finite values, ...) is bad input (exit 1),
+    // not "no path" (exit 2): report it before any output.
+    if let Err(e) = &result
+        && !crate::exit::plan_error_is_not_reachable(e)
+    {
+        bail!("{}", explain(e, &r));
+    }
     let out = match &result {
         Ok(p) => PlanOutput {
             found: true,
@@ -177,7 +184,8 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             nodes: r.len(),
         },
     };
-    if let (Some(path), Some(scenes)) = (&args.render, &scenes) {
+    // Without a path there is nothing to draw: an existing file keeps its contents.
+    if let (Some(path), Some(scenes), true) = (&args.render, &scenes, out.found) {
         let nodes: Vec<NodeId> = out.path.iter().map(|s| s.node).collect();
         let views = render_path(scenes, masks, &nodes)?;
         let img = visual_roadmap::planning::render::side_by_side(&views);
@@ -213,7 +221,11 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         println!("no path: {}", out.reason.as_deref().unwrap_or(""));
     }
     if !out.found {
-        std::process::exit(2);
+        return Err(crate::exit::NotReachable(format!(
+            "no path: {}",
+            out.reason.as_deref().unwrap_or("")
+        ))
+        .into());
     }
     Ok(())
 }
@@ -247,6 +259,18 @@ pub fn endpoint(text: &str, r: &Roadmap, backgrounds: &[image::RgbImage]) -> Res
                     .with_context(|| format!("pose value {x:?} is not a number"))
             })
             .collect::<Result<Vec<_>>>()?;
+        if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+            bail!("pose value {bad} is not a finite number");
+        }
+        let expected = r.pose_params().len();
+        if expected > 0 && v.len() != expected {
+            let names: Vec<&str> = r.pose_params().iter().map(|p| p.name.as_str()).collect();
+            bail!(
+                "the pose has {} value(s), the roadmap's poses have {expected} ({})",
+                v.len(),
+                names.join(",")
+            );
+        }
         return Ok(Endpoint::Pose(v));
     }
     if let Some(u) = r.node_named(text) {
