@@ -431,7 +431,11 @@ impl Roadmap {
             position: format!("byte {}", bytes.len() - body.len() + e.valid_up_to()),
             message: "the file is not UTF-8 text".into(),
         })?;
-        let file: RoadmapFile = match ron::from_str(text) {
+        let parsed = match parse_fast(text) {
+            Some(f) => Ok(f),
+            None => ron::from_str(text),
+        };
+        let file: RoadmapFile = match parsed {
             Ok(f) => f,
             Err(e) => {
                 // A file of another version fails to parse here: say so rather than name a
@@ -727,6 +731,79 @@ fn verified_body<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], RoadmapFi
     Ok(body)
 }
 
+/// The layout [`Roadmap::to_ron_string`] writes for the two big lists, one item per line.
+const NODES_OPEN: &str = "\n  nodes: [\n";
+const EDGES_OPEN: &str = "  ],\n  edges: [\n";
+const LIST_CLOSE: &str = "  ],\n";
+
+/// Parses the file as the full RON parse would, several times faster: `nodes` and `edges`
+/// (nearly all of a roadmap's text) are read line by line in the exact layout this build
+/// writes, the rest by ron. `None` whenever anything differs from that layout (names with
+/// escapes, other spacing, an empty list, ...): the caller then parses the whole text with
+/// ron, so results and errors are always ron's.
+fn parse_fast(text: &str) -> Option<RoadmapFile> {
+    let ns = text.find(NODES_OPEN)? + NODES_OPEN.len();
+    let ne = ns + text[ns..].find(EDGES_OPEN)?;
+    let es = ne + EDGES_OPEN.len();
+    let ee = es + text[es..].find(LIST_CLOSE)?;
+    let mut nodes = Vec::new();
+    for line in text[ns..ne].lines() {
+        let rest = line.strip_prefix("    (name: \"")?;
+        let (name, rest) = rest.split_once('"')?;
+        if name.contains('\\') || name.chars().any(char::is_control) {
+            return None;
+        }
+        let list = rest.strip_prefix(", pose: [")?.strip_suffix("]),")?;
+        let pose = if list.is_empty() {
+            Vec::new()
+        } else {
+            list.split(", ")
+                .map(|v| parse_number::<f64>(v))
+                .collect::<Option<Vec<_>>>()?
+        };
+        nodes.push(NodeRecord {
+            name: name.to_string(),
+            pose,
+        });
+    }
+    let mut edges = Vec::new();
+    for line in text[es..ee].lines() {
+        let inner = line.strip_prefix("    (")?.strip_suffix("),")?;
+        let mut parts = inner.split(", ");
+        let u = parse_number::<NodeId>(parts.next()?)?;
+        let v = parse_number::<NodeId>(parts.next()?)?;
+        let w = parse_number::<f32>(parts.next()?)?;
+        if parts.next().is_some() {
+            return None;
+        }
+        edges.push((u, v, w));
+    }
+    let mut rest = String::with_capacity(text.len() - (ee - ns) + 32);
+    rest.push_str(&text[..ns - 2]);
+    rest.push_str("[],\n  edges: [],\n");
+    rest.push_str(&text[ee + LIST_CLOSE.len()..]);
+    let mut file: RoadmapFile = ron::from_str(&rest).ok()?;
+    if !file.nodes.is_empty() || !file.edges.is_empty() {
+        return None;
+    }
+    file.nodes = nodes;
+    file.edges = edges;
+    Some(file)
+}
+
+/// A number as ron writes it: digits, sign, point, exponent only (so `inf`, `NaN`, `_`
+/// separators and the like go to the full parse).
+fn parse_number<T: std::str::FromStr>(s: &str) -> Option<T> {
+    if s.is_empty()
+        || !s
+            .bytes()
+            .all(|b| b.is_ascii_digit() || matches!(b, b'-' | b'+' | b'.' | b'e' | b'E'))
+    {
+        return None;
+    }
+    s.parse().ok()
+}
+
 /// Reads only `format` and `version` (every other field ignored); the error to report when
 /// they are not this build's, `None` when they are or cannot be read.
 fn probe_version(text: &str, path: &Path) -> Option<RoadmapFileError> {
@@ -838,5 +915,50 @@ pub fn relative_path(target: &Path, from_dir: &Path) -> String {
         ".".into()
     } else {
         parts.join("/")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn body(text: &str) -> &str {
+        &text[text.find('\n').unwrap() + 1..]
+    }
+
+    #[test]
+    fn fast_parse_equals_the_full_ron_parse() {
+        // The bundled roadmaps (office: two views, semantics; arm3: poses, masks).
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        for f in [
+            "assets/office/office.roadmap.ron",
+            "assets/robots/arm3.roadmap.ron",
+        ] {
+            let text = std::fs::read_to_string(root.join(f)).unwrap();
+            let fast = parse_fast(body(&text)).expect(f);
+            let full: RoadmapFile = ron::from_str(body(&text)).unwrap();
+            assert_eq!(fast, full, "{f}");
+        }
+        // Layouts the fast path does not take fall back (same result through from_bytes).
+        let g = Graph::from_edges(2, &[(0, 1, 0.5)]).unwrap();
+        let bake = BakeParams {
+            k: 1,
+            metric: crate::repr::MetricSpec::Pose { params: vec![] },
+            metric_scales: vec![],
+            builder: Builder::Exact,
+            allow_disconnected: false,
+        };
+        let views = vec![ViewInfo {
+            name: "v".into(),
+            width: 2,
+            height: 2,
+        }];
+        let names = vec!["a \"quoted\".png".to_string(), "b.png".to_string()];
+        let r = Roadmap::new("s".into(), bake, views, vec![], names, None, g).unwrap();
+        let text = r.to_ron_string().unwrap();
+        assert!(parse_fast(body(&text)).is_none());
+        let back = Roadmap::from_bytes(text.as_bytes(), Path::new("x.roadmap.ron")).unwrap();
+        assert_eq!(back.name(0), "a \"quoted\".png");
+        assert_eq!(back.graph(), r.graph());
     }
 }
