@@ -420,6 +420,8 @@ mod tests {
             metric_scales: vec![],
             builder: Builder::Exact,
             allow_disconnected: false,
+            edges: Default::default(),
+            weights: Default::default(),
         };
         let views = ["a", "b"]
             .map(|name| ViewInfo {

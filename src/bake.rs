@@ -7,12 +7,15 @@ use crate::features::{LinksError, PointsError};
 use crate::graph::Components;
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions, PoseParam};
 use crate::kernels::Metric;
+use crate::knn::EdgeOptions;
 use crate::knn::{self, ApproxParams, KnnError};
 use crate::matrix::{F32Rows, U8Rows};
 use crate::repr::pixels::PixelL2;
 use crate::repr::projection::{F32L2, GaussianProjection, ProjectionError};
 use crate::repr::{Combined, MetricSpec, PixelSpec, PoseMetric};
-use crate::roadmap::{BakeParams, Builder, MaskSource, Roadmap, RoadmapFileError, ViewInfo};
+use crate::roadmap::{
+    BakeParams, Builder, EdgeWeights, MaskSource, Roadmap, RoadmapFileError, ViewInfo,
+};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -60,6 +63,23 @@ pub struct BakeOptions {
     /// Semantic labelling from the set's `exemplars.ron` (thesis Algorithm "Learning
     /// Probabilities of Semantic Categories"); `None` skips it.
     pub labels: Option<LabelOptions>,
+    /// Which k-NN pairs become edges (union, mutual, degree cap, pruning).
+    pub edges: EdgeOptions,
+    /// What the edge weights measure.
+    pub weights: WeightChoice,
+}
+
+/// What the edge weights of a bake measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WeightChoice {
+    /// [`EdgeWeights::Motion`] when the set has `poses.csv`, [`EdgeWeights::Image`]
+    /// otherwise.
+    #[default]
+    Auto,
+    /// Always the metric's distance.
+    Image,
+    /// Joint-space motion (an error without `poses.csv`).
+    Motion,
 }
 
 /// Whether to store foreground masks.
@@ -316,7 +336,23 @@ pub fn bake(
         },
     };
     stages.push(("k-NN graph".to_string(), t.elapsed()));
-    let graph = lists.to_graph();
+    let mut edges = knn::select_edges(&lists, &opts.edges);
+    let weights = match (opts.weights, set.poses()) {
+        (WeightChoice::Image, _) | (WeightChoice::Auto, None) => EdgeWeights::Image,
+        (WeightChoice::Motion | WeightChoice::Auto, Some(p)) => {
+            for e in &mut edges {
+                e.2 = motion_length(p.params(), p.row(e.0 as usize), p.row(e.1 as usize));
+            }
+            EdgeWeights::Motion
+        }
+        (WeightChoice::Motion, None) => {
+            return Err(BakeError::NoPoses {
+                path: set.root().join("poses.csv"),
+            });
+        }
+    };
+    let graph = crate::graph::Graph::from_edges(n, &edges)
+        .expect("k-NN ids are in range, distances finite and >= 0");
     let comps = Components::compute(&graph, None);
     if !comps.is_connected() {
         let sizes = abbreviate(&comps.sizes);
@@ -353,6 +389,8 @@ pub fn bake(
         metric_scales: built.scales().to_vec(),
         builder,
         allow_disconnected: opts.allow_disconnected,
+        edges: opts.edges,
+        weights,
     };
     let views = set.views().iter().map(ViewInfo::from).collect();
     let (params, poses): (Vec<PoseParam>, Option<&[f64]>) = match set.poses() {
@@ -677,6 +715,30 @@ fn load_pixels(
     let rows = set.load_pixels_of(&views, &opts, &inc)?;
     progress.finish();
     Ok(rows)
+}
+
+/// An edge's motion length: the pose metric (theta-G: radians summed over angle columns,
+/// the short way round only for wrapping ones, plus the Euclidean norm of linear columns) as
+/// `f32`, clamped to be finite and >= 0.
+fn motion_length(params: &[PoseParam], a: &[f64], b: &[f64]) -> f32 {
+    let d = crate::imageset::pose::pose_distance(params, a, b) as f32;
+    if d.is_finite() { d.max(0.0) } else { f32::MAX }
+}
+
+/// The metric a bake uses when none is asked for: the pose metric (thesis "theta-G") for a
+/// robot set with poses (one with `poses.csv` and `masks/`, an `obstacle_scene/` or
+/// `scenes/`), else pixels under `base`. Measured in `docs/knn.md` ("Edge rules").
+pub fn default_metric(set: &ImageSet, base: &PixelSpec) -> MetricSpec {
+    let planning = set
+        .views()
+        .iter()
+        .any(|v| v.has_masks() || v.obstacle_scene_path().is_some())
+        || set.root().join("scenes").is_dir();
+    if planning && set.poses().is_some() {
+        MetricSpec::Pose { params: Vec::new() }
+    } else {
+        MetricSpec::Pixels(base.clone())
+    }
 }
 
 fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeError> {

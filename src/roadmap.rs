@@ -7,11 +7,11 @@
 //! ```text
 //! (
 //!     format: "visual_roadmap",
-//!     version: 1,
+//!     version: 2,
 //!     image_set: "../assets/office/set",     // relative to the file's folder
-//!     bake: (k: 10, metric: ..., builder: Exact, ...),
+//!     bake: (k: 10, metric: ..., builder: Exact, edges: (rule: Union), weights: Motion, ...),
 //!     views: [(name: "head", width: 48, height: 48), ...],
-//!     pose_params: [(name: "yaw_deg", kind: Degrees), ...],
+//!     pose_params: [(name: "q1_deg", kind: Degrees, wraps: false, limits: Some((-165.0, 165.0))), ...],
 //!     nodes: [(name: "00000.png", pose: [12.5, -3.0]), ...],
 //!     edges: [(0, 17, 1234.5), ...],          // u < v, sorted
 //! )
@@ -35,7 +35,7 @@ use thiserror::Error;
 /// The `format` tag every baked roadmap starts with.
 pub const FORMAT_TAG: &str = "visual_roadmap";
 /// The file version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// The file extension (a double extension) the plugin's asset loader claims.
 pub const FILE_EXTENSION: &str = "roadmap.ron";
 
@@ -87,6 +87,25 @@ pub struct BakeParams {
     /// Whether a disconnected graph was accepted.
     #[serde(default)]
     pub allow_disconnected: bool,
+    /// Which k-NN pairs became edges.
+    #[serde(default)]
+    pub edges: crate::knn::EdgeOptions,
+    /// What the edge weights measure.
+    #[serde(default)]
+    pub weights: EdgeWeights,
+}
+
+/// What a roadmap's edge weights measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum EdgeWeights {
+    /// The bake metric's distance between the two images (pixels for a pixel metric):
+    /// shortest paths minimise image change (geodesics of the image manifold).
+    #[default]
+    Image,
+    /// Joint-space motion: the pose metric between the two nodes' poses (radians summed over
+    /// angles, the short way round only for wrapping joints, plus the Euclidean norm of
+    /// linear columns): shortest paths minimise motion.
+    Motion,
 }
 
 /// The k-NN builder used.

@@ -400,6 +400,8 @@ fn a_pose_metric_bake_of_the_bundled_arm_set_is_the_index_graph() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/robots/arm3");
     let set = ImageSet::open(&root).unwrap();
     let opts = BakeOptions {
+        edges: Default::default(),
+        weights: visual_roadmap::bake::WeightChoice::Image,
         k: 10,
         metric: MetricSpec::Pose { params: Vec::new() },
         builder: BuilderChoice::Exact,

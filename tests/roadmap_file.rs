@@ -14,6 +14,8 @@ fn sample() -> Roadmap {
         metric_scales: vec![],
         builder: Builder::Exact,
         allow_disconnected: false,
+        edges: Default::default(),
+        weights: Default::default(),
     };
     let poses = [0.0, 1.0, 10.0, -20.5, 3.25, 7.0, 359.0, 0.125];
     Roadmap::new(
@@ -81,11 +83,20 @@ fn damaged_files_give_clear_errors() {
             "cut at {cut}: {err}"
         );
     }
-    let e = load_text(&good.replace("version: 1", "version: 99"));
+    let current = format!("version: {}", visual_roadmap::roadmap::FORMAT_VERSION);
+    assert!(good.contains(&current));
+    let e = load_text(&good.replace(&current, "version: 99"));
     assert!(
         matches!(e, RoadmapFileError::WrongVersion { found: 99, .. }),
         "{e}"
     );
+    // A file of the previous version (before joint limits, edge rules and weights).
+    let e = load_text(&good.replace(&current, "version: 1"));
+    assert!(
+        matches!(e, RoadmapFileError::WrongVersion { found: 1, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("re-bake"), "{e}");
     let e = load_text(&good.replace("\"visual_roadmap\"", "\"something_else\""));
     assert!(matches!(e, RoadmapFileError::WrongFormat { .. }), "{e}");
     let e = load_text(&good.replace("(2, 3, 3.0)", "(2, 9, 3.0)"));

@@ -121,6 +121,8 @@ fn bundled() -> Vec<[String; 4]> {
             metric_scales: vec![],
             builder: Builder::Exact,
             allow_disconnected: false,
+            edges: Default::default(),
+            weights: Default::default(),
         };
         let roadmap = Roadmap::new(
             relative_path(&root.join(set_rel), &out),

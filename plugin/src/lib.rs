@@ -137,6 +137,8 @@ pub(crate) fn pose_param(kind: ParamKind) -> PoseParam {
     PoseParam {
         name: String::new(),
         kind,
+        wraps: kind != ParamKind::Linear,
+        limits: None,
     }
 }
 

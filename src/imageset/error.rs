@@ -345,6 +345,74 @@ pub enum ImageSetError {
         value: String,
     },
 
+    /// `joints.ron` is not valid RON, or not a map from column names to joint entries.
+    #[error(
+        "{}:{line}:{col}: {message}; to fix this, write a RON map from poses.csv column to its \
+         joint, e.g. {{\"q1_deg\": (min: -165, max: 165), \"q2_deg\": (wraps: true)}}",
+        path.display()
+    )]
+    JointsSyntax {
+        /// The file.
+        path: PathBuf,
+        /// The line (1-based).
+        line: usize,
+        /// The column (1-based).
+        col: usize,
+        /// RON's message.
+        message: String,
+    },
+
+    /// `joints.ron` names a column `poses.csv` does not have.
+    #[error(
+        "{}: column `{column}` is not in poses.csv (its columns: {columns}); to fix this, \
+         correct the name or remove the entry",
+        path.display()
+    )]
+    JointsUnknownColumn {
+        /// The file.
+        path: PathBuf,
+        /// The unknown column.
+        column: String,
+        /// The columns `poses.csv` has, comma separated.
+        columns: String,
+    },
+
+    /// A `joints.ron` entry is inconsistent (half limits, min >= max, more than a turn,
+    /// limits on a wrapping column, a wrapping linear column, a repeated column).
+    #[error("{}: column `{column}`: {problem}", path.display())]
+    JointsBadEntry {
+        /// The file.
+        path: PathBuf,
+        /// The column.
+        column: String,
+        /// What is wrong and how to fix it.
+        problem: String,
+    },
+
+    /// A `poses.csv` value lies outside the limits `joints.ron` declares for its column.
+    #[error(
+        "{} line {line}, column `{column}`: {value} is outside the limits {min}..{max} of {}; \
+         to fix this, widen the limits or correct the pose",
+        path.display(),
+        joints.display()
+    )]
+    JointsSampleOutside {
+        /// `poses.csv`.
+        path: PathBuf,
+        /// The line of the row.
+        line: u64,
+        /// The column.
+        column: String,
+        /// The value.
+        value: f64,
+        /// `joints.ron`.
+        joints: PathBuf,
+        /// Declared lower limit.
+        min: f64,
+        /// Declared upper limit.
+        max: f64,
+    },
+
     /// `exemplars.ron` is not valid RON, or not a map from names to lists of names.
     #[error(
         "{}:{line}:{col}: {message}; to fix this, write a RON map from category to image names, \

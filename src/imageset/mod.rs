@@ -18,6 +18,7 @@
 
 mod error;
 mod exemplars;
+mod joints;
 mod pixels;
 pub mod pose;
 mod poses;
@@ -218,7 +219,9 @@ impl ImageSet {
 
         let poses_path = root.join("poses.csv");
         let poses = if poses_path.is_file() {
-            Some(poses::parse(&poses_path, &names)?)
+            let joints_path = root.join("joints.ron");
+            let joints = joints_path.is_file().then_some(joints_path.as_path());
+            Some(poses::parse(&poses_path, &names, joints)?)
         } else {
             if poses_path.exists() {
                 notes.push("ignored poses.csv: not a file".into());

@@ -17,17 +17,60 @@ pub enum ParamKind {
     Linear,
 }
 
-/// One pose parameter: a `poses.csv` column.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// One pose parameter: a `poses.csv` column, with its joint limits and whether it wraps
+/// (from `joints.ron`, else inferred from the samples: see `docs/imageset-format.md`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "PoseParamRepr")]
 pub struct PoseParam {
     /// The column name, e.g. `yaw_deg`.
     pub name: String,
     /// Its kind, from the suffix.
     pub kind: ParamKind,
+    /// Whether the column is periodic (a fully rotating joint): differences and
+    /// interpolation go the shortest way round. Only angles wrap; a non-wrapping angle is
+    /// limited and never moves "the short way round" through its limit.
+    pub wraps: bool,
+    /// The joint limits `[min, max]` in the column's unit, `None` for a wrapping column (a
+    /// full turn) or where they are not known ([`PoseParam::from_name`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limits: Option<[f64; 2]>,
 }
 
+/// The serialised form: `wraps` may be left out (then angles wrap, as
+/// [`PoseParam::from_name`]).
+#[derive(Deserialize)]
+struct PoseParamRepr {
+    name: String,
+    kind: ParamKind,
+    #[serde(default, deserialize_with = "present_bool")]
+    wraps: Option<bool>,
+    #[serde(default)]
+    limits: Option<[f64; 2]>,
+}
+
+/// A `wraps: true` written as a plain bool (as [`PoseParam`] serialises it).
+fn present_bool<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<bool>, D::Error> {
+    bool::deserialize(d).map(Some)
+}
+
+impl From<PoseParamRepr> for PoseParam {
+    fn from(r: PoseParamRepr) -> PoseParam {
+        PoseParam {
+            wraps: r.wraps.unwrap_or(r.kind != ParamKind::Linear),
+            name: r.name,
+            kind: r.kind,
+            limits: r.limits,
+        }
+    }
+}
+
+/// Inference tolerance: an angle column wraps when its samples span at least a full turn
+/// less twice this (5 degrees): they come within 5 degrees of both ends of the turn.
+pub const WRAP_TOLERANCE_DEG: f64 = 5.0;
+
 impl PoseParam {
-    /// A parameter named `name`, its kind taken from the suffix (`_deg`, `_rad`, else linear).
+    /// A parameter named `name`, its kind taken from the suffix (`_deg`, `_rad`, else
+    /// linear); angles wrap, no limits are known (use [`PoseParam::infer`] when samples are).
     pub fn from_name(name: &str) -> PoseParam {
         let kind = if name.ends_with("_deg") {
             ParamKind::Degrees
@@ -39,7 +82,66 @@ impl PoseParam {
         PoseParam {
             name: name.to_string(),
             kind,
+            wraps: kind != ParamKind::Linear,
+            limits: None,
         }
+    }
+
+    /// The parameter named `name` as its samples show it: an angle wraps only if its samples
+    /// come within [`WRAP_TOLERANCE_DEG`] (or the radian equivalent) of both ends of a turn
+    /// (their range spans at least a turn less twice the tolerance); every other column is
+    /// limited to the samples' range (`None` limits without samples).
+    pub fn infer(name: &str, samples: impl IntoIterator<Item = f64>) -> PoseParam {
+        let mut p = PoseParam::from_name(name);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in samples {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        if lo > hi {
+            return p;
+        }
+        let wraps = match p.turn() {
+            Some(turn) => {
+                let tol = turn * WRAP_TOLERANCE_DEG / 360.0;
+                hi - lo >= turn - 2.0 * tol
+            }
+            None => false,
+        };
+        p.wraps = wraps;
+        p.limits = if wraps { None } else { Some([lo, hi]) };
+        p
+    }
+
+    /// One full turn in the column's unit (`None` for linear columns).
+    pub fn turn(&self) -> Option<f64> {
+        match self.kind {
+            ParamKind::Degrees => Some(360.0),
+            ParamKind::Radians => Some(std::f64::consts::TAU),
+            ParamKind::Linear => None,
+        }
+    }
+
+    /// `v` in range for this column: wrapped into `[-half turn, +half turn)` when the column
+    /// wraps ([`wrap`]), clamped to the limits otherwise (unchanged without limits).
+    #[inline]
+    pub fn normalize(&self, v: f64) -> f64 {
+        if self.wraps {
+            wrap(self.kind, v)
+        } else if let Some([lo, hi]) = self.limits {
+            v.clamp(lo, hi)
+        } else {
+            v
+        }
+    }
+
+    /// The value a fraction `t` (0..=1) of the way from `a` to `b`: along [`PoseParam::delta`]
+    /// (the short way round for a wrapping column, wrapped back into range; straight within
+    /// the limits otherwise, so never through a limit).
+    #[inline]
+    pub fn interpolate(&self, a: f64, b: f64, t: f64) -> f64 {
+        let v = a + t * self.delta(a, b);
+        if self.wraps { wrap(self.kind, v) } else { v }
     }
 
     /// Whether the parameter is an angle.
@@ -47,17 +149,26 @@ impl PoseParam {
         self.kind != ParamKind::Linear
     }
 
-    /// Signed difference `b - a`: for angles the shortest way round, in the column's unit,
-    /// in `[-half turn, +half turn)`.
+    /// Signed difference `b - a`: for a wrapping column the shortest way round, in the
+    /// column's unit, in `[-half turn, +half turn)`; for any other column `b - a` (a limited
+    /// joint moves straight, never through its limit).
     #[inline]
     pub fn delta(&self, a: f64, b: f64) -> f64 {
-        let turn = match self.kind {
-            ParamKind::Degrees => 360.0,
-            ParamKind::Radians => std::f64::consts::TAU,
-            ParamKind::Linear => return b - a,
-        };
-        let d = (b - a).rem_euclid(turn);
-        if d >= turn / 2.0 { d - turn } else { d }
+        if !self.wraps {
+            return b - a;
+        }
+        circular_delta(self.kind, a, b)
+    }
+
+    /// [`wrapped_delta`] under this column's wrap flag: values already in range (see
+    /// [`PoseParam::normalize`]), one compare instead of `rem_euclid`.
+    #[inline]
+    pub fn wrapped_delta(&self, a: f64, b: f64) -> f64 {
+        if self.wraps {
+            wrapped_delta(self.kind, a, b)
+        } else {
+            b - a
+        }
     }
 
     /// The value in radians for angles (unchanged for linear parameters).
@@ -70,8 +181,22 @@ impl PoseParam {
     }
 }
 
-/// Pose distance: the sum over angle parameters of the absolute shortest circular
-/// difference in **radians** (thesis "theta-G"), plus the Euclidean norm of the linear
+/// Signed difference `b - a` the shortest way round a turn of `kind` (plain `b - a` for
+/// linear), in `[-half turn, +half turn)`, whatever the column's wrap flag.
+#[inline]
+pub fn circular_delta(kind: ParamKind, a: f64, b: f64) -> f64 {
+    let turn = match kind {
+        ParamKind::Degrees => 360.0,
+        ParamKind::Radians => std::f64::consts::TAU,
+        ParamKind::Linear => return b - a,
+    };
+    let d = (b - a).rem_euclid(turn);
+    if d >= turn / 2.0 { d - turn } else { d }
+}
+
+/// Pose distance: the sum over angle parameters of the absolute difference in **radians**
+/// (thesis "theta-G"; the shortest way round for wrapping columns, [`PoseParam::delta`]),
+/// plus the Euclidean norm of the linear
 /// parameters' differences.
 pub fn pose_distance(params: &[PoseParam], a: &[f64], b: &[f64]) -> f64 {
     let mut angular = 0.0;
@@ -131,7 +256,7 @@ pub fn wrapped_distance(params: &[PoseParam], a: &[f64], b: &[f64]) -> f64 {
     let mut angular = 0.0;
     let mut linear_sq = 0.0;
     for (prm, (&x, &y)) in params.iter().zip(a.iter().zip(b)) {
-        let d = wrapped_delta(prm.kind, x, y);
+        let d = prm.wrapped_delta(x, y);
         match prm.kind {
             ParamKind::Degrees => angular += d.abs().to_radians(),
             ParamKind::Radians => angular += d.abs(),

@@ -20,7 +20,8 @@ pub struct Poses {
 
 impl Poses {
     /// The parameters (the header's columns after `image`), in file order; each one's kind
-    /// comes from its suffix (`_deg`, `_rad`, else linear).
+    /// comes from its suffix (`_deg`, `_rad`, else linear), its limits and wrap flag from
+    /// `joints.ron` or, where that says nothing, from the samples ([`PoseParam::infer`]).
     pub fn params(&self) -> &[PoseParam] {
         &self.params
     }
@@ -62,7 +63,11 @@ impl Poses {
 ///
 /// # Complexity
 /// O(n p + n log n) time for n rows of p parameters; O(n p) space.
-pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetError> {
+pub(crate) fn parse(
+    path: &Path,
+    names: &[String],
+    joints_path: Option<&Path>,
+) -> Result<Poses, ImageSetError> {
     let text = std::fs::read(path).map_err(|source| ImageSetError::Io {
         path: path.to_path_buf(),
         source,
@@ -165,6 +170,31 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Poses, ImageSetErro
             name: names[i].clone(),
             count: missing,
         });
+    }
+    let columns: Vec<String> = params.iter().map(|q| q.name.clone()).collect();
+    let specs = match joints_path {
+        Some(jp) => super::joints::parse(jp, &columns)?,
+        None => vec![None; p],
+    };
+    let mut column = Vec::with_capacity(n);
+    for (j, prm) in params.iter_mut().enumerate() {
+        column.clear();
+        column.extend((0..n).map(|i| values[i * p + j]));
+        *prm = super::joints::column(&prm.name, specs[j].as_ref(), &column);
+        if let (Some(spec), Some(jp)) = (&specs[j], joints_path)
+            && let (Some(lo), Some(hi)) = (spec.min, spec.max)
+            && let Some(i) = column.iter().position(|&v| v < lo || v > hi)
+        {
+            return Err(ImageSetError::JointsSampleOutside {
+                path: path.to_path_buf(),
+                line: row_line[i],
+                column: prm.name.clone(),
+                value: column[i],
+                joints: jp.to_path_buf(),
+                min: lo,
+                max: hi,
+            });
+        }
     }
     Ok(Poses { params, values, n })
 }

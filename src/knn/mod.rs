@@ -11,6 +11,7 @@
 
 mod approx;
 mod brute;
+mod edges;
 mod error;
 mod exact;
 mod lists;
@@ -19,6 +20,7 @@ mod topk;
 
 pub use approx::{ApproxParams, approximate};
 pub use brute::brute_force;
+pub use edges::{EdgeOptions, EdgeRule, select_edges};
 pub use error::KnnError;
 pub use exact::{exact, exact_progress_total};
 pub use lists::{KnnLists, Recall, recall};

@@ -23,8 +23,9 @@
 //! get a tree, wider ones (and non-finite queries) fall back to the linear scan, which gives
 //! the same answers.
 //!
-//! Which column wraps is data ([`PoseIndex::new`]'s flags); [`default_wrap`] is today's rule
-//! (every `_deg` / `_rad` column wraps). A non-wrapping angle adds its plain difference.
+//! Which column wraps is data ([`PoseIndex::new`]'s flags); [`default_wrap`] takes the
+//! columns' own flags ([`PoseParam::wraps`], from the set's `joints.ron` or inferred). A
+//! non-wrapping angle adds its plain difference.
 //!
 //! ```
 //! use visual_roadmap::knn::pose_index::PoseIndex;
@@ -42,7 +43,7 @@ use super::error::{KnnError, check};
 use super::lists::KnnLists;
 use super::topk::{key, unkey};
 use crate::graph::NodeId;
-use crate::imageset::pose::{ParamKind, PoseParam, pose_distance};
+use crate::imageset::pose::{ParamKind, PoseParam, circular_delta, pose_distance};
 use kiddo::ImmutableKdTree;
 use kiddo::dist::Manhattan;
 use rayon::prelude::*;
@@ -61,9 +62,10 @@ pub const MAX_TREE_COLUMNS: usize = 6;
 /// id first across tiles), so the two give bit-identical lists by construction.
 const EXACT_TILE: usize = 128;
 
-/// Today's wrap rule: angle columns (`_deg`, `_rad`) wrap, linear columns do not.
+/// The columns' own wrap flags ([`PoseParam::wraps`]: from the image set's `joints.ron` or
+/// inferred from its samples; every angle for [`PoseParam::from_name`]).
 pub fn default_wrap(params: &[PoseParam]) -> Vec<bool> {
-    params.iter().map(PoseParam::is_angle).collect()
+    params.iter().map(|p| p.wraps).collect()
 }
 
 /// A pose table the index cannot take.
@@ -256,7 +258,11 @@ impl PoseIndex {
         let mut angular = 0.0;
         let mut linear_sq = 0.0;
         for ((p, &w), (&x, &y)) in self.params.iter().zip(&self.wrap).zip(a.iter().zip(b)) {
-            let d = if w { p.delta(x, y) } else { y - x };
+            let d = if w {
+                circular_delta(p.kind, x, y)
+            } else {
+                y - x
+            };
             match p.kind {
                 ParamKind::Degrees => angular += d.abs().to_radians(),
                 ParamKind::Radians => angular += d.abs(),

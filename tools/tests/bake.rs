@@ -48,6 +48,8 @@ fn grid() -> Vec<(u32, u32)> {
 fn options(k: usize, metric: &str) -> BakeOptions {
     BakeOptions {
         k,
+        edges: Default::default(),
+        weights: visual_roadmap::bake::WeightChoice::Image,
         metric: MetricSpec::parse(metric, &PixelSpec::default(), 0).unwrap(),
         builder: BuilderChoice::Exact,
         allow_disconnected: false,

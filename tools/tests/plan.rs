@@ -23,6 +23,8 @@ fn baked(kind: RobotKind, n: usize, seed: u64) -> (tempfile::TempDir, Roadmap) {
     })
     .unwrap();
     let opts = BakeOptions {
+        edges: Default::default(),
+        weights: visual_roadmap::bake::WeightChoice::Image,
         k: 10,
         metric: MetricSpec::parse("pixels", &PixelSpec::default(), 0).unwrap(),
         builder: BuilderChoice::Exact,
@@ -203,6 +205,8 @@ fn thesis_metrics_bake_from_a_generated_set() {
         let metric = MetricSpec::parse(text, &PixelSpec::default(), 0).unwrap();
         assert_eq!(metric, spec);
         let opts = BakeOptions {
+            edges: Default::default(),
+            weights: visual_roadmap::bake::WeightChoice::Image,
             k: 8,
             metric,
             builder: BuilderChoice::Exact,

@@ -32,6 +32,8 @@ pub fn synthetic_roadmap(
         metric_scales: vec![],
         builder: Builder::Exact,
         allow_disconnected: false,
+        edges: Default::default(),
+        weights: Default::default(),
     };
     Roadmap::new(
         "set".into(),

@@ -6,10 +6,11 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 use visual_roadmap::bake::{
-    BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, bake,
+    BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, WeightChoice, bake,
+    default_metric,
 };
 use visual_roadmap::imageset::ImageSet;
-use visual_roadmap::knn::ApproxParams;
+use visual_roadmap::knn::{ApproxParams, EdgeOptions, EdgeRule};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 
 /// `--masks`: whether the bake stores robot foreground masks.
@@ -45,6 +46,53 @@ impl From<MasksArg> for MaskChoice {
             MasksArg::On => MaskChoice::On,
             MasksArg::Off => MaskChoice::Off,
         }
+    }
+}
+
+/// `--edges`: which k-NN pairs become edges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EdgesArg {
+    /// Either is among the other's k nearest (the thesis).
+    Union,
+    /// Each is among the other's k nearest.
+    Mutual,
+}
+
+impl clap::ValueEnum for EdgesArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[EdgesArg::Union, EdgesArg::Mutual]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(match self {
+            EdgesArg::Union => "union",
+            EdgesArg::Mutual => "mutual",
+        }))
+    }
+}
+
+/// `--weights`: what edge weights measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeightsArg {
+    /// Motion when the set has poses.csv, image distance otherwise.
+    Auto,
+    /// The metric's image distance.
+    Image,
+    /// Joint-space motion (needs poses.csv).
+    Motion,
+}
+
+impl clap::ValueEnum for WeightsArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[WeightsArg::Auto, WeightsArg::Image, WeightsArg::Motion]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(match self {
+            WeightsArg::Auto => "auto",
+            WeightsArg::Image => "image",
+            WeightsArg::Motion => "motion",
+        }))
     }
 }
 
@@ -88,10 +136,28 @@ pub struct BakeArgs {
     /// Neighbours per image: edge i--j when i is among j's k nearest or vice versa.
     #[arg(short, default_value_t = 10)]
     pub k: usize,
-    /// The metric: `pixels`, `projection[:D]`, `pose[:col,..]`, or a weighted sum such as
-    /// `1*pixels + 0.5*pose` (terms are normalised by their mean pair distance).
-    #[arg(long, default_value = "pixels")]
+    /// The metric: `auto` (pose for a robot set with poses.csv, else pixels), `pixels`,
+    /// `projection[:D]`, `pose[:col,..]`, or a weighted sum such as `1*pixels + 0.5*pose`
+    /// (terms are normalised by their mean pair distance).
+    #[arg(long, default_value = "auto")]
     pub metric: String,
+    /// Which k-NN pairs become edges: mutual (each is among the other's k nearest; the
+    /// default, measured in docs/knn.md) or union (either is: the thesis).
+    #[arg(long, value_enum, default_value = "mutual")]
+    pub edges: EdgesArg,
+    /// At most this many edges per node (shortest kept first).
+    #[arg(long)]
+    pub degree_cap: Option<usize>,
+    /// Drop edges longer than this factor times the median k-NN distance of either end.
+    #[arg(long)]
+    pub prune: Option<f32>,
+    /// With mutual, --degree-cap or --prune: do not re-add the shortest union edges that
+    /// join components (by default the roadmap keeps the union graph's components).
+    #[arg(long)]
+    pub no_reconnect: bool,
+    /// Edge weights: auto (motion with poses.csv, else image), image, motion.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub weights: WeightsArg,
     /// Views the pixel terms read, comma-separated (default: all, stitched).
     #[arg(long, value_delimiter = ',')]
     pub views: Vec<String>,
@@ -154,7 +220,7 @@ pub struct BakeArgs {
 }
 
 impl BakeArgs {
-    fn options(&self) -> Result<BakeOptions> {
+    fn options(&self, set: &ImageSet) -> Result<BakeOptions> {
         if self.k == 0 {
             bail!("-k 0: every image needs at least one neighbour; use -k 10 (the thesis's value)");
         }
@@ -169,7 +235,22 @@ impl BakeArgs {
             grayscale: self.grayscale,
             downscale: self.downscale,
         };
-        let metric = MetricSpec::parse(&self.metric, &base, self.seed)?;
+        let metric = if self.metric.trim() == "auto" {
+            default_metric(set, &base)
+        } else {
+            MetricSpec::parse(&self.metric, &base, self.seed)?
+        };
+        if self.degree_cap == Some(0) {
+            bail!(
+                "--degree-cap 0 leaves no edges; use at least -k ({})",
+                self.k
+            );
+        }
+        if let Some(f) = self.prune
+            && !(f.is_finite() && f > 0.0)
+        {
+            bail!("--prune {f}: give a positive factor such as 3");
+        }
         let builder = if self.fast {
             let mut params = ApproxParams::default();
             if let Some(c) = self.candidates {
@@ -213,6 +294,23 @@ impl BakeArgs {
             labels,
             masks,
             mask_threshold: self.mask_threshold,
+            edges: EdgeOptions {
+                rule: match self.edges {
+                    EdgesArg::Union => EdgeRule::Union,
+                    EdgesArg::Mutual => EdgeRule::Mutual,
+                },
+                degree_cap: self.degree_cap,
+                prune_factor: self.prune,
+                reconnect: !self.no_reconnect
+                    && (self.edges != EdgesArg::Union
+                        || self.degree_cap.is_some()
+                        || self.prune.is_some()),
+            },
+            weights: match self.weights {
+                WeightsArg::Auto => WeightChoice::Auto,
+                WeightsArg::Image => WeightChoice::Image,
+                WeightsArg::Motion => WeightChoice::Motion,
+            },
         })
     }
 
@@ -234,10 +332,10 @@ impl BakeArgs {
 
 /// Runs `roadmap bake`.
 pub fn run(args: &BakeArgs) -> Result<()> {
-    let opts = args.options()?;
     let out = args.output_path();
     let t0 = Instant::now();
     let set = ImageSet::open(&args.set)?;
+    let opts = args.options(&set)?;
     let out_dir = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -268,6 +366,11 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         )
     );
     println!("  metric       {} (k = {})", opts.metric.describe(), opts.k);
+    println!(
+        "  edge rule    {}; weights {:?}",
+        roadmap.bake_params().edges.describe(),
+        roadmap.bake_params().weights
+    );
     println!("  nodes        {}", report.nodes);
     println!(
         "  edges        {} (degree {}..{}, mean {:.1})",

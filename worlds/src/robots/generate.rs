@@ -142,6 +142,7 @@ pub fn generate(cfg: &GenerateConfig) -> Result<GenerateReport, RobotError> {
         poses.push('\n');
     }
     writer.write_text("poses.csv", &poses)?;
+    writer.write_text("joints.ron", &joints_ron(&world))?;
     for (v, view) in views.iter().enumerate() {
         let mut s = String::from("image,link,point,x,y\n");
         for r in &rows {
@@ -233,4 +234,23 @@ fn write_static_files(writer: &ImageSetWriter, r: &Renderer) -> Result<(), Robot
 /// Whether `dir` looks like a generated robot set (has `world.ron`).
 pub fn is_robot_set(dir: &Path) -> bool {
     dir.join("world.ron").is_file()
+}
+
+/// `joints.ron` for the world's joints (docs/imageset-format.md): `(wraps: true)` for a fully
+/// rotating joint, else the limits the samples are drawn within.
+pub fn joints_ron(world: &World) -> String {
+    let mut s = String::from("// joint limits and wrap flags of poses.csv's columns\n{\n");
+    for j in &world.joints {
+        if j.wraps {
+            let _ = writeln!(s, "    \"{}\": (wraps: true),", j.name);
+        } else {
+            let _ = writeln!(
+                s,
+                "    \"{}\": (min: {:?}, max: {:?}),",
+                j.name, j.min, j.max
+            );
+        }
+    }
+    s.push_str("}\n");
+    s
 }
