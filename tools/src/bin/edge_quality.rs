@@ -35,6 +35,87 @@ struct Args {
     /// Metrics, comma-separated (`pixels`, `pose`, ...).
     #[arg(long, value_delimiter = ',', default_value = "pixels,pose")]
     metrics: Vec<String>,
+    /// Random free start/goal pairs planned per metric, rule and weighting (first scene).
+    #[arg(long, default_value_t = 300)]
+    pairs: usize,
+}
+
+/// Plans `pairs` seeded random free pairs of scene 0 on `edges` (weights replaced by the
+/// motion length when `motion`); returns (found share, valid share of found, median joint
+/// length / straight joint distance).
+fn plan_pairs(
+    n: usize,
+    edges: &[(u32, u32, f32)],
+    motion: bool,
+    params: &[visual_roadmap::imageset::PoseParam],
+    poses: &[&[f64]],
+    free: &[bool],
+    truth: &TruthSet,
+    pairs: usize,
+) -> (f64, f64, f64) {
+    use visual_roadmap::imageset::pose::pose_distance;
+    let e: Vec<_> = edges
+        .iter()
+        .map(|&(u, v, w)| {
+            let w = if motion {
+                pose_distance(params, poses[u as usize], poses[v as usize]) as f32
+            } else {
+                w
+            };
+            (u, v, w)
+        })
+        .collect();
+    let g = Graph::from_edges(n, &e).expect("valid edges");
+    let mask = visual_roadmap::graph::NodeMask::from_flags(free.to_vec());
+    let free_ids: Vec<u32> = (0..n as u32).filter(|&u| free[u as usize]).collect();
+    let mut state: u64 = 0x9E3779B97F4A7C15;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as usize
+    };
+    let qs: Vec<(u32, u32)> = (0..pairs)
+        .map(|_| {
+            let a = free_ids[next() % free_ids.len()];
+            let mut b = free_ids[next() % free_ids.len()];
+            if b == a {
+                b = free_ids[(next() + 1) % free_ids.len()];
+            }
+            (a, b)
+        })
+        .collect();
+    let res: Vec<Option<(bool, f64)>> = qs
+        .par_iter()
+        .map(|&(a, b)| {
+            let p = g.shortest_path(a, b, Some(&mask))?;
+            let mut len = 0.0;
+            let mut valid = true;
+            for w in p.nodes.windows(2) {
+                let (x, y) = (poses[w[0] as usize], poses[w[1] as usize]);
+                len += pose_distance(params, x, y);
+                valid &= truth
+                    .edge_check(x, y, 0, CheckMode::Geometric)
+                    .first_collision
+                    .is_none();
+            }
+            let direct = pose_distance(params, poses[a as usize], poses[b as usize]);
+            Some((valid, if direct > 0.0 { len / direct } else { 1.0 }))
+        })
+        .collect();
+    let found: Vec<(bool, f64)> = res.into_iter().flatten().collect();
+    let mut ratios: Vec<f64> = found.iter().map(|f| f.1).collect();
+    ratios.sort_by(f64::total_cmp);
+    let median = if ratios.is_empty() {
+        f64::NAN
+    } else {
+        ratios[ratios.len() / 2]
+    };
+    (
+        found.len() as f64 / pairs as f64,
+        found.iter().filter(|f| f.0).count() as f64 / found.len().max(1) as f64,
+        median,
+    )
 }
 
 fn rules(k: usize) -> Vec<(&'static str, EdgeOptions)> {
@@ -121,6 +202,12 @@ fn main() -> Result<()> {
             .join(", "),
         args.k
     );
+    let params = set
+        .poses()
+        .context("the set has no poses.csv")?
+        .params()
+        .to_vec();
+    let mut path_rows = Vec::new();
     println!(
         "| metric | edge rule | edges | max degree | components | edges > 90 deg (%) | bad edges (%) | free-free edges |"
     );
@@ -132,6 +219,23 @@ fn main() -> Result<()> {
         let lists = knn::exact(metric.as_ref(), args.k, &|_| {})?;
         for (name, opts) in rules(args.k) {
             let edges = knn::select_edges(&lists, &opts);
+            if name == "union" || name == "mutual, reconnected" {
+                for (wname, motion) in [("image", false), ("motion", true)] {
+                    let (f, v, r) = plan_pairs(
+                        set.len(),
+                        &edges,
+                        motion,
+                        &params,
+                        &poses,
+                        &free[0],
+                        &truth,
+                        args.pairs,
+                    );
+                    path_rows.push(format!(
+                        "| {m} | {name} | {wname} | {f:.3} | {v:.3} | {r:.2} |"
+                    ));
+                }
+            }
             let graph = Graph::from_edges(set.len(), &edges)?;
             let comps = graph.components(None);
             let long = edges
@@ -183,6 +287,17 @@ fn main() -> Result<()> {
                 100.0 * bad as f64 / ff.max(1) as f64,
             );
         }
+    }
+    println!(
+        "\nscene {}: {} random free pairs per row (joint length: theta-G along the path / theta-G start to goal)",
+        world.scenes[0].name, args.pairs
+    );
+    println!(
+        "| metric | edge rule | weights | found | valid / found | median joint length / straight |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for r in path_rows {
+        println!("{r}");
     }
     Ok(())
 }
