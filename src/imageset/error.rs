@@ -391,10 +391,11 @@ pub enum ImageSetError {
 
     /// A `poses.csv` value lies outside the limits `joints.ron` declares for its column.
     #[error(
-        "{} line {line}, column `{column}`: {value} is outside the limits {min}..{max} of {}; \
-         to fix this, widen the limits or correct the pose",
+        "{} line {line}, column `{column}`: {value} is outside the limits {}..{} given in \
+         joints.ron; to fix this, widen the limits or correct the pose",
         path.display(),
-        joints.display()
+        limits[0],
+        limits[1]
     )]
     JointsSampleOutside {
         /// `poses.csv`.
@@ -405,12 +406,8 @@ pub enum ImageSetError {
         column: String,
         /// The value.
         value: f64,
-        /// `joints.ron`.
-        joints: PathBuf,
-        /// Declared lower limit.
-        min: f64,
-        /// Declared upper limit.
-        max: f64,
+        /// The limits `joints.ron` declares.
+        limits: Box<[f64; 2]>,
     },
 
     /// `exemplars.ron` is not valid RON, or not a map from names to lists of names.

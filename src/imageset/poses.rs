@@ -181,7 +181,7 @@ pub(crate) fn parse(
         column.clear();
         column.extend((0..n).map(|i| values[i * p + j]));
         *prm = super::joints::column(&prm.name, specs[j].as_ref(), &column);
-        if let (Some(spec), Some(jp)) = (&specs[j], joints_path)
+        if let (Some(spec), Some(_)) = (&specs[j], joints_path)
             && let (Some(lo), Some(hi)) = (spec.min, spec.max)
             && let Some(i) = column.iter().position(|&v| v < lo || v > hi)
         {
@@ -190,9 +190,7 @@ pub(crate) fn parse(
                 line: row_line[i],
                 column: prm.name.clone(),
                 value: column[i],
-                joints: jp.to_path_buf(),
-                min: lo,
-                max: hi,
+                limits: Box::new([lo, hi]),
             });
         }
     }

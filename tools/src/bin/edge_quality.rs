@@ -43,6 +43,7 @@ struct Args {
 /// Plans `pairs` seeded random free pairs of scene 0 on `edges` (weights replaced by the
 /// motion length when `motion`); returns (found share, valid share of found, median joint
 /// length / straight joint distance).
+#[allow(clippy::too_many_arguments)]
 fn plan_pairs(
     n: usize,
     edges: &[(u32, u32, f32)],
