@@ -50,6 +50,8 @@ fn sample() -> Roadmap {
             metric_scales: vec![],
             builder: Builder::Exact,
             allow_disconnected: true,
+            edges: Default::default(),
+            weights: Default::default(),
         },
         views,
         vec![

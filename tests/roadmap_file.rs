@@ -17,6 +17,8 @@ fn sample() -> Roadmap {
         metric_scales: vec![],
         builder: Builder::Exact,
         allow_disconnected: false,
+        edges: Default::default(),
+        weights: Default::default(),
     };
     let poses = [0.0, 1.0, 10.0, -20.5, 3.25, 7.0, 359.0, 0.125];
     Roadmap::new(
