@@ -20,7 +20,7 @@
 //!    ▼
 //! graph                    graph
 //!    ▼
-//! semantics | collision    semantics | collision, local_planner
+//! semantics | collision    semantics | collision, local_planner | manifold
 //!    ▼
 //! idle | planning          idle (on semantics) | planning (on collision)
 //!    ▼
@@ -44,6 +44,8 @@
 //!   [`collision::LocalPlanner`] trait.
 //! - [`local_planner`]: the LTS, JNST and ITP local planners testing roadmap edges.
 //! - [`semantics`]: gaze categories of every image, learned from exemplars.
+//! - [`manifold`]: Isomap embeddings of a roadmap's graph, residual variance and the
+//!   intrinsic dimension of its images.
 //! - [`idle`]: idle head motion: the behaviour model and per-avatar cursors.
 //! - [`planning`]: start / goal endpoints, lazy shortest paths, dynamic obstacles, rendering.
 //! - [`bake`]: the pipeline from an image set to a baked roadmap.
@@ -72,6 +74,7 @@ pub mod graph;
 
 pub mod collision;
 pub mod local_planner;
+pub mod manifold;
 pub mod semantics;
 
 pub mod idle;

@@ -1,0 +1,173 @@
+//! Geodesic distances on the roadmap graph: shortest paths from every source (exact Isomap)
+//! or from max-min landmarks (landmark Isomap), one Dijkstra per source.
+
+use crate::graph::{Graph, MinEntry, NodeId};
+use rayon::prelude::*;
+use std::collections::BinaryHeap;
+
+/// A dense row-major `rows x cols` matrix of `f32` distances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistanceMatrix {
+    /// Number of rows (sources).
+    pub rows: usize,
+    /// Number of columns (nodes).
+    pub cols: usize,
+    /// Row-major data.
+    pub data: Vec<f32>,
+}
+
+impl DistanceMatrix {
+    /// Row `i`.
+    #[inline]
+    pub fn row(&self, i: usize) -> &[f32] {
+        &self.data[i * self.cols..(i + 1) * self.cols]
+    }
+
+    /// Entry `(i, j)`.
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> f32 {
+        self.data[i * self.cols + j]
+    }
+}
+
+/// Dijkstra from `source` writing every distance into `dist` (infinite when unreachable),
+/// reusing `heap`.
+///
+/// # Complexity
+/// O((n + m) log n) time.
+pub(crate) fn dijkstra_into(
+    graph: &Graph,
+    source: NodeId,
+    dist: &mut [f32],
+    heap: &mut BinaryHeap<MinEntry>,
+) {
+    dist.fill(f32::INFINITY);
+    heap.clear();
+    dist[source as usize] = 0.0;
+    heap.push(MinEntry(0.0, source));
+    while let Some(MinEntry(d, u)) = heap.pop() {
+        if d > dist[u as usize] {
+            continue; // stale entry
+        }
+        for (v, w) in graph.neighbors(u) {
+            let nd = d + w;
+            if nd < dist[v as usize] {
+                dist[v as usize] = nd;
+                heap.push(MinEntry(nd, v));
+            }
+        }
+    }
+}
+
+/// Shortest-path distances between all pairs of nodes: row `s` holds the distances from
+/// `s`. Sources run in parallel (rayon); rows are symmetrised (`min` of the two directions,
+/// equal up to rounding) so the matrix is exactly symmetric.
+///
+/// # Complexity
+/// O(n (n + m) log n) time, n^2 `f32` of memory.
+pub fn all_pairs(graph: &Graph) -> DistanceMatrix {
+    let n = graph.node_count();
+    let mut data = vec![0f32; n * n];
+    if n > 0 {
+        data.par_chunks_mut(n)
+            .enumerate()
+            .for_each_init(BinaryHeap::new, |heap, (s, row)| {
+                dijkstra_into(graph, s as NodeId, row, heap)
+            });
+    }
+    let mut m = DistanceMatrix {
+        rows: n,
+        cols: n,
+        data,
+    };
+    symmetrise(&mut m);
+    m
+}
+
+fn symmetrise(m: &mut DistanceMatrix) {
+    let n = m.rows;
+    for i in 0..n {
+        for j in i + 1..n {
+            let v = m.data[i * n + j].min(m.data[j * n + i]);
+            m.data[i * n + j] = v;
+            m.data[j * n + i] = v;
+        }
+    }
+}
+
+/// Landmark geodesics: `count` landmarks chosen by max-min (the first is `first`, each next
+/// one is the node farthest from all landmarks chosen so far, ties to the smallest id) and
+/// the `count x n` matrix of their distances to every node. The graph must be connected.
+///
+/// # Complexity
+/// `count` Dijkstra runs, O(count n) memory.
+pub fn maxmin_landmarks(
+    graph: &Graph,
+    count: usize,
+    first: NodeId,
+) -> (Vec<NodeId>, DistanceMatrix) {
+    let n = graph.node_count();
+    let count = count.min(n);
+    let mut data = vec![0f32; count * n];
+    let mut landmarks = Vec::with_capacity(count);
+    let mut nearest = vec![f32::INFINITY; n];
+    let mut heap = BinaryHeap::new();
+    let mut next = first;
+    for l in 0..count {
+        landmarks.push(next);
+        let row = &mut data[l * n..(l + 1) * n];
+        dijkstra_into(graph, next, row, &mut heap);
+        let mut best = (f32::NEG_INFINITY, 0u32);
+        for (j, (near, &d)) in nearest.iter_mut().zip(row.iter()).enumerate() {
+            *near = near.min(d);
+            if *near > best.0 {
+                best = (*near, j as NodeId);
+            }
+        }
+        next = best.1;
+    }
+    (
+        landmarks,
+        DistanceMatrix {
+            rows: count,
+            cols: n,
+            data,
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn all_pairs_matches_the_graph_dijkstra() {
+        let g = Graph::from_edges(
+            5,
+            &[
+                (0, 1, 1.0),
+                (1, 2, 2.0),
+                (0, 2, 4.0),
+                (2, 3, 1.0),
+                (3, 4, 0.5),
+            ],
+        )
+        .unwrap();
+        let d = all_pairs(&g);
+        for s in 0..5u32 {
+            let sp = g.shortest_paths(s, None);
+            for t in 0..5 {
+                assert_eq!(d.get(s as usize, t), sp.distance(t as u32));
+            }
+        }
+    }
+
+    #[test]
+    fn maxmin_picks_the_far_ends_of_a_path() {
+        let edges: Vec<_> = (0..9u32).map(|i| (i, i + 1, 1.0)).collect();
+        let g = Graph::from_edges(10, &edges).unwrap();
+        let (l, d) = maxmin_landmarks(&g, 3, 4);
+        assert_eq!(l, vec![4, 9, 0]);
+        assert_eq!(d.get(1, 0), 9.0);
+    }
+}
