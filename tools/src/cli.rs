@@ -1,7 +1,9 @@
 //! The `roadmap` command line: the clap [`Cli`] (so tests can `Cli::try_parse_from` the
 //! documented command lines) and [`run`], which hands each subcommand to its module.
 
-use crate::commands::{atlas, bake, evaluate, experiment, export, inspect, office, plan, robots};
+use crate::commands::{
+    atlas, bake, evaluate, experiment, export, inspect, manifold, office, plan, robots,
+};
 use clap::{Parser, Subcommand};
 
 /// Visual roadmaps: motion planned on graphs of images.
@@ -23,6 +25,9 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Write a texture atlas (tile i = node i's image) of one view, for flip-book playback.
     Atlas(atlas::AtlasArgs),
+    /// Isomap of a roadmap: residual variance per dimension, the intrinsic dimension,
+    /// embedding and figures.
+    Manifold(manifold::ManifoldArgs),
     /// Plan a collision-free path on a robot roadmap around obstacle scenes.
     Plan(plan::PlanArgs),
     /// Measure a roadmap: idle-motion realism.
@@ -75,6 +80,7 @@ pub fn run(cli: &Cli) -> anyhow::Result<()> {
         Command::Inspect(a) => inspect::run(a),
         Command::Export(a) => export::run(a),
         Command::Atlas(a) => atlas::run(a),
+        Command::Manifold(a) => manifold::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Experiment(Experiment::LocalPlanners(a)) => experiment::run(a),

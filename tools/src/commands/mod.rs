@@ -6,6 +6,7 @@ pub mod evaluate;
 pub mod experiment;
 pub mod export;
 pub mod inspect;
+pub mod manifold;
 pub mod office;
 pub mod plan;
 pub mod robots;

@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Compare `roadmap manifold` with scikit-learn's Isomap(n_neighbors=10) on the same images:
+residual variance per dimension (bar: within 0.02), the intrinsic dimension by the same
+elbow rule, Procrustes correlation of the 2-D embeddings (bar: >= 0.99), and the time of
+`roadmap bake` + `roadmap manifold` against scikit-learn's fit, side by side.
+
+    python3 scripts/compare_sklearn_isomap.py            # office head view, 4,500 images
+    python3 scripts/compare_sklearn_isomap.py --set DIR --view VIEW
+
+It installs what it needs (numpy, scipy, scikit-learn, pillow) into its own venv
+(.venv, git-ignored) and builds the release `roadmap` binary. Exit status 1 when a bar fails.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+VENV = os.path.join(ROOT, ".venv")
+# The elbow rule of the manifold module (src/manifold/residual.rs): the smallest d such
+# that rv[d] - min(rv[d' > d]) < max(FLOOR, TOL * rv[1]).
+TOL, FLOOR = 0.1, 0.005
+
+
+def ensure_venv():
+    py = os.path.join(VENV, "bin", "python")
+    if sys.prefix != VENV:
+        if not os.path.exists(py):
+            subprocess.check_call([sys.executable, "-m", "venv", VENV])
+        subprocess.check_call([py, "-m", "pip", "install", "-q", "numpy", "scipy", "scikit-learn", "pillow"])
+        os.execv(py, [py] + sys.argv)
+
+
+def elbow(rv):
+    tol = max(FLOOR, TOL * rv[0])
+    for d in range(len(rv)):
+        rest = rv[d + 1:]
+        if not rest or rv[d] - min(rest) < tol:
+            return d + 1
+    return len(rv)
+
+
+def main():
+    ensure_venv()
+    import numpy as np
+    from PIL import Image
+    from scipy.spatial.distance import pdist, squareform
+    from sklearn.manifold import Isomap
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--set", default=os.path.join(ROOT, "assets/office/set"))
+    ap.add_argument("--view", default="head")
+    ap.add_argument("--max-dims", type=int, default=6)
+    args = ap.parse_args()
+
+    subprocess.check_call(["cargo", "build", "--release", "-q", "-p", "visual_roadmap_tools", "--bin", "roadmap"], cwd=ROOT)
+    target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
+    exe = os.path.join(target, "release", "roadmap")
+    tmp = tempfile.mkdtemp()
+    rm = os.path.join(tmp, "set.roadmap.ron")
+    t0 = time.perf_counter()
+    subprocess.check_call([exe, "bake", args.set, "--views", args.view, "-k", "10", "-q", "-o", rm])
+    t_bake = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    out = subprocess.check_output([exe, "manifold", rm, "--max-dims", str(args.max_dims), "--landmarks", "exact",
+                                   "--json", os.path.join(tmp, "m.json"), "--embedding", os.path.join(tmp, "e.csv")], text=True)
+    t_manifold = time.perf_counter() - t0
+    ours = json.load(open(os.path.join(tmp, "m.json")))
+    rows = [l.split(",") for l in open(os.path.join(tmp, "e.csv")).read().splitlines()[1:]]
+    names = [r[0] for r in rows]
+    emb = np.array([[float(x) for x in r[1:]] for r in rows])
+
+    folder = os.path.join(args.set, "images", args.view)
+    X = np.stack([np.asarray(Image.open(os.path.join(folder, n)).convert("RGB"), dtype=np.float64).ravel() for n in names])
+    t0 = time.perf_counter()
+    iso = Isomap(n_neighbors=10, n_components=args.max_dims).fit(X)
+    t_sk = time.perf_counter() - t0
+    Y = iso.embedding_
+    G = iso.dist_matrix_
+    iu = np.triu_indices(len(X), 1)
+    g = G[iu]
+
+    def rv_of(E):
+        res = []
+        for d in range(1, args.max_dims + 1):
+            e = pdist(E[:, :d])
+            r = np.corrcoef(g, e)[0, 1]
+            res.append(1.0 - r * r)
+        return res
+
+    rv_sk = rv_of(Y)
+    rv_ours = ours["residual_variance"]
+
+    def procrustes_corr(A, B):
+        A = A - A.mean(0)
+        B = B - B.mean(0)
+        s = np.linalg.svd(A.T @ B, compute_uv=False)
+        return s.sum() / (np.linalg.norm(A) * np.linalg.norm(B))
+
+    pc = procrustes_corr(emb[:, :2], Y[:, :2])
+    print(f"images {len(X)} x {X.shape[1]} ({args.set}, view {args.view})")
+    print("| d | ours | scikit-learn | difference |")
+    print("|---|---|---|---|")
+    worst = 0.0
+    for d in range(args.max_dims):
+        diff = rv_ours[d] - rv_sk[d]
+        worst = max(worst, abs(diff))
+        print(f"| {d + 1} | {rv_ours[d]:.4f} | {rv_sk[d]:.4f} | {diff:+.4f} |")
+    print(f"dof: ours {ours['dof']}, scikit-learn {elbow(rv_sk)} (same elbow rule)")
+    print(f"Procrustes correlation of the 2-D embeddings: {pc:.4f}")
+    print(f"time: roadmap bake {t_bake:.2f} s + roadmap manifold {t_manifold:.2f} s = {t_bake + t_manifold:.2f} s; "
+          f"scikit-learn fit {t_sk:.2f} s; ratio {(t_bake + t_manifold) / t_sk:.3f}x")
+    for line in out.splitlines():
+        if line.strip().startswith("time"):
+            print("ours per stage:", line.strip())
+    ok = worst <= 0.02 and pc >= 0.99 and ours["dof"] == elbow(rv_sk)
+    print("PASS" if ok else "FAIL", f"(max |rv difference| {worst:.4f} <= 0.02, Procrustes {pc:.4f} >= 0.99, same dof)")
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
