@@ -4,6 +4,7 @@
 
 use crate::cli::{Cli, Command, Experiment, Generate};
 use anyhow::{Result, bail};
+use std::path::PathBuf;
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 
 /// `value` within `lo..=hi`, else an error naming the option, the value and the range.
@@ -213,6 +214,20 @@ pub fn validate(cli: &Cli) -> Result<()> {
         Command::Generate(Generate::Office(a)) => {
             range("-n", a.n, 1, 10_000_000)?;
             range("--exemplars", a.exemplars, 1, 10_000)?;
+        }
+        Command::Manifold(a) => {
+            let outs: Vec<(&str, &PathBuf)> = [
+                ("--json", a.json.as_ref()),
+                ("--embedding", a.embedding.as_ref()),
+                ("--plot", a.plot.as_ref()),
+                ("--scatter", a.scatter.as_ref()),
+            ]
+            .into_iter()
+            .filter_map(|(f, p)| p.map(|p| (f, p)))
+            .collect();
+            crate::outputs::check(&outs, &[("the roadmap", a.roadmap.clone())])?;
+            range("--max-dims", a.max_dims, 1, 64)?;
+            range("--dims", a.dims, 2, 3)?;
         }
         Command::Atlas(a) => {
             crate::outputs::check(&[("-o", &a.output)], &[("the roadmap", a.roadmap.clone())])?;

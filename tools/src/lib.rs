@@ -6,4 +6,5 @@ pub mod cli;
 pub mod commands;
 pub mod exit;
 pub mod outputs;
+pub mod plot;
 pub mod progress;
