@@ -13,7 +13,8 @@ use visual_roadmap::graph::{Graph, NodeId, NodeMask};
 use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::planning::render::for_each_boundary_pixel;
 use visual_roadmap::planning::{
-    DynamicPlanner, Endpoint, ImageEndpoint, PlanError, Planner, StepEvent, Strategy, render_path,
+    DynamicPlanner, Endpoint, ImageEndpoint, PlanError, Planner, StartPolicy, StepEvent, Strategy,
+    render_path,
 };
 
 #[path = "support/point_world.rs"]
@@ -66,6 +67,9 @@ fn planner_matches_plain_dijkstra_on_the_free_mask() {
         for strategy in [Strategy::Dijkstra, Strategy::Bidirectional] {
             let mut planner = Planner::new(&w.graph).with_node_masks(&w.masks).unwrap();
             planner.strategy = strategy;
+            // The oracle rejects blocked starts; the robot-is-here policy is tested in
+            // tests/endpoints.rs.
+            planner.start_policy = StartPolicy::Reject;
             planner.set_obstacles(obstacles.clone()).unwrap();
             assert_eq!(planner.free(), &free);
             for _ in 0..60 {
@@ -76,7 +80,7 @@ fn planner_matches_plain_dijkstra_on_the_free_mask() {
                     Err(PlanError::StartInCollision { node }) => {
                         assert_eq!((node, free.is_free(s)), (Some(s), false))
                     }
-                    Err(PlanError::GoalInCollision { node }) => {
+                    Err(PlanError::GoalInCollision { node, .. }) => {
                         assert!(free.is_free(s));
                         assert_eq!((node, free.is_free(t)), (Some(t), false));
                     }
@@ -253,7 +257,8 @@ fn image_and_pose_endpoints_resolve_like_brute_force() {
         bare.plan(&Endpoint::Pose(vec![1.0, 1.0]), &Endpoint::Node(0)),
         Err(PlanError::NoPoses)
     );
-    // An image inside an obstacle is reported as such.
+    // An image inside an obstacle is reported as such (under the rejecting start policy).
+    planner.start_policy = StartPolicy::Reject;
     planner
         .set_obstacles(vec![ObstacleMasks::new(vec![rect(0, 0, 20, 20)])])
         .unwrap();
@@ -263,12 +268,13 @@ fn image_and_pose_endpoints_resolve_like_brute_force() {
     );
     let blocked_goal = (0..200u32).find(|&u| !planner.free().is_free(u)).unwrap();
     let free_start = (0..200u32).find(|&u| planner.free().is_free(u)).unwrap();
-    assert_eq!(
+    assert!(matches!(
         planner.plan(&Endpoint::Node(free_start), &Endpoint::Node(blocked_goal)),
         Err(PlanError::GoalInCollision {
-            node: Some(blocked_goal)
-        })
-    );
+            node: Some(g),
+            ..
+        }) if g == blocked_goal
+    ));
 }
 
 /// Grid world for the dynamic tests: nodes on a 4-pixel lattice, 4-neighbour edges.
@@ -315,10 +321,10 @@ fn dynamic_planner_waits_while_the_goal_is_blocked_and_resumes() {
     )]);
     dp.set_obstacle(1, on_goal.clone()).unwrap();
     for _ in 0..5 {
-        assert_eq!(
+        assert!(matches!(
             dp.step(),
-            StepEvent::Waiting(PlanError::GoalInCollision { node: Some(goal) })
-        );
+            StepEvent::Waiting(PlanError::GoalInCollision { node: Some(g), .. }) if g == goal
+        ));
         assert_eq!(dp.current(), 1, "waits in place");
     }
     // It moves away (down, in steps within the bound); the robot resumes once the goal frees.

@@ -196,6 +196,29 @@ impl ObstacleMasks {
         !self.views.is_empty() && self.views.iter().zip(robot).all(|(o, r)| r.overlaps(o))
     }
 
+    /// This obstacle with the pixels of `robot` (one mask per view) taken out: where a robot
+    /// known to be there overlaps the obstacle's image, the overlap is the images' error, not
+    /// a collision (the planner checks a start's links against this).
+    pub fn without(&self, robot: &[RleMask]) -> ObstacleMasks {
+        ObstacleMasks {
+            views: self
+                .views
+                .iter()
+                .zip(robot)
+                .map(|(o, r)| o.difference(r))
+                .collect(),
+        }
+    }
+
+    /// Overlapping pixels per view between the obstacle and `robot`.
+    pub fn overlap_per_view(&self, robot: &[RleMask]) -> Vec<u64> {
+        self.views
+            .iter()
+            .zip(robot)
+            .map(|(o, r)| r.penetration(o))
+            .collect()
+    }
+
     /// Degree of penetration under the multi-view rule: the smallest per-view overlap in
     /// pixels (0 exactly when [`ObstacleMasks::collides`] is false).
     pub fn penetration(&self, robot: &[RleMask]) -> u64 {

@@ -360,6 +360,11 @@ impl RleMask {
         self.combine(other, |a, b| a && b)
     }
 
+    /// Pixels of `self` that are not in `other` (same size). O((r1 + r2) log(r1 + r2)).
+    pub fn difference(&self, other: &RleMask) -> RleMask {
+        self.combine(other, |a, b| a && !b)
+    }
+
     /// Pixels in exactly one of the masks (same size): what changed when an obstacle moved.
     /// O((r1 + r2) log(r1 + r2)).
     pub fn symmetric_difference(&self, other: &RleMask) -> RleMask {

@@ -13,7 +13,7 @@
 //! ```
 
 use super::PlanError;
-use super::planner::{EdgeCache, plan_lazy};
+use super::planner::{EdgeCache, link_blocked_node, nearest_by_graph, plan_lazy};
 use super::search::{SearchSpace, Strategy};
 use crate::collision::tracker::Update;
 use crate::collision::{FreeSpaceTracker, LocalPlanner, NodeMasks, ObstacleId, ObstacleMasks};
@@ -49,6 +49,7 @@ pub enum StepEvent {
 pub struct DynamicPlanner {
     graph: Arc<Graph>,
     tracker: FreeSpaceTracker,
+    masks: Arc<NodeMasks>,
     local: Option<Arc<dyn LocalPlanner + Send>>,
     union: Option<ObstacleMasks>,
     cache: EdgeCache,
@@ -93,7 +94,8 @@ impl DynamicPlanner {
         Ok(DynamicPlanner {
             cache: EdgeCache::new(&graph),
             space: SearchSpace::new(n),
-            tracker: FreeSpaceTracker::new(masks),
+            tracker: FreeSpaceTracker::new(Arc::clone(&masks)),
+            masks,
             graph,
             local,
             union: None,
@@ -184,18 +186,48 @@ impl DynamicPlanner {
     fn replan(&mut self) -> StepEvent {
         self.path.clear();
         let free = self.tracker.free();
-        if !free.is_free(self.current) {
-            return StepEvent::Blocked(PlanError::StartInCollision {
-                node: Some(self.current),
-            });
-        }
         if !free.is_free(self.goal) {
+            let overlap_px = self
+                .union
+                .as_ref()
+                .map_or_else(Vec::new, |o| o.overlap_per_view(self.masks.node(self.goal)));
+            let nearest_free = nearest_by_graph(&self.graph, self.goal, 1, |v| free.is_free(v))
+                .first()
+                .map(|c| c.0);
             return StepEvent::Waiting(PlanError::GoalInCollision {
                 node: Some(self.goal),
+                overlap_px,
+                nearest_free,
             });
         }
-        let check = match (&self.local, &self.union) {
-            (Some(lp), Some(o)) => Some((lp.as_ref() as &dyn LocalPlanner, o)),
+        let local = self
+            .local
+            .as_ref()
+            .map(|lp| lp.as_ref() as &dyn LocalPlanner);
+        // The robot is where it is: when an obstacle came onto its node, it leaves by the
+        // links to its nearest free nodes that are safe against the obstacles less its own
+        // pixels (thesis: the start is never removed).
+        let (start, prefix) = if free.is_free(self.current) {
+            (vec![(self.current, 0.0)], None)
+        } else {
+            let links = link_blocked_node(
+                &self.graph,
+                &self.masks,
+                free,
+                local,
+                self.union.as_ref(),
+                self.current,
+                10,
+            );
+            if links.is_empty() {
+                return StepEvent::Blocked(PlanError::StartInCollision {
+                    node: Some(self.current),
+                });
+            }
+            (links, Some(self.current))
+        };
+        let check = match (local, &self.union) {
+            (Some(lp), Some(o)) => Some((lp, o)),
             _ => None,
         };
         let found = plan_lazy(
@@ -203,7 +235,7 @@ impl DynamicPlanner {
             free,
             &mut self.space,
             &mut self.cache,
-            &[(self.current, 0.0)],
+            &start,
             &[(self.goal, 0.0)],
             check,
             self.strategy,
@@ -212,6 +244,9 @@ impl DynamicPlanner {
         match found {
             Some(p) => {
                 self.path = p.nodes;
+                if let Some(u) = prefix {
+                    self.path.insert(0, u);
+                }
                 StepEvent::Replanned
             }
             None => StepEvent::Blocked(PlanError::NoFreePath {

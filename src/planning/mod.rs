@@ -17,7 +17,7 @@ pub mod search;
 
 pub use dynamic::{DynamicPlanner, StepEvent};
 pub use endpoint::{Endpoint, ImageEndpoint};
-pub use planner::{EdgeCache, PlannedPath, Planner};
+pub use planner::{EdgeCache, GoalPolicy, PlanNote, PlannedPath, Planner, StartPolicy};
 pub use render::render_path;
 pub use search::{SearchSpace, Strategy};
 
@@ -37,17 +37,32 @@ pub enum PlanError {
         /// Number of roadmap nodes.
         n: usize,
     },
-    /// The start configuration collides with an obstacle.
+    /// The start configuration collides with an obstacle (only under
+    /// [`StartPolicy::Reject`]; by default the start is where the robot is and is linked to
+    /// the roadmap whatever its image overlaps).
     #[error("the start is in collision{}: it overlaps an obstacle in every view; move the start or the obstacle", at(*node))]
     StartInCollision {
         /// The start node, when the start is a node.
         node: Option<NodeId>,
     },
-    /// The goal configuration collides with an obstacle.
-    #[error("the goal is in collision{}: it overlaps an obstacle in every view; choose another goal or wait until it frees", at(*node))]
+    /// The goal configuration collides with an obstacle: its image overlaps the obstacles'
+    /// in every view (`overlap_px`, per view, says by how much), so the image test removes
+    /// it. `nearest_free` offers the nearest free node ([`GoalPolicy::NearestFree`] plans to
+    /// it).
+    #[error(
+        "the goal is in collision{}: its image overlaps an obstacle in every view ({} px per view){}; choose another goal, plan to the nearest free node (roadmap plan --nearest-free-goal), or wait until it frees",
+        at(*node),
+        px_list(overlap_px),
+        nearest(*nearest_free)
+    )]
     GoalInCollision {
         /// The goal node, when the goal is a node.
         node: Option<NodeId>,
+        /// Pixels the goal's image shares with the obstacles, per view (empty when unknown).
+        overlap_px: Vec<u64>,
+        /// The nearest free node (by the pose metric when the roadmap has poses, else by the
+        /// image distances of a query image or the roadmap's graph distance), if any.
+        nearest_free: Option<NodeId>,
     },
     /// Start and goal are free but no path of free nodes and safe edges joins them.
     #[error(
@@ -122,6 +137,19 @@ pub enum PlanError {
     /// An obstacle or mask does not fit the roadmap.
     #[error(transparent)]
     Collision(#[from] CollisionError),
+}
+
+fn px_list(px: &[u64]) -> String {
+    if px.is_empty() {
+        return "?".into();
+    }
+    px.iter().map(u64::to_string).collect::<Vec<_>>().join(", ")
+}
+
+fn nearest(node: Option<NodeId>) -> String {
+    node.map_or(String::from("; no node is free"), |u| {
+        format!("; the nearest free node is {u}")
+    })
 }
 
 fn at(node: Option<NodeId>) -> String {

@@ -5,10 +5,91 @@
 use super::PlanError;
 use super::endpoint::{Endpoint, ImageEndpoint, k_nearest};
 use super::search::{SearchSpace, Strategy};
+use crate::collision::RleMask;
 use crate::collision::{LocalPlanner, NodeMasks, ObstacleMasks, free_space};
+use crate::graph::MinEntry;
 use crate::graph::{Graph, NodeId, NodeMask};
-use crate::imageset::pose::{PoseParam, nearest_pose};
+use crate::imageset::pose::{PoseParam, nearest_pose, pose_distance};
 use rayon::prelude::*;
+use std::collections::BinaryHeap;
+
+/// How many nearest free nodes a rejected goal is offered (and, under
+/// [`GoalPolicy::NearestFree`], tried in order until one is reachable).
+const GOAL_CANDIDATES: usize = 16;
+
+/// How a start whose image the obstacle test rejects is treated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StartPolicy {
+    /// The start is where the robot is: the image test never removes it. When its own image
+    /// overlaps an obstacle the path carries a [`PlanNote::StartOverlaps`] warning, and the
+    /// start is linked to the nearest free nodes it can reach (its free roadmap neighbours
+    /// first, then the nearest free nodes by graph distance), each link checked by the local
+    /// planner against the obstacles less the start's own pixels (where the robot is, the
+    /// overlap is the images' error). Default.
+    #[default]
+    RobotIsHere,
+    /// A start whose image collides is an error ([`PlanError::StartInCollision`]).
+    Reject,
+}
+
+/// How a goal whose image the obstacle test rejects is treated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GoalPolicy {
+    /// [`PlanError::GoalInCollision`], saying by how much it overlaps and which free node is
+    /// nearest. Default.
+    #[default]
+    Reject,
+    /// Plan to the nearest free node instead (the nearest reachable of the
+    /// 16 nearest free nodes); the path carries a [`PlanNote::GoalReplaced`].
+    NearestFree,
+}
+
+/// Something the caller should know about a path that was found.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum PlanNote {
+    /// The start's own image overlaps the obstacles in every view (the image test would have
+    /// removed it); the path starts there anyway (the robot is there).
+    StartOverlaps {
+        /// The start node, when the start is a node (or a pose's nearest node).
+        node: Option<NodeId>,
+        /// Overlapping pixels per view.
+        overlap_px: Vec<u64>,
+    },
+    /// The goal collided; the path ends at the nearest free node reachable instead.
+    GoalReplaced {
+        /// The goal asked for, when a node.
+        requested: Option<NodeId>,
+        /// Overlapping pixels per view of the goal asked for.
+        overlap_px: Vec<u64>,
+        /// The node the path ends at.
+        goal: NodeId,
+    },
+}
+
+impl std::fmt::Display for PlanNote {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let px = |v: &[u64]| v.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+        match self {
+            PlanNote::StartOverlaps { node, overlap_px } => write!(
+                f,
+                "the start{}'s image overlaps an obstacle in every view ({} px per view); planned from it anyway (the robot is there), its links checked against the obstacles less its own pixels",
+                node.map_or(String::new(), |u| format!(" (node {u})")),
+                px(overlap_px)
+            ),
+            PlanNote::GoalReplaced {
+                requested,
+                overlap_px,
+                goal,
+            } => write!(
+                f,
+                "the goal{} is in collision ({} px per view); planned to the nearest free node {goal} instead",
+                requested.map_or(String::new(), |u| format!(" (node {u})")),
+                px(overlap_px)
+            ),
+        }
+    }
+}
 
 const UNKNOWN: u8 = 0;
 const SAFE: u8 = 1;
@@ -93,6 +174,8 @@ pub struct PlannedPath {
     pub searches: usize,
     /// Edges checked by the local planner during this query (cache misses).
     pub edges_checked: usize,
+    /// Warnings (start overlapping an obstacle, goal replaced by the nearest free node).
+    pub notes: Vec<PlanNote>,
 }
 
 /// Lazy-PRM loop shared by [`Planner`] and the dynamic planner: search, check the unknown
@@ -126,6 +209,7 @@ pub(crate) fn plan_lazy(
                 length: found.length,
                 searches,
                 edges_checked,
+                notes: Vec::new(),
             });
         };
         let unknown: Vec<(NodeId, NodeId)> = found
@@ -150,6 +234,7 @@ pub(crate) fn plan_lazy(
                 length: found.length,
                 searches,
                 edges_checked,
+                notes: Vec::new(),
             });
         }
     }
@@ -170,7 +255,7 @@ pub(crate) fn plan_lazy(
 /// ```
 /// use visual_roadmap::collision::{NodeMasks, ObstacleMasks, RleMask};
 /// use visual_roadmap::graph::Graph;
-/// use visual_roadmap::planning::{Endpoint, PlanError, Planner};
+/// use visual_roadmap::planning::{Endpoint, PlanError, Planner, StartPolicy};
 /// // Four 1-pixel robots on a 4x1 image, in a ring 0-1-2-3-0.
 /// let px = |i| RleMask::from_runs(4, 1, vec![(i, i + 1)]).unwrap();
 /// let masks = NodeMasks::new(vec![(4, 1)], (0..4).map(|i| vec![px(i)]).collect()).unwrap();
@@ -179,6 +264,10 @@ pub(crate) fn plan_lazy(
 /// planner.set_obstacles(vec![ObstacleMasks::new(vec![px(1)])])?; // blocks node 1
 /// let path = planner.plan(&Endpoint::Node(0), &Endpoint::Node(2))?;
 /// assert_eq!((path.nodes, path.length), (vec![0, 3, 2], 6.0));
+/// // A robot standing on a blocked node is linked to its nearest free nodes ...
+/// assert_eq!(planner.plan(&Endpoint::Node(1), &Endpoint::Node(2))?.nodes, vec![1, 2]);
+/// // ... unless the start policy rejects it.
+/// planner.start_policy = StartPolicy::Reject;
 /// assert_eq!(
 ///     planner.plan(&Endpoint::Node(1), &Endpoint::Node(2)),
 ///     Err(PlanError::StartInCollision { node: Some(1) })
@@ -199,6 +288,10 @@ pub struct Planner<'a> {
     pub link_k: usize,
     /// Search used by [`Planner::plan`]. Default [`Strategy::Bidirectional`].
     pub strategy: Strategy,
+    /// A start the image test rejects. Default [`StartPolicy::RobotIsHere`].
+    pub start_policy: StartPolicy,
+    /// A goal the image test rejects. Default [`GoalPolicy::Reject`].
+    pub goal_policy: GoalPolicy,
 }
 
 impl<'a> Planner<'a> {
@@ -217,6 +310,8 @@ impl<'a> Planner<'a> {
             space: SearchSpace::new(n),
             link_k: 10,
             strategy: Strategy::default(),
+            start_policy: StartPolicy::default(),
+            goal_policy: GoalPolicy::default(),
         }
     }
 
@@ -296,27 +391,12 @@ impl<'a> Planner<'a> {
         self.space.settled
     }
 
-    /// Resolves an endpoint to search seeds `(node, offset)`.
-    fn seeds(&self, e: &Endpoint, is_start: bool) -> Result<Vec<(NodeId, f32)>, PlanError> {
+    /// An endpoint as a node (nodes and poses) or a query image, validated.
+    fn resolve<'e>(&self, e: &'e Endpoint) -> Result<Resolved<'e>, PlanError> {
         let n = self.graph.node_count();
-        let in_collision = |node: Option<NodeId>| {
-            if is_start {
-                PlanError::StartInCollision { node }
-            } else {
-                PlanError::GoalInCollision { node }
-            }
-        };
-        let node_seed = |u: NodeId| {
-            if u as usize >= n {
-                Err(PlanError::UnknownNode { node: u, n })
-            } else if !self.free.is_free(u) {
-                Err(in_collision(Some(u)))
-            } else {
-                Ok(vec![(u, 0.0)])
-            }
-        };
         match e {
-            Endpoint::Node(u) => node_seed(*u),
+            Endpoint::Node(u) if *u as usize >= n => Err(PlanError::UnknownNode { node: *u, n }),
+            Endpoint::Node(u) => Ok(Resolved::Node(*u)),
             Endpoint::Pose(p) => {
                 let (params, poses) = self.poses.ok_or(PlanError::NoPoses)?;
                 if p.len() != params.len() {
@@ -336,63 +416,180 @@ impl<'a> Planner<'a> {
                 }
                 let (u, _) =
                     nearest_pose(params, poses, p).ok_or(PlanError::UnknownNode { node: 0, n })?;
-                node_seed(u)
+                Ok(Resolved::Node(u))
             }
-            Endpoint::Image(img) => self.image_seeds(img, is_start),
+            Endpoint::Image(img) => {
+                if img.distances.len() != n {
+                    return Err(PlanError::DistanceCount {
+                        expected: n,
+                        got: img.distances.len(),
+                    });
+                }
+                if !self.obstacles.is_empty() {
+                    let masks = self.masks.ok_or(PlanError::NoNodeMasks)?;
+                    ObstacleMasks::new(img.masks.clone()).check_against(masks.sizes())?;
+                }
+                Ok(Resolved::Image(img))
+            }
         }
     }
 
-    fn image_seeds(
+    /// Pixels the obstacles share with `robot`, per view (empty without obstacles).
+    fn overlap(&self, robot: &[RleMask]) -> Vec<u64> {
+        self.union
+            .as_ref()
+            .map_or_else(Vec::new, |o| o.overlap_per_view(robot))
+    }
+
+    /// Whether `image` (per-view masks) collides with an obstacle.
+    fn image_collides(&self, image: &[RleMask]) -> bool {
+        self.obstacles.iter().any(|o| o.collides(image))
+    }
+
+    /// Start seeds, and the start node to put in front of the path when the seeds are its
+    /// links (a start the image test rejects).
+    fn start_seeds(
         &self,
-        img: &ImageEndpoint,
-        is_start: bool,
-    ) -> Result<Vec<(NodeId, f32)>, PlanError> {
-        let n = self.graph.node_count();
-        if img.distances.len() != n {
-            return Err(PlanError::DistanceCount {
-                expected: n,
-                got: img.distances.len(),
-            });
-        }
-        if !self.obstacles.is_empty() {
-            let masks = self.masks.ok_or(PlanError::NoNodeMasks)?;
-            let probe = ObstacleMasks::new(img.masks.clone());
-            probe.check_against(masks.sizes())?;
-            if self.obstacles.iter().any(|o| o.collides(&img.masks)) {
-                return Err(if is_start {
-                    PlanError::StartInCollision { node: None }
-                } else {
-                    PlanError::GoalInCollision { node: None }
+        e: &Endpoint,
+        notes: &mut Vec<PlanNote>,
+    ) -> Result<(Vec<(NodeId, f32)>, Option<NodeId>), PlanError> {
+        match self.resolve(e)? {
+            Resolved::Node(u) if self.free.is_free(u) => Ok((vec![(u, 0.0)], None)),
+            Resolved::Node(u) => {
+                if self.start_policy == StartPolicy::Reject {
+                    return Err(PlanError::StartInCollision { node: Some(u) });
+                }
+                let masks = self.masks.ok_or(PlanError::NoNodeMasks)?;
+                notes.push(PlanNote::StartOverlaps {
+                    node: Some(u),
+                    overlap_px: self.overlap(masks.node(u)),
                 });
+                let seeds = link_blocked_node(
+                    self.graph,
+                    masks,
+                    &self.free,
+                    self.local,
+                    self.union.as_ref(),
+                    u,
+                    self.link_k,
+                );
+                if seeds.is_empty() {
+                    return Err(PlanError::NotConnected {
+                        which: "start",
+                        tried: self.link_k,
+                    });
+                }
+                Ok((seeds, Some(u)))
+            }
+            Resolved::Image(img) => {
+                let reduced;
+                let mut obstacle = self.union.as_ref();
+                if self.image_collides(&img.masks) {
+                    if self.start_policy == StartPolicy::Reject {
+                        return Err(PlanError::StartInCollision { node: None });
+                    }
+                    notes.push(PlanNote::StartOverlaps {
+                        node: None,
+                        overlap_px: self.overlap(&img.masks),
+                    });
+                    reduced = obstacle.map(|o| o.without(&img.masks));
+                    obstacle = reduced.as_ref();
+                }
+                Ok((self.image_links(img, obstacle, "start")?, None))
             }
         }
+    }
+
+    /// The goal's seeds, or (a collided goal under [`GoalPolicy::NearestFree`]) the nearest
+    /// free nodes to try in order, each with its note.
+    #[allow(clippy::type_complexity)]
+    fn goal_options(
+        &self,
+        e: &Endpoint,
+    ) -> Result<Vec<(Vec<(NodeId, f32)>, Option<PlanNote>)>, PlanError> {
+        let (requested, overlap_px, candidates) = match self.resolve(e)? {
+            Resolved::Node(u) if self.free.is_free(u) => return Ok(vec![(vec![(u, 0.0)], None)]),
+            Resolved::Node(u) => {
+                let overlap = self
+                    .masks
+                    .map_or_else(Vec::new, |m| self.overlap(m.node(u)));
+                let candidates = match (e, self.poses) {
+                    (Endpoint::Pose(p), Some((params, poses))) => {
+                        self.nearest_free_by_pose(params, poses, p)
+                    }
+                    (_, Some((params, poses))) if !params.is_empty() => {
+                        let d = params.len();
+                        let at = &poses[u as usize * d..(u as usize + 1) * d];
+                        self.nearest_free_by_pose(params, poses, at)
+                    }
+                    _ => nearest_by_graph(self.graph, u, GOAL_CANDIDATES, |v| self.free.is_free(v)),
+                };
+                (Some(u), overlap, candidates)
+            }
+            Resolved::Image(img) => {
+                if !self.image_collides(&img.masks) {
+                    let seeds = self.image_links(img, self.union.as_ref(), "goal")?;
+                    return Ok(vec![(seeds, None)]);
+                }
+                let candidates =
+                    k_nearest(&img.distances, GOAL_CANDIDATES, |u| self.free.is_free(u));
+                (None, self.overlap(&img.masks), candidates)
+            }
+        };
+        if self.goal_policy == GoalPolicy::Reject || candidates.is_empty() {
+            return Err(PlanError::GoalInCollision {
+                node: requested,
+                overlap_px,
+                nearest_free: candidates.first().map(|c| c.0),
+            });
+        }
+        Ok(candidates
+            .into_iter()
+            .map(|(v, _)| {
+                let note = PlanNote::GoalReplaced {
+                    requested,
+                    overlap_px: overlap_px.clone(),
+                    goal: v,
+                };
+                (vec![(v, 0.0)], Some(note))
+            })
+            .collect())
+    }
+
+    /// The free nodes nearest `pose` by the pose metric, nearest first.
+    fn nearest_free_by_pose(
+        &self,
+        params: &[PoseParam],
+        poses: &[f64],
+        pose: &[f64],
+    ) -> Vec<(NodeId, f32)> {
+        let d = params.len().max(1);
+        let dist: Vec<f32> = poses
+            .par_chunks(d)
+            .map(|q| pose_distance(params, q, pose) as f32)
+            .collect();
+        k_nearest(&dist, GOAL_CANDIDATES, |u| self.free.is_free(u))
+    }
+
+    /// A query image's links: its `link_k` nearest free nodes whose link is safe against
+    /// `obstacle`.
+    fn image_links(
+        &self,
+        img: &ImageEndpoint,
+        obstacle: Option<&ObstacleMasks>,
+        which: &'static str,
+    ) -> Result<Vec<(NodeId, f32)>, PlanError> {
         let near = k_nearest(&img.distances, self.link_k, |u| self.free.is_free(u));
         let tried = near.len();
-        let seeds: Vec<(NodeId, f32)> = match (self.union.as_ref(), self.masks) {
+        let seeds: Vec<(NodeId, f32)> = match (obstacle, self.masks) {
             (Some(obstacle), Some(masks)) => near
                 .into_par_iter()
-                .filter(|&(v, _)| {
-                    self.local
-                        .and_then(|lp| lp.image_edge_is_safe(&img.masks, v, obstacle))
-                        .unwrap_or_else(|| {
-                            // Fallback: the superimposed image of both ends, multi-view rule.
-                            let swept: Vec<_> = img
-                                .masks
-                                .iter()
-                                .zip(masks.node(v))
-                                .map(|(a, b)| a.union(b))
-                                .collect();
-                            !obstacle.collides(&swept)
-                        })
-                })
+                .filter(|&(v, _)| link_is_safe(self.local, masks, &img.masks, v, obstacle))
                 .collect(),
             _ => near,
         };
         if seeds.is_empty() {
-            return Err(PlanError::NotConnected {
-                which: if is_start { "start" } else { "goal" },
-                tried,
-            });
+            return Err(PlanError::NotConnected { which, tried });
         }
         Ok(seeds)
     }
@@ -407,25 +604,137 @@ impl<'a> Planner<'a> {
     /// Per search O((n' + m') log n') for the n' nodes settled; searches repeat once per round
     /// of unsafe edges found on the path. Local-planner calls: only the path's unchecked edges.
     pub fn plan(&mut self, from: &Endpoint, to: &Endpoint) -> Result<PlannedPath, PlanError> {
-        let start = self.seeds(from, true)?;
-        let goal = self.seeds(to, false)?;
+        let mut notes = Vec::new();
+        let (start, prefix) = self.start_seeds(from, &mut notes)?;
+        let goals = self.goal_options(to)?;
         let check = match (self.local, self.union.as_ref()) {
             (Some(lp), Some(o)) => Some((lp, o)),
             _ => None,
         };
-        plan_lazy(
-            self.graph,
-            &self.free,
-            &mut self.space,
-            &mut self.cache,
-            &start,
-            &goal,
-            check,
-            self.strategy,
-        )
-        .ok_or(PlanError::NoFreePath {
-            from: start[0].0,
-            to: goal[0].0,
+        for (goal, note) in &goals {
+            let found = plan_lazy(
+                self.graph,
+                &self.free,
+                &mut self.space,
+                &mut self.cache,
+                &start,
+                goal,
+                check,
+                self.strategy,
+            );
+            let Some(mut path) = found else {
+                continue;
+            };
+            if let Some(u) = prefix {
+                path.nodes.insert(0, u);
+            }
+            notes.extend(note.clone());
+            path.notes = notes;
+            return Ok(path);
+        }
+        Err(PlanError::NoFreePath {
+            from: prefix.unwrap_or(start[0].0),
+            to: goals[0].0[0].0,
         })
     }
+}
+
+/// An endpoint resolved to a node or a query image.
+enum Resolved<'e> {
+    Node(NodeId),
+    Image(&'e ImageEndpoint),
+}
+
+/// Whether the link from an image (per-view masks, e.g. a start's own image) to node `v` is
+/// safe against `obstacle`: the local planner's judgement, or the superimposed image of both
+/// ends under the multi-view rule when it has none.
+pub(crate) fn link_is_safe(
+    local: Option<&dyn LocalPlanner>,
+    masks: &NodeMasks,
+    image: &[RleMask],
+    v: NodeId,
+    obstacle: &ObstacleMasks,
+) -> bool {
+    local
+        .and_then(|lp| lp.image_edge_is_safe(image, v, obstacle))
+        .unwrap_or_else(|| {
+            let swept: Vec<RleMask> = image
+                .iter()
+                .zip(masks.node(v))
+                .map(|(a, b)| a.union(b))
+                .collect();
+            !obstacle.collides(&swept)
+        })
+}
+
+/// The nodes nearest `u` by graph distance over every node (obstacles ignored) that satisfy
+/// `want`, nearest first, at most `k`, `u` excluded.
+///
+/// # Complexity
+/// Dijkstra stopped after `k` hits: O((n' + m') log n') for the n' nodes settled; O(n) memory.
+pub(crate) fn nearest_by_graph(
+    graph: &Graph,
+    u: NodeId,
+    k: usize,
+    want: impl Fn(NodeId) -> bool,
+) -> Vec<(NodeId, f32)> {
+    let n = graph.node_count();
+    let mut dist = vec![f32::INFINITY; n];
+    let mut done = vec![false; n];
+    let mut heap = BinaryHeap::new();
+    let mut out = Vec::new();
+    if u as usize >= n || k == 0 {
+        return out;
+    }
+    dist[u as usize] = 0.0;
+    heap.push(MinEntry(0.0, u));
+    while let Some(MinEntry(d, x)) = heap.pop() {
+        if done[x as usize] {
+            continue;
+        }
+        done[x as usize] = true;
+        if x != u && want(x) {
+            out.push((x, d));
+            if out.len() == k {
+                break;
+            }
+            // Links go to the nearest free nodes, not through them.
+            continue;
+        }
+        for (y, w) in graph.neighbors(x) {
+            let nd = d + w;
+            if nd < dist[y as usize] {
+                dist[y as usize] = nd;
+                heap.push(MinEntry(nd, y));
+            }
+        }
+    }
+    out
+}
+
+/// Links for a node the image test rejects (a robot standing there): its nearest free nodes
+/// by graph distance, each link checked against `obstacle` less the node's own pixels (its
+/// roadmap edges by the local planner's edge test, others by its image test), at most `k`.
+pub(crate) fn link_blocked_node(
+    graph: &Graph,
+    masks: &NodeMasks,
+    free: &NodeMask,
+    local: Option<&dyn LocalPlanner>,
+    obstacle: Option<&ObstacleMasks>,
+    u: NodeId,
+    k: usize,
+) -> Vec<(NodeId, f32)> {
+    let candidates = nearest_by_graph(graph, u, k, |v| free.is_free(v));
+    let Some(obstacle) = obstacle else {
+        return candidates;
+    };
+    let own = masks.node(u);
+    let reduced = obstacle.without(own);
+    candidates
+        .into_par_iter()
+        .filter(|&(v, _)| match local {
+            Some(lp) if graph.edge_weight(u, v).is_some() => lp.edge_is_safe(u, v, &reduced),
+            _ => link_is_safe(local, masks, own, v, &reduced),
+        })
+        .collect()
 }

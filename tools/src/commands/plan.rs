@@ -223,7 +223,7 @@ fn explain(e: &PlanError, r: &Roadmap) -> String {
     let mut s = e.to_string();
     match e {
         PlanError::StartInCollision { node: Some(u) }
-        | PlanError::GoalInCollision { node: Some(u) } => {
+        | PlanError::GoalInCollision { node: Some(u), .. } => {
             s.push_str(&format!(" (node {u} is {})", r.name(*u)));
         }
         PlanError::NoFreePath { from, to } => s.push_str(&format!(
