@@ -712,9 +712,11 @@ pub(crate) fn nearest_by_graph(
     out
 }
 
-/// Links for a node the image test rejects (a robot standing there): its nearest free nodes
-/// by graph distance, each link checked against `obstacle` less the node's own pixels (its
-/// roadmap edges by the local planner's edge test, others by its image test), at most `k`.
+/// Links for a node the image test rejects (a robot standing there): of its `k` nearest free
+/// nodes by graph distance, those whose link is safe against `obstacle` less the node's own
+/// pixels: roadmap edges by the local planner's edge test, farther nodes only when the local
+/// planner judges the image (without a local planner, node checks only: the superimposed
+/// image).
 pub(crate) fn link_blocked_node(
     graph: &Graph,
     masks: &NodeMasks,
@@ -733,8 +735,12 @@ pub(crate) fn link_blocked_node(
     candidates
         .into_par_iter()
         .filter(|&(v, _)| match local {
+            // A roadmap edge: the local planner's edge test.
             Some(lp) if graph.edge_weight(u, v).is_some() => lp.edge_is_safe(u, v, &reduced),
-            _ => link_is_safe(local, masks, own, v, &reduced),
+            // Farther: only a local planner that can judge the image; the superimposed image
+            // of two far-apart poses misses what lies between them.
+            Some(lp) => lp.image_edge_is_safe(own, v, &reduced) == Some(true),
+            None => link_is_safe(None, masks, own, v, &reduced),
         })
         .collect()
 }
