@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use visual_roadmap::export::{LocalPlannerKind, backgrounds, local_planner, obstacles};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::io::write_png_atomic;
-use visual_roadmap::planning::{Endpoint, PlanError, Planner, render_path};
+use visual_roadmap::planning::{
+    Endpoint, GoalPolicy, PlanError, PlannedPath, Planner, render_path,
+};
 use visual_roadmap::roadmap::Roadmap;
 
 /// Plan a collision-free path on a baked roadmap of robot images.
@@ -24,12 +26,23 @@ pub struct PlanArgs {
     /// scene such as `<set>/scenes/narrow`); repeat for several obstacles.
     #[arg(long, required = true)]
     pub obstacles: Vec<PathBuf>,
-    /// Start.
-    #[arg(long)]
-    pub from: String,
+    /// Start (where the robot is: never removed by the obstacle test; a warning says when its
+    /// image overlaps an obstacle).
+    #[arg(long, required_unless_present = "queries", conflicts_with = "queries")]
+    pub from: Option<String>,
     /// Goal.
+    #[arg(long, required_unless_present = "queries", conflicts_with = "queries")]
+    pub to: Option<String>,
+    /// Many queries on one load: a CSV file with a header naming the columns `from` and `to`
+    /// (endpoints as for --from/--to; quote those holding commas, e.g. "pose:10,20,30").
+    /// Prints one JSON object per line and query. Exits 0 when every query found a path, 2
+    /// when some did not (their lines say why), 1 on unreadable input (before any query).
     #[arg(long)]
-    pub to: String,
+    pub queries: Option<PathBuf>,
+    /// When the goal's image collides, plan to the nearest free node instead (the path's
+    /// notes say so); without it such a goal fails, naming the nearest free node.
+    #[arg(long)]
+    pub nearest_free_goal: bool,
     /// Local planner checking the path's edges against the obstacles (thesis "Local Planner
     /// in VRM"): lts (superimposed common neighbourhood, needs only the roadmap), itp
     /// (segments between tracked points, needs the set's points/), jnst (joined Shi-Tomasi
@@ -108,6 +121,27 @@ pub struct PlanOutput {
     pub free_nodes: usize,
     /// All nodes.
     pub nodes: usize,
+    /// Warnings: the start's image overlaps an obstacle, the goal was replaced by the nearest
+    /// free node.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    /// The nearest free node to a goal in collision (when it failed for that reason).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nearest_free_goal: Option<NodeId>,
+}
+
+/// One line of `--queries` output.
+#[derive(Debug, Serialize)]
+pub struct QueryLine {
+    /// 1-based row of the query in the CSV (header = row 1).
+    pub row: usize,
+    /// The start as given.
+    pub from: String,
+    /// The goal as given.
+    pub to: String,
+    /// The result.
+    #[serde(flatten)]
+    pub result: PlanOutput,
 }
 
 /// One waypoint.
@@ -121,6 +155,44 @@ pub struct PathStep {
     pub pose: Vec<f64>,
 }
 
+/// Reads a `--queries` CSV: `(row, from, to)` per query.
+///
+/// # Errors
+/// Unreadable file, no `from` / `to` column, a row without them: naming the file and row.
+pub fn read_queries(path: &Path) -> Result<Vec<(usize, String, String)>> {
+    let mut rd = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let headers = rd
+        .headers()
+        .with_context(|| format!("{}: reading the header", path.display()))?
+        .clone();
+    let col = |name: &str| {
+        headers.iter().position(|h| h == name).with_context(|| {
+            format!(
+                "{}: the header has no `{name}` column (found: {}); write a header line `from,to`",
+                path.display(),
+                headers.iter().collect::<Vec<_>>().join(",")
+            )
+        })
+    };
+    let (cf, ct) = (col("from")?, col("to")?);
+    let mut out = Vec::new();
+    for (i, rec) in rd.records().enumerate() {
+        let row = i + 2;
+        let rec = rec.with_context(|| format!("{}: row {row}", path.display()))?;
+        let get = |c: usize, name: &str| {
+            rec.get(c)
+                .filter(|v| !v.is_empty())
+                .map(str::to_string)
+                .with_context(|| format!("{}: row {row} has no `{name}` value", path.display()))
+        };
+        out.push((row, get(cf, "from")?, get(ct, "to")?));
+    }
+    Ok(out)
+}
+
 /// Runs `roadmap plan`.
 pub fn run(args: &PlanArgs) -> Result<()> {
     let r = Roadmap::load(&args.roadmap)?;
@@ -130,6 +202,14 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             args.roadmap.display()
         );
     };
+    let queries = match &args.queries {
+        Some(q) => read_queries(q)?,
+        None => vec![(
+            0,
+            args.from.clone().unwrap_or_default(),
+            args.to.clone().unwrap_or_default(),
+        )],
+    };
     let bgs = backgrounds(&r)?;
     let mut obs = Vec::new();
     let mut scenes = None;
@@ -138,8 +218,6 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         obs.push(o);
         scenes.get_or_insert(s);
     }
-    let from = endpoint(&args.from, &r, &bgs).with_context(|| format!("--from {}", args.from))?;
-    let to = endpoint(&args.to, &r, &bgs).with_context(|| format!("--to {}", args.to))?;
     let local = local_planner(args.local_planner.into(), &r)?;
     let mut planner = Planner::new(r.graph()).with_node_masks(masks)?;
     if let Some(lp) = &local {
@@ -148,35 +226,55 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if let Some(poses) = r.poses() {
         planner = planner.with_poses(r.pose_params(), poses);
     }
+    if args.nearest_free_goal {
+        planner.goal_policy = GoalPolicy::NearestFree;
+    }
     planner.set_obstacles(obs)?;
     let free_nodes = planner.free().free_count();
-    let result = planner.plan(&from, &to);
-    let out = match &result {
-        Ok(p) => PlanOutput {
-            found: true,
-            reason: None,
-            path: p
-                .nodes
-                .iter()
-                .map(|&u| PathStep {
-                    node: u,
-                    image: r.name(u).to_string(),
-                    pose: r.pose(u).to_vec(),
-                })
-                .collect(),
-            length: p.length,
-            free_nodes,
-            nodes: r.len(),
-        },
-        Err(e) => PlanOutput {
-            found: false,
-            reason: Some(explain(e, &r)),
-            path: vec![],
-            length: 0.0,
-            free_nodes,
-            nodes: r.len(),
-        },
-    };
+    if args.queries.is_some() {
+        let mut failed = 0;
+        for (row, from, to) in &queries {
+            let result = match (
+                endpoint(from, &r, &bgs).with_context(|| format!("from {from}")),
+                endpoint(to, &r, &bgs).with_context(|| format!("to {to}")),
+            ) {
+                (Ok(a), Ok(b)) => output(&r, planner.plan(&a, &b), free_nodes),
+                (Err(e), _) | (_, Err(e)) => PlanOutput {
+                    found: false,
+                    reason: Some(format!("{e:#}")),
+                    path: vec![],
+                    length: 0.0,
+                    free_nodes,
+                    nodes: r.len(),
+                    notes: vec![],
+                    nearest_free_goal: None,
+                },
+            };
+            failed += usize::from(!result.found);
+            let line = QueryLine {
+                row: *row,
+                from: from.clone(),
+                to: to.clone(),
+                result,
+            };
+            println!("{}", serde_json::to_string(&line)?);
+        }
+        if failed > 0 {
+            eprintln!(
+                "{failed} of {} queries found no path (their lines say why)",
+                queries.len()
+            );
+            std::process::exit(2);
+        }
+        return Ok(());
+    }
+    let (_, from_text, to_text) = &queries[0];
+    let from = endpoint(from_text, &r, &bgs).with_context(|| format!("--from {from_text}"))?;
+    let to = endpoint(to_text, &r, &bgs).with_context(|| format!("--to {to_text}"))?;
+    let out = output(&r, planner.plan(&from, &to), free_nodes);
+    for n in &out.notes {
+        eprintln!("warning: {n}");
+    }
     if let (Some(path), Some(scenes)) = (&args.render, &scenes) {
         let nodes: Vec<NodeId> = out.path.iter().map(|s| s.node).collect();
         let views = render_path(scenes, masks, &nodes)?;
@@ -218,6 +316,47 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     Ok(())
 }
 
+/// A plan's result as printed.
+pub fn output(
+    r: &Roadmap,
+    result: Result<PlannedPath, PlanError>,
+    free_nodes: usize,
+) -> PlanOutput {
+    match result {
+        Ok(p) => PlanOutput {
+            found: true,
+            reason: None,
+            path: p
+                .nodes
+                .iter()
+                .map(|&u| PathStep {
+                    node: u,
+                    image: r.name(u).to_string(),
+                    pose: r.pose(u).to_vec(),
+                })
+                .collect(),
+            length: p.length,
+            free_nodes,
+            nodes: r.len(),
+            notes: p.notes.iter().map(ToString::to_string).collect(),
+            nearest_free_goal: None,
+        },
+        Err(e) => PlanOutput {
+            found: false,
+            reason: Some(explain(&e, r)),
+            path: vec![],
+            length: 0.0,
+            free_nodes,
+            nodes: r.len(),
+            notes: vec![],
+            nearest_free_goal: match e {
+                PlanError::GoalInCollision { nearest_free, .. } => nearest_free,
+                _ => None,
+            },
+        },
+    }
+}
+
 /// The error with node ids also given as image names.
 fn explain(e: &PlanError, r: &Roadmap) -> String {
     let mut s = e.to_string();
@@ -225,6 +364,13 @@ fn explain(e: &PlanError, r: &Roadmap) -> String {
         PlanError::StartInCollision { node: Some(u) }
         | PlanError::GoalInCollision { node: Some(u), .. } => {
             s.push_str(&format!(" (node {u} is {})", r.name(*u)));
+            if let PlanError::GoalInCollision {
+                nearest_free: Some(v),
+                ..
+            } = e
+            {
+                s.push_str(&format!(" (node {v} is {})", r.name(*v)));
+            }
         }
         PlanError::NoFreePath { from, to } => s.push_str(&format!(
             " (node {from} is {}, node {to} is {})",
