@@ -23,7 +23,7 @@ use std::collections::VecDeque;
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
-    FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, IdleHeadMotion, IdleHeadState,
+    FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion, IdleHeadState,
     LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
     RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
     VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
@@ -74,6 +74,7 @@ fn main() -> AppExit {
         .insert_resource(RobotData { world })
         .insert_resource(bay)
         .insert_resource(Rng64(ChaCha8Rng::seed_from_u64(opts.seed)))
+        .insert_resource(Picker(GoalPicker::new(opts.seed)))
         // Start with an avatar of the row that faces the camera.
         .insert_resource(Followed(DESKS_PER_ROW + 1))
         .init_resource::<RobotLog>()
@@ -128,6 +129,10 @@ struct RobotData {
 
 #[derive(Resource)]
 struct Rng64(ChaCha8Rng);
+
+/// Goals for the robot arm.
+#[derive(Resource)]
+struct Picker(GoalPicker);
 
 /// An avatar: its index, seed and head.
 #[derive(Component, Debug, Clone, Copy)]
@@ -702,7 +707,7 @@ fn move_cart(time: Res<Time>, bay: Res<RobotBay>, mut carts: Query<(&Cart, &mut 
 fn robot_goals(
     time: Res<Time>,
     mut log: ResMut<RobotLog>,
-    mut rng: ResMut<Rng64>,
+    mut picker: ResMut<Picker>,
     robots: Query<(Entity, &RobotState, &RobotPlayback), With<TheRobot>>,
     roadmaps: Res<Assets<RoadmapAsset>>,
     mut requests: MessageWriter<PlanRequest>,
@@ -754,34 +759,10 @@ fn robot_goals(
         return; // the roadmap is still loading: ask again next frame
     };
     log.want_goal = false;
-    // Of a few free nodes, the one whose pose is farthest from here: visible motion.
-    let planner = state.planner();
-    let free = planner.free();
-    let n = roadmap.len() as NodeId;
-    let here = state.joints().to_vec();
-    let mut best: Option<(f64, NodeId)> = None;
-    for _ in 0..64 {
-        let u = rng.0.random_range(0..n);
-        if !free.is_free(u) {
-            continue;
-        }
-        let pose = roadmap.pose(u);
-        let d: f64 = pose
-            .iter()
-            .zip(&here)
-            .map(|(a, b)| {
-                let d = (a - b).rem_euclid(360.0);
-                d.min(360.0 - d).powi(2)
-            })
-            .sum();
-        if best.is_none_or(|(bd, _)| d > bd) {
-            best = Some((d, u));
-        }
-        if best.is_some() && rng.0.random_bool(0.15) {
-            break;
-        }
-    }
-    if let Some((_, goal)) = best {
+    // A goal whose roadmap path moves the joints visibly but briefly (the farthest of a few
+    // free nodes took over ten seconds of roadmap path, longer than the cart leaves a way
+    // open).
+    if let Some(goal) = picker.0.pick(state, &roadmap) {
         requests.write(PlanRequest {
             entity,
             goal: PlanGoal::Node(goal),

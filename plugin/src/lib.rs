@@ -121,8 +121,9 @@ pub use plugins::{
     VisualRoadmapPlugins,
 };
 pub use robot::{
-    JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
-    RobotJoint, RobotLocalPlanner, RobotPlayback, RobotState, TipChain, VisualObstacle, Waiting,
+    GoalPicker, JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
+    Replanned, RobotJoint, RobotLocalPlanner, RobotPlayback, RobotState, TipChain, VisualObstacle,
+    Waiting,
 };
 pub use visual_roadmap;
 

@@ -5,7 +5,8 @@
 //!
 //! ```text
 //!  set_obstacle / remove_obstacle (any time) ──> free space updated, plan marked stale
-//!  step():  stale?  ── current blocked ──> Blocked(StartInCollision)
+//!  step():  stale?  ── path ahead still free and safe ──> keep it (moves on)
+//!             │     ── current blocked, no safe link ──> Blocked(StartInCollision)
 //!             │     ── goal blocked    ──> Waiting(GoalInCollision)   (until it frees)
 //!             │     ── no free path    ──> Blocked(NoFreePath)        (until a change)
 //!             │     ── path found      ──> Replanned                  (call step again)
@@ -63,6 +64,11 @@ pub struct DynamicPlanner {
     replans: usize,
     /// Search used when replanning. Default [`Strategy::Bidirectional`].
     pub strategy: Strategy,
+    /// After an obstacle change, keep following the current path when it is still free and
+    /// its edges safe (the change did not touch the way ahead) instead of planning a new
+    /// route; a path the change blocks is always replanned. Default `true`: the robot does
+    /// not switch between equally short routes every time a far-away obstacle moves.
+    pub keep_valid_path: bool,
 }
 
 impl DynamicPlanner {
@@ -106,6 +112,7 @@ impl DynamicPlanner {
             last_failure: None,
             replans: 0,
             strategy: Strategy::default(),
+            keep_valid_path: true,
         })
     }
 
@@ -181,6 +188,40 @@ impl DynamicPlanner {
     /// Replans made so far.
     pub fn replans(&self) -> usize {
         self.replans
+    }
+
+    /// Whether the remaining path (from the current node to the goal) is still free and its
+    /// edges safe against the current obstacles (checked by the local planner, cached).
+    fn path_still_holds(&mut self) -> bool {
+        if !self.keep_valid_path
+            || self.path.len() < 2
+            || self.path[0] != self.current
+            || *self.path.last().expect("non-empty") != self.goal
+        {
+            return false;
+        }
+        let free = self.tracker.free();
+        if !self.path.iter().all(|&u| free.is_free(u)) {
+            return false;
+        }
+        let (Some(lp), Some(o)) = (&self.local, &self.union) else {
+            return true;
+        };
+        for e in self.path.windows(2) {
+            let (u, v) = (e[0].min(e[1]), e[0].max(e[1]));
+            let safe = match self.cache.get(&self.graph, u, v) {
+                Some(s) => s,
+                None => {
+                    let s = lp.edge_is_safe(u, v, o);
+                    self.cache.set(&self.graph, u, v, s);
+                    s
+                }
+            };
+            if !safe {
+                return false;
+            }
+        }
+        true
     }
 
     fn replan(&mut self) -> StepEvent {
@@ -262,6 +303,11 @@ impl DynamicPlanner {
     /// # Complexity
     /// A move is O(1); a refresh is one lazy search (see [`super::Planner::plan`]).
     pub fn step(&mut self) -> StepEvent {
+        if self.stale && self.path_still_holds() {
+            // The change did not touch the way ahead: keep going (no new route, no stall).
+            self.stale = false;
+            self.last_failure = None;
+        }
         if self.stale {
             self.stale = false;
             let ev = self.replan();

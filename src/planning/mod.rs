@@ -17,7 +17,9 @@ pub mod search;
 
 pub use dynamic::{DynamicPlanner, StepEvent};
 pub use endpoint::{Endpoint, ImageEndpoint};
-pub use planner::{EdgeCache, GoalPolicy, PlanNote, PlannedPath, Planner, StartPolicy};
+pub use planner::{
+    EdgeCache, GoalPolicy, PlanNote, PlannedPath, Planner, StartPolicy, nearest_free_node,
+};
 pub use render::render_path;
 pub use search::{SearchSpace, Strategy};
 

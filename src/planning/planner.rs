@@ -639,6 +639,39 @@ impl<'a> Planner<'a> {
     }
 }
 
+/// The free node nearest node `u` (`u` itself when free): by the pose metric when `poses`
+/// (`params.len()` values per node, row-major) are given, else by graph distance over every
+/// node. `None` when no node is free (or none is reachable on the graph). What
+/// [`PlanError::GoalInCollision`] offers and [`GoalPolicy::NearestFree`] plans to first.
+pub fn nearest_free_node(
+    graph: &Graph,
+    free: &NodeMask,
+    poses: Option<(&[PoseParam], &[f64])>,
+    u: NodeId,
+) -> Option<NodeId> {
+    if (u as usize) < free.len() && free.is_free(u) {
+        return Some(u);
+    }
+    match poses {
+        Some((params, poses))
+            if !params.is_empty() && poses.len() == graph.node_count() * params.len() =>
+        {
+            let d = params.len();
+            let at = &poses[u as usize * d..(u as usize + 1) * d];
+            let dist: Vec<f32> = poses
+                .par_chunks(d)
+                .map(|q| pose_distance(params, q, at) as f32)
+                .collect();
+            k_nearest(&dist, 1, |v| free.is_free(v))
+                .first()
+                .map(|c| c.0)
+        }
+        _ => nearest_by_graph(graph, u, 1, |v| free.is_free(v))
+            .first()
+            .map(|c| c.0),
+    }
+}
+
 /// An endpoint resolved to a node or a query image.
 enum Resolved<'e> {
     Node(NodeId),

@@ -88,6 +88,11 @@ pub enum PlanGoal {
     Image(String),
     /// The node whose pose is nearest (roadmap column order and units).
     Pose(Vec<f64>),
+    /// The inner goal, or, when its node is in collision now, the nearest free node (by the
+    /// pose metric when the roadmap has poses, else by graph distance; the core's
+    /// `nearest_free_node`, as `roadmap plan --nearest-free-goal`). Without it a goal in
+    /// collision makes the robot wait until it frees.
+    NearestFree(Box<PlanGoal>),
 }
 
 /// Asks a robot to go to a goal (replaces any current goal).

@@ -10,6 +10,7 @@
 //! - `systems`: the Sync / Step / Writeback systems.
 
 mod components;
+mod goals;
 mod joints;
 pub(crate) mod systems;
 
@@ -17,4 +18,5 @@ pub use components::{
     PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RobotLocalPlanner,
     RobotPlayback, RobotState, VisualObstacle, Waiting,
 };
+pub use goals::GoalPicker;
 pub use joints::{JointKind, RobotJoint, TipChain};

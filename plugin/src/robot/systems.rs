@@ -10,8 +10,8 @@ use visual_roadmap::collision::{LocalPlanner, ObstacleMasks};
 use visual_roadmap::imageset::pose::ParamKind;
 use visual_roadmap::imageset::pose::nearest_pose;
 use visual_roadmap::local_planner::Lts;
-use visual_roadmap::planning::PlanError;
 use visual_roadmap::planning::dynamic::{DynamicPlanner, StepEvent};
+use visual_roadmap::planning::{PlanError, nearest_free_node};
 use visual_roadmap::roadmap::Roadmap;
 
 use super::components::{
@@ -238,7 +238,12 @@ pub(crate) fn apply_plan_requests(
             continue;
         };
         let r = &asset.roadmap;
-        let goal = match &req.goal {
+        let (inner, nearest_free) = match &req.goal {
+            PlanGoal::NearestFree(g) => (g.as_ref(), true),
+            g => (g, false),
+        };
+        let goal = match inner {
+            PlanGoal::NearestFree(_) => Err("PlanGoal::NearestFree inside NearestFree".into()),
             PlanGoal::Node(n) => Ok(*n),
             PlanGoal::Image(name) => r
                 .node_named(name)
@@ -251,6 +256,14 @@ pub(crate) fn apply_plan_requests(
                 )
             }),
         };
+        let goal = goal.and_then(|g| {
+            if !nearest_free || g as usize >= r.len() {
+                return Ok(g);
+            }
+            let poses = r.poses().map(|p| (r.pose_params(), p));
+            nearest_free_node(r.graph(), state.planner.free(), poses, g)
+                .ok_or_else(|| format!("node {g} is in collision and no node is free"))
+        });
         match goal.and_then(|g| {
             state
                 .planner
