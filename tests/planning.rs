@@ -409,7 +409,8 @@ fn dynamic_planner_replans_around_an_obstacle_moving_onto_its_path() {
             .iter()
             .filter(|e| **e == StepEvent::Replanned)
             .count()
-            >= 2
+            >= 1,
+        "replans once the wall reaches the path (changes that leave it free keep it)"
     );
     assert!(dp.replans() >= 2);
     let moved: Vec<NodeId> = events

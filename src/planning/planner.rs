@@ -448,6 +448,7 @@ impl<'a> Planner<'a> {
 
     /// Start seeds, and the start node to put in front of the path when the seeds are its
     /// links (a start the image test rejects).
+    #[allow(clippy::type_complexity)]
     fn start_seeds(
         &self,
         e: &Endpoint,
