@@ -313,8 +313,9 @@ mod tests {
         assert!(((sx / n) - (0.5 + 1.0) * s).abs() < 0.6, "{}", sx / n);
         assert!(((sy / n) - (1.0 - 0.25) * s).abs() < 0.6, "{}", sy / n);
         // The box spans x 44.8..51.2 px and y 20.8..27.2 px: any sub-sample inside sets 8 x 8
-        // pixels, and the 1-pixel margin grows that to 10 x 10.
-        assert_eq!(n, 100.0);
+        // pixels, grown by the obstacle margin.
+        let side = 8.0 + 2.0 * visual_roadmap::collision::scene::OBSTACLE_MARGIN_PX as f64;
+        assert_eq!(n, side * side);
         let back = bay.to_workspace(p);
         assert!((back[0] - 0.5).abs() < 1e-5 && (back[1] - 0.25).abs() < 1e-5);
     }

@@ -11,12 +11,20 @@ use thiserror::Error;
 
 use super::{CollisionError, RleMask, foreground_mask};
 
-/// Obstacle foregrounds are grown by this many pixels (square neighbourhood): anti-aliased
-/// obstacle edges fall below the foreground threshold, and a collision test must err towards
-/// "colliding" (thesis: the visual test is conservative). Measured on the bundled arm3 set,
-/// scene `boxes`: without the margin 32 of 3,000 nodes were marked free although they touch
-/// the exact obstacle mask; with 1 px, none (docs/planning.md).
-pub const OBSTACLE_MARGIN_PX: u32 = 1;
+/// Obstacle foregrounds are grown by this many pixels (square neighbourhood). 0: with the
+/// low obstacle threshold [`OBSTACLE_THRESHOLD`] the anti-aliased rims an earlier 1 px margin
+/// covered are foreground already, and the margin only removed free poses. Measured on the
+/// bundled arm3 set against the generator's exact truth (docs/planning.md, "Obstacle masks"):
+/// threshold 24 and 1 px removed 8.60 % / 14.06 % of the free poses (scenes `boxes` /
+/// `narrow`); threshold 8 and no margin removes 3.39 % / 7.46 %, exactly what the image test
+/// on exact masks removes, with 0 colliding poses called free either way.
+pub const OBSTACLE_MARGIN_PX: u32 = 0;
+
+/// Foreground threshold for obstacles (levels of 255, largest channel): an obstacle pixel is
+/// one that differs from the background by more than this, or than the roadmap's own mask
+/// threshold when that is lower. Lower than the robot's default because a collision test must
+/// err towards "colliding": every rim pixel an obstacle touches counts.
+pub const OBSTACLE_THRESHOLD: u8 = 8;
 
 /// `mask` grown by `r` pixels in every direction (Chebyshev distance).
 ///
@@ -46,7 +54,8 @@ pub fn grow_obstacle(mask: &RleMask) -> RleMask {
 }
 
 /// The obstacle mask of one view: the pixels where `scene` differs from `background` by more
-/// than `threshold` in some channel ([`foreground_mask`]), grown by [`OBSTACLE_MARGIN_PX`].
+/// than `threshold.min(OBSTACLE_THRESHOLD)` in some channel ([`foreground_mask`]), grown by
+/// [`OBSTACLE_MARGIN_PX`].
 ///
 /// # Errors
 /// [`CollisionError::ImageSize`] when the two images differ in size.
@@ -55,7 +64,7 @@ pub fn obstacle_mask(
     background: &RgbImage,
     threshold: u8,
 ) -> Result<RleMask, CollisionError> {
-    foreground_mask(scene, background, threshold).map(|m| grow_obstacle(&m))
+    foreground_mask(scene, background, threshold.min(OBSTACLE_THRESHOLD)).map(|m| grow_obstacle(&m))
 }
 
 /// Why the obstacle-scene images of a folder could not be read.
@@ -211,16 +220,19 @@ mod tests {
     }
 
     #[test]
-    fn obstacle_mask_is_the_grown_foreground() {
+    fn obstacle_mask_is_the_low_threshold_foreground() {
         let bg = RgbImage::from_pixel(6, 6, image::Rgb([10, 10, 10]));
         let mut scene = bg.clone();
         scene.put_pixel(2, 2, image::Rgb([200, 10, 10]));
-        scene.put_pixel(5, 0, image::Rgb([10, 30, 10])); // 20 <= threshold: not obstacle
+        scene.put_pixel(5, 0, image::Rgb([10, 30, 10])); // 20 > 8: an obstacle rim
+        scene.put_pixel(0, 5, image::Rgb([10, 18, 10])); // 8 <= threshold: not obstacle
         let m = obstacle_mask(&scene, &bg, 24).unwrap();
         let bits = m.to_bits();
         for y in 0..6u32 {
             for x in 0..6u32 {
-                let want = x.abs_diff(2) <= 1 && y.abs_diff(2) <= 1;
+                let r = OBSTACLE_MARGIN_PX;
+                let want = (x.abs_diff(2) <= r && y.abs_diff(2) <= r)
+                    || (x.abs_diff(5) <= r && y.abs_diff(0) <= r);
                 assert_eq!(bits[(y * 6 + x) as usize], want, "({x}, {y})");
             }
         }
