@@ -57,8 +57,8 @@ fn every_concrete_readme_command_parses() {
     else {
         panic!("{plan}");
     };
-    assert_eq!(p.from, "00001.png");
-    assert_eq!(p.to, "pose:170,10,10");
+    assert_eq!(p.from.as_deref(), Some("00001.png"));
+    assert_eq!(p.to.as_deref(), Some("pose:170,10,10"));
     assert_eq!(p.local_planner, LocalPlannerArg::Lts);
 }
 
