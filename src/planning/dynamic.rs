@@ -5,7 +5,8 @@
 //!
 //! ```text
 //!  set_obstacle / remove_obstacle (any time) ──> free space updated, plan marked stale
-//!  step():  stale?  ── current blocked ──> Blocked(StartInCollision)
+//!  step():  stale?  ── path ahead still free and safe ──> keep it (moves on)
+//!             │     ── current blocked, no safe link ──> Blocked(StartInCollision)
 //!             │     ── goal blocked    ──> Waiting(GoalInCollision)   (until it frees)
 //!             │     ── no free path    ──> Blocked(NoFreePath)        (until a change)
 //!             │     ── path found      ──> Replanned                  (call step again)
@@ -13,7 +14,7 @@
 //! ```
 
 use super::PlanError;
-use super::planner::{EdgeCache, plan_lazy};
+use super::planner::{EdgeCache, link_blocked_node, nearest_by_graph, plan_lazy};
 use super::search::{SearchSpace, Strategy};
 use crate::collision::tracker::Update;
 use crate::collision::{FreeSpaceTracker, LocalPlanner, NodeMasks, ObstacleId, ObstacleMasks};
@@ -49,6 +50,7 @@ pub enum StepEvent {
 pub struct DynamicPlanner {
     graph: Arc<Graph>,
     tracker: FreeSpaceTracker,
+    masks: Arc<NodeMasks>,
     local: Option<Arc<dyn LocalPlanner + Send>>,
     union: Option<ObstacleMasks>,
     cache: EdgeCache,
@@ -62,6 +64,11 @@ pub struct DynamicPlanner {
     replans: usize,
     /// Search used when replanning. Default [`Strategy::Bidirectional`].
     pub strategy: Strategy,
+    /// After an obstacle change, keep following the current path when it is still free and
+    /// its edges safe (the change did not touch the way ahead) instead of planning a new
+    /// route; a path the change blocks is always replanned. Default `true`: the robot does
+    /// not switch between equally short routes every time a far-away obstacle moves.
+    pub keep_valid_path: bool,
 }
 
 impl DynamicPlanner {
@@ -93,7 +100,8 @@ impl DynamicPlanner {
         Ok(DynamicPlanner {
             cache: EdgeCache::new(&graph),
             space: SearchSpace::new(n),
-            tracker: FreeSpaceTracker::new(masks),
+            tracker: FreeSpaceTracker::new(Arc::clone(&masks)),
+            masks,
             graph,
             local,
             union: None,
@@ -104,6 +112,7 @@ impl DynamicPlanner {
             last_failure: None,
             replans: 0,
             strategy: Strategy::default(),
+            keep_valid_path: true,
         })
     }
 
@@ -181,21 +190,85 @@ impl DynamicPlanner {
         self.replans
     }
 
+    /// Whether the remaining path (from the current node to the goal) is still free and its
+    /// edges safe against the current obstacles (checked by the local planner, cached).
+    fn path_still_holds(&mut self) -> bool {
+        if !self.keep_valid_path
+            || self.path.len() < 2
+            || self.path[0] != self.current
+            || *self.path.last().expect("non-empty") != self.goal
+        {
+            return false;
+        }
+        let free = self.tracker.free();
+        if !self.path.iter().all(|&u| free.is_free(u)) {
+            return false;
+        }
+        let (Some(lp), Some(o)) = (&self.local, &self.union) else {
+            return true;
+        };
+        for e in self.path.windows(2) {
+            let (u, v) = (e[0].min(e[1]), e[0].max(e[1]));
+            let safe = match self.cache.get(&self.graph, u, v) {
+                Some(s) => s,
+                None => {
+                    let s = lp.edge_is_safe(u, v, o);
+                    self.cache.set(&self.graph, u, v, s);
+                    s
+                }
+            };
+            if !safe {
+                return false;
+            }
+        }
+        true
+    }
+
     fn replan(&mut self) -> StepEvent {
         self.path.clear();
         let free = self.tracker.free();
-        if !free.is_free(self.current) {
-            return StepEvent::Blocked(PlanError::StartInCollision {
-                node: Some(self.current),
-            });
-        }
         if !free.is_free(self.goal) {
+            let overlap_px = self
+                .union
+                .as_ref()
+                .map_or_else(Vec::new, |o| o.overlap_per_view(self.masks.node(self.goal)));
+            let nearest_free = nearest_by_graph(&self.graph, self.goal, 1, |v| free.is_free(v))
+                .first()
+                .map(|c| c.0);
             return StepEvent::Waiting(PlanError::GoalInCollision {
                 node: Some(self.goal),
+                overlap_px,
+                nearest_free,
             });
         }
-        let check = match (&self.local, &self.union) {
-            (Some(lp), Some(o)) => Some((lp.as_ref() as &dyn LocalPlanner, o)),
+        let local = self
+            .local
+            .as_ref()
+            .map(|lp| lp.as_ref() as &dyn LocalPlanner);
+        // The robot is where it is: when an obstacle came onto its node, it leaves by the
+        // links to its nearest free nodes that are safe against the obstacles less its own
+        // pixels (thesis: the start is never removed).
+        let (start, prefix) = if free.is_free(self.current) {
+            (vec![(self.current, 0.0)], None)
+        } else {
+            let links = link_blocked_node(
+                &self.graph,
+                &self.masks,
+                free,
+                local,
+                self.union.as_ref(),
+                self.current,
+                10,
+            );
+            if links.is_empty() {
+                return StepEvent::Blocked(PlanError::StartInCollision {
+                    node: Some(self.current),
+                });
+            }
+            (links, Some(self.current))
+        };
+        let check = match (local, &self.union) {
+            (Some(lp), Some(o)) => Some((lp, o)),
             _ => None,
         };
         let found = plan_lazy(
@@ -203,7 +276,7 @@ impl DynamicPlanner {
             free,
             &mut self.space,
             &mut self.cache,
-            &[(self.current, 0.0)],
+            &start,
             &[(self.goal, 0.0)],
             check,
             self.strategy,
@@ -212,6 +285,9 @@ impl DynamicPlanner {
         match found {
             Some(p) => {
                 self.path = p.nodes;
+                if let Some(u) = prefix {
+                    self.path.insert(0, u);
+                }
                 StepEvent::Replanned
             }
             None => StepEvent::Blocked(PlanError::NoFreePath {
@@ -227,6 +303,11 @@ impl DynamicPlanner {
     /// # Complexity
     /// A move is O(1); a refresh is one lazy search (see [`super::Planner::plan`]).
     pub fn step(&mut self) -> StepEvent {
+        if self.stale && self.path_still_holds() {
+            // The change did not touch the way ahead: keep going (no new route, no stall).
+            self.stale = false;
+            self.last_failure = None;
+        }
         if self.stale {
             self.stale = false;
             let ev = self.replan();

@@ -228,7 +228,7 @@ fn every_documented_command_parses() {
     let Command::Plan(p) = Cli::try_parse_from(&plan.words).unwrap().command else {
         panic!("{:?}", plan.words);
     };
-    assert_eq!(p.from, "00001.png");
-    assert_eq!(p.to, "pose:170,10,10");
+    assert_eq!(p.from.as_deref(), Some("00001.png"));
+    assert_eq!(p.to.as_deref(), Some("pose:170,10,10"));
     assert_eq!(p.local_planner, LocalPlannerArg::Lts);
 }
