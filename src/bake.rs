@@ -300,12 +300,17 @@ pub fn bake(
     let inc = |d: u64| progress.inc(d);
     let t = Instant::now();
     let (lists, recall) = match &opts.builder {
-        BuilderChoice::Exact => {
-            progress.start("k-NN (exact)", knn::exact_progress_total(n));
-            let l = knn::exact(metric.as_ref(), opts.k, &inc)?;
-            progress.finish();
-            (l, None)
-        }
+        BuilderChoice::Exact => match pose_index(set, &opts.metric)? {
+            // A pose-only metric: the pose index gives the exact builder's lists, ties and
+            // all (tests/pose_index.rs), 31-38x faster on 20,000 arm poses (docs/knn.md).
+            Some(index) => (index.knn_lists(opts.k)?, None),
+            None => {
+                progress.start("k-NN (exact)", knn::exact_progress_total(n));
+                let l = knn::exact(metric.as_ref(), opts.k, &inc)?;
+                progress.finish();
+                (l, None)
+            }
+        },
         BuilderChoice::Fast {
             params,
             projection_dims,
@@ -739,6 +744,24 @@ pub fn default_metric(set: &ImageSet, base: &PixelSpec) -> MetricSpec {
     } else {
         MetricSpec::Pixels(base.clone())
     }
+}
+
+/// The pose index for a metric that is the pose metric alone, where its k-d tree serves
+/// (up to [`knn::pose_index::MAX_TREE_COLUMNS`] columns, finite poses); `None` otherwise.
+fn pose_index(
+    set: &ImageSet,
+    spec: &MetricSpec,
+) -> Result<Option<knn::pose_index::PoseIndex>, BakeError> {
+    let MetricSpec::Pose { params } = spec else {
+        return Ok(None);
+    };
+    let m = pose_metric(set, params)?;
+    let values: Vec<f64> = (0..set.len()).flat_map(|i| m.row(i).to_vec()).collect();
+    Ok(
+        knn::pose_index::PoseIndex::with_default_wrap(m.params(), &values)
+            .ok()
+            .filter(knn::pose_index::PoseIndex::uses_tree),
+    )
 }
 
 fn pose_metric(set: &ImageSet, params: &[String]) -> Result<PoseMetric, BakeError> {
