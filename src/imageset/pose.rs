@@ -274,8 +274,8 @@ pub fn wrapped_distance(params: &[PoseParam], a: &[f64], b: &[f64]) -> f64 {
 /// The row whose pose (row `u` of the row-major `poses`, `params.len()` values per row; the
 /// rows are the images, so `u` is a roadmap node id) is nearest to `pose` by
 /// [`pose_distance`], ties by smallest id; `None` for no rows. Brute force: O(n d) for d
-/// parameters, under a millisecond for 20,000 nodes of a few parameters, which is why no
-/// k-d tree is built (the circular angle metric would need a custom one).
+/// parameters, under a millisecond for 20,000 nodes of a few parameters. For many queries on
+/// one table, the pose index (`knn::pose_index::PoseIndex`) answers the same, faster.
 pub fn nearest_pose(params: &[PoseParam], poses: &[f64], pose: &[f64]) -> Option<(u32, f64)> {
     let d = params.len().max(1);
     poses

@@ -226,7 +226,6 @@ pub fn validate(cli: &Cli) -> Result<()> {
             .filter_map(|(f, p)| p.map(|p| (f, p)))
             .collect();
             crate::outputs::check(&outs, &[("the roadmap", a.roadmap.clone())])?;
-            range("--max-dims", a.max_dims, 1, 64)?;
             range("--dims", a.dims, 2, 3)?;
         }
         Command::Atlas(a) => {
