@@ -646,3 +646,23 @@ fn nearest_node_equals_the_scan() {
     }
     assert_eq!(m.nearest_node(&[0.0]), None, "a pose of the wrong length");
 }
+
+/// One avatar has no other to correlate with: the report says the between-avatar bar is not
+/// measured instead of printing a correlation of 0 as a pass; two avatars measure it.
+#[test]
+fn one_avatar_does_not_pass_the_correlation_bar_by_default() {
+    let w = office();
+    let m = model(&w, &BehaviourConfig::default());
+    let one = evaluate_idle(&m, 1, 0.5, 3, None).to_string();
+    assert!(
+        one.contains("not measured (needs 2 or more avatars)"),
+        "{one}"
+    );
+    assert!(!one.contains("between avatars (pooled)"), "{one}");
+    let two = evaluate_idle(&m, 2, 0.5, 3, None).to_string();
+    assert!(
+        two.contains("|corr| between avatars (pooled), yaw_deg"),
+        "{two}"
+    );
+    assert!(!two.contains("not measured"), "{two}");
+}

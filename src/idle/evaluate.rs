@@ -493,7 +493,19 @@ impl fmt::Display for IdleReport {
             "longest repeated stretch (visits)",
             format!("{} of {:.0}", self.longest_repeat_visits, self.mean_visits)
         )?;
-        for c in &self.correlations {
+        if self.avatars < 2 && !self.correlations.is_empty() {
+            // One avatar has no other to correlate with: the bar is not measured, and says so
+            // rather than printing a correlation of 0 as a pass.
+            writeln!(
+                f,
+                "{:<44} {:>12} {:>14}  {}",
+                "|corr| between avatars",
+                "n/a",
+                format!("< {CORRELATION_BAR}"),
+                "not measured (needs 2 or more avatars)"
+            )?;
+        }
+        for c in self.correlations.iter().filter(|_| self.avatars >= 2) {
             row(
                 f,
                 &format!("|corr| between avatars (pooled), {}", c.param),
