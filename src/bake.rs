@@ -756,9 +756,8 @@ fn pose_index(
         return Ok(None);
     };
     let m = pose_metric(set, params)?;
-    let values: Vec<f64> = (0..set.len()).flat_map(|i| m.row(i).to_vec()).collect();
     Ok(
-        knn::pose_index::PoseIndex::with_default_wrap(m.params(), &values)
+        knn::pose_index::PoseIndex::with_default_wrap(m.params(), m.values())
             .ok()
             .filter(knn::pose_index::PoseIndex::uses_tree),
     )

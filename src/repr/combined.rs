@@ -32,6 +32,11 @@ impl PoseMetric {
         &self.params
     }
 
+    /// All rows, row-major (`params().len()` values per node).
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
     /// Row `i`.
     pub fn row(&self, i: usize) -> &[f64] {
         let p = self.params.len();
