@@ -15,31 +15,7 @@ use visual_roadmap::planning::{Endpoint, GoalPolicy, PlanError, PlanNote, Planne
 
 #[path = "support/point_world.rs"]
 mod point_world;
-use point_world::{H, R, W, dist, rect, world};
-
-/// The exact local planner: the disc swept along the segment.
-struct SweptDisc {
-    pos: Vec<(f32, f32)>,
-}
-
-fn swept(a: (f32, f32), b: (f32, f32)) -> RleMask {
-    RleMask::from_predicate(W, H, |i| {
-        let p = ((i as u32 % W) as f32 + 0.5, (i as u32 / W) as f32 + 0.5);
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let l2 = (dx * dx + dy * dy).max(1e-9);
-        let t = (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / l2).clamp(0.0, 1.0);
-        dist(p, (a.0 + t * dx, a.1 + t * dy)) <= R
-    })
-}
-
-impl LocalPlanner for SweptDisc {
-    fn name(&self) -> &str {
-        "swept-disc"
-    }
-    fn edge_is_safe(&self, u: NodeId, v: NodeId, obstacle: &ObstacleMasks) -> bool {
-        !obstacle.collides(&[swept(self.pos[u as usize], self.pos[v as usize])])
-    }
-}
+use point_world::{H, SweptDisc, W, rect, swept, world};
 
 fn brute_overlap(a: &RleMask, b: &RleMask) -> u64 {
     a.to_bits()

@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 use visual_roadmap::collision::{
-    CollisionError, LocalPlanner, NodeMasks, ObstacleMasks, RleMask, free_space,
+    CollisionError, LocalPlanner, NodeMasks, ObstacleMasks, free_space,
 };
 use visual_roadmap::graph::{Graph, NodeId, NodeMask};
 use visual_roadmap::imageset::PoseParam;
@@ -19,33 +19,7 @@ use visual_roadmap::planning::{
 
 #[path = "support/point_world.rs"]
 mod point_world;
-use point_world::{H, R, W, disc, dist, rect, world};
-
-/// A real local planner: the swept disc along the segment u -> v tested against the obstacle.
-struct SweptDisc {
-    pos: Vec<(f32, f32)>,
-}
-
-impl SweptDisc {
-    fn swept(&self, a: (f32, f32), b: (f32, f32)) -> RleMask {
-        RleMask::from_predicate(W, H, |i| {
-            let p = ((i as u32 % W) as f32 + 0.5, (i as u32 / W) as f32 + 0.5);
-            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-            let l2 = (dx * dx + dy * dy).max(1e-9);
-            let t = (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / l2).clamp(0.0, 1.0);
-            dist(p, (a.0 + t * dx, a.1 + t * dy)) <= R
-        })
-    }
-}
-
-impl LocalPlanner for SweptDisc {
-    fn name(&self) -> &str {
-        "swept-disc"
-    }
-    fn edge_is_safe(&self, u: NodeId, v: NodeId, obstacle: &ObstacleMasks) -> bool {
-        !obstacle.collides(&[self.swept(self.pos[u as usize], self.pos[v as usize])])
-    }
-}
+use point_world::{H, SweptDisc, W, disc, dist, rect, world};
 
 #[test]
 fn planner_matches_plain_dijkstra_on_the_free_mask() {

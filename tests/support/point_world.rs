@@ -4,7 +4,7 @@
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use visual_roadmap::collision::{NodeMasks, RleMask};
+use visual_roadmap::collision::{LocalPlanner, NodeMasks, ObstacleMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
 
 pub const W: u32 = 64;
@@ -68,4 +68,30 @@ pub fn world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> World {
 /// Euclidean distance.
 pub fn dist(a: (f32, f32), b: (f32, f32)) -> f32 {
     ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+}
+
+/// The exact local planner of this world: the disc swept along the segment between the two
+/// nodes' positions.
+pub struct SweptDisc {
+    pub pos: Vec<(f32, f32)>,
+}
+
+/// The disc of radius [`R`] swept from `a` to `b`.
+pub fn swept(a: (f32, f32), b: (f32, f32)) -> RleMask {
+    RleMask::from_predicate(W, H, |i| {
+        let p = ((i as u32 % W) as f32 + 0.5, (i as u32 / W) as f32 + 0.5);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let l2 = (dx * dx + dy * dy).max(1e-9);
+        let t = (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / l2).clamp(0.0, 1.0);
+        dist(p, (a.0 + t * dx, a.1 + t * dy)) <= R
+    })
+}
+
+impl LocalPlanner for SweptDisc {
+    fn name(&self) -> &str {
+        "swept-disc"
+    }
+    fn edge_is_safe(&self, u: NodeId, v: NodeId, obstacle: &ObstacleMasks) -> bool {
+        !obstacle.collides(&[swept(self.pos[u as usize], self.pos[v as usize])])
+    }
 }
