@@ -625,6 +625,15 @@ pub fn build_metric(
                 }
             }
             MetricSpec::Pose { params } => TermData::Pose(pose_metric(set, params)?),
+            MetricSpec::PoseProjection { params, dims, seed } => {
+                let m = pose_metric(set, params)?;
+                TermData::Projected(crate::repr::actuator::project_poses(
+                    m.params(),
+                    m.values(),
+                    *dims,
+                    *seed,
+                )?)
+            }
             MetricSpec::TrackedPoints => {
                 let views: Vec<String> = set.views().iter().map(|v| v.name.clone()).collect();
                 let points = crate::features::TrackedPoints::read(set.root(), &views, set.names())?;
