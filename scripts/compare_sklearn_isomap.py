@@ -62,8 +62,11 @@ def main():
     tmp = tempfile.mkdtemp()
     rm = os.path.join(tmp, "set.roadmap.ron")
     t0 = time.perf_counter()
-    subprocess.check_call([exe, "bake", args.set, "--views", args.view, "-k", "10", "-q", "-o", rm])
+    # Isomap's graph: every k-NN pair an edge (union), weighted by the pixel L2 distance.
+    bake_out = subprocess.check_output([exe, "bake", args.set, "--views", args.view, "-k", "10", "--metric", "pixels",
+                                        "--edges", "union", "--weights", "image", "-o", rm], text=True)
     t_bake = time.perf_counter() - t0
+    t_graph = next((l.split()[-1] for l in bake_out.splitlines() if l.strip().startswith("k-NN graph")), "?")
     t0 = time.perf_counter()
     out = subprocess.check_output([exe, "manifold", rm, "--max-dims", str(args.max_dims), "--landmarks", "exact",
                                    "--json", os.path.join(tmp, "m.json"), "--embedding", os.path.join(tmp, "e.csv")], text=True)
@@ -113,9 +116,11 @@ def main():
     print(f"Procrustes correlation of the 2-D embeddings: {pc:.4f}")
     print(f"time: roadmap bake {t_bake:.2f} s + roadmap manifold {t_manifold:.2f} s = {t_bake + t_manifold:.2f} s; "
           f"scikit-learn fit {t_sk:.2f} s; ratio {(t_bake + t_manifold) / t_sk:.3f}x")
-    for line in out.splitlines():
-        if line.strip().startswith("time"):
-            print("ours per stage:", line.strip())
+    ts = ours["times_s"]
+    print(f"ours per stage: bake {t_bake:.2f} s (k-NN graph {t_graph}), manifold load {ts['load']:.2f} s, "
+          f"geodesics {ts['geodesics']:.2f} s, eigensolve {ts['eigensolve']:.2f} s, residual {ts['residual']:.2f} s")
+    ratio = (t_bake + t_manifold) / t_sk
+    print(f"speed bar: ours {ratio:.3f}x scikit-learn's fit ({'PASS' if ratio <= 0.15 else 'MISS'} at <= 0.15x)")
     ok = worst <= 0.02 and pc >= 0.99 and ours["dof"] == elbow(rv_sk)
     print("PASS" if ok else "FAIL", f"(max |rv difference| {worst:.4f} <= 0.02, Procrustes {pc:.4f} >= 0.99, same dof)")
     sys.exit(0 if ok else 1)

@@ -95,6 +95,28 @@ fn symmetrise(m: &mut DistanceMatrix) {
     }
 }
 
+/// Shortest-path distances from each of `sources` to every node: row `i` holds the
+/// distances from `sources[i]`. Sources run in parallel (rayon).
+///
+/// # Complexity
+/// `sources.len()` Dijkstra runs, O(sources.len() n) memory.
+pub fn from_sources(graph: &Graph, sources: &[NodeId]) -> DistanceMatrix {
+    let n = graph.node_count();
+    let mut data = vec![0f32; sources.len() * n];
+    if n > 0 {
+        data.par_chunks_mut(n)
+            .zip(sources.par_iter())
+            .for_each_init(BinaryHeap::new, |heap, (row, &s)| {
+                dijkstra_into(graph, s, row, heap)
+            });
+    }
+    DistanceMatrix {
+        rows: sources.len(),
+        cols: n,
+        data,
+    }
+}
+
 /// Landmark geodesics: `count` landmarks chosen by max-min (the first is `first`, each next
 /// one is the node farthest from all landmarks chosen so far, ties to the smallest id) and
 /// the `count x n` matrix of their distances to every node. The graph must be connected.

@@ -102,8 +102,12 @@ pub fn isomap(graph: &Graph, params: &IsomapParams) -> Result<Isomap, ManifoldEr
         Some(m) => {
             let t = Instant::now();
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(params.seed);
-            let first = rng.random_range(0..nc) as NodeId;
-            let (lm, to_nodes) = geodesic::maxmin_landmarks(&sub, m, first);
+            // Landmarks drawn uniformly without replacement: a sample of the nodes, so the
+            // landmark MDS sees the set's own distribution (max-min landmarks lie on the
+            // rim and tilt the first axes: rv(1) of the office 0.58 against 0.45 exact) and
+            // the landmark x all pairs are an unbiased sample of all pairs.
+            let lm = sample_nodes(nc, m, &mut rng);
+            let to_nodes = geodesic::from_sources(&sub, &lm);
             times.geodesics = t.elapsed();
             let t = Instant::now();
             let mut ld = DistanceMatrix {
@@ -143,4 +147,18 @@ pub fn isomap(graph: &Graph, params: &IsomapParams) -> Result<Isomap, ManifoldEr
         landmarks,
         times,
     })
+}
+
+/// `count` distinct nodes of `0..n` (all of them when `count >= n`), drawn from `rng`
+/// (a partial Fisher-Yates shuffle), ascending.
+fn sample_nodes(n: usize, count: usize, rng: &mut impl Rng) -> Vec<NodeId> {
+    let mut all: Vec<NodeId> = (0..n as NodeId).collect();
+    let count = count.min(n);
+    for i in 0..count {
+        let j = rng.random_range(i..n);
+        all.swap(i, j);
+    }
+    all.truncate(count);
+    all.sort_unstable();
+    all
 }

@@ -16,7 +16,7 @@
 //! ```
 //!
 //! - [`geodesic`]: all-pairs geodesics (one Dijkstra per source, in parallel), landmark
-//!   geodesics with max-min landmark choice.
+//!   geodesics with a seeded uniform landmark draw.
 //! - [`mds`]: classical MDS of squared distances (largest *algebraic* eigenpairs of the
 //!   double-centred matrix, matrix-free) and landmark MDS triangulation.
 //! - [`residual`]: residual variance per dimension and the elbow rule.

@@ -14,11 +14,11 @@ pub const AUTO_LANDMARKS: usize = 1_000;
 /// Exact or landmark Isomap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Landmarks {
-    /// Exact up to [`EXACT_LIMIT`] nodes, 1,000 max-min landmarks above.
+    /// Exact up to [`EXACT_LIMIT`] nodes, 1,000 random landmarks above.
     Auto,
     /// Always exact (all-pairs geodesics).
     Exact,
-    /// Landmark Isomap with this many max-min landmarks.
+    /// Landmark Isomap with this many landmarks (drawn uniformly, seeded).
     Count(usize),
 }
 
@@ -30,7 +30,7 @@ pub struct IsomapParams {
     pub max_dims: usize,
     /// Exact or landmark mode.
     pub landmarks: Landmarks,
-    /// Seed of the first max-min landmark (landmark mode only).
+    /// Seed of the landmark draw (landmark mode only).
     pub seed: u64,
 }
 
@@ -77,7 +77,7 @@ pub struct Isomap {
     pub residual_variance: Vec<f64>,
     /// The intrinsic dimension estimate ([`super::elbow`] of the residual variances).
     pub dof: usize,
-    /// The landmarks (ids in the input graph, in max-min order), `None` in exact mode.
+    /// The landmarks (ids in the input graph, ascending), `None` in exact mode.
     pub landmarks: Option<Vec<NodeId>>,
     /// Time per stage.
     pub times: StageTimes,

@@ -45,11 +45,11 @@ pub struct ManifoldArgs {
     /// Largest embedding dimension: residual variances for d = 1..=this.
     #[arg(long, default_value_t = 6)]
     pub max_dims: usize,
-    /// `auto` (exact up to 10,000 nodes, 1,000 max-min landmarks above), `exact`, or a
+    /// `auto` (exact up to 10,000 nodes, 1,000 random landmarks above), `exact`, or a
     /// landmark count.
     #[arg(long, default_value = "auto")]
     pub landmarks: LandmarksArg,
-    /// Seed of the first landmark (landmark mode).
+    /// Seed of the landmark draw (landmark mode).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Write the summary as JSON (residual_variance, dof, nodes_embedded, landmarks, ...).
@@ -101,7 +101,7 @@ pub fn run(args: &ManifoldArgs) -> Result<()> {
     // Everything is rendered in memory first; files are written (atomically) at the end.
     let mut outputs: Vec<(&Path, Vec<u8>)> = Vec::new();
     if let Some(p) = &args.json {
-        outputs.push((p, json(&r, &label, &iso).into_bytes()));
+        outputs.push((p, json(&r, &label, &iso, load).into_bytes()));
     }
     if let Some(p) = &args.embedding {
         outputs.push((p, embedding_csv(&r, &iso).into_bytes()));
@@ -253,7 +253,7 @@ fn summary(label: &str, iso: &Isomap, load: std::time::Duration) -> String {
         Some(l) => {
             let _ = writeln!(
                 s,
-                "  mode           landmark Isomap, {} max-min landmarks",
+                "  mode           landmark Isomap, {} random landmarks (seeded)",
                 l.len()
             );
         }
@@ -290,7 +290,8 @@ fn summary(label: &str, iso: &Isomap, load: std::time::Duration) -> String {
     s
 }
 
-fn json(r: &Roadmap, label: &str, iso: &Isomap) -> String {
+fn json(r: &Roadmap, label: &str, iso: &Isomap, load: std::time::Duration) -> String {
+    let t = &iso.times;
     let names = |v: &[u32]| v.iter().map(|&u| r.name(u).to_string()).collect::<Vec<_>>();
     let value = serde_json::json!({
         "roadmap": label,
@@ -304,6 +305,13 @@ fn json(r: &Roadmap, label: &str, iso: &Isomap) -> String {
         "elbow_rule": format!("smallest d with rv[d] - min(rv[d' > d]) < max({ELBOW_FLOOR}, {ELBOW_TOLERANCE} * rv[1])"),
         "mode": if iso.landmarks.is_some() { "landmark" } else { "exact" },
         "landmarks": iso.landmarks.as_deref().map(names),
+        "times_s": {
+            "load": load.as_secs_f64(),
+            "component": t.component.as_secs_f64(),
+            "geodesics": t.geodesics.as_secs_f64(),
+            "eigensolve": t.eigensolve.as_secs_f64(),
+            "residual": t.residual.as_secs_f64(),
+        },
     });
     let mut s = serde_json::to_string_pretty(&value).expect("JSON of plain values");
     s.push('\n');

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use visual_roadmap_worlds::robots::generate::{GenerateConfig, generate};
+use visual_roadmap_worlds::robots::generate::{GenerateConfig, generate_limited};
 use visual_roadmap_worlds::robots::sheet::contact_sheet;
 use visual_roadmap_worlds::robots::truth::{CheckMode, TruthSet, read_path_file};
 use visual_roadmap_worlds::robots::world::RobotKind;
@@ -31,6 +31,19 @@ pub struct GenerateRobotArgs {
     /// Replace an existing output folder whole.
     #[arg(long)]
     pub overwrite: bool,
+    /// Limit every angle joint to MIN,MAX degrees, not wrapping (e.g. `--limits=-135,135`:
+    /// non-wrapping arm2 / arm3 sets, the thesis's SCARA ranges). Default: the kind's own.
+    #[arg(long, value_parser = parse_limits, allow_hyphen_values = true)]
+    pub limits: Option<[f64; 2]>,
+}
+
+fn parse_limits(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("'{s}' is not MIN,MAX in degrees: write e.g. --limits=-135,135");
+    let (a, b) = s.split_once(',').ok_or_else(bad)?;
+    Ok([
+        a.trim().parse().map_err(|_| bad())?,
+        b.trim().parse().map_err(|_| bad())?,
+    ])
 }
 
 /// Runs `roadmap generate robot`; prints a summary per scene on stdout.
@@ -44,7 +57,7 @@ pub fn run_generate(args: &GenerateRobotArgs) -> anyhow::Result<()> {
         overwrite: args.overwrite,
     };
     let t = std::time::Instant::now();
-    let rep = generate(&cfg).with_context(|| {
+    let rep = generate_limited(&cfg, args.limits).with_context(|| {
         format!(
             "generating the {} set in {}",
             args.kind.name(),

@@ -77,6 +77,60 @@ struct Row {
 /// O(N V (P + L O)) for N configurations, V views, P pixels rendered per image, L links and
 /// O obstacles per scene; parallel over configurations.
 pub fn generate(cfg: &GenerateConfig) -> Result<GenerateReport, RobotError> {
+    generate_limited(cfg, None)
+}
+
+/// The standard world of `kind`, every angle joint limited to `limits` (degrees, not
+/// wrapping) when given: `[-135, 135]` turns the fully rotating `arm2` / `arm3` into
+/// non-wrapping sets and gives the thesis's SCARA ranges.
+///
+/// # Errors
+/// [`RobotError::BadParam`] for limits outside -180..=180, not increasing, or on a robot
+/// without angle joints (the mobile robot).
+pub fn limited_world(
+    kind: RobotKind,
+    size: u32,
+    count: usize,
+    seed: u64,
+    limits: Option<[f64; 2]>,
+) -> Result<World, RobotError> {
+    let mut world = World::standard(kind, size, count, seed);
+    let Some([lo, hi]) = limits else {
+        return Ok(world);
+    };
+    if !(lo.is_finite() && hi.is_finite() && -180.0 <= lo && lo < hi && hi <= 180.0) {
+        return Err(RobotError::BadParam {
+            what: "limits",
+            value: format!("{lo},{hi}"),
+            hint: "give MIN,MAX in degrees with -180 <= MIN < MAX <= 180 (e.g. --limits=-135,135)",
+        });
+    }
+    let mut any = false;
+    for j in world.joints.iter_mut().filter(|j| j.name.ends_with("_deg")) {
+        j.min = lo;
+        j.max = hi;
+        j.wraps = false;
+        any = true;
+    }
+    if !any {
+        return Err(RobotError::BadParam {
+            what: "limits",
+            value: format!("{lo},{hi} for the {} robot", kind.name()),
+            hint: "joint limits apply to the arms' angle joints (arm2, arm3, scara, spatial3); the mobile robot has none",
+        });
+    }
+    Ok(world)
+}
+
+/// [`generate`] with every angle joint limited to `limits` (see [`limited_world`]); `None`
+/// is the standard world.
+///
+/// # Errors
+/// As [`generate`] and [`limited_world`].
+pub fn generate_limited(
+    cfg: &GenerateConfig,
+    limits: Option<[f64; 2]>,
+) -> Result<GenerateReport, RobotError> {
     if cfg.count == 0 {
         return Err(RobotError::BadParam {
             what: "count",
@@ -91,7 +145,7 @@ pub fn generate(cfg: &GenerateConfig) -> Result<GenerateReport, RobotError> {
             hint: "use a square image side between 16 and 1024 pixels (default 100)",
         });
     }
-    let world = World::standard(cfg.kind, cfg.size, cfg.count, cfg.seed);
+    let world = limited_world(cfg.kind, cfg.size, cfg.count, cfg.seed, limits)?;
     let views = world.view_names();
     let view_refs: Vec<&str> = views.iter().map(String::as_str).collect();
     let writer = ImageSetWriter::create(&cfg.out, &view_refs, cfg.overwrite)?;
