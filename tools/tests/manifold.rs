@@ -80,21 +80,19 @@ fn office_roadmap_has_two_degrees_of_freedom() {
         &p("l.json"),
     ]);
     assert!(ok, "{err}");
-    assert!(out.contains("400 max-min landmarks"), "{out}");
+    assert!(out.contains("400 random landmarks"), "{out}");
     let lj: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(p("l.json")).unwrap()).unwrap();
     assert_eq!(lj["landmarks"].as_array().unwrap().len(), 400);
-    // From d 2 on within 0.02; at d 1 the landmark x all-pairs residual variance (max-min
-    // landmarks sit on the rim) reads higher: 0.54 against 0.45 here.
+    // Uniform landmarks: within 0.02 of exact Isomap at every d.
     assert_eq!(lj["dof"], 2);
     for (d, (a, b)) in rv
         .iter()
         .zip(lj["residual_variance"].as_array().unwrap())
         .enumerate()
     {
-        let tol = if d == 0 { 0.12 } else { 0.02 };
         assert!(
-            (a - b.as_f64().unwrap()).abs() < tol,
+            (a - b.as_f64().unwrap()).abs() < 0.02,
             "d {}: {a} vs {b}",
             d + 1
         );
@@ -195,4 +193,94 @@ fn bad_input_is_a_clear_error_and_writes_nothing() {
     assert!(!ok);
     assert!(err.contains("at least 3"), "{err}");
     assert!(!json.exists());
+}
+
+#[test]
+fn a_generated_limited_arm2_has_two_degrees_of_freedom() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |f: &str| dir.path().join(f).display().to_string();
+    let (ok, out, err) = roadmap(&[
+        "generate",
+        "robot",
+        "--kind",
+        "arm2",
+        "-n",
+        "600",
+        "--size",
+        "32",
+        "--limits=-135,135",
+        "-o",
+        &p("arm2"),
+    ]);
+    assert!(ok, "{out}\n{err}");
+    let joints = std::fs::read_to_string(p("arm2/joints.ron")).unwrap();
+    assert!(
+        joints.contains("\"q1_deg\": (min: -135.0, max: 135.0)") && !joints.contains("wraps"),
+        "{joints}"
+    );
+    for metric in ["actuator:200", "pose"] {
+        let (ok, out, err) = roadmap(&[
+            "bake",
+            &p("arm2"),
+            "--metric",
+            metric,
+            "--edges",
+            "union",
+            "--weights",
+            "image",
+            "-o",
+            &p("arm2.roadmap.ron"),
+        ]);
+        assert!(ok, "{metric}: {out}\n{err}");
+        let (ok, out, err) = roadmap(&["manifold", &p("arm2.roadmap.ron"), "--json", &p("m.json")]);
+        assert!(ok, "{metric}: {out}\n{err}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p("m.json")).unwrap()).unwrap();
+        assert_eq!(json["dof"], 2, "{metric}: {out}");
+        let rv = json["residual_variance"].as_array().unwrap();
+        assert!(rv[1].as_f64().unwrap() < 0.05, "{metric}: {out}");
+        for stage in ["geodesics", "eigensolve", "residual"] {
+            assert!(json["times_s"][stage].as_f64().unwrap() >= 0.0);
+        }
+    }
+    // Limits out of range or on the mobile robot name the value and the fix.
+    for (kind, limits, needle) in [
+        ("arm2", "--limits=-200,135", "-180 <= MIN < MAX <= 180"),
+        ("arm2", "--limits=10", "MIN,MAX"),
+        ("mobile", "--limits=-90,90", "mobile"),
+    ] {
+        let (ok, _, err) = roadmap(&[
+            "generate",
+            "robot",
+            "--kind",
+            kind,
+            "-n",
+            "5",
+            limits,
+            "-o",
+            &p("bad"),
+        ]);
+        assert!(!ok && err.contains(needle), "{limits}: {err}");
+    }
+}
+
+#[test]
+fn option_errors_name_the_value() {
+    let office = office().display().to_string();
+    let (ok, _, err) = roadmap(&["manifold", &office, "--landmarks", "many"]);
+    assert!(
+        !ok && err.contains("'many'") && err.contains("auto"),
+        "{err}"
+    );
+    let (ok, _, err) = roadmap(&[
+        "manifold",
+        &office,
+        "--max-dims",
+        "2",
+        "--scatter",
+        "e.png",
+        "--dims",
+        "3",
+    ]);
+    assert!(!ok && err.contains("--max-dims 3"), "{err}");
 }
