@@ -1,5 +1,6 @@
 //! Geodesic distances on the roadmap graph: shortest paths from every source (exact Isomap)
-//! or from max-min landmarks (landmark Isomap), one Dijkstra per source.
+//! or from landmarks (landmark Isomap: [`from_sources`] of uniformly drawn landmarks;
+//! [`maxmin_landmarks`] for a max-min choice), one Dijkstra per source.
 
 use crate::graph::{Graph, MinEntry, NodeId};
 use rayon::prelude::*;
