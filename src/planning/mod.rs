@@ -14,6 +14,7 @@ pub mod endpoint;
 pub mod planner;
 pub mod render;
 pub mod search;
+pub mod shortcut;
 
 pub use dynamic::{DynamicPlanner, StepEvent};
 pub use endpoint::{Endpoint, ImageEndpoint};
@@ -22,6 +23,7 @@ pub use planner::{
 };
 pub use render::render_path;
 pub use search::{SearchSpace, Strategy};
+pub use shortcut::{ShortcutMode, ShortcutOptions, ShortcutReport};
 
 use crate::collision::CollisionError;
 use crate::graph::NodeId;

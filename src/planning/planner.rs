@@ -5,11 +5,13 @@
 use super::PlanError;
 use super::endpoint::{Endpoint, ImageEndpoint, k_nearest};
 use super::search::{SearchSpace, Strategy};
+use super::shortcut::{ShortcutContext, ShortcutOptions, ShortcutReport, shortcut};
 use crate::collision::RleMask;
 use crate::collision::{LocalPlanner, NodeMasks, ObstacleMasks, free_space};
 use crate::graph::MinEntry;
 use crate::graph::{Graph, NodeId, NodeMask};
 use crate::imageset::pose::{PoseParam, nearest_pose, pose_distance};
+use crate::knn::pose_index::PoseIndex;
 use rayon::prelude::*;
 use std::collections::BinaryHeap;
 
@@ -176,6 +178,9 @@ pub struct PlannedPath {
     pub edges_checked: usize,
     /// Warnings (start overlapping an obstacle, goal replaced by the nearest free node).
     pub notes: Vec<PlanNote>,
+    /// Lengths before and after shortcutting, when the path was shortcut
+    /// ([`Planner::shortcut`]).
+    pub shortcut: Option<ShortcutReport>,
 }
 
 /// Lazy-PRM loop shared by [`Planner`] and the dynamic planner: search, check the unknown
@@ -210,6 +215,7 @@ pub(crate) fn plan_lazy(
                 searches,
                 edges_checked,
                 notes: Vec::new(),
+                shortcut: None,
             });
         };
         let unknown: Vec<(NodeId, NodeId)> = found
@@ -235,6 +241,7 @@ pub(crate) fn plan_lazy(
                 searches,
                 edges_checked,
                 notes: Vec::new(),
+                shortcut: None,
             });
         }
     }
@@ -279,6 +286,8 @@ pub struct Planner<'a> {
     masks: Option<&'a NodeMasks>,
     local: Option<&'a dyn LocalPlanner>,
     poses: Option<(&'a [PoseParam], &'a [f64])>,
+    motion_weights: bool,
+    pose_index: Option<PoseIndex>,
     obstacles: Vec<ObstacleMasks>,
     union: Option<ObstacleMasks>,
     free: NodeMask,
@@ -292,6 +301,11 @@ pub struct Planner<'a> {
     pub start_policy: StartPolicy,
     /// A goal the image test rejects. Default [`GoalPolicy::Reject`].
     pub goal_policy: GoalPolicy,
+    /// Path shortcutting after a path is found (module [`super::shortcut`]): on by default,
+    /// applied only with a local planner (nothing else could check a shortcut). Joint-space
+    /// segments need poses and [`Planner::with_motion_weights`]; otherwise only roadmap
+    /// edges shorten a path.
+    pub shortcut: ShortcutOptions,
 }
 
 impl<'a> Planner<'a> {
@@ -303,6 +317,8 @@ impl<'a> Planner<'a> {
             masks: None,
             local: None,
             poses: None,
+            motion_weights: false,
+            pose_index: None,
             obstacles: Vec::new(),
             union: None,
             free: NodeMask::all_free(n),
@@ -312,6 +328,7 @@ impl<'a> Planner<'a> {
             strategy: Strategy::default(),
             start_policy: StartPolicy::default(),
             goal_policy: GoalPolicy::default(),
+            shortcut: ShortcutOptions::default(),
         }
     }
 
@@ -340,6 +357,16 @@ impl<'a> Planner<'a> {
     /// Uses per-node poses (`params.len()` values per node, row-major) for pose endpoints.
     pub fn with_poses(mut self, params: &'a [PoseParam], poses: &'a [f64]) -> Planner<'a> {
         self.poses = Some((params, poses));
+        self
+    }
+
+    /// Says the graph's edge weights are joint-space motion (the pose metric between the two
+    /// nodes' poses: a roadmap baked with [`crate::roadmap::EdgeWeights::Motion`]), so
+    /// shortcuts may be straight joint-space segments between path nodes (with
+    /// [`Planner::with_poses`]); lengths then stay in one unit.
+    pub fn with_motion_weights(mut self, motion: bool) -> Planner<'a> {
+        self.motion_weights = motion;
+        self.pose_index = None;
         self
     }
 
@@ -631,12 +658,58 @@ impl<'a> Planner<'a> {
             }
             notes.extend(note.clone());
             path.notes = notes;
+            self.shortcut_path(&mut path, prefix.is_some());
             return Ok(path);
         }
         Err(PlanError::NoFreePath {
             from: prefix.unwrap_or(start[0].0),
             to: goals[0].0[0].0,
         })
+    }
+}
+
+impl Planner<'_> {
+    /// Shortens `path` in place (module [`super::shortcut`]) when shortcutting is on and a
+    /// local planner is present; a blocked start in front of the path (`prefixed`) keeps its
+    /// link.
+    fn shortcut_path(&mut self, path: &mut PlannedPath, prefixed: bool) {
+        let Some(local) = self.local else {
+            return;
+        };
+        let skip = usize::from(prefixed);
+        if !self.shortcut.enabled || path.nodes.len() <= skip {
+            return;
+        }
+        if self.pose_index.is_none()
+            && self.motion_weights
+            && let Some((params, poses)) = self.poses
+            && poses.len() == params.len() * self.graph.node_count()
+        {
+            let wrap: Vec<bool> = params.iter().map(|p| p.wraps).collect();
+            self.pose_index = PoseIndex::new(params, &wrap, poses).ok();
+        }
+        let ctx = ShortcutContext {
+            graph: self.graph,
+            free: &self.free,
+            local,
+            obstacle: self.union.as_ref(),
+            poses: if self.motion_weights {
+                self.pose_index.as_ref()
+            } else {
+                None
+            },
+            options: self.shortcut,
+        };
+        let (nodes, report) = shortcut(
+            &ctx,
+            &mut self.cache,
+            &path.nodes[skip..],
+            &mut path.edges_checked,
+        );
+        path.nodes.truncate(skip);
+        path.nodes.extend(nodes);
+        path.length -= report.length_before - report.length_after;
+        path.shortcut = Some(report);
     }
 }
 

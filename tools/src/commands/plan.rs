@@ -49,6 +49,11 @@ pub struct PlanArgs {
     /// corners per link, needs links.ron and the images), or none (node checks only).
     #[arg(long, value_enum, default_value = "lts")]
     pub local_planner: LocalPlannerArg,
+    /// Keep the roadmap path as found: no shortcutting. By default a found path is shortened
+    /// by direct connections the local planner accepts (straight joint-space segments when
+    /// the roadmap has poses and joint-space edge weights, roadmap edges otherwise).
+    #[arg(long)]
+    pub no_shortcut: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -115,8 +120,15 @@ pub struct PlanOutput {
     pub reason: Option<String>,
     /// The path's nodes.
     pub path: Vec<PathStep>,
-    /// Total length (sum of edge weights under the roadmap's metric).
+    /// Total length (sum of edge weights under the roadmap's metric; after shortcutting, the
+    /// shortcuts' lengths in the same unit).
     pub length: f32,
+    /// The length of the roadmap path before shortcutting (absent when not shortcut).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub length_before_shortcut: Option<f32>,
+    /// Time spent in the planner for this query (endpoints, search, edge checks,
+    /// shortcutting), milliseconds; loading the roadmap and the obstacles is not included.
+    pub query_ms: f64,
     /// Free nodes of the roadmap under the obstacles.
     pub free_nodes: usize,
     /// All nodes.
@@ -224,8 +236,13 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         planner = planner.with_local_planner(lp.as_ref());
     }
     if let Some(poses) = r.poses() {
-        planner = planner.with_poses(r.pose_params(), poses);
+        planner = planner
+            .with_poses(r.pose_params(), poses)
+            .with_motion_weights(
+                r.bake_params().weights == visual_roadmap::roadmap::EdgeWeights::Motion,
+            );
     }
+    planner.shortcut.enabled = !args.no_shortcut;
     if args.nearest_free_goal {
         planner.goal_policy = GoalPolicy::NearestFree;
     }
@@ -238,12 +255,19 @@ pub fn run(args: &PlanArgs) -> Result<()> {
                 endpoint(from, &r, &bgs).with_context(|| format!("from {from}")),
                 endpoint(to, &r, &bgs).with_context(|| format!("to {to}")),
             ) {
-                (Ok(a), Ok(b)) => output(&r, planner.plan(&a, &b), free_nodes),
+                (Ok(a), Ok(b)) => {
+                    let t = std::time::Instant::now();
+                    let res = planner.plan(&a, &b);
+                    let ms = t.elapsed().as_secs_f64() * 1e3;
+                    output(&r, res, free_nodes, ms)
+                }
                 (Err(e), _) | (_, Err(e)) => PlanOutput {
                     found: false,
                     reason: Some(format!("{e:#}")),
                     path: vec![],
                     length: 0.0,
+                    length_before_shortcut: None,
+                    query_ms: 0.0,
                     free_nodes,
                     nodes: r.len(),
                     notes: vec![],
@@ -275,7 +299,9 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let (_, from_text, to_text) = &queries[0];
     let from = endpoint(from_text, &r, &bgs).with_context(|| format!("--from {from_text}"))?;
     let to = endpoint(to_text, &r, &bgs).with_context(|| format!("--to {to_text}"))?;
+    let t = std::time::Instant::now();
     let result = planner.plan(&from, &to);
+    let ms = t.elapsed().as_secs_f64() * 1e3;
     // A malformed query (wrong pose length, non-finite values, ...) is bad input (exit 1),
     // not "no path" (exit 2): report it before any output.
     if let Err(e) = &result
@@ -283,7 +309,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     {
         bail!("{}", explain(e, &r));
     }
-    let out = output(&r, result, free_nodes);
+    let out = output(&r, result, free_nodes, ms);
     for n in &out.notes {
         eprintln!("warning: {n}");
     }
@@ -338,6 +364,7 @@ pub fn output(
     r: &Roadmap,
     result: Result<PlannedPath, PlanError>,
     free_nodes: usize,
+    query_ms: f64,
 ) -> PlanOutput {
     match result {
         Ok(p) => PlanOutput {
@@ -353,6 +380,10 @@ pub fn output(
                 })
                 .collect(),
             length: p.length,
+            length_before_shortcut: p
+                .shortcut
+                .map(|s| p.length + s.length_before - s.length_after),
+            query_ms,
             free_nodes,
             nodes: r.len(),
             notes: p.notes.iter().map(ToString::to_string).collect(),
@@ -363,6 +394,8 @@ pub fn output(
             reason: Some(explain(&e, r)),
             path: vec![],
             length: 0.0,
+            length_before_shortcut: None,
+            query_ms,
             free_nodes,
             nodes: r.len(),
             notes: vec![],
