@@ -82,6 +82,52 @@ def free_pairs(world, count, rng, cache):
     return pairs
 
 
+def read_png(path):
+    """8-bit gray or RGB PNG (as written by realistic_arm.write_png) -> HxW(x3) array."""
+    import struct
+    import zlib
+    data = open(path, "rb").read()
+    pos, idat = 8, b""
+    while pos < len(data):
+        (n,) = struct.unpack(">I", data[pos:pos + 4])
+        kind, chunk = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + n]
+        pos += 12 + n
+        if kind == b"IHDR":
+            w, h, _, ct = struct.unpack(">IIBB", chunk[:10])
+        elif kind == b"IDAT":
+            idat += chunk
+    ch = 3 if ct == 2 else 1
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, 1 + w * ch)
+    if np.any(raw[:, 0] != 0):
+        raise ValueError(f"{path}: only unfiltered PNG rows are read here")
+    return raw[:, 1:].reshape(h, w, ch) if ch == 3 else raw[:, 1:].reshape(h, w)
+
+
+def free_space_report(binary, roadmap, set_dir, scene, views, robot_masks, work):
+    """Free poses removed by the product's obstacle test and by the image test on exact
+    masks, and colliding poses called free (against the geometric truth)."""
+    out = os.path.join(work, f"free-{scene}.csv")
+    subprocess.run([binary, "export", roadmap, "--obstacles", os.path.join(set_dir, "scenes", scene),
+                    "--free", out], check=True, capture_output=True)
+    with open(out) as f:
+        free = {r["image"]: r["free"] == "true" for r in csv.DictReader(f)}
+    with open(os.path.join(set_dir, "truth", "scenes", scene, "collisions.csv")) as f:
+        truth = {r["image"]: r["geometric"] == "1" for r in csv.DictReader(f)}
+    obst = [read_png(os.path.join(set_dir, "truth", "scenes", scene, "obstacle_mask", f"{v}.png")) > 0 for v in views]
+    names = sorted(truth)
+    exact_collides = {}
+    for i, name in enumerate(names):
+        exact_collides[name] = all(np.any(robot_masks[vi][i] & obst[vi]) for vi in range(len(views)))
+    phys_free = [n for n in names if not truth[n]]
+    return {
+        "scene": scene,
+        "free_removed": sum(not free[n] for n in phys_free) / len(phys_free),
+        "free_removed_exact_masks": sum(exact_collides[n] for n in phys_free) / len(phys_free),
+        "colliding_called_free": sum(free[n] for n in names if truth[n]),
+        "colliding_called_free_exact_masks": sum(not exact_collides[n] for n in names if truth[n]),
+    }
+
+
 def run_ours(binary, roadmap, scene_dir, pairs, work, tag, extra):
     qpath = os.path.join(work, f"{tag}-pairs.csv")
     with open(qpath, "w", newline="") as f:
@@ -191,6 +237,10 @@ def main():
     ap.add_argument("--no-ompl", action="store_true")
     ap.add_argument("--rebake", action="store_true")
     ap.add_argument("--plan-args", default="", help="extra `roadmap plan` arguments")
+    ap.add_argument("--shadow-free-obstacles", action="store_true",
+                    help="also run ours on obstacle scenes whose pixels differ from the background "
+                         "only on the obstacles themselves (truth masks): what a shadow-aware obstacle "
+                         "extraction could reach")
     a = ap.parse_args()
 
     split = ra.load_split(a.split)
@@ -207,6 +257,10 @@ def main():
         subprocess.run(bake_cmd, check=True, capture_output=True)
     world = ra.World(split)
     scenes = a.scenes.split(",") if a.scenes else list(split["scenes"])
+    views = world.views
+    names = sorted(os.listdir(os.path.join(set_dir, "masks", views[0])))
+    robot_masks = [np.stack([read_png(os.path.join(set_dir, "masks", v, nm)) > 0 for nm in names]) for v in views]
+    free_reports = []
     rows = {}
     per_scene = []
     ours_wall, ours_queries, ours_ms = 0.0, 0, []
@@ -227,6 +281,16 @@ def main():
         ours_queries += len(pairs)
         ours_ms += [r["query_ms"] for r in ours if "query_ms" in r]
         recs["ours"] = ours
+        if a.shadow_free_obstacles:
+            sf_dir = os.path.join(a.work, f"{a.split}-shadow-free", scene)
+            for v in views:
+                bg = read_png(os.path.join(set_dir, "background", f"{v}.png"))
+                sc = read_png(os.path.join(set_dir, "scenes", scene, "obstacle_scene", f"{v}.png"))
+                m = read_png(os.path.join(set_dir, "truth", "scenes", scene, "obstacle_mask", f"{v}.png")) > 0
+                img = np.where(m[:, :, None], sc, bg).astype(np.uint8)
+                ra.write_png(os.path.join(sf_dir, "obstacle_scene", f"{v}.png"), img)
+            recs["ours_shadow_free"], _, _ = run_ours(a.roadmap, roadmap, sf_dir, pairs, a.work,
+                                                      f"{a.split}-{scene}-sf", extra)
         if not a.no_ompl:
             for kind in ("PRM", "RRTConnect"):
                 recs[kind] = run_ompl(world, pairs, kind, a.ompl_roadmap_s, a.ompl_timeout_s)
@@ -244,7 +308,7 @@ def main():
                 r = rs[i]
                 if not r["found"]:
                     continue
-                if name == "ours" and r["valid"]:
+                if name.startswith("ours") and r["valid"]:
                     cands.append(path_length(r["path"]))
                 if r.get("valid_simplified"):
                     cands.append(path_length(r["simplified"]))
@@ -255,12 +319,15 @@ def main():
         all_pairs.extend(pairs)
         fails = [r.get("reason", "")[:80] for r in ours if not r["found"]]
         invalid = sum(1 for r in ours if r["found"] and not r["valid"])
-        per_scene.append({"scene": scene, "hard": sum(h for _, _, h in pairs),
+        free_reports.append(free_space_report(a.roadmap, roadmap, set_dir, scene, views, robot_masks, a.work))
+        per_scene.append({"scene": scene, "free_space": free_reports[-1], "hard": sum(h for _, _, h in pairs),
                           "ours": summarize("ours", ours, pairs, best), "ours_not_found": fails,
                           "ours_invalid": invalid})
         print(f"{scene}: ours {per_scene[-1]['ours']}", file=sys.stderr, flush=True)
     best = recs_all.pop("_best")
     table = [summarize("this project", recs_all["ours"], all_pairs, best)]
+    if "ours_shadow_free" in recs_all:
+        table.append(summarize("this project, shadow-free obstacle scenes", recs_all["ours_shadow_free"], all_pairs, best))
     if not a.no_ompl:
         for kind in ("PRM", "RRTConnect"):
             row = summarize(f"OMPL {kind}", recs_all[kind], all_pairs, best)
@@ -276,7 +343,7 @@ def main():
     result = {
         "split": a.split, "count": n, "pairs_per_scene": a.pairs, "scenes": scenes,
         "date": datetime.date.today().isoformat(), "bake": " ".join(bake_cmd),
-        "plan": plan_cmds, "table": table, "per_scene": per_scene,
+        "plan": plan_cmds, "table": table, "per_scene": per_scene, "free_space": free_reports,
     }
     out = os.path.join(a.work, f"{a.split}-results.json")
     with open(out, "w") as f:
@@ -284,15 +351,27 @@ def main():
     print(f"| {a.split} ({n} poses, {len(scenes)} scenes x {a.pairs} pairs, {sum(h for _, _, h in all_pairs)} hard) | found | valid / found | found and valid (hard) | median length / best | query |")
     print("|---|---|---|---|---|---|")
     for r in table:
-        if r["planner"] == "this project":
-            q = f"{r['batch_ms_per_query']:.2f} ms per query (CLI batch)"
-            if r["in_process_ms_median"] is not None:
+        if r["planner"].startswith("this project"):
+            q = f"{r['batch_ms_per_query']:.2f} ms per query (CLI batch)" if "batch_ms_per_query" in r else ""
+            if r.get("in_process_ms_median") is not None:
                 q += f", {r['in_process_ms_median']:.2f} ms in-process (median)"
             length = f"{r['median_length_over_best']:.3f}"
         else:
             q = f"{1000 * r['query_s_median']:.1f} ms (median solve)"
             length = f"{r['median_length_over_best']:.3f} ({r['median_length_over_best_simplified']:.3f} simplified)"
         print(f"| {r['planner']} | {r['found']:.3f} | {r['valid_per_found']:.3f} | {r['found_and_valid']:.3f} ({r['found_and_valid_hard']:.3f}) | {length} | {q} |")
+    print()
+    print("| scene | free poses removed (ours) | removed by the image test on exact masks | colliding called free (ours / exact masks) | ours: found and valid | not found: start not linked / goal in collision / no path / other | invalid |")
+    print("|---|---|---|---|---|---|---|")
+    for ps in per_scene:
+        fs = ps["free_space"]
+        reasons = ps["ours_not_found"]
+        cats = [sum("start" in r and "linked" in r for r in reasons), sum("goal is in collision" in r for r in reasons),
+                sum("no free path" in r for r in reasons)]
+        cats.append(len(reasons) - sum(cats))
+        print(f"| {ps['scene']} | {100 * fs['free_removed']:.1f} % | {100 * fs['free_removed_exact_masks']:.1f} % | "
+              f"{fs['colliding_called_free']} / {fs['colliding_called_free_exact_masks']} | {ps['ours']['found_and_valid']:.2f} | "
+              f"{' / '.join(map(str, cats))} | {ps['ours_invalid']} |")
     print(f"results: {out}", file=sys.stderr)
     sys.stdout.flush()
     world.close()

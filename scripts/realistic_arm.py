@@ -4,7 +4,8 @@
     python3 scripts/realistic_arm.py --split dev -o sets/realarm-dev [-n 5000]
     python3 scripts/realistic_arm.py --split heldout -o sets/realarm-heldout
 
-The arm (URDF in ARM_URDF, also written to <out>/arm.urdf): a fixed pedestal, a base yaw
+The arm (URDF in ARM_URDF, also written to <out>/arm.urdf) on a static pedestal (part of the
+scene: the background shows it, robot masks do not), a base yaw
 joint q1 (-165..165 deg), a shoulder pitch q2 (-35..120 deg from horizontal) and an elbow
 pitch q3 (-150..150 deg), links with volume (boxes). A floor plane the arm cannot pass
 through: poses in collision with the floor or with itself (non-adjacent links) are never
@@ -15,8 +16,8 @@ scripts/realistic_arm/splits.json; `heldout` is held out: never tune on it.
 Output, the project's image-set format (docs/imageset-format.md):
 
     images/<view>/NNNNN.png     the arm on the floor (no obstacle)
-    masks/<view>/NNNNN.png      exact robot masks (pybullet segmentation), 255 = robot
-    background/<view>.png       the empty scene (floor, no arm)
+    masks/<view>/NNNNN.png      exact masks of the moving links (pybullet segmentation), 255
+    background/<view>.png       the empty scene (floor and pedestal, no arm)
     obstacle_scene/<view>.png   the first scene, arm absent
     scenes/<scene>/obstacle_scene/<view>.png   every scene, arm absent
     poses.csv                   image,q1_deg,q2_deg,q3_deg (4 decimals; rendered as written)
@@ -24,6 +25,8 @@ Output, the project's image-set format (docs/imageset-format.md):
     arm.urdf, world.json        the robot and the split's configuration
     truth/scenes/<scene>/collisions.csv   image,geometric (1 = the arm touches an obstacle:
                                 pybullet closest points at distance <= 0)
+    truth/scenes/<scene>/obstacle_mask/<view>.png   exact obstacle masks (segmentation: the
+                                obstacles' own pixels, shadows excluded), 255 = obstacle
 
 Deterministic: the same split and count give the same files. Written into <out>.partial-<pid>
 and renamed when complete. Other scripts import this module for the exact geometry
@@ -56,10 +59,8 @@ ARM_URDF = """<?xml version="1.0"?>
   <material name="orange"><color rgba="0.95 0.55 0.1 1"/></material>
   <material name="grey"><color rgba="0.75 0.75 0.78 1"/></material>
   <material name="blue"><color rgba="0.15 0.35 0.8 1"/></material>
-  <link name="pedestal">
+  <link name="mount">
     <inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.125"/><geometry><cylinder radius="0.11" length="0.25"/></geometry><material name="pedestal"/></visual>
-    <collision><origin xyz="0 0 0.125"/><geometry><cylinder radius="0.11" length="0.25"/></geometry></collision>
   </link>
   <link name="turret">
     <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -79,7 +80,7 @@ ARM_URDF = """<?xml version="1.0"?>
     <collision><origin xyz="0.49 0 0"/><geometry><box size="0.06 0.12 0.04"/></geometry></collision>
   </link>
   <joint name="q1" type="revolute">
-    <parent link="pedestal"/><child link="turret"/><origin xyz="0 0 0.25"/><axis xyz="0 0 1"/>
+    <parent link="mount"/><child link="turret"/><origin xyz="0 0 0"/><axis xyz="0 0 1"/>
     <limit lower="-2.8798" upper="2.8798" effort="100" velocity="2"/>
   </joint>
   <joint name="q2" type="revolute">
@@ -93,8 +94,10 @@ ARM_URDF = """<?xml version="1.0"?>
 </robot>
 """
 
-# Pairs of links that must not touch (pedestal = -1); adjacent links share a joint.
-SELF_PAIRS = [(-1, 1), (-1, 2), (0, 2)]
+# Pairs of links that must not touch; adjacent links share a joint. The pedestal is a separate
+# static body (part of the scene: it never moves, so the background shows it).
+SELF_PAIRS = [(0, 2)]
+PEDESTAL = {"radius": 0.11, "height": 0.25, "color": [0.25, 0.25, 0.28, 1]}
 
 
 def load_split(name):
@@ -121,7 +124,13 @@ class World:
                                         visualFramePosition=[0, 0, -0.005],
                                         rgbaColor=[0.62, 0.6, 0.55, 1], physicsClientId=c)
         self.floor = p.createMultiBody(0, plane, floor_vis, [0, 0, 0], physicsClientId=c)
-        self.arm = p.loadURDF(urdf, [0, 0, 0], useFixedBase=True, physicsClientId=c)
+        ped = PEDESTAL
+        pcol = p.createCollisionShape(p.GEOM_CYLINDER, radius=ped["radius"], height=ped["height"], physicsClientId=c)
+        pvis = p.createVisualShape(p.GEOM_CYLINDER, radius=ped["radius"], length=ped["height"],
+                                   rgbaColor=ped["color"], physicsClientId=c)
+        self.pedestal = p.createMultiBody(0, pcol, pvis, [0, 0, ped["height"] / 2], physicsClientId=c)
+        # The arm's mount sits on the pedestal's top (the URDF's joints start at z = 0).
+        self.arm = p.loadURDF(urdf, [0, 0, ped["height"]], useFixedBase=True, physicsClientId=c)
         self.obstacles = []
         self.arm_visible = True
         self.views = sorted(split["cameras"])
@@ -153,7 +162,7 @@ class World:
     def show_arm(self, visible):
         """Hides the arm by moving it far away (TinyRenderer has no per-body visibility)."""
         if visible != self.arm_visible:
-            pos = [0, 0, 0] if visible else [0, 0, -50]
+            pos = [0, 0, PEDESTAL["height"]] if visible else [0, 0, -50]
             p.resetBasePositionAndOrientation(self.arm, pos, [0, 0, 0, 1], physicsClientId=self.cid)
             self.arm_visible = visible
 
@@ -170,6 +179,9 @@ class World:
         self.set_pose(q_deg)
         for link in range(3):
             if self._touch(self.arm, self.floor, link):
+                return True
+        for link in (1, 2):
+            if self._touch(self.arm, self.pedestal, link):
                 return True
         return any(self._touch(self.arm, self.arm, a, b) for a, b in SELF_PAIRS)
 
@@ -253,8 +265,11 @@ def generate(split_name, out, n=None, overwrite=False):
     for si, s in enumerate(scene_names):
         world.set_scene(split["scenes"][s])
         for vi, v in enumerate(views):
-            rgb, _ = world.render(v)
+            rgb, seg = world.render(v)
             img = noisy(rgb, sigma, [seed, 2, si, vi])
+            obstacle = np.isin(seg & ((1 << 24) - 1), world.obstacles) & (seg >= 0)
+            write_png(os.path.join(tmp, "truth", "scenes", s, "obstacle_mask", f"{v}.png"),
+                      obstacle.astype(np.uint8) * 255)
             write_png(os.path.join(tmp, "scenes", s, "obstacle_scene", f"{v}.png"), img)
             if si == 0:
                 write_png(os.path.join(tmp, "obstacle_scene", f"{v}.png"), img)
