@@ -5,7 +5,7 @@
 use super::PlanError;
 use super::endpoint::{Endpoint, ImageEndpoint, k_nearest};
 use super::search::{SearchSpace, Strategy};
-use super::shortcut::{ShortcutContext, ShortcutOptions, ShortcutReport, shortcut};
+use super::shortcut::{ShortcutContext, ShortcutOptions, ShortcutReport, can_connect, shortcut};
 use crate::collision::RleMask;
 use crate::collision::{LocalPlanner, NodeMasks, ObstacleMasks, free_space};
 use crate::graph::MinEntry;
@@ -477,7 +477,7 @@ impl<'a> Planner<'a> {
     /// links (a start the image test rejects).
     #[allow(clippy::type_complexity)]
     fn start_seeds(
-        &self,
+        &mut self,
         e: &Endpoint,
         notes: &mut Vec<PlanNote>,
     ) -> Result<(Vec<(NodeId, f32)>, Option<NodeId>), PlanError> {
@@ -492,7 +492,7 @@ impl<'a> Planner<'a> {
                     node: Some(u),
                     overlap_px: self.overlap(masks.node(u)),
                 });
-                let seeds = link_blocked_node(
+                let mut seeds = link_blocked_node(
                     self.graph,
                     masks,
                     &self.free,
@@ -501,6 +501,9 @@ impl<'a> Planner<'a> {
                     u,
                     self.link_k,
                 );
+                if seeds.is_empty() {
+                    seeds = self.link_blocked_by_pose(masks, u);
+                }
                 if seeds.is_empty() {
                     return Err(PlanError::NotConnected {
                         which: "start",
@@ -669,6 +672,63 @@ impl<'a> Planner<'a> {
 }
 
 impl Planner<'_> {
+    /// The pose index for joint-space connections (built on first use), when the planner has
+    /// poses and joint-space edge weights.
+    fn joint_index(&mut self) -> Option<&PoseIndex> {
+        if !self.motion_weights {
+            return None;
+        }
+        if self.pose_index.is_none()
+            && let Some((params, poses)) = self.poses
+            && poses.len() == params.len() * self.graph.node_count()
+        {
+            let wrap: Vec<bool> = params.iter().map(|p| p.wraps).collect();
+            self.pose_index = PoseIndex::new(params, &wrap, poses).ok();
+        }
+        self.pose_index.as_ref()
+    }
+
+    /// Links for a blocked start `u` none of whose roadmap neighbours could be linked: the
+    /// nearest free nodes by pose joined by a joint-space segment (the shortcut test), judged
+    /// against the obstacles less the start's own pixels (nodes near the start count as free
+    /// when only those pixels block them). Empty without a local planner, poses or
+    /// joint-space weights.
+    fn link_blocked_by_pose(&mut self, masks: &NodeMasks, u: NodeId) -> Vec<(NodeId, f32)> {
+        let (Some(local), Some(union)) = (self.local, self.union.clone()) else {
+            return Vec::new();
+        };
+        let options = self.shortcut;
+        let link_k = self.link_k;
+        let free = self.free.clone();
+        let graph = self.graph;
+        let Some(index) = self.joint_index() else {
+            return Vec::new();
+        };
+        let reduced = union.without(masks.node(u));
+        let Ok(reduced_free) = free_space(masks, std::slice::from_ref(&reduced)) else {
+            return Vec::new();
+        };
+        let at = index.pose(u).to_vec();
+        let dist: Vec<f32> = (0..graph.node_count() as NodeId)
+            .map(|v| index.distance(&at, index.pose(v)) as f32)
+            .collect();
+        let candidates = k_nearest(&dist, link_k.max(GOAL_CANDIDATES), |v| free.is_free(v));
+        let ctx = ShortcutContext {
+            graph,
+            free: &reduced_free,
+            local,
+            obstacle: Some(&reduced),
+            poses: Some(index),
+            options,
+        };
+        let mut cache = EdgeCache::new(graph);
+        candidates
+            .into_iter()
+            .filter(|&(v, _)| can_connect(&ctx, &mut cache, u, v))
+            .take(link_k)
+            .collect()
+    }
+
     /// Shortens `path` in place (module [`super::shortcut`]) when shortcutting is on and a
     /// local planner is present; a blocked start in front of the path (`prefixed`) keeps its
     /// link.
@@ -680,14 +740,7 @@ impl Planner<'_> {
         if !self.shortcut.enabled || path.nodes.len() <= skip {
             return;
         }
-        if self.pose_index.is_none()
-            && self.motion_weights
-            && let Some((params, poses)) = self.poses
-            && poses.len() == params.len() * self.graph.node_count()
-        {
-            let wrap: Vec<bool> = params.iter().map(|p| p.wraps).collect();
-            self.pose_index = PoseIndex::new(params, &wrap, poses).ok();
-        }
+        self.joint_index();
         let ctx = ShortcutContext {
             graph: self.graph,
             free: &self.free,

@@ -191,6 +191,27 @@ impl Checker<'_, '_> {
     }
 }
 
+/// Whether `a` and `b` may be joined directly under `ctx` (a roadmap edge, or the joint-space
+/// segment when `ctx.poses` is given): the test a shortcut passes. Used to link a blocked start
+/// to free nodes that are not its roadmap neighbours.
+pub(crate) fn can_connect(
+    ctx: &ShortcutContext,
+    cache: &mut EdgeCache,
+    a: NodeId,
+    b: NodeId,
+) -> bool {
+    let median = median_edge_weight(ctx.graph);
+    let mut ck = Checker {
+        ctx,
+        cache,
+        pairs: HashMap::new(),
+        step: ctx.options.step.unwrap_or(median / 2.0).max(f64::EPSILON),
+        max_gap: ctx.options.max_gap.unwrap_or(median),
+        checked: 0,
+    };
+    ck.connect(a, b)
+}
+
 /// Shortens `nodes` (a path on the free roadmap whose edges are safe) by greedy
 /// farthest-reachable shortcutting; returns the new path and the report. Local-planner calls
 /// that were not cached are added to `edges_checked`.
