@@ -24,6 +24,16 @@ pub enum WriteError {
         .0.display()
     )]
     Exists(PathBuf),
+    /// The output path is an existing file (or another non-folder); an image set is a folder.
+    #[error(
+        "output {} is a file, not a folder; to fix this, choose a folder path for the set \
+         (--overwrite replaces folders only, never a file)",
+        .0.display()
+    )]
+    NotAFolder(PathBuf),
+    /// The writer's cancel flag was set (SIGINT / SIGTERM): the partial folder was removed.
+    #[error("cancelled: the partial set was removed and nothing was written to the output")]
+    Cancelled,
     /// The output path has no file name (e.g. `/` or `..`).
     #[error("output path {} has no folder name; to fix this, name a folder such as `out/arm3`", .0.display())]
     BadOutput(PathBuf),
@@ -99,6 +109,9 @@ pub struct ImageSetWriter {
     views: Vec<String>,
     overwrite: bool,
     finished: bool,
+    cancel: crate::io::Cancel,
+    _cooperative: crate::io::CooperativeGuard,
+    _temporary: crate::io::TemporaryGuard,
 }
 
 /// Checks a plain name: non-empty, no separators, not `.`/`..`, no leading dot.
@@ -158,6 +171,10 @@ impl ImageSetWriter {
         for v in views {
             check_name(v)?;
         }
+        if fs::symlink_metadata(out).is_ok_and(|m| !m.is_dir()) && !out.is_dir() {
+            return Err(WriteError::NotAFolder(out.to_path_buf()));
+        }
+        crate::io::remove_stale_temporaries(out);
         if !overwrite && out.exists() {
             let empty_dir = out.is_dir()
                 && fs::read_dir(out)
@@ -177,6 +194,10 @@ impl ImageSetWriter {
         if tmp.exists() {
             fs::remove_dir_all(&tmp).map_err(io_err("remove stale partial folder", &tmp))?;
         }
+        // Counted as cooperative before its folder exists, so a signal in between lets it
+        // stop by itself rather than racing an exit.
+        let cooperative = crate::io::CooperativeGuard::new();
+        let temporary = crate::io::TemporaryGuard::register(&tmp);
         fs::create_dir(&tmp).map_err(io_err("create folder", &tmp))?;
         let writer = ImageSetWriter {
             out: out.to_path_buf(),
@@ -184,12 +205,31 @@ impl ImageSetWriter {
             views: views.iter().map(|v| v.to_string()).collect(),
             overwrite,
             finished: false,
+            cancel: crate::io::Cancel::process(),
+            _cooperative: cooperative,
+            _temporary: temporary,
         };
         for v in views {
             let d = writer.tmp.join("images").join(v);
             fs::create_dir_all(&d).map_err(io_err("create folder", &d))?;
         }
         Ok(writer)
+    }
+
+    /// Checks `cancel` between outputs instead of the process's flag
+    /// ([`crate::io::request_cancel`], the default).
+    pub fn with_cancel(mut self, cancel: crate::io::Cancel) -> Self {
+        self.cancel = cancel;
+        self
+    }
+
+    /// [`WriteError::Cancelled`] when the cancel flag is set. Every `write_*` checks it first.
+    pub fn check_cancel(&self) -> Result<(), WriteError> {
+        if self.cancel.is_cancelled() {
+            Err(WriteError::Cancelled)
+        } else {
+            Ok(())
+        }
     }
 
     /// The partial folder being written: put extra files (truth/, points/, ...) here, or use
@@ -220,6 +260,7 @@ impl ImageSetWriter {
     }
 
     fn write_bytes(&self, path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+        self.check_cancel()?;
         if let Some(dir) = path.parent() {
             fs::create_dir_all(dir).map_err(io_err("create folder", dir))?;
         }
@@ -335,9 +376,15 @@ impl ImageSetWriter {
 
     /// Renames the partial folder into place and returns the final path. With `overwrite`, an
     /// existing `<out>` is first moved aside and removed after the rename succeeds.
+    ///
+    /// # Errors
+    /// [`WriteError::Cancelled`] when the cancel flag is set (the partial folder is removed);
+    /// [`WriteError::NotAFolder`] / [`WriteError::Exists`] for the target; an I/O error.
     pub fn finish(mut self) -> Result<PathBuf, WriteError> {
+        self.check_cancel()?;
         crate::io::replace_dir(&self.tmp, &self.out, self.overwrite).map_err(|e| match e {
             crate::io::ReplaceDirError::Exists(p) => WriteError::Exists(p),
+            crate::io::ReplaceDirError::NotAFolder(p) => WriteError::NotAFolder(p),
             crate::io::ReplaceDirError::Io { what, path, source } => {
                 WriteError::Io { what, path, source }
             }
@@ -424,6 +471,62 @@ mod tests {
         drop(w);
         assert!(!tmp.exists());
         assert!(!out.exists());
+    }
+
+    #[test]
+    fn cancel_stops_writes_and_removes_partial() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("set");
+        let cancel = crate::io::Cancel::private();
+        let w = ImageSetWriter::create(&out, &["top"], false)
+            .unwrap()
+            .with_cancel(cancel.clone());
+        let img = image::RgbImage::new(2, 2);
+        w.write_image("top", "00000.png", &img).unwrap();
+        cancel.cancel();
+        assert!(matches!(
+            w.write_image("top", "00001.png", &img),
+            Err(WriteError::Cancelled)
+        ));
+        assert!(matches!(w.finish(), Err(WriteError::Cancelled)));
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn a_file_target_is_refused_even_with_overwrite_and_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("f");
+        fs::write(&out, "mine").unwrap();
+        for overwrite in [false, true] {
+            let e = ImageSetWriter::create(&out, &["top"], overwrite).unwrap_err();
+            assert!(matches!(e, WriteError::NotAFolder(_)), "{e:?}");
+            assert!(e.to_string().contains("is a file, not a folder"), "{e}");
+        }
+        assert_eq!(fs::read(&out).unwrap(), b"mine");
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn stale_partial_of_a_dead_process_is_removed_and_a_live_one_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("set");
+        // pid 4194304 is above Linux's pid_max limit: never a live process.
+        let dead = dir.path().join("set.partial-4194304");
+        let live = dir
+            .path()
+            .join(format!("set.partial-{}", std::process::id()));
+        let other = dir.path().join("other.partial-4194304");
+        for d in [&dead, &other] {
+            fs::create_dir_all(d.join("images")).unwrap();
+        }
+        let w = ImageSetWriter::create(&out, &["top"], false).unwrap();
+        assert!(!dead.exists());
+        assert!(
+            other.exists(),
+            "only the temporaries of this output are ours"
+        );
+        assert!(live.exists(), "our own partial folder");
+        w.finish().unwrap();
     }
 
     #[test]

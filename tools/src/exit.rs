@@ -5,6 +5,7 @@
 //! | 0 | success (also `--help`, `--version`) |
 //! | 1 | bad input or usage: a file, an option value, an endpoint that cannot be used; any other error |
 //! | 2 | the query is well formed but has no answer: no collision-free path, start or goal blocked, not reachable |
+//! | 130 | interrupted by SIGINT / SIGTERM: temporaries removed, no output written |
 //! | 101 | a panic: a bug, never expected from any input (please report it) |
 //!
 //! A batch of queries exits 0 when every query is answered, 1 when any query is malformed
@@ -21,6 +22,10 @@ pub const OK: u8 = 0;
 pub const BAD_INPUT: u8 = 1;
 /// A well-formed query without an answer (no path, endpoint blocked, not reachable).
 pub const NOT_REACHABLE: u8 = 2;
+
+/// Interrupted by SIGINT / SIGTERM (128 + 2, the shell's convention): the temporaries were
+/// removed and no output was written.
+pub const CANCELLED: u8 = 130;
 
 /// The error a command returns when its query is well formed but has no answer; exits with
 /// [`NOT_REACHABLE`].
@@ -39,9 +44,12 @@ pub fn plan_error_is_not_reachable(e: &PlanError) -> bool {
     )
 }
 
-/// The exit code of a command's error: [`NOT_REACHABLE`] when its chain holds a
+/// The exit code of a command's error: [`CANCELLED`] after a signal, [`NOT_REACHABLE`] when its chain holds a
 /// [`NotReachable`] (or a planner error of that kind), else [`BAD_INPUT`].
 pub fn code_of(err: &anyhow::Error) -> u8 {
+    if visual_roadmap::io::cancel_requested() {
+        return CANCELLED;
+    }
     let unreachable = err.chain().any(|c| {
         c.is::<NotReachable>()
             || c.downcast_ref::<PlanError>()

@@ -4,6 +4,7 @@
 
 use clap::Parser;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use tracing_subscriber::EnvFilter;
 use visual_roadmap_tools::cli::{Cli, run};
 use visual_roadmap_tools::exit;
@@ -15,6 +16,7 @@ fn main() -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
+    install_signal_handler();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -29,5 +31,30 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::from(exit::code_of(&e))
         }
+    }
+}
+
+/// SIGINT / SIGTERM (and SIGHUP): set the core's cancel flag. A running image-set writer then
+/// stops after the images being written and removes its partial folder (the command exits
+/// 130); with none running, or on a second signal, the registered temporaries are removed and
+/// the process exits 130 at once.
+fn install_signal_handler() {
+    static SIGNALS: AtomicUsize = AtomicUsize::new(0);
+    let installed = ctrlc::set_handler(|| {
+        let n = SIGNALS.fetch_add(1, Ordering::SeqCst);
+        visual_roadmap::io::request_cancel();
+        if n == 0 && visual_roadmap::io::cooperative_writers() > 0 {
+            eprintln!(
+                "interrupted: stopping after the images being written and removing the partial \
+                 set (interrupt again to stop now)"
+            );
+            return;
+        }
+        let removed = visual_roadmap::io::remove_temporaries_for_exit();
+        eprintln!("interrupted: {removed} temporary file(s) removed, nothing else was written");
+        std::process::exit(exit::CANCELLED.into());
+    });
+    if let Err(e) = installed {
+        tracing::warn!("no signal handler ({e}): an interrupted run may leave temporaries");
     }
 }
