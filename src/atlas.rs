@@ -81,6 +81,53 @@ pub struct AtlasLayout {
 }
 
 impl AtlasLayout {
+    /// Parses and checks a layout file's bytes (`path` only names it in errors): the format tag
+    /// and version, tile size, columns and rows at least 1, at least one tile and no more
+    /// than the grid holds, and an atlas size that fits in `u32` (so [`AtlasLayout::size`] and
+    /// [`AtlasLayout::tile_origin`] of every tile cannot overflow).
+    ///
+    /// # Errors
+    /// [`AtlasError::Layout`] naming the file and the problem.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<AtlasLayout, AtlasError> {
+        let bad = |problem: String| AtlasError::Layout {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+        let text = std::str::from_utf8(bytes)
+            .map_err(|e| bad(format!("not UTF-8 text at byte {}", e.valid_up_to())))?;
+        let l: AtlasLayout = ron::from_str(text).map_err(|e| bad(e.to_string()))?;
+        if l.format != ATLAS_FORMAT_TAG || l.version != ATLAS_FORMAT_VERSION {
+            return Err(bad(format!(
+                "format `{}` version {} is not `{ATLAS_FORMAT_TAG}` version \
+                 {ATLAS_FORMAT_VERSION}: rewrite it with `roadmap atlas`",
+                l.format, l.version
+            )));
+        }
+        if l.tile_width == 0 || l.tile_height == 0 || l.columns == 0 || l.rows == 0 {
+            return Err(bad("tile size, columns and rows must be at least 1".into()));
+        }
+        if l.names.is_empty() {
+            return Err(bad("the atlas has no tiles (`names` is empty)".into()));
+        }
+        let cells = u64::from(l.columns) * u64::from(l.rows);
+        if l.names.len() as u64 > cells {
+            return Err(bad(format!(
+                "{} tiles do not fit a {}x{} grid",
+                l.names.len(),
+                l.columns,
+                l.rows
+            )));
+        }
+        let pad = 2 * u64::from(l.padding);
+        let w = u64::from(l.columns) * (u64::from(l.tile_width) + pad);
+        let h = u64::from(l.rows) * (u64::from(l.tile_height) + pad);
+        if w > u64::from(u32::MAX) || h > u64::from(u32::MAX) {
+            return Err(bad(format!("the grid is {w}x{h} pixels, too large")));
+        }
+        Ok(l)
+    }
+
     /// The atlas size in pixels, `(width, height)`.
     pub fn size(&self) -> (u32, u32) {
         (
@@ -103,6 +150,14 @@ impl AtlasLayout {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum AtlasError {
+    /// A layout file that does not parse or does not describe a usable grid.
+    #[error("{}: {problem}", path.display())]
+    Layout {
+        /// The layout file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
     /// The roadmap's image set could not be opened or an image not decoded.
     #[error("{set}: {source}")]
     ImageSet {

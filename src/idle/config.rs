@@ -273,6 +273,31 @@ impl BehaviourConfig {
         Ok(config)
     }
 
+    /// [`BehaviourConfig::from_ron_str`] on a file's bytes: a UTF-8 byte-order mark is
+    /// skipped; bytes that are not UTF-8 are a syntax error naming the line and column.
+    ///
+    /// # Errors
+    /// [`IdleError::ConfigSyntax`] or a range error naming the field.
+    pub fn from_bytes(bytes: &[u8]) -> Result<BehaviourConfig, IdleError> {
+        let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            let before = &bytes[..e.valid_up_to()];
+            let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+            let col = before.len()
+                - before
+                    .iter()
+                    .rposition(|&b| b == b'\n')
+                    .map_or(0, |i| i + 1)
+                + 1;
+            IdleError::ConfigSyntax {
+                line,
+                col,
+                message: "not UTF-8 text".into(),
+            }
+        })?;
+        Self::from_ron_str(text)
+    }
+
     /// The config as pretty RON (round-trips through [`BehaviourConfig::from_ron_str`]).
     pub fn to_ron_string(&self) -> String {
         ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())

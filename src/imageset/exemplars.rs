@@ -25,6 +25,19 @@ pub struct Exemplars {
 }
 
 impl Exemplars {
+    /// Parses `exemplars.ron` from bytes against the sorted image `names` of a set (the same
+    /// checks as [`crate::imageset::ImageSet::open`]; `path` only names the file in errors).
+    ///
+    /// # Errors
+    /// [`ImageSetError`] naming the file, line, category or image.
+    pub fn from_bytes(
+        bytes: &[u8],
+        path: &Path,
+        names: &[String],
+    ) -> Result<Exemplars, ImageSetError> {
+        parse_bytes(bytes, path, names)
+    }
+
     /// The categories, in file order.
     pub fn categories(&self) -> &[Category] {
         &self.categories
@@ -78,7 +91,16 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Exemplars, ImageSet
         path: path.to_path_buf(),
         source,
     })?;
-    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
+    parse_bytes(&bytes, path, names)
+}
+
+/// [`parse`] on the bytes of `exemplars.ron` (named `path` in errors).
+pub(crate) fn parse_bytes(
+    bytes: &[u8],
+    path: &Path,
+    names: &[String],
+) -> Result<Exemplars, ImageSetError> {
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     let map: OrderedMap =
         ron::Options::default()
             .from_bytes(bytes)

@@ -51,15 +51,13 @@ impl<'de> Deserialize<'de> for OrderedSpecs {
 /// Reads `joints.ron` at `path` against the `poses.csv` column names: one optional entry per
 /// column (in `columns` order), checked for unknown or repeated columns and inconsistent
 /// fields.
-pub(crate) fn parse(
+/// Reads the bytes of `joints.ron` (named `path` in errors).
+pub(crate) fn parse_bytes(
+    bytes: &[u8],
     path: &Path,
     columns: &[String],
 ) -> Result<Vec<Option<JointSpec>>, ImageSetError> {
-    let bytes = std::fs::read(path).map_err(|source| ImageSetError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     let specs: OrderedSpecs = ron::Options::default()
         .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
         .from_bytes(bytes)

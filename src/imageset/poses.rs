@@ -19,6 +19,22 @@ pub struct Poses {
 }
 
 impl Poses {
+    /// Parses `poses.csv` from bytes against the sorted image `names` of a set, with the
+    /// optional `joints.ron` bytes (the same checks as [`crate::imageset::ImageSet::open`];
+    /// `path` and the joints path only name the files in errors). For callers that hold the
+    /// bytes already (an asset loader, the fuzz targets).
+    ///
+    /// # Errors
+    /// [`ImageSetError`] naming the file, line and value.
+    pub fn from_bytes(
+        csv: &[u8],
+        path: &Path,
+        names: &[String],
+        joints: Option<(&[u8], &Path)>,
+    ) -> Result<Poses, ImageSetError> {
+        parse_bytes(csv, path, names, joints)
+    }
+
     /// The parameters (the header's columns after `image`), in file order; each one's kind
     /// comes from its suffix (`_deg`, `_rad`, else linear), its limits and wrap flag from
     /// `joints.ron` or, where that says nothing, from the samples ([`PoseParam::infer`]).
@@ -68,16 +84,40 @@ pub(crate) fn parse(
     names: &[String],
     joints_path: Option<&Path>,
 ) -> Result<Poses, ImageSetError> {
-    let text = std::fs::read(path).map_err(|source| ImageSetError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let lines = Lines::new(&text);
+    let read = |path: &Path| {
+        std::fs::read(path).map_err(|source| ImageSetError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    let text = read(path)?;
+    let joints = match joints_path {
+        Some(jp) => Some((read(jp)?, jp)),
+        None => None,
+    };
+    parse_bytes(
+        &text,
+        path,
+        names,
+        joints.as_ref().map(|(b, p)| (b.as_slice(), *p)),
+    )
+}
+
+/// [`parse`] on bytes already read: `text` is `poses.csv` (named `path` in errors), `joints`
+/// the bytes of `joints.ron` and its path.
+pub(crate) fn parse_bytes(
+    text: &[u8],
+    path: &Path,
+    names: &[String],
+    joints: Option<(&[u8], &Path)>,
+) -> Result<Poses, ImageSetError> {
+    let joints_path = joints.map(|(_, p)| p);
+    let lines = Lines::new(text);
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_reader(text.as_slice());
+        .from_reader(text);
     let mut records = reader.records();
 
     let header = match records.next() {
@@ -172,8 +212,8 @@ pub(crate) fn parse(
         });
     }
     let columns: Vec<String> = params.iter().map(|q| q.name.clone()).collect();
-    let specs = match joints_path {
-        Some(jp) => super::joints::parse(jp, &columns)?,
+    let specs = match joints {
+        Some((bytes, jp)) => super::joints::parse_bytes(bytes, jp, &columns)?,
         None => vec![None; p],
     };
     let mut column = Vec::with_capacity(n);
