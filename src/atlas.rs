@@ -55,8 +55,10 @@ impl Default for AtlasOptions {
     }
 }
 
-/// The layout file (`<name>.atlas.ron`): where node i's image lies in the atlas PNG.
+/// The layout file (`<name>.atlas.ron`): where node i's image lies in the atlas PNG. Unknown
+/// fields are errors (a misspelt field is never ignored).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AtlasLayout {
     /// Always [`ATLAS_FORMAT_TAG`].
     pub format: String,
@@ -444,6 +446,31 @@ pub fn write_atlas(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn layout_from_bytes_checks_the_grid() {
+        let p = Path::new("a.atlas.ron");
+        let good = "(format: \"visual_roadmap_atlas\", version: 1, image: \"a.png\", view: \"v\", \
+                    tile_width: 4, tile_height: 3, padding: 1, columns: 2, rows: 2, \
+                    names: [\"00000.png\", \"00001.png\", \"00002.png\"])";
+        let l = AtlasLayout::from_bytes(good.as_bytes(), p).unwrap();
+        assert_eq!(l.size(), (12, 10));
+        let bom = format!("\u{feff}{good}");
+        assert_eq!(AtlasLayout::from_bytes(bom.as_bytes(), p).unwrap(), l);
+        for (from, to, words) in [
+            ("columns: 2", "columns: 0", "at least 1"),
+            ("rows: 2", "rows: 1", "do not fit"),
+            ("tile_width: 4", "tile_width: 4294967295", "too large"),
+            ("padding: 1", "padding: 2147483648", "too large"),
+            ("version: 1", "version: 9", "rewrite it"),
+            ("names: [", "x: 1, names: [", "`x`"),
+        ] {
+            let e = AtlasLayout::from_bytes(good.replace(from, to).as_bytes(), p).unwrap_err();
+            let m = e.to_string();
+            assert!(m.contains("a.atlas.ron") && m.contains(words), "{to}: {m}");
+        }
+        assert!(AtlasLayout::from_bytes(b"\xff(", p).is_err());
+    }
     use crate::graph::Graph;
     use crate::repr::MetricSpec;
     use crate::repr::PixelSpec;

@@ -264,6 +264,8 @@ impl BehaviourConfig {
     /// Errors name the line and column (syntax, unknown field) or the field and value
     /// (out-of-range numbers).
     pub fn from_ron_str(text: &str) -> Result<BehaviourConfig, IdleError> {
+        // A UTF-8 byte-order mark (some editors write one) is not part of the RON.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let config: BehaviourConfig = ron::from_str(text).map_err(|e| IdleError::ConfigSyntax {
             line: e.span.start.line,
             col: e.span.start.col,
@@ -505,6 +507,30 @@ impl Personality {
             speed_scale: fix(self.speed_scale),
             dwell_scale: fix(self.dwell_scale),
             amplitude_scale: fix(self.amplitude_scale),
+        }
+    }
+}
+
+#[cfg(test)]
+mod from_bytes_tests {
+    use super::*;
+
+    #[test]
+    fn from_bytes_accepts_a_byte_order_mark_and_names_bad_utf8() {
+        let text = "(shift: (peak_speed_rad_per_sec: 3.0))";
+        let plain = BehaviourConfig::from_bytes(text.as_bytes()).unwrap();
+        let bom = [b"\xef\xbb\xbf".as_slice(), text.as_bytes()].concat();
+        assert_eq!(BehaviourConfig::from_bytes(&bom).unwrap(), plain);
+        assert_eq!(
+            BehaviourConfig::from_ron_str(&format!("\u{feff}{text}")).unwrap(),
+            plain
+        );
+        match BehaviourConfig::from_bytes(b"(\n  shift: \xff)") {
+            Err(IdleError::ConfigSyntax { line, col, message }) => {
+                assert_eq!((line, col), (2, 10));
+                assert!(message.contains("UTF-8"), "{message}");
+            }
+            other => panic!("{other:?}"),
         }
     }
 }

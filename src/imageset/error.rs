@@ -115,6 +115,49 @@ pub enum ImageSetError {
         path: PathBuf,
     },
 
+    /// An input named like an image or set file is a FIFO, socket, device or folder: it is
+    /// refused without being opened (reading a FIFO would block).
+    #[error(
+        "{} is {kind}, not a regular file; to fix this, replace it with the real file or remove it",
+        path.display()
+    )]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is ("a FIFO (named pipe)", "a socket", ...).
+        kind: &'static str,
+    },
+
+    /// An image file is empty or ends before its data does.
+    #[error(
+        "image {} is truncated or empty ({bytes} bytes): its data ends early; to fix this, copy \
+         or render the file again (or remove it and its rows)",
+        path.display()
+    )]
+    TruncatedImage {
+        /// The image file.
+        path: PathBuf,
+        /// Its length in bytes.
+        bytes: u64,
+    },
+
+    /// An image file holds data of another format than its name says (JPEG bytes in a `.png`).
+    #[error(
+        "{} holds {format} data, not {ext_upper}: convert it, e.g. `convert '{shown}' 'PNG:{shown}'` \
+         (ImageMagick; `mogrify -format png` would not rename it) or re-export it as PNG",
+        path.display(),
+        shown = path.display(),
+        ext_upper = ext.to_uppercase()
+    )]
+    MislabelledImage {
+        /// The image file.
+        path: PathBuf,
+        /// The format its content has.
+        format: String,
+        /// The extension its name has.
+        ext: String,
+    },
+
     /// An image's header could not be read at open time (truncated, corrupt, not an image).
     #[error(
         "cannot read the image header of {}: {source}; to fix this, replace or remove the file \
@@ -603,4 +646,14 @@ pub enum ImageSetError {
         /// The bytes asked for (`u128` so an overflowing product can be shown).
         bytes: u128,
     },
+}
+
+/// `s` for an error message: at most 80 characters, else its first 80 and "…" with its length
+/// (a 50 MB CSV field is not echoed whole).
+pub(crate) fn shorten(s: &str) -> String {
+    const KEEP: usize = 80;
+    match s.char_indices().nth(KEEP) {
+        None => s.to_string(),
+        Some((at, _)) => format!("{}… ({} bytes in all)", &s[..at], s.len()),
+    }
 }

@@ -87,10 +87,7 @@ impl<'de> Deserialize<'de> for OrderedMap {
 /// # Complexity
 /// O(b + e log n) time for a b-byte file of e exemplar names; O(b + n) space.
 pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Exemplars, ImageSetError> {
-    let bytes = std::fs::read(path).map_err(|source| ImageSetError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = super::scan::read_input(path)?;
     parse_bytes(&bytes, path, names)
 }
 
@@ -118,13 +115,13 @@ pub(crate) fn parse_bytes(
         if categories.iter().any(|c| c.name == name) {
             return Err(ImageSetError::ExemplarsDuplicateCategory {
                 path: path.to_path_buf(),
-                category: name,
+                category: super::error::shorten(&name),
             });
         }
         if images.is_empty() {
             return Err(ImageSetError::ExemplarsEmptyCategory {
                 path: path.to_path_buf(),
-                category: name,
+                category: super::error::shorten(&name),
             });
         }
         let c = categories.len();
@@ -133,23 +130,23 @@ pub(crate) fn parse_bytes(
             let Ok(i) = names.binary_search(&image) else {
                 return Err(ImageSetError::ExemplarsUnknownImage {
                     path: path.to_path_buf(),
-                    category: name,
-                    name: image,
+                    category: super::error::shorten(&name),
+                    name: super::error::shorten(&image),
                 });
             };
             if owner[i] == c {
                 return Err(ImageSetError::ExemplarsRepeated {
                     path: path.to_path_buf(),
-                    category: name,
-                    name: image,
+                    category: super::error::shorten(&name),
+                    name: super::error::shorten(&image),
                 });
             }
             if owner[i] != usize::MAX {
                 return Err(ImageSetError::ExemplarsTwoCategories {
                     path: path.to_path_buf(),
-                    name: image,
+                    name: super::error::shorten(&image),
                     first: categories[owner[i]].name.clone(),
-                    second: name,
+                    second: super::error::shorten(&name),
                 });
             }
             owner[i] = c;

@@ -84,12 +84,7 @@ pub(crate) fn parse(
     names: &[String],
     joints_path: Option<&Path>,
 ) -> Result<Poses, ImageSetError> {
-    let read = |path: &Path| {
-        std::fs::read(path).map_err(|source| ImageSetError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
-    };
+    let read = super::scan::read_input;
     let text = read(path)?;
     let joints = match joints_path {
         Some(jp) => Some((read(jp)?, jp)),
@@ -133,7 +128,10 @@ pub(crate) fn parse_bytes(
     if first != "image" {
         return Err(ImageSetError::PosesHeader {
             path: path.to_path_buf(),
-            problem: format!("the first column is `{first}`, not `image`"),
+            problem: format!(
+                "the first column is `{}`, not `image`",
+                super::error::shorten(first)
+            ),
         });
     }
     let mut params: Vec<PoseParam> = Vec::with_capacity(header.len() - 1);
@@ -147,7 +145,7 @@ pub(crate) fn parse_bytes(
         if let Some(k) = params.iter().position(|p| p.name == name) {
             return Err(ImageSetError::PosesDuplicateColumn {
                 path: path.to_path_buf(),
-                column: name.to_string(),
+                column: super::error::shorten(name),
                 first: k + 2,
                 second: c + 1,
             });
@@ -176,13 +174,13 @@ pub(crate) fn parse_bytes(
             return Err(ImageSetError::PosesUnknownImage {
                 path: path.to_path_buf(),
                 line,
-                name: name.to_string(),
+                name: super::error::shorten(name),
             });
         };
         if row_line[i] != 0 {
             return Err(ImageSetError::PosesDuplicateRow {
                 path: path.to_path_buf(),
-                name: name.to_string(),
+                name: super::error::shorten(name),
                 first_line: row_line[i],
                 line,
             });
@@ -195,8 +193,8 @@ pub(crate) fn parse_bytes(
                     return Err(ImageSetError::PosesValue {
                         path: path.to_path_buf(),
                         line,
-                        column: params[j].name.clone(),
-                        value: field.to_string(),
+                        column: super::error::shorten(&params[j].name),
+                        value: super::error::shorten(field),
                     });
                 }
             }

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use image::error::UnsupportedErrorKind;
-use image::{ImageError, ImageReader};
+use image::error::{ImageFormatHint, UnsupportedErrorKind};
+use image::{ImageError, ImageFormat, ImageReader};
 use rayon::prelude::*;
 
 use super::error::{ImageSetError, Size};
@@ -66,6 +66,11 @@ pub(crate) fn list_dir(
         let entry = entry.map_err(io_err(dir))?;
         let path = entry.path();
         let Some(name) = entry.file_name().to_str().map(str::to_owned) else {
+            // A hidden file is skipped whatever its name's encoding.
+            if entry.file_name().as_encoded_bytes().starts_with(b".") {
+                notes.push(format!("skipped hidden entry {}", rel(root, &path)));
+                continue;
+            }
             return Err(ImageSetError::NonUtf8Name { path });
         };
         entries.push((name, path));
@@ -80,6 +85,7 @@ pub(crate) fn list_dir(
         } else if meta.is_dir() {
             out.folders.push((name, path));
         } else if has_image_extension(&name) {
+            check_regular(&path, &meta)?;
             out.images.push((name, path));
         } else {
             notes.push(format!("skipped non-image file {}", rel(root, &path)));
@@ -88,33 +94,122 @@ pub(crate) fn list_dir(
     Ok(out)
 }
 
+/// [`ImageSetError::NotAFile`] unless `meta` (of `path`, links followed) is a regular file: a
+/// FIFO, socket or device would block or never end when read.
+pub(crate) fn check_regular(path: &Path, meta: &std::fs::Metadata) -> Result<(), ImageSetError> {
+    if meta.is_file() {
+        return Ok(());
+    }
+    let t = meta.file_type();
+    let kind = if t.is_dir() {
+        "a folder"
+    } else {
+        special_kind(&t)
+    };
+    Err(ImageSetError::NotAFile {
+        path: path.to_path_buf(),
+        kind,
+    })
+}
+
+#[cfg(unix)]
+fn special_kind(t: &std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_socket() {
+        "a socket"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else {
+        "not a regular file"
+    }
+}
+
+#[cfg(not(unix))]
+fn special_kind(_: &std::fs::FileType) -> &'static str {
+    "not a regular file"
+}
+
+/// Reads a whole input file (poses.csv, exemplars.ron, joints.ron) after checking that it is a
+/// regular file ([`check_regular`]), so a FIFO never blocks the reader.
+pub(crate) fn read_input(path: &Path) -> Result<Vec<u8>, ImageSetError> {
+    let meta = std::fs::metadata(path).map_err(io_err(path))?;
+    check_regular(path, &meta)?;
+    std::fs::read(path).map_err(io_err(path))
+}
+
 /// Maps an `image` error for `path`: a missing decoder becomes
 /// [`ImageSetError::UnsupportedFormat`], I/O stays [`ImageSetError::Io`], anything else is
 /// [`ImageSetError::UnreadableImage`] (`at_open`) or [`ImageSetError::DecodeFailed`].
 pub(crate) fn image_error(path: &Path, e: ImageError, at_open: bool) -> ImageSetError {
     let path = path.to_path_buf();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default();
     match e {
         ImageError::Unsupported(u) if matches!(u.kind(), UnsupportedErrorKind::Format(_)) => {
-            let ext = path
-                .extension()
-                .map(|e| e.to_string_lossy().into_owned())
-                .unwrap_or_default();
+            if let ImageFormatHint::Exact(f) = u.format_hint()
+                && !f
+                    .extensions_str()
+                    .iter()
+                    .any(|x| x.eq_ignore_ascii_case(&ext))
+                && ImageFormat::from_extension(&ext).is_some()
+            {
+                return ImageSetError::MislabelledImage {
+                    path,
+                    format: format!("{f:?}").to_uppercase(),
+                    ext,
+                };
+            }
             ImageSetError::UnsupportedFormat {
                 format: u.format_hint().to_string(),
                 path,
                 ext,
             }
         }
+        ImageError::IoError(source) if source.kind() == std::io::ErrorKind::UnexpectedEof => {
+            let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+            ImageSetError::TruncatedImage { path, bytes }
+        }
         ImageError::IoError(source) => ImageSetError::Io { path, source },
+        ImageError::Decoding(d) if is_truncation(&d.to_string()) => {
+            let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
+            ImageSetError::TruncatedImage { path, bytes }
+        }
+        ImageError::Decoding(d) if at_open => ImageSetError::UnreadableImage {
+            path,
+            source: ImageError::Decoding(d),
+        },
+        ImageError::Decoding(d) => ImageSetError::DecodeFailed {
+            path,
+            source: ImageError::Decoding(d),
+        },
         source @ ImageError::Limits(_) => ImageSetError::ImageTooLarge { path, source },
         source if at_open => ImageSetError::UnreadableImage { path, source },
         source => ImageSetError::DecodeFailed { path, source },
     }
 }
 
+/// Whether a decoder message says the data ended early.
+fn is_truncation(message: &str) -> bool {
+    let m = message.to_ascii_lowercase();
+    m.contains("eof")
+        || m.contains("end of file")
+        || m.contains("truncated")
+        || m.contains("no more data")
+}
+
 /// Reads an image's size from its header (no pixel decoding). The format is guessed from the
 /// content, falling back to the extension.
 pub(crate) fn read_size(path: &Path) -> Result<Size, ImageSetError> {
+    if std::fs::metadata(path).is_ok_and(|m| m.len() == 0) {
+        return Err(ImageSetError::TruncatedImage {
+            path: path.to_path_buf(),
+            bytes: 0,
+        });
+    }
     let reader = ImageReader::open(path)
         .map_err(io_err(path))?
         .with_guessed_format()

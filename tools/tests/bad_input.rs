@@ -398,3 +398,217 @@ fn a_damaged_roadmap_exits_1_naming_the_checksum() {
         &["edited by hand"],
     );
 }
+
+/// A fresh 6-image arm2 set at `dir/set` (16 x 16 images), made by the binary.
+fn tiny_set(dir: &Path) -> PathBuf {
+    let out = Command::new(BIN)
+        .args([
+            "generate", "robot", "--kind", "arm2", "-n", "6", "--size", "16",
+        ])
+        .args(["-o", "set"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir.join("set")
+}
+
+/// Runs `roadmap args` in `dir`; asserts the exit code, the key words and no panic, and
+/// that no file of `dir` (recursively) changed. Returns stderr.
+fn case_tree(dir: &Path, args: &[&str], code: i32, words: &[&str]) -> String {
+    fn tree(d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let e = e.unwrap();
+            let t = e.file_type().unwrap();
+            if t.is_dir() {
+                tree(&e.path(), out);
+            } else if t.is_file() {
+                out.insert(e.path(), std::fs::read(e.path()).unwrap());
+            } else {
+                out.insert(e.path(), Vec::new());
+            }
+        }
+    }
+    let mut before = BTreeMap::new();
+    tree(dir, &mut before);
+    let out = Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+    for w in words {
+        assert!(err.contains(w), "{args:?}: {w:?} not in: {err}");
+    }
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    let mut after = BTreeMap::new();
+    tree(dir, &mut after);
+    assert_eq!(after, before, "{args:?} changed a file");
+    err
+}
+
+const BAKE: &[&str] = &["bake", "set", "-k", "3", "-o", "r.roadmap.ron"];
+
+#[test]
+fn image_messages_say_what_is_wrong_with_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let set = tiny_set(d);
+    let img = set.join("images/top/00003.png");
+    let good = std::fs::read(&img).unwrap();
+    // Zero bytes, cut in the header, cut in the pixel data (decoded by a pixel-metric bake):
+    // "truncated or empty".
+    let pixels: Vec<&str> = BAKE.iter().copied().chain(["--metric", "pixels"]).collect();
+    for cut in [0, 40, good.len() / 2] {
+        std::fs::write(&img, &good[..cut]).unwrap();
+        case_tree(d, &pixels, 1, &["00003.png", "truncated or empty"]);
+    }
+    // JPEG bytes in a .png: named, with a command that converts it in place.
+    let mut jpeg = vec![0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x10];
+    jpeg.extend_from_slice(b"JFIF\0\x01\x01\0\0\x01\0\x01\0\0");
+    std::fs::write(&img, &jpeg).unwrap();
+    let e = case_tree(
+        d,
+        BAKE,
+        1,
+        &["00003.png", "JPEG data", "convert it", "PNG:"],
+    );
+    assert!(!e.contains("mogrify -format png *.png"), "{e}");
+    std::fs::write(&img, &good).unwrap();
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn special_files_and_non_utf8_names_in_a_set() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let set = tiny_set(d);
+    // A FIFO named like an image: refused at once, never opened (opening would block).
+    let img = set.join("images/top/00003.png");
+    std::fs::remove_file(&img).unwrap();
+    let ok = Command::new("mkfifo").arg(&img).status().unwrap();
+    assert!(ok.success());
+    case_tree(d, BAKE, 1, &["00003.png", "FIFO", "not a regular file"]);
+    std::fs::remove_file(&img).unwrap();
+    // The same set regenerated, with a hidden file whose name is not UTF-8: skipped.
+    std::fs::remove_dir_all(&set).unwrap();
+    let set = tiny_set(d);
+    let hidden = set
+        .join("images/top")
+        .join(std::ffi::OsStr::from_bytes(b".\xff\xfe-notes"));
+    std::fs::write(&hidden, "x").unwrap();
+    let out = Command::new(BIN)
+        .args(BAKE)
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_file(d.join("r.roadmap.ron")).unwrap();
+    // A set folder whose name is not UTF-8: refused before any work, nothing written.
+    let odd = d.join(std::ffi::OsStr::from_bytes(b"set-\xff"));
+    std::fs::rename(&set, &odd).unwrap();
+    let out = Command::new(BIN)
+        .arg("bake")
+        .arg(&odd)
+        .args(["-k", "3", "-o", "r.roadmap.ron"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("cannot be stored in the roadmap file"),
+        "{err}"
+    );
+    assert!(!d.join("r.roadmap.ron").exists());
+}
+
+#[test]
+fn long_fields_are_shortened_in_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let set = tiny_set(d);
+    let poses = set.join("poses.csv");
+    let text = std::fs::read_to_string(&poses).unwrap();
+    let huge = "7".repeat(200_000) + "x";
+    let bad = text.replacen(
+        &text
+            .lines()
+            .nth(2)
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .to_string(),
+        &huge,
+        1,
+    );
+    std::fs::write(&poses, bad).unwrap();
+    let e = case_tree(
+        d,
+        BAKE,
+        1,
+        &["poses.csv", "line 3", "…", "200001 bytes in all"],
+    );
+    assert!(e.len() < 2_000, "{} bytes of message", e.len());
+}
+
+#[test]
+fn generate_outputs_that_cannot_be_written_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("f"), "mine").unwrap();
+    // --overwrite replaces folders only: the file stays, no `f.old-<pid>` is left.
+    let generate_args = |out: &str| -> Vec<&'static str> {
+        let mut v = vec![
+            "generate", "robot", "--kind", "arm2", "-n", "4", "--size", "16",
+        ];
+        v.extend(["-o", out.to_string().leak(), "--overwrite"]);
+        v
+    };
+    case_tree(d, &generate_args("f"), 1, &["is a file, not a folder"]);
+    #[cfg(target_os = "linux")]
+    case_tree(d, &generate_args("/dev/full/x"), 1, &["/dev/full"]);
+}
+
+#[test]
+fn huge_k_says_the_range() {
+    let dir = workdir();
+    let d = dir.path();
+    case(
+        d,
+        &[
+            "bake",
+            "arm3",
+            "-o",
+            "x.roadmap.ron",
+            "-k",
+            "18446744073709551615",
+        ],
+        1,
+        &["-k 18446744073709551615", "1..=1024"],
+    );
+    case(
+        d,
+        &[
+            "bake",
+            "arm3",
+            "-o",
+            "x.roadmap.ron",
+            "-k",
+            "99999999999999999999999",
+        ],
+        1,
+        &["99999999999999999999999", "too large"],
+    );
+}

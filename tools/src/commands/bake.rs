@@ -3,7 +3,7 @@
 use crate::progress::{Bars, peak_rss_bytes};
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 use visual_roadmap::bake::{
     BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, WeightChoice, bake,
@@ -330,6 +330,24 @@ impl BakeArgs {
     }
 }
 
+/// The roadmap file stores its image set as UTF-8 text relative to its own folder: refuses a
+/// set whose stored path would not lead back to it (a folder name that is not UTF-8), before
+/// any work, so no roadmap ever points nowhere.
+fn check_set_path_storable(set: &Path, out_dir: &Path) -> Result<()> {
+    let rel = visual_roadmap::roadmap::relative_path(set, out_dir);
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    if canon(&out_dir.join(&rel)).is_none() || canon(&out_dir.join(&rel)) != canon(set) {
+        bail!(
+            "the image-set path {} cannot be stored in the roadmap file: the file keeps it as \
+             UTF-8 text relative to {} (`{rel}`), which would not lead back to the set; to fix \
+             this, rename the folders on the path to UTF-8 names",
+            set.display(),
+            out_dir.display()
+        );
+    }
+    Ok(())
+}
+
 /// Runs `roadmap bake`.
 pub fn run(args: &BakeArgs) -> Result<()> {
     let out = args.output_path();
@@ -346,6 +364,7 @@ pub fn run(args: &BakeArgs) -> Result<()> {
             out_dir.display()
         );
     }
+    check_set_path_storable(set.root(), &out_dir)?;
     let bars = Bars::new(args.quiet);
     let (roadmap, report) = bake(&set, &opts, &out_dir, &bars)?;
     roadmap

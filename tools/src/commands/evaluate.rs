@@ -54,9 +54,8 @@ fn run_idle(a: &EvaluateIdleArgs) -> Result<()> {
     let config = match &a.config {
         None => BehaviourConfig::default(),
         Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            BehaviourConfig::from_ron_str(&text).with_context(|| format!("in {}", p.display()))?
+            let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+            BehaviourConfig::from_bytes(&bytes).with_context(|| format!("in {}", p.display()))?
         }
     };
     let model = IdleModel::new(r.graph(), r.pose_params(), r.poses(), labels, &config)?;

@@ -73,10 +73,19 @@ pub fn run(args: &GenerateOfficeArgs) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let (path, truth) = generate_office(&scene, &text, &cfg, &args.out)
         .with_context(|| format!("cannot generate the office set {}", args.out.display()))?;
+    for (c, added) in &truth.extra {
+        eprintln!(
+            "note: `{}` is rare among the {} poses asked for: drew extra poses and added the {added} \
+             that look at it, so it has its {} exemplars",
+            c.as_str(),
+            cfg.n,
+            cfg.exemplars
+        );
+    }
     eprintln!(
         "wrote {} ({} poses x 2 views) in {:.2} s",
         path.display(),
-        cfg.n,
+        truth.poses.len(),
         start.elapsed().as_secs_f64()
     );
     println!("category   share   thesis");

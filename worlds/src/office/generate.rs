@@ -34,6 +34,10 @@ pub struct OfficeConfig {
     pub overwrite: bool,
 }
 
+/// Most extra poses drawn for one rare category before giving up
+/// ([`OfficeError::TooFewExemplars`]).
+pub const MAX_EXTRA_DRAWS: u64 = 2_000_000;
+
 /// The ground truth of one generated set, in image order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OfficeTruth {
@@ -45,6 +49,9 @@ pub struct OfficeTruth {
     pub unambiguous: Vec<bool>,
     /// Chosen exemplars: (category, image indices, ascending), in [`Category::ALL`] order.
     pub exemplars: Vec<(Category, Vec<usize>)>,
+    /// Images added beyond the `n` asked for, per category too rare among the first `n` to
+    /// give it its exemplars (see [`office_truth`]); empty when none was needed.
+    pub extra: Vec<(Category, usize)>,
 }
 
 impl OfficeTruth {
@@ -81,8 +88,8 @@ pub enum OfficeError {
     Config(String),
     /// Too few images truly look at a category to pick its exemplars.
     #[error(
-        "only {found} of the {n} images look at `{category}` (centre ray), fewer than the {wanted} \
-         exemplars asked for; to fix this, generate more images (larger -n), ask for fewer \
+        "only {found} images look at `{category}` (centre ray) among the {n} asked for and the \
+         extra poses drawn for it, fewer than the {wanted} exemplars asked for; to fix this, generate more images (larger -n), ask for fewer \
          exemplars (--exemplars), or give `{category}` more weight in the scene's pose_sampling"
     )]
     TooFewExemplars {
@@ -109,9 +116,15 @@ pub fn image_name(i: usize, n: usize) -> String {
 /// Samples the poses and computes the ground truth (centre-ray targets, 3x3 ambiguity,
 /// exemplars) without rendering any image.
 ///
+/// A category that fewer than `cfg.exemplars` of the `n` images look at gets extra images:
+/// further poses are drawn from the same distribution (image streams `n`, `n + 1`, ..., so
+/// the result is deterministic) and those whose centre ray hits the category are appended
+/// until it has its exemplars ([`OfficeTruth::extra`] says how many; the set then holds more
+/// than `n` images).
+///
 /// # Errors
 /// [`OfficeError::Config`] for `n` out of range, [`OfficeError::TooFewExemplars`] when a
-/// category has fewer true images than `cfg.exemplars`.
+/// category is still short after [`MAX_EXTRA_DRAWS`] extra draws.
 ///
 /// # Complexity
 /// O(n * objects) time (10 rays per image), O(n) space.
@@ -133,10 +146,53 @@ pub fn office_truth(scene: &OfficeScene, cfg: &OfficeConfig) -> Result<OfficeTru
         targets,
         unambiguous,
         exemplars: Vec::new(),
+        extra: Vec::new(),
     };
+    let mut next_stream = cfg.n as u64;
+    for category in truth.categories(scene) {
+        let mut found = truth
+            .targets
+            .iter()
+            .filter(|t| t.category == category)
+            .count();
+        if found >= cfg.exemplars {
+            continue;
+        }
+        let (start, mut added) = (next_stream, 0);
+        const BATCH: u64 = 4096;
+        while found < cfg.exemplars && next_stream - start < MAX_EXTRA_DRAWS {
+            let batch: Vec<(HeadPose, GazeTarget)> = (next_stream..next_stream + BATCH)
+                .into_par_iter()
+                .map(|i| {
+                    let p = super::sampling::sample_pose(scene, cfg.seed, i);
+                    (p, renderer.gaze_target(p))
+                })
+                .collect();
+            for (p, t) in batch {
+                next_stream += 1;
+                if t.category == category && found < cfg.exemplars {
+                    truth.unambiguous.push(renderer.gaze_unambiguous(p));
+                    truth.poses.push(p);
+                    truth.targets.push(t);
+                    found += 1;
+                    added += 1;
+                }
+            }
+        }
+        if found < cfg.exemplars || truth.poses.len() > MAX_IMAGES {
+            return Err(OfficeError::TooFewExemplars {
+                category,
+                found,
+                wanted: cfg.exemplars,
+                n: cfg.n,
+            });
+        }
+        truth.extra.push((category, added));
+    }
+    let n = truth.poses.len();
     for (k, category) in truth.categories(scene).into_iter().enumerate() {
         let hits = |strict: bool| -> Vec<usize> {
-            (0..cfg.n)
+            (0..n)
                 .filter(|&i| {
                     truth.targets[i].category == category && truth.unambiguous[i] == strict
                 })
@@ -199,7 +255,7 @@ pub fn generate_office(
     let truth = office_truth(scene, cfg)?;
     let writer = ImageSetWriter::create(out, &VIEWS, cfg.overwrite)?;
     let renderer = OfficeRenderer::new(scene);
-    let n = cfg.n;
+    let n = truth.poses.len();
     truth
         .poses
         .par_iter()
@@ -242,4 +298,50 @@ pub fn generate_office(
     writer.write_text("truth/probabilities.csv", &probabilities)?;
     let path = writer.finish()?;
     Ok((path, truth))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::office::DEFAULT_SCENE_RON;
+
+    #[test]
+    fn a_rare_category_gets_extra_poses_until_it_has_its_exemplars() {
+        // A UTF-8 byte-order mark before the scene's `(` is accepted.
+        let text = format!("\u{feff}{DEFAULT_SCENE_RON}");
+        let scene = OfficeScene::from_ron(&text, "scene.ron").unwrap();
+        let cfg = OfficeConfig {
+            n: 3000,
+            seed: 0,
+            exemplars: THESIS_EXEMPLARS,
+            overwrite: false,
+        };
+        let truth = office_truth(&scene, &cfg).unwrap();
+        assert!(
+            !truth.extra.is_empty(),
+            "the bundled scene has a rare category at n = 3000"
+        );
+        let added: usize = truth.extra.iter().map(|e| e.1).sum();
+        assert_eq!(truth.poses.len(), 3000 + added);
+        assert_eq!(truth.targets.len(), truth.poses.len());
+        assert_eq!(truth.unambiguous.len(), truth.poses.len());
+        for (c, idx) in &truth.exemplars {
+            assert_eq!(idx.len(), THESIS_EXEMPLARS, "{c:?}");
+            assert!(idx.iter().all(|&i| truth.targets[i].category == *c));
+        }
+        // Each extra image looks at its category, and the first 3000 are the plain draw.
+        let renderer = OfficeRenderer::new(&scene);
+        let mut at = 3000;
+        for &(c, k) in &truth.extra {
+            for i in at..at + k {
+                assert_eq!(truth.targets[i].category, c);
+                assert_eq!(renderer.gaze_target(truth.poses[i]).category, c);
+            }
+            at += k;
+        }
+        let plain = super::super::sampling::sample_poses(&scene, 3000, 0);
+        assert_eq!(&truth.poses[..3000], &plain[..]);
+        // Deterministic.
+        assert_eq!(office_truth(&scene, &cfg).unwrap(), truth);
+    }
 }

@@ -330,6 +330,8 @@ pub enum SceneError {
 impl OfficeScene {
     /// Parses and validates a scene from RON text; `origin` names it in errors (a path).
     pub fn from_ron(text: &str, origin: &str) -> Result<OfficeScene, SceneError> {
+        // A UTF-8 byte-order mark (some editors write one) is not part of the RON.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let scene: OfficeScene = ron::from_str(text).map_err(|e| SceneError::Parse {
             origin: origin.to_string(),
             message: e.to_string(),
