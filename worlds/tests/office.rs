@@ -249,7 +249,7 @@ fn poses_stay_in_range_and_do_not_depend_on_n() {
 }
 
 #[test]
-fn too_few_true_images_is_an_error_naming_the_category() {
+fn too_few_true_images_draw_extra_poses_for_the_rare_categories() {
     let s = scene();
     let cfg = OfficeConfig {
         n: 20,
@@ -257,15 +257,14 @@ fn too_few_true_images_is_an_error_naming_the_category() {
         exemplars: 7,
         overwrite: false,
     };
-    match office_truth(&s, &cfg) {
-        Err(e @ OfficeError::TooFewExemplars { .. }) => {
-            let msg = e.to_string();
-            assert!(
-                msg.contains("larger -n") && msg.contains("--exemplars"),
-                "{msg}"
-            );
-        }
-        other => panic!("expected TooFewExemplars, got {other:?}"),
+    // 20 images cannot hold 7 exemplars of every category: extra poses that look at the
+    // short ones are appended (and said so in `extra`).
+    let truth = office_truth(&s, &cfg).unwrap();
+    let added: usize = truth.extra.iter().map(|e| e.1).sum();
+    assert!(added > 0);
+    assert_eq!(truth.poses.len(), 20 + added);
+    for (c, idx) in &truth.exemplars {
+        assert_eq!(idx.len(), 7, "{c:?}");
     }
     let cfg = OfficeConfig { n: 0, ..cfg };
     assert!(matches!(
