@@ -55,8 +55,10 @@ impl Default for AtlasOptions {
     }
 }
 
-/// The layout file (`<name>.atlas.ron`): where node i's image lies in the atlas PNG.
+/// The layout file (`<name>.atlas.ron`): where node i's image lies in the atlas PNG. Unknown
+/// fields are errors (a misspelt field is never ignored).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AtlasLayout {
     /// Always [`ATLAS_FORMAT_TAG`].
     pub format: String,
@@ -81,6 +83,53 @@ pub struct AtlasLayout {
 }
 
 impl AtlasLayout {
+    /// Parses and checks a layout file's bytes (`path` only names it in errors): the format tag
+    /// and version, tile size, columns and rows at least 1, at least one tile and no more
+    /// than the grid holds, and an atlas size that fits in `u32` (so [`AtlasLayout::size`] and
+    /// [`AtlasLayout::tile_origin`] of every tile cannot overflow).
+    ///
+    /// # Errors
+    /// [`AtlasError::Layout`] naming the file and the problem.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<AtlasLayout, AtlasError> {
+        let bad = |problem: String| AtlasError::Layout {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
+        let text = std::str::from_utf8(bytes)
+            .map_err(|e| bad(format!("not UTF-8 text at byte {}", e.valid_up_to())))?;
+        let l: AtlasLayout = ron::from_str(text).map_err(|e| bad(e.to_string()))?;
+        if l.format != ATLAS_FORMAT_TAG || l.version != ATLAS_FORMAT_VERSION {
+            return Err(bad(format!(
+                "format `{}` version {} is not `{ATLAS_FORMAT_TAG}` version \
+                 {ATLAS_FORMAT_VERSION}: rewrite it with `roadmap atlas`",
+                l.format, l.version
+            )));
+        }
+        if l.tile_width == 0 || l.tile_height == 0 || l.columns == 0 || l.rows == 0 {
+            return Err(bad("tile size, columns and rows must be at least 1".into()));
+        }
+        if l.names.is_empty() {
+            return Err(bad("the atlas has no tiles (`names` is empty)".into()));
+        }
+        let cells = u64::from(l.columns) * u64::from(l.rows);
+        if l.names.len() as u64 > cells {
+            return Err(bad(format!(
+                "{} tiles do not fit a {}x{} grid",
+                l.names.len(),
+                l.columns,
+                l.rows
+            )));
+        }
+        let pad = 2 * u64::from(l.padding);
+        let w = u64::from(l.columns) * (u64::from(l.tile_width) + pad);
+        let h = u64::from(l.rows) * (u64::from(l.tile_height) + pad);
+        if w > u64::from(u32::MAX) || h > u64::from(u32::MAX) {
+            return Err(bad(format!("the grid is {w}x{h} pixels, too large")));
+        }
+        Ok(l)
+    }
+
     /// The atlas size in pixels, `(width, height)`.
     pub fn size(&self) -> (u32, u32) {
         (
@@ -103,6 +152,14 @@ impl AtlasLayout {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum AtlasError {
+    /// A layout file that does not parse or does not describe a usable grid.
+    #[error("{}: {problem}", path.display())]
+    Layout {
+        /// The layout file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
     /// The roadmap's image set could not be opened or an image not decoded.
     #[error("{set}: {source}")]
     ImageSet {
@@ -389,6 +446,31 @@ pub fn write_atlas(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn layout_from_bytes_checks_the_grid() {
+        let p = Path::new("a.atlas.ron");
+        let good = "(format: \"visual_roadmap_atlas\", version: 1, image: \"a.png\", view: \"v\", \
+                    tile_width: 4, tile_height: 3, padding: 1, columns: 2, rows: 2, \
+                    names: [\"00000.png\", \"00001.png\", \"00002.png\"])";
+        let l = AtlasLayout::from_bytes(good.as_bytes(), p).unwrap();
+        assert_eq!(l.size(), (12, 10));
+        let bom = format!("\u{feff}{good}");
+        assert_eq!(AtlasLayout::from_bytes(bom.as_bytes(), p).unwrap(), l);
+        for (from, to, words) in [
+            ("columns: 2", "columns: 0", "at least 1"),
+            ("rows: 2", "rows: 1", "do not fit"),
+            ("tile_width: 4", "tile_width: 4294967295", "too large"),
+            ("padding: 1", "padding: 2147483648", "too large"),
+            ("version: 1", "version: 9", "rewrite it"),
+            ("names: [", "x: 1, names: [", "`x`"),
+        ] {
+            let e = AtlasLayout::from_bytes(good.replace(from, to).as_bytes(), p).unwrap_err();
+            let m = e.to_string();
+            assert!(m.contains("a.atlas.ron") && m.contains(words), "{to}: {m}");
+        }
+        assert!(AtlasLayout::from_bytes(b"\xff(", p).is_err());
+    }
     use crate::graph::Graph;
     use crate::repr::MetricSpec;
     use crate::repr::PixelSpec;

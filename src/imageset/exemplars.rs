@@ -25,6 +25,19 @@ pub struct Exemplars {
 }
 
 impl Exemplars {
+    /// Parses `exemplars.ron` from bytes against the sorted image `names` of a set (the same
+    /// checks as [`crate::imageset::ImageSet::open`]; `path` only names the file in errors).
+    ///
+    /// # Errors
+    /// [`ImageSetError`] naming the file, line, category or image.
+    pub fn from_bytes(
+        bytes: &[u8],
+        path: &Path,
+        names: &[String],
+    ) -> Result<Exemplars, ImageSetError> {
+        parse_bytes(bytes, path, names)
+    }
+
     /// The categories, in file order.
     pub fn categories(&self) -> &[Category] {
         &self.categories
@@ -74,11 +87,17 @@ impl<'de> Deserialize<'de> for OrderedMap {
 /// # Complexity
 /// O(b + e log n) time for a b-byte file of e exemplar names; O(b + n) space.
 pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Exemplars, ImageSetError> {
-    let bytes = std::fs::read(path).map_err(|source| ImageSetError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(&bytes);
+    let bytes = super::scan::read_input(path)?;
+    parse_bytes(&bytes, path, names)
+}
+
+/// [`parse`] on the bytes of `exemplars.ron` (named `path` in errors).
+pub(crate) fn parse_bytes(
+    bytes: &[u8],
+    path: &Path,
+    names: &[String],
+) -> Result<Exemplars, ImageSetError> {
+    let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
     let map: OrderedMap =
         ron::Options::default()
             .from_bytes(bytes)
@@ -96,13 +115,13 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Exemplars, ImageSet
         if categories.iter().any(|c| c.name == name) {
             return Err(ImageSetError::ExemplarsDuplicateCategory {
                 path: path.to_path_buf(),
-                category: name,
+                category: super::error::shorten(&name),
             });
         }
         if images.is_empty() {
             return Err(ImageSetError::ExemplarsEmptyCategory {
                 path: path.to_path_buf(),
-                category: name,
+                category: super::error::shorten(&name),
             });
         }
         let c = categories.len();
@@ -111,23 +130,23 @@ pub(crate) fn parse(path: &Path, names: &[String]) -> Result<Exemplars, ImageSet
             let Ok(i) = names.binary_search(&image) else {
                 return Err(ImageSetError::ExemplarsUnknownImage {
                     path: path.to_path_buf(),
-                    category: name,
-                    name: image,
+                    category: super::error::shorten(&name),
+                    name: super::error::shorten(&image),
                 });
             };
             if owner[i] == c {
                 return Err(ImageSetError::ExemplarsRepeated {
                     path: path.to_path_buf(),
-                    category: name,
-                    name: image,
+                    category: super::error::shorten(&name),
+                    name: super::error::shorten(&image),
                 });
             }
             if owner[i] != usize::MAX {
                 return Err(ImageSetError::ExemplarsTwoCategories {
                     path: path.to_path_buf(),
-                    name: image,
+                    name: super::error::shorten(&image),
                     first: categories[owner[i]].name.clone(),
-                    second: name,
+                    second: super::error::shorten(&name),
                 });
             }
             owner[i] = c;
