@@ -4,7 +4,8 @@
 #
 # cargo-fuzz is installed pinned and --locked into $FUZZ_TOOLS (default target/fuzz-tools,
 # kept between runs). The targets need a nightly compiler (sanitizer flags): the installed
-# `nightly` toolchain when rustup has one, else the stable compiler with RUSTC_BOOTSTRAP=1.
+# `nightly` toolchain when rustup has one (and FUZZ_STABLE is unset), else the stable compiler
+# with RUSTC_BOOTSTRAP=1.
 # A crash leaves its input in fuzz/artifacts/<target>/: turn it into a regression test in
 # the core's tests, then commit the input to fuzz/corpus/<target>/.
 set -euo pipefail
@@ -17,7 +18,7 @@ if ! cargo-fuzz --version 2>/dev/null | grep -q " $CARGO_FUZZ_VERSION\$"; then
     echo "== installing cargo-fuzz $CARGO_FUZZ_VERSION into $tools"
     cargo install cargo-fuzz --version "$CARGO_FUZZ_VERSION" --locked --root "$tools" -q
 fi
-if rustup toolchain list 2>/dev/null | grep -q '^nightly'; then
+if [[ -z "${FUZZ_STABLE:-}" ]] && rustup toolchain list 2>/dev/null | grep -q '^nightly'; then
     toolchain=(+nightly)
     echo "== fuzzing with $(rustc +nightly --version)"
 else
