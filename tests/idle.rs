@@ -666,3 +666,64 @@ fn one_avatar_does_not_pass_the_correlation_bar_by_default() {
     );
     assert!(!two.contains("not measured"), "{two}");
 }
+
+/// Two nodes at yaw 160 and -160 joined by one edge, yaw limited to -165..165 (`wraps`
+/// false) or wrapping; the idle cursor shifts between them (two categories).
+fn limit_pair(wraps: bool) -> (IdleModel, Vec<PoseParam>) {
+    let mut p = PoseParam::from_name("yaw_deg");
+    p.wraps = wraps;
+    p.limits = (!wraps).then_some([-165.0, 165.0]);
+    let params = vec![p];
+    let poses = vec![160.0, -160.0];
+    let w = params[0].delta(160.0, -160.0).abs().to_radians() as f32;
+    let g = Graph::from_edges(2, &[(0, 1, w)]).unwrap();
+    let labels = Labels::from_assignment(vec!["a".into(), "b".into()], vec![0, 1]).unwrap();
+    let mut cfg = BehaviourConfig::default();
+    cfg.micro.enabled = false;
+    let m = IdleModel::new(&g, &params, Some(&poses), &labels, &cfg).unwrap();
+    (m, params)
+}
+
+#[test]
+fn a_limited_yaw_moves_through_zero_never_through_its_limit() {
+    let (m, _) = limit_pair(false);
+    let s = run(&m, 3, 20_000);
+    let bar = m.config().shift.peak_speed_rad_per_sec * DT;
+    let mut through_zero = 0;
+    for w in s.windows(2) {
+        let (a, b) = (
+            w[0].pose.unwrap().as_slice()[0],
+            w[1].pose.unwrap().as_slice()[0],
+        );
+        // Every frame within the poses' range (inside the limits), small straight steps.
+        assert!((-160.0 - 1e-9..=160.0 + 1e-9).contains(&b), "frame at {b}");
+        assert!(
+            (b - a).abs().to_radians() <= bar * (1.0 + 1e-9),
+            "{a} -> {b}"
+        );
+        through_zero += (a.signum() != b.signum() && a.abs() < 90.0) as usize;
+    }
+    assert!(through_zero > 0, "the cursor never moved between the nodes");
+}
+
+#[test]
+fn a_wrapping_yaw_still_takes_the_short_way_through_180() {
+    let (m, params) = limit_pair(true);
+    let s = run(&m, 3, 20_000);
+    let bar = m.config().shift.peak_speed_rad_per_sec * DT;
+    let mut crossed = 0;
+    for w in s.windows(2) {
+        let (a, b) = (
+            w[0].pose.unwrap().as_slice()[0],
+            w[1].pose.unwrap().as_slice()[0],
+        );
+        // Never nearer 0 than the nodes: the 40 degree way round through 180.
+        assert!(b.abs() >= 160.0 - 1e-9, "frame at {b}");
+        assert!(
+            params[0].delta(a, b).abs().to_radians() <= bar * (1.0 + 1e-9),
+            "{a} -> {b}"
+        );
+        crossed += ((a - b).abs() > 180.0) as usize;
+    }
+    assert!(crossed > 0, "the cursor never crossed 180");
+}

@@ -36,7 +36,7 @@ impl GazeAxis {
 
     /// The written angle in radians for a column value, clamped to the limits.
     fn radians(&self, kind: ParamKind, value: f64) -> f32 {
-        let rad = crate::pose_param(kind).to_radians(value) as f32 * self.sign;
+        let rad = crate::to_radians(kind, value) as f32 * self.sign;
         let (lo, hi) = (self.min_deg.to_radians(), self.max_deg.to_radians());
         if lo <= hi { rad.clamp(lo, hi) } else { rad }
     }

@@ -130,16 +130,15 @@ pub use visual_roadmap;
 use bevy::prelude::*;
 #[cfg(doc)]
 use visual_roadmap::idle::IdleCursor;
-use visual_roadmap::imageset::pose::{ParamKind, PoseParam};
+use visual_roadmap::imageset::pose::ParamKind;
 
-/// A pose column of kind `kind`, for the core's angle helpers ([`PoseParam::delta`]: the short
-/// way round; [`PoseParam::to_radians`]) where only the kind is known.
-pub(crate) fn pose_param(kind: ParamKind) -> PoseParam {
-    PoseParam {
-        name: String::new(),
-        kind,
-        wraps: kind != ParamKind::Linear,
-        limits: None,
+/// A column value of kind `kind` in radians (degrees converted; radians and linear columns
+/// as they are). Interpolation and differences use the roadmap's own
+/// [`PoseParam`](visual_roadmap::imageset::pose::PoseParam)s (limits, wrap), never this.
+pub(crate) fn to_radians(kind: ParamKind, value: f64) -> f64 {
+    match kind {
+        ParamKind::Degrees => value.to_radians(),
+        _ => value,
     }
 }
 

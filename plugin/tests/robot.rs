@@ -643,3 +643,86 @@ fn a_real_reload_through_the_asset_server_reaches_the_robot() {
     let state = app.world().get::<RobotState>(robot).unwrap();
     assert_eq!((state.node(), state.joints()), (24, &[85.0, 85.0][..]));
 }
+
+/// A turntable: nodes at base yaw 160 and -160 degrees, one edge, the base limited to
+/// -165..165 (`wraps` false) or wrapping; each node its own pixel block.
+fn turntable(wraps: bool) -> Roadmap {
+    let mut p = PoseParam::from_name("base_deg");
+    p.wraps = wraps;
+    p.limits = (!wraps).then_some([-165.0, 165.0]);
+    let mut r = common::synthetic_roadmap("top", W, 1, vec![p], &[160.0, -160.0], &[(0, 1, 1.0)]);
+    let masks = NodeMasks::new(vec![(W, W)], (0..2).map(|u| vec![block(u, 0)]).collect()).unwrap();
+    r.set_masks(masks, vec![MaskSource::Exact], 0).unwrap();
+    r
+}
+
+/// The base's value at every frame of the move from node 0 (160) to node 1 (-160).
+fn turntable_run(wraps: bool) -> Vec<f64> {
+    let mut app = common::headless_app(None, Duration::from_micros(15_625));
+    let asset = RoadmapAsset::new(turntable(wraps), &BehaviourConfig::default()).unwrap();
+    let handle = app
+        .world_mut()
+        .resource_mut::<Assets<RoadmapAsset>>()
+        .add(asset);
+    let base = app.world_mut().spawn(Transform::default()).id();
+    let robot = app
+        .world_mut()
+        .spawn(RobotPlayback::new(
+            handle,
+            0,
+            vec![RobotJoint::revolute(base, Vec3::Y)],
+        ))
+        .id();
+    app.update();
+    app.world_mut().write_message(PlanRequest {
+        entity: robot,
+        goal: PlanGoal::Node(1),
+    });
+    let mut values = vec![app.world().get::<RobotState>(robot).unwrap().joints()[0]];
+    for _ in 0..1000 {
+        app.update();
+        let v = app.world().get::<RobotState>(robot).unwrap().joints()[0];
+        values.push(v);
+        // The written rotation follows the value.
+        let t = *app.world().get::<Transform>(base).unwrap();
+        assert!(
+            t.rotation
+                .abs_diff_eq(Quat::from_rotation_y((v as f32).to_radians()), 1e-5)
+        );
+        if count::<PathFinished>(&app) == 1 {
+            return values;
+        }
+    }
+    panic!("the turntable did not arrive");
+}
+
+#[test]
+fn a_limited_joint_moves_through_zero_not_through_its_limit() {
+    let v = turntable_run(false);
+    assert_eq!((v[0], *v.last().unwrap()), (160.0, -160.0));
+    // Every frame inside the range, moving down at <= 90 deg/s (1.40625 degrees a frame).
+    for w in v.windows(2) {
+        assert!((-160.0..=160.0).contains(&w[1]), "frame at {}", w[1]);
+        let d = w[1] - w[0];
+        assert!(
+            (-90.0 / 64.0 - 1e-9..=0.0).contains(&d),
+            "{} -> {}",
+            w[0],
+            w[1]
+        );
+    }
+    assert!(v.iter().any(|x| x.abs() < 1.5), "never near 0: {v:?}");
+    // 320 degrees at 90 deg/s: 3.56 s, 228 frames of 1/64 s.
+    assert!((227..=231).contains(&v.len()), "{} frames", v.len());
+}
+
+#[test]
+fn a_wrapping_joint_still_takes_the_short_way_through_180() {
+    let v = turntable_run(true);
+    assert_eq!((v[0], *v.last().unwrap()), (160.0, -160.0));
+    for w in v.windows(2) {
+        assert!(w[1].abs() >= 160.0 && w[1] < 180.0, "frame at {}", w[1]);
+    }
+    // 40 degrees at 90 deg/s: 0.44 s, about 29 frames.
+    assert!((28..=32).contains(&v.len()), "{} frames", v.len());
+}

@@ -6,7 +6,7 @@ use super::markov::draw;
 use super::model::{IdleModel, Inner};
 use super::{IdleError, MAX_POSE_PARAMS};
 use crate::graph::NodeId;
-use crate::imageset::pose::{wrap, wrapped_delta, wrapped_distance};
+use crate::imageset::pose::{wrap, wrapped_distance};
 use rand::rand_core::impls::fill_bytes_via_next;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -602,10 +602,10 @@ impl IdleCursor {
                 let mut out = [0.0; MAX_POSE_PARAMS];
                 for j in 0..p {
                     let prm = &m.params[j];
-                    out[j] = wrap(
-                        prm.kind,
-                        from[j] + f * wrapped_delta(prm.kind, from[j], to[j]),
-                    );
+                    // The short way round only for a wrapping column: a limited one moves
+                    // straight, never through its limit.
+                    let v = from[j] + f * prm.wrapped_delta(from[j], to[j]);
+                    out[j] = if prm.wraps { wrap(prm.kind, v) } else { v };
                 }
                 self.last_pose = out;
             }

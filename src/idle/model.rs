@@ -56,7 +56,7 @@ impl DwellDist {
 pub(crate) struct Inner {
     pub graph: Graph,
     pub params: Vec<PoseParam>,
-    /// n x p poses, angles wrapped to [-half turn, half turn).
+    /// n x p poses, wrapping angles wrapped to [-half turn, half turn) (limited ones as baked).
     pub poses: Option<Vec<f64>>,
     /// The k-d index over `poses` for look-at targets ([`IdleModel::nearest_node`]); `None`
     /// without poses or where the index does not serve (more columns than its tree holds:
@@ -179,7 +179,12 @@ impl IdleModel {
                             value: *x,
                         });
                     }
-                    *x = wrap(pose_params[i % p].kind, *x);
+                    // A wrapping column into [-half turn, half turn); a limited one as it is
+                    // (its range may straddle +-180 degrees, e.g. 0..270).
+                    let prm = &pose_params[i % p];
+                    if prm.wraps {
+                        *x = wrap(prm.kind, *x);
+                    }
                 }
                 Some(w)
             }

@@ -3,7 +3,7 @@
 use bevy::prelude::*;
 use visual_roadmap::NodeId;
 use visual_roadmap::collision::RleMask;
-use visual_roadmap::imageset::pose::ParamKind;
+use visual_roadmap::imageset::pose::{ParamKind, PoseParam};
 use visual_roadmap::planning::dynamic::DynamicPlanner;
 
 use super::joints::RobotJoint;
@@ -162,6 +162,9 @@ pub struct RobotState {
     pub(crate) planner: DynamicPlanner,
     pub(crate) asset: AssetId<RoadmapAsset>,
     pub(crate) kinds: Vec<ParamKind>,
+    /// The roadmap's pose columns (limits, wrap): playback interpolates along
+    /// [`PoseParam::delta`], the short way round only for a wrapping column.
+    pub(crate) params: Vec<PoseParam>,
     /// Node count of the roadmap the planner was built on (a mismatch skips the robot until
     /// the reload is handled).
     pub(crate) nodes: usize,
@@ -191,6 +194,11 @@ impl RobotState {
     /// The kind of each pose column (joint values' units and wrapping).
     pub fn kinds(&self) -> &[ParamKind] {
         &self.kinds
+    }
+
+    /// The roadmap's pose columns the joints follow (kind, joint limits, whether each wraps).
+    pub fn pose_params(&self) -> &[PoseParam] {
+        &self.params
     }
 
     /// Whether the robot is travelling towards a goal (moving, waiting or blocked).

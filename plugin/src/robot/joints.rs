@@ -6,7 +6,7 @@ use visual_roadmap::imageset::pose::ParamKind;
 use visual_roadmap::roadmap::Roadmap;
 
 use super::components::{RobotPlayback, RobotState};
-use crate::pose_param;
+use crate::to_radians;
 
 /// How a joint moves with its pose column.
 #[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -88,7 +88,7 @@ impl RobotJoint {
         if self.is_prismatic(column) {
             t.translation = self.origin + axis * value as f32;
         } else {
-            t.rotation = Quat::from_axis_angle(axis, pose_param(column).to_radians(value) as f32);
+            t.rotation = Quat::from_axis_angle(axis, to_radians(column, value) as f32);
         }
         t
     }

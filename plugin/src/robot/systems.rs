@@ -7,8 +7,8 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 use visual_roadmap::NodeId;
 use visual_roadmap::collision::{LocalPlanner, ObstacleMasks};
-use visual_roadmap::imageset::pose::ParamKind;
 use visual_roadmap::imageset::pose::nearest_pose;
+use visual_roadmap::imageset::pose::{ParamKind, PoseParam};
 use visual_roadmap::local_planner::Lts;
 use visual_roadmap::planning::dynamic::{DynamicPlanner, StepEvent};
 use visual_roadmap::planning::{PlanError, nearest_free_node};
@@ -20,7 +20,6 @@ use super::components::{
 };
 use crate::VisualRoadmapSettings;
 use crate::loader::RoadmapAsset;
-use crate::pose_param;
 
 /// A planner for `robot` on roadmap `r`, at `start`, with every current obstacle.
 fn build_planner(
@@ -77,6 +76,7 @@ pub(crate) fn bind_robots(
                     planner,
                     asset: id,
                     kinds: r.pose_params().iter().map(|p| p.kind).collect(),
+                    params: r.pose_params().to_vec(),
                     nodes: r.len(),
                     joints: r.pose(robot.start).to_vec(),
                     waypoint: None,
@@ -181,6 +181,7 @@ pub(crate) fn rebuild_on_reload(
                 planner,
                 asset: id,
                 kinds,
+                params: r.pose_params().to_vec(),
                 nodes: r.len(),
                 joints,
                 waypoint: Some(start),
@@ -298,24 +299,25 @@ pub(crate) struct RobotMessages<'w> {
     waiting: MessageWriter<'w, Waiting>,
 }
 
-/// The time joint values `from` need to reach `to` (kinds `kinds`): the longest over the
+/// The time joint values `from` need to reach `to` (columns `params`): the longest over the
 /// columns of the angle (degrees) over `deg_per_s` and the linear distance over
-/// `linear_per_s`; also the per-column deltas.
+/// `linear_per_s`; also the per-column deltas ([`PoseParam::delta`]: the short way round for
+/// a wrapping column, straight for a limited one, so never through a joint limit).
 fn travel(
-    kinds: &[ParamKind],
+    params: &[PoseParam],
     from: &[f64],
     to: &[f64],
     deg_per_s: f64,
     linear_per_s: f64,
 ) -> (f64, Vec<f64>) {
-    let ds: Vec<f64> = kinds
+    let ds: Vec<f64> = params
         .iter()
         .enumerate()
-        .map(|(i, &k)| pose_param(k).delta(from[i], to[i]))
+        .map(|(i, p)| p.delta(from[i], to[i]))
         .collect();
     let mut need: f64 = 0.0;
-    for (d, &k) in ds.iter().zip(kinds) {
-        let (amount, speed) = match k {
+    for (d, p) in ds.iter().zip(params) {
+        let (amount, speed) = match p.kind {
             ParamKind::Degrees => (d.abs(), deg_per_s),
             ParamKind::Radians => (d.abs().to_degrees(), deg_per_s),
             ParamKind::Linear => (d.abs(), linear_per_s),
@@ -362,12 +364,19 @@ pub(crate) fn step_robots(
             }
             if let Some(w) = state.waypoint {
                 let target = r.pose(w);
-                let (need, ds) =
-                    travel(&state.kinds, &state.joints, target, deg_per_s, linear_per_s);
+                let (need, ds) = travel(
+                    &state.params,
+                    &state.joints,
+                    target,
+                    deg_per_s,
+                    linear_per_s,
+                );
                 if need > budget {
                     let f = budget / need;
-                    for (j, d) in state.joints.iter_mut().zip(&ds) {
-                        *j += d * f;
+                    for ((j, d), p) in state.joints.iter_mut().zip(&ds).zip(&state.params) {
+                        // Back into range: a wrapping column wraps, a limited one stays
+                        // within its limits (it moves straight between in-range nodes).
+                        *j = p.normalize(*j + d * f);
                     }
                     break;
                 }
