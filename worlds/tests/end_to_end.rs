@@ -34,9 +34,14 @@ fn run_world(kind: RobotKind, n: usize) {
     let opts = BakeOptions {
         k: 10,
         // The bake's defaults for a robot set with poses (the pose metric, mutual k-NN
-        // reconnected, motion-length weights), except on the SCARA: there the pose-metric
-        // roadmap reaches only 1 of the 6 goals around its scenes while the pixel metric
-        // reaches them all (an open defect of the pose-metric default on limited joints).
+        // reconnected, motion-length weights), except on the SCARA, where the pose-metric
+        // roadmap reaches 1 of these 6 goals and the pixel metric 2 (two pairs are cut by
+        // the moved obstacle in the true configuration space). The cause is LTS's support
+        // set: every edge LTS rejects that the gold standard passes has a colliding common
+        // neighbour in it (under the first scene 380 of 2,234 free pose-metric edges, 277 of
+        // 2,316 pixel-metric ones), and a pose-metric neighbourhood spreads further round the
+        // segment in the images than an image-space one (open: an LTS support restricted to
+        // the neighbours near the segment in joint space).
         metric: MetricSpec::parse(
             if kind == RobotKind::Scara {
                 "pixels"
