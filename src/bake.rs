@@ -41,6 +41,10 @@ pub enum BuilderChoice {
         seed: u64,
         /// Also build the exact graph and report recall against it.
         measure_recall: bool,
+        /// Hold the lists to a recall target checked on sampled nodes, widening the
+        /// candidates until its 95 % lower confidence bound reaches it
+        /// ([`knn::approximate_to_recall`]); `None` builds once with `params`.
+        target_recall: Option<knn::RecallTarget>,
     },
 }
 
@@ -158,6 +162,9 @@ pub struct BakeReport {
     pub stages: Vec<(String, Duration)>,
     /// Recall@k of the fast builder against exact, when measured.
     pub recall: Option<knn::Recall>,
+    /// The fast builder's recall on its sampled nodes and its lower confidence bound, when
+    /// it was held to a target.
+    pub sampled_recall: Option<knn::SampledRecall>,
     /// Notes from reading the set (skipped files) and warnings.
     pub notes: Vec<String>,
 }
@@ -299,6 +306,7 @@ pub fn bake(
 
     let inc = |d: u64| progress.inc(d);
     let t = Instant::now();
+    let mut sampled_recall = None;
     let (lists, recall) = match &opts.builder {
         BuilderChoice::Exact => match pose_index(set, &opts.metric)? {
             // A pose-only metric: the pose index gives the exact builder's lists, ties and
@@ -316,6 +324,7 @@ pub fn bake(
             projection_dims,
             seed,
             measure_recall,
+            target_recall,
         } => match coarse_space(&built, *projection_dims, *seed)? {
             None => {
                 notes.push("the metric has no pixel term: the fast builder has nothing to speed up, used the exact builder".into());
@@ -326,7 +335,21 @@ pub fn bake(
             }
             Some(coarse) => {
                 progress.start("k-NN (fast)", 2 * n as u64);
-                let l = knn::approximate(metric.as_ref(), &coarse, opts.k, params, &inc)?;
+                let l = match target_recall {
+                    Some(t) => {
+                        let (l, r) = knn::approximate_to_recall(
+                            metric.as_ref(),
+                            &coarse,
+                            opts.k,
+                            params,
+                            t,
+                            &inc,
+                        )?;
+                        sampled_recall = Some(r);
+                        l
+                    }
+                    None => knn::approximate(metric.as_ref(), &coarse, opts.k, params, &inc)?,
+                };
                 progress.finish();
                 let recall = if *measure_recall {
                     progress.start("k-NN (exact, for recall)", knn::exact_progress_total(n));
@@ -384,7 +407,10 @@ pub fn bake(
             ..
         } => Builder::Fast {
             projection_dims: *projection_dims,
-            candidates: params.candidates,
+            // The candidates the accepted lists were built with (widened to the target).
+            candidates: sampled_recall
+                .as_ref()
+                .map_or(params.candidates, |r| r.candidates),
             seed: *seed,
         },
     };
@@ -410,6 +436,7 @@ pub fn bake(
         components: comps.sizes.clone(),
         stages,
         recall,
+        sampled_recall,
         notes,
     };
     let mut roadmap = Roadmap::new(rel, bake, views, params, set.names().to_vec(), poses, graph)?;

@@ -45,6 +45,14 @@ pub enum KnnError {
         /// How to fix it.
         fix: &'static str,
     },
+    /// The recall target of the approximate builder is not in `(0, 1)`.
+    #[error(
+        "recall target {value} is invalid: give a value between 0 and 1 (exclusive), e.g. 0.995"
+    )]
+    BadRecallTarget {
+        /// Given value.
+        value: f64,
+    },
 }
 
 /// Checks `n` items can have `k` neighbours each.

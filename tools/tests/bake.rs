@@ -121,6 +121,7 @@ fn fast_builder_reports_recall_and_combined_metrics_work() {
         projection_dims: 32,
         seed: 1,
         measure_recall: true,
+        target_recall: None,
     };
     let (_, report) = bake(&set, &opts, dir.path(), &NoProgress).unwrap();
     let recall = report.recall.expect("recall measured");

@@ -185,6 +185,11 @@ pub struct BakeArgs {
     /// With --fast: also build the exact graph and report the recall.
     #[arg(long)]
     pub recall: bool,
+    /// With --fast: the recall@k to hold it to, checked on 1,000 sampled images against
+    /// their exact neighbours; the candidates are doubled until the 95 % lower confidence
+    /// bound (Wilson) reaches it. Default 0.995; 0 skips the check.
+    #[arg(long)]
+    pub fast_recall: Option<f64>,
     /// Keep a disconnected roadmap (a warning instead of an error).
     #[arg(long)]
     pub allow_disconnected: bool,
@@ -227,8 +232,8 @@ impl BakeArgs {
         if self.downscale == 0 {
             bail!("--downscale 0: use 1 for full size, 2 for half size, ...");
         }
-        if (self.candidates.is_some() || self.recall) && !self.fast {
-            bail!("--candidates and --recall only apply with --fast");
+        if (self.candidates.is_some() || self.recall || self.fast_recall.is_some()) && !self.fast {
+            bail!("--candidates, --recall and --fast-recall only apply with --fast");
         }
         let base = PixelSpec {
             views: self.views.clone(),
@@ -267,6 +272,19 @@ impl BakeArgs {
                 projection_dims: self.projection_dims,
                 seed: self.seed,
                 measure_recall: self.recall,
+                target_recall: match self
+                    .fast_recall
+                    .unwrap_or(visual_roadmap::knn::DEFAULT_TARGET_RECALL)
+                {
+                    0.0 => None,
+                    r if r > 0.0 && r < 1.0 => Some(visual_roadmap::knn::RecallTarget {
+                        target: r,
+                        ..Default::default()
+                    }),
+                    r => bail!(
+                        "--fast-recall {r}: give a recall between 0 and 1 (exclusive) such as 0.995, or 0 to skip the check"
+                    ),
+                },
             }
         } else {
             BuilderChoice::Exact
@@ -384,6 +402,22 @@ pub fn run(args: &BakeArgs) -> Result<()> {
         report.components.len(),
         sizes(&report.components)
     );
+    if let Some(r) = &report.sampled_recall {
+        println!(
+            "  recall@{}    {:.4} on {} sampled images, 95 % lower bound {:.4} (target {}{}), {} candidates",
+            opts.k,
+            r.recall,
+            r.sample.len(),
+            r.lower_bound,
+            r.target,
+            if r.exhaustive {
+                "; not met, exact by exhaustive candidates"
+            } else {
+                ""
+            },
+            r.candidates
+        );
+    }
     if let Some(r) = &report.recall {
         println!(
             "  recall@{}    {:.4} (worst node {} at {:.2})",
