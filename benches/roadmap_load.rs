@@ -117,6 +117,10 @@ fn main() {
         bytes.len() as f64 / 1e6,
         mask_b64.len() as f64 / 1e6
     );
+    let mut bare = r.to_file();
+    bare.masks = None;
+    let bare = Roadmap::from_file(bare, &path, None).unwrap();
+    let no_masks = bare.to_ron_string().unwrap().into_bytes();
     let runs = 15;
     let rows: Vec<(&str, Duration)> = vec![
         (
@@ -153,6 +157,43 @@ fn main() {
         (
             "Graph::from_edges",
             best(runs, || Graph::from_edges(N, &r.to_file().edges).unwrap()),
+        ),
+        (
+            "RoadmapFile clone (subtract from the next row)",
+            best(runs, || file.clone()),
+        ),
+        (
+            "Roadmap::from_file (validate, masks, graph) + clone",
+            best(runs, || {
+                Roadmap::from_file(file.clone(), &path, None).unwrap()
+            }),
+        ),
+        (
+            "Roadmap::from_bytes (checksum, parse, from_file)",
+            best(runs, || Roadmap::from_bytes(&bytes, &path).unwrap()),
+        ),
+        (
+            "the edges' lines alone: split and number parse",
+            best(runs, || {
+                let es = body.find("  edges: [\n").unwrap();
+                let ee = es + body[es..].find("  ],\n").unwrap();
+                body[es..ee]
+                    .lines()
+                    .skip(1)
+                    .filter_map(|l| {
+                        let inner = l.strip_prefix("    (")?.strip_suffix("),")?;
+                        let mut p = inner.split(", ");
+                        let u: u32 = p.next()?.parse().ok()?;
+                        let v: u32 = p.next()?.parse().ok()?;
+                        let w: f32 = p.next()?.parse().ok()?;
+                        Some((u, v, w))
+                    })
+                    .count()
+            }),
+        ),
+        (
+            "Roadmap::from_bytes of the same roadmap without masks",
+            best(runs, || Roadmap::from_bytes(&no_masks, &path).unwrap()),
         ),
         (
             "Roadmap::load (everything)",

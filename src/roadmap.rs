@@ -754,6 +754,9 @@ fn verified_body<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a [u8], RoadmapFi
 const NODES_OPEN: &str = "\n  nodes: [\n";
 const EDGES_OPEN: &str = "  ],\n  edges: [\n";
 const LIST_CLOSE: &str = "  ],\n";
+/// The masks section and its data field, as [`Roadmap::to_ron_string`] writes them.
+const MASKS_OPEN: &str = "  masks: Some((\n";
+const DATA_OPEN: &str = "\n    data: \"";
 
 /// Parses the file as the full RON parse would, several times faster: `nodes` and `edges`
 /// (nearly all of a roadmap's text) are read line by line in the exact layout this build
@@ -797,13 +800,41 @@ fn parse_fast(text: &str) -> Option<RoadmapFile> {
         }
         edges.push((u, v, w));
     }
-    let mut rest = String::with_capacity(text.len() - (ee - ns) + 32);
+    // The masks' base64 string (about a third of a robot roadmap's text): taken as it is
+    // when it holds base64 characters only (nothing ron would unescape).
+    let tail = &text[ee + LIST_CLOSE.len()..];
+    let mut data = None;
+    let mut after = tail;
+    let mut before = "";
+    if let Some(ms) = tail.find(MASKS_OPEN) {
+        let ds = ms + tail[ms..].find(DATA_OPEN)? + DATA_OPEN.len();
+        let de = ds + tail[ds..].find('"')?;
+        let b64 = &tail[ds..de];
+        if !b64
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'+' | b'/' | b'='))
+        {
+            return None;
+        }
+        data = Some(b64);
+        before = &tail[..ds];
+        after = &tail[de..];
+    }
+    let mut rest = String::with_capacity(text.len() - (ee - ns) - data.map_or(0, str::len) + 32);
     rest.push_str(&text[..ns - 2]);
     rest.push_str("[],\n  edges: [],\n");
-    rest.push_str(&text[ee + LIST_CLOSE.len()..]);
+    if data.is_some() {
+        rest.push_str(before);
+    }
+    rest.push_str(after);
     let mut file: RoadmapFile = ron::from_str(&rest).ok()?;
     if !file.nodes.is_empty() || !file.edges.is_empty() {
         return None;
+    }
+    match (data, file.masks.as_mut()) {
+        (Some(d), Some(m)) if m.data.is_empty() => m.data = d.to_string(),
+        (None, _) => {}
+        _ => return None,
     }
     file.nodes = nodes;
     file.edges = edges;

@@ -87,9 +87,14 @@ impl Graph {
     /// Duplicate edges (in either direction) are merged, keeping the smallest weight.
     ///
     /// # Complexity
-    /// O(n + m log m) time and O(n + m) space for m edges.
+    /// O(n + m) time (plus O(d log d) for each neighbour list of d entries not already in
+    /// order) and O(n + m) space for m edges.
     pub fn from_edges(n: usize, edges: &[(NodeId, NodeId, f32)]) -> Result<Graph, GraphError> {
-        let mut directed: Vec<(NodeId, NodeId, f32)> = Vec::with_capacity(edges.len() * 2);
+        // Counting placement (O(n + m)), then each neighbour list sorted by (target, weight)
+        // unless already in order (as a baked roadmap's sorted edges leave them) and
+        // deduplicated keeping the smallest weight: the same CSR as sorting all directed
+        // pairs, without the O(m log m) sort.
+        let mut offsets = vec![0u32; n + 1];
         for (index, &(u, v, weight)) in edges.iter().enumerate() {
             for bad in [u, v] {
                 if bad as usize >= n {
@@ -113,20 +118,64 @@ impl Graph {
                     weight,
                 });
             }
-            directed.push((u, v, weight));
-            directed.push((v, u, weight));
-        }
-        directed.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
-        directed.dedup_by(|later, first| later.0 == first.0 && later.1 == first.1);
-        let mut offsets = vec![0u32; n + 1];
-        for &(u, _, _) in &directed {
             offsets[u as usize + 1] += 1;
+            offsets[v as usize + 1] += 1;
         }
         for i in 0..n {
             offsets[i + 1] += offsets[i];
         }
-        let targets = directed.iter().map(|e| e.1).collect();
-        let weights = directed.iter().map(|e| e.2).collect();
+        let total = offsets[n] as usize;
+        let mut targets: Vec<NodeId> = vec![0; total];
+        let mut weights: Vec<f32> = vec![0.0; total];
+        let mut next: Vec<u32> = offsets[..n].to_vec();
+        for &(u, v, w) in edges {
+            for (a, b) in [(u, v), (v, u)] {
+                let at = next[a as usize] as usize;
+                targets[at] = b;
+                weights[at] = w;
+                next[a as usize] += 1;
+            }
+        }
+        let in_order = |t: &[NodeId], w: &[f32]| {
+            (1..t.len()).all(|i| t[i - 1] < t[i] || (t[i - 1] == t[i] && w[i - 1] <= w[i]))
+        };
+        let mut scratch: Vec<(NodeId, f32)> = Vec::new();
+        let mut write = 0usize;
+        let mut read_start = 0usize;
+        for u in 0..n {
+            let read_end = offsets[u + 1] as usize;
+            if !in_order(
+                &targets[read_start..read_end],
+                &weights[read_start..read_end],
+            ) {
+                scratch.clear();
+                scratch.extend(
+                    targets[read_start..read_end]
+                        .iter()
+                        .copied()
+                        .zip(weights[read_start..read_end].iter().copied()),
+                );
+                scratch.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+                for (i, &(t, w)) in scratch.iter().enumerate() {
+                    targets[read_start + i] = t;
+                    weights[read_start + i] = w;
+                }
+            }
+            let list_start = write;
+            offsets[u] = write as u32;
+            for i in read_start..read_end {
+                if write > list_start && targets[write - 1] == targets[i] {
+                    continue;
+                }
+                targets[write] = targets[i];
+                weights[write] = weights[i];
+                write += 1;
+            }
+            read_start = read_end;
+        }
+        offsets[n] = write as u32;
+        targets.truncate(write);
+        weights.truncate(write);
         Ok(Graph {
             offsets,
             targets,
@@ -288,6 +337,63 @@ impl NodeMask {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The CSR by the definition: every directed pair sorted by (u, v, weight), the first
+    /// of each (u, v) kept.
+    fn reference(n: usize, edges: &[(NodeId, NodeId, f32)]) -> (Vec<u32>, Vec<NodeId>, Vec<f32>) {
+        let mut d: Vec<(NodeId, NodeId, f32)> = edges
+            .iter()
+            .flat_map(|&(u, v, w)| [(u, v, w), (v, u, w)])
+            .collect();
+        d.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
+        d.dedup_by(|l, f| l.0 == f.0 && l.1 == f.1);
+        let mut off = vec![0u32; n + 1];
+        for e in &d {
+            off[e.0 as usize + 1] += 1;
+        }
+        for i in 0..n {
+            off[i + 1] += off[i];
+        }
+        (
+            off,
+            d.iter().map(|e| e.1).collect(),
+            d.iter().map(|e| e.2).collect(),
+        )
+    }
+
+    #[test]
+    fn from_edges_equals_the_sorted_definition_on_shuffled_duplicated_edges() {
+        let mut x = 12345u64;
+        let mut rnd = |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % m
+        };
+        for n in [2usize, 7, 60, 500] {
+            let mut edges = Vec::new();
+            for _ in 0..n * 6 {
+                let (u, v) = (rnd(n as u64) as NodeId, rnd(n as u64) as NodeId);
+                if u != v {
+                    edges.push((u, v, rnd(5) as f32 * 0.5));
+                }
+            }
+            // Duplicates in both directions, other weights.
+            let dups: Vec<_> = edges
+                .iter()
+                .step_by(3)
+                .map(|&(u, v, w)| (v, u, w + 0.25))
+                .collect();
+            edges.extend(dups);
+            let g = Graph::from_edges(n, &edges).unwrap();
+            let (o, t, w) = reference(n, &edges);
+            assert_eq!(g.as_csr(), (&o[..], &t[..], &w[..]), "n = {n}");
+            // Sorted u < v input (a baked roadmap's) gives the same.
+            let mut sorted: Vec<_> = g.edges().collect();
+            sorted.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+            assert_eq!(Graph::from_edges(n, &sorted).unwrap(), g);
+        }
+    }
 
     #[test]
     fn builds_symmetric_sorted_lists_and_merges_duplicates() {
