@@ -1,7 +1,8 @@
 //! Path-query benchmarks on a 20,000-node k = 10 roadmap of a 3-joint arm (joint-angle
 //! k-NN, a torus) with an obstacle region removed (bar: under 5 ms per query): the core's
 //! `Graph::shortest_path`, our Dijkstra with early exit and reused buffers, and bidirectional
-//! Dijkstra.
+//! Dijkstra; and full in-process queries on a 5,000-node roadmap with node masks, an obstacle
+//! and LTS edge checks (bar: under 5 ms per query; docs/planning.md, "Many queries").
 //!
 //! `cargo bench --bench planning`
 
@@ -10,7 +11,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::f32::consts::TAU;
+use visual_roadmap::collision::{NodeMasks, ObstacleMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId, NodeMask};
+use visual_roadmap::local_planner::Lts;
 use visual_roadmap::planning::{Endpoint, Planner, Strategy};
 
 const N: usize = 20_000;
@@ -24,6 +27,145 @@ fn torus(a: &[f32; 3], b: &[f32; 3]) -> f32 {
             d.min(TAU - d)
         })
         .sum()
+}
+
+/// Joint-space k-NN graph (torus metric) of `n` random 3-joint poses.
+fn knn_graph(q: &[[f32; 3]]) -> Graph {
+    let n = q.len();
+    let edges: Vec<(NodeId, NodeId, f32)> = (0..n)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let mut d: Vec<(f32, usize)> = (0..n)
+                .filter(|&j| j != i)
+                .map(|j| (torus(&q[i], &q[j]), j))
+                .collect();
+            d.select_nth_unstable_by(K, |a, b| a.0.total_cmp(&b.0));
+            d.truncate(K);
+            d.into_iter()
+                .map(move |(w, j)| (i as NodeId, j as NodeId, w))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    Graph::from_edges(n, &edges).unwrap()
+}
+
+const SIDE: u32 = 64;
+
+/// A top view of a planar 3-link arm at joint angles `q` (links 12, 10, 8 px from the
+/// centre, 3 px thick) as run-length rows.
+fn arm_mask(q: &[f32; 3]) -> RleMask {
+    let mut on = vec![false; (SIDE * SIDE) as usize];
+    let (mut x, mut y, mut a) = (32.0f32, 32.0f32, 0.0f32);
+    for (len, dq) in [12.0f32, 10.0, 8.0].iter().zip(q) {
+        a += dq;
+        let steps = (len * 2.0) as usize;
+        for s in 0..=steps {
+            let t = s as f32 / steps as f32;
+            let (px, py) = (x + t * len * a.cos(), y + t * len * a.sin());
+            for oy in -1..=1 {
+                for ox in -1..=1 {
+                    let (ix, iy) = ((px + ox as f32) as i32, (py + oy as f32) as i32);
+                    if (0..SIDE as i32).contains(&ix) && (0..SIDE as i32).contains(&iy) {
+                        on[(iy as u32 * SIDE + ix as u32) as usize] = true;
+                    }
+                }
+            }
+        }
+        x += len * a.cos();
+        y += len * a.sin();
+    }
+    let mut runs = Vec::new();
+    let mut i = 0u32;
+    while i < SIDE * SIDE {
+        if on[i as usize] {
+            let start = i;
+            while i < SIDE * SIDE && on[i as usize] && (i == start || i % SIDE != 0) {
+                i += 1;
+            }
+            runs.push((start, i));
+        } else {
+            i += 1;
+        }
+    }
+    RleMask::from_runs(SIDE, SIDE, runs).unwrap()
+}
+
+/// A box obstacle in the arm's view.
+fn box_mask(x0: u32, x1: u32, y0: u32, y1: u32) -> RleMask {
+    RleMask::from_runs(
+        SIDE,
+        SIDE,
+        (y0..y1).map(|y| (y * SIDE + x0, y * SIDE + x1)).collect(),
+    )
+    .unwrap()
+}
+
+/// Full queries on a 5,000-node roadmap: node masks, an obstacle, LTS edge checks.
+fn queries_5000(c: &mut Criterion) {
+    let n = 5000;
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let q: Vec<[f32; 3]> = (0..n)
+        .map(|_| std::array::from_fn(|_| rng.random_range(0.0..TAU)))
+        .collect();
+    let graph = std::sync::Arc::new(knn_graph(&q));
+    let masks = std::sync::Arc::new(
+        NodeMasks::new(
+            vec![(SIDE, SIDE)],
+            q.iter().map(|p| vec![arm_mask(p)]).collect(),
+        )
+        .unwrap(),
+    );
+    let lts = Lts::new(graph.clone(), masks.clone()).unwrap();
+    let obstacle = ObstacleMasks::new(vec![box_mask(46, 54, 18, 46)]);
+    let mut planner = Planner::new(&graph)
+        .with_node_masks(&masks)
+        .unwrap()
+        .with_local_planner(&lts);
+    planner.set_obstacles(vec![obstacle.clone()]).unwrap();
+    let free = planner.free().clone();
+    let pairs: Vec<(NodeId, NodeId)> = (0..64)
+        .map(|_| {
+            loop {
+                let (s, t) = (
+                    rng.random_range(0..n as NodeId),
+                    rng.random_range(0..n as NodeId),
+                );
+                if free.is_free(s) && free.is_free(t) {
+                    break (s, t);
+                }
+            }
+        })
+        .collect();
+    let found = pairs
+        .iter()
+        .filter(|&&(s, t)| planner.plan(&Endpoint::Node(s), &Endpoint::Node(t)).is_ok())
+        .count();
+    eprintln!(
+        "queries_5000: {} of {n} nodes free, {found} of {} pairs found, {} edges",
+        free.free_count(),
+        pairs.len(),
+        graph.edge_count()
+    );
+    let mut g = c.benchmark_group("query_5000_obstacle_lts");
+    let mut k = 0;
+    g.bench_function("plan_warm_edge_cache", |b| {
+        b.iter(|| {
+            k = (k + 1) % pairs.len();
+            planner
+                .plan(&Endpoint::Node(pairs[k].0), &Endpoint::Node(pairs[k].1))
+                .map(|p| p.length)
+        })
+    });
+    g.bench_function("set_obstacles_then_plan_cold", |b| {
+        b.iter(|| {
+            k = (k + 1) % pairs.len();
+            planner.set_obstacles(vec![obstacle.clone()]).unwrap();
+            planner
+                .plan(&Endpoint::Node(pairs[k].0), &Endpoint::Node(pairs[k].1))
+                .map(|p| p.length)
+        })
+    });
+    g.finish();
 }
 
 fn roadmap() -> (Graph, NodeMask) {
@@ -114,6 +256,6 @@ fn benches(c: &mut Criterion) {
 criterion_group! {
     name = planning;
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(3));
-    targets = benches
+    targets = benches, queries_5000
 }
 criterion_main!(planning);
