@@ -791,14 +791,10 @@ fn parse_fast(text: &str) -> Option<RoadmapFile> {
     let mut edges = Vec::new();
     for line in text[es..ee].lines() {
         let inner = line.strip_prefix("    (")?.strip_suffix("),")?;
-        let mut parts = inner.split(", ");
-        let u = parse_number::<NodeId>(parts.next()?)?;
-        let v = parse_number::<NodeId>(parts.next()?)?;
-        let w = parse_number::<f32>(parts.next()?)?;
-        if parts.next().is_some() {
-            return None;
-        }
-        edges.push((u, v, w));
+        let (u, rest) = inner.split_once(", ")?;
+        let (v, w) = rest.split_once(", ")?;
+        let w = parse_number::<f32>(w)?;
+        edges.push((parse_id(u)?, parse_id(v)?, w));
     }
     // The masks' base64 string (about a third of a robot roadmap's text): taken as it is
     // when it holds base64 characters only (nothing ron would unescape).
@@ -839,6 +835,23 @@ fn parse_fast(text: &str) -> Option<RoadmapFile> {
     file.nodes = nodes;
     file.edges = edges;
     Some(file)
+}
+
+/// A node id as ron writes it (decimal digits only, in range); `None` sends the file to the
+/// full parse.
+#[inline]
+fn parse_id(s: &str) -> Option<NodeId> {
+    if s.is_empty() || s.len() > 10 {
+        return None;
+    }
+    let mut v: u64 = 0;
+    for b in s.bytes() {
+        if !b.is_ascii_digit() {
+            return None;
+        }
+        v = v * 10 + u64::from(b - b'0');
+    }
+    NodeId::try_from(v).ok()
 }
 
 /// A number as ron writes it: digits, sign, point, exponent only (so `inf`, `NaN`, `_`
