@@ -1,5 +1,6 @@
 //! Obstacles from obstacle-scene images (`obstacle_scene/<view>.png`): the obstacle foreground
-//! is the scene's difference from the set's background, grown by a safety margin. This is the
+//! is the scene's difference from the set's background less the obstacles' cast shadows
+//! ([`shadow_mask`]), grown by a safety margin. This is the
 //! one collision policy of the product: `roadmap plan`, `roadmap export --free`, the
 //! local-planner experiment and the examples' robots all make obstacle masks through
 //! [`obstacle_mask`] (from images) or [`grow_obstacle`] (from masks they rasterise).
@@ -53,9 +54,25 @@ pub fn grow_obstacle(mask: &RleMask) -> RleMask {
     dilate(mask, OBSTACLE_MARGIN_PX)
 }
 
+/// Shadow test: the largest spread (max - min) of a shadow pixel's per-channel ratios
+/// scene / background. A cast shadow dims every channel by one factor; an obstacle's own
+/// colour rarely matches the floor's in every channel's proportion.
+pub const SHADOW_RATIO_SPREAD: f32 = 0.06;
+
+/// Shadow test: the range of the mean ratio scene / background a shadow pixel may have.
+pub const SHADOW_RATIO_RANGE: (f32, f32) = (0.3, 0.95);
+
+/// Shadow test: how far (levels of 255, every channel) a shadowed neighbour may be from the
+/// background dimmed by the centre pixel's ratio: the background's texture is kept under the
+/// shadow wherever it varies more than this.
+pub const SHADOW_TEXTURE_TOLERANCE: f32 = 6.0;
+
+/// Background channels darker than this carry too little light to tell a shadow's ratio.
+const SHADOW_MIN_BACKGROUND: u8 = 16;
+
 /// The obstacle mask of one view: the pixels where `scene` differs from `background` by more
-/// than `threshold.min(OBSTACLE_THRESHOLD)` in some channel ([`foreground_mask`]), grown by
-/// [`OBSTACLE_MARGIN_PX`].
+/// than `threshold.min(OBSTACLE_THRESHOLD)` in some channel ([`foreground_mask`]), less the
+/// cast shadows ([`shadow_mask`]), grown by [`OBSTACLE_MARGIN_PX`].
 ///
 /// # Errors
 /// [`CollisionError::ImageSize`] when the two images differ in size.
@@ -64,7 +81,99 @@ pub fn obstacle_mask(
     background: &RgbImage,
     threshold: u8,
 ) -> Result<RleMask, CollisionError> {
-    foreground_mask(scene, background, threshold.min(OBSTACLE_THRESHOLD)).map(|m| grow_obstacle(&m))
+    obstacle_mask_with(scene, background, threshold, ObstacleShadows::Ignore)
+}
+
+/// What an obstacle foreground does with cast shadows (pixels darker than the background by
+/// one consistent ratio, its texture kept).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ObstacleShadows {
+    /// Shadows are not obstacle ([`shadow_mask`] is taken out of the foreground).
+    #[default]
+    Ignore,
+    /// Every pixel that differs from the background is obstacle, shadows included.
+    Keep,
+}
+
+/// [`obstacle_mask`] with an explicit shadow policy.
+///
+/// # Errors
+/// [`CollisionError::ImageSize`] when the two images differ in size.
+pub fn obstacle_mask_with(
+    scene: &RgbImage,
+    background: &RgbImage,
+    threshold: u8,
+    shadows: ObstacleShadows,
+) -> Result<RleMask, CollisionError> {
+    let threshold = threshold.min(OBSTACLE_THRESHOLD);
+    let fg = foreground_mask(scene, background, threshold)?;
+    let fg = match shadows {
+        ObstacleShadows::Keep => fg,
+        ObstacleShadows::Ignore => {
+            let shadow = shadow_mask(scene, background, threshold)?.to_bits();
+            let bits = fg.to_bits();
+            RleMask::from_predicate(fg.width(), fg.height(), |i| bits[i] && !shadow[i])
+        }
+    };
+    Ok(grow_obstacle(&fg))
+}
+
+/// The cast-shadow pixels of `scene` over `background`: conservative, since a pixel called
+/// shadow is one no collision test sees. A pixel is shadow when
+/// - it differs from the background by more than `threshold` (it is foreground),
+/// - it is darker in every channel, each background channel at least 16 levels, and its
+///   per-channel ratios scene / background lie within [`SHADOW_RATIO_SPREAD`] of each other,
+///   their mean `k` in [`SHADOW_RATIO_RANGE`],
+/// - it is not on the image border, and every pixel of its 3x3 neighbourhood is either the
+///   background dimmed by `k` (within [`SHADOW_TEXTURE_TOLERANCE`] in every channel: the
+///   background's texture is kept under it) or the background itself (within `threshold`).
+///   A neighbour that is neither is an obstacle's pixel, and the pixel stays obstacle: an
+///   obstacle's own grey over a textured floor does not follow the floor's texture, and the
+///   rim of a shadow touching its obstacle stays obstacle.
+///
+/// # Errors
+/// [`CollisionError::ImageSize`] when the two images differ in size.
+///
+/// # Complexity
+/// O(w h) time and memory.
+pub fn shadow_mask(
+    scene: &RgbImage,
+    background: &RgbImage,
+    threshold: u8,
+) -> Result<RleMask, CollisionError> {
+    let fg = foreground_mask(scene, background, threshold)?.to_bits();
+    let (w, h) = (scene.width() as usize, scene.height() as usize);
+    let (s, b) = (scene.as_raw(), background.as_raw());
+    let ratio = |p: usize| -> Option<f32> {
+        let mut r = [0f32; 3];
+        for c in 0..3 {
+            if s[3 * p + c] >= b[3 * p + c] || b[3 * p + c] < SHADOW_MIN_BACKGROUND {
+                return None;
+            }
+            r[c] = s[3 * p + c] as f32 / b[3 * p + c] as f32;
+        }
+        let (lo, hi) = (r[0].min(r[1]).min(r[2]), r[0].max(r[1]).max(r[2]));
+        let k = (r[0] + r[1] + r[2]) / 3.0;
+        (hi - lo <= SHADOW_RATIO_SPREAD && k >= SHADOW_RATIO_RANGE.0 && k <= SHADOW_RATIO_RANGE.1)
+            .then_some(k)
+    };
+    Ok(RleMask::from_predicate(w as u32, h as u32, |i| {
+        let (x, y) = (i % w, i / w);
+        if !fg[i] || x == 0 || y == 0 || x + 1 >= w || y + 1 >= h {
+            return false;
+        }
+        let Some(k) = ratio(i) else { return false };
+        (y - 1..=y + 1).all(|yy| {
+            (x - 1..=x + 1).all(|xx| {
+                let q = 3 * (yy * w + xx);
+                let dimmed = (0..3).all(|c| {
+                    (s[q + c] as f32 - k * b[q + c] as f32).abs() <= SHADOW_TEXTURE_TOLERANCE
+                });
+                let background = (0..3).all(|c| s[q + c].abs_diff(b[q + c]) <= threshold);
+                dimmed || background
+            })
+        })
+    }))
 }
 
 /// Why the obstacle-scene images of a folder could not be read.
@@ -241,6 +350,70 @@ mod tests {
             obstacle_mask(&small, &bg, 24),
             Err(CollisionError::ImageSize { .. })
         ));
+    }
+
+    #[test]
+    fn cast_shadows_are_not_obstacle_but_the_obstacles_own_pixels_are() {
+        // A textured floor (values 100..160 in a pattern), a red box, a grey box whose value
+        // is the floor's dimmed by the shadow's own ratio at some pixels, and a shadow: the
+        // floor times 0.7 over a region that touches the red box and is crossed by the grey.
+        let (w, h) = (24u32, 16u32);
+        let floor = |x: u32, y: u32| -> [u8; 3] {
+            let v = 100 + 15 * ((x * 7 + y * 13) % 5) as u8;
+            [v, v.saturating_sub(10), v.saturating_sub(20)]
+        };
+        let bg = RgbImage::from_fn(w, h, |x, y| image::Rgb(floor(x, y)));
+        let k = 0.7f32;
+        let red = |x: u32, y: u32| (2..6).contains(&x) && (3..9).contains(&y);
+        let grey = |x: u32, y: u32| (14..17).contains(&x) && (4..8).contains(&y);
+        let shadow = |x: u32, y: u32| (6..22).contains(&x) && (2..12).contains(&y);
+        let scene = RgbImage::from_fn(w, h, |x, y| {
+            let f = floor(x, y);
+            if red(x, y) {
+                image::Rgb([200, 20, 20])
+            } else if grey(x, y) {
+                // The floor's middle value dimmed by k in every channel: the grey passes the
+                // ratio test wherever the floor is 130 / 120 / 110, not the texture test.
+                image::Rgb([(130.0 * k) as u8, (120.0 * k) as u8, (110.0 * k) as u8])
+            } else if shadow(x, y) {
+                image::Rgb(f.map(|c| (c as f32 * k).round() as u8))
+            } else {
+                image::Rgb(f)
+            }
+        });
+        let near = |x: u32, y: u32, o: &dyn Fn(u32, u32) -> bool| {
+            (x.saturating_sub(1)..=x + 1)
+                .any(|xx| (y.saturating_sub(1)..=y + 1).any(|yy| o(xx, yy)))
+        };
+        let ignore = obstacle_mask(&scene, &bg, 24).unwrap().to_bits();
+        let keep = obstacle_mask_with(&scene, &bg, 24, ObstacleShadows::Keep)
+            .unwrap()
+            .to_bits();
+        let mut freed = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                if red(x, y) || grey(x, y) {
+                    assert!(ignore[i] && keep[i], "obstacle pixel ({x}, {y}) lost");
+                } else if shadow(x, y) {
+                    assert!(keep[i], "kept shadow ({x}, {y})");
+                    let inner = x > 6 && x < 21 && y > 2 && y < 11;
+                    if inner && !near(x, y, &red) && !near(x, y, &grey) {
+                        assert!(!ignore[i], "shadow pixel ({x}, {y}) called obstacle");
+                        freed += 1;
+                    }
+                } else {
+                    assert!(!ignore[i] && !keep[i], "floor ({x}, {y})");
+                }
+            }
+        }
+        assert!(freed > 50, "{freed}");
+        // The grey box passes the per-pixel ratio test somewhere: the neighbourhood test is
+        // what keeps it.
+        let grey_ratio_ok = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .any(|(x, y)| grey(x, y) && floor(x, y) == [130, 120, 110]);
+        assert!(grey_ratio_ok);
     }
 
     #[test]
