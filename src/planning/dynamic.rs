@@ -14,7 +14,8 @@
 //! ```
 
 use super::PlanError;
-use super::planner::{EdgeCache, link_blocked_node, nearest_by_graph, plan_lazy};
+use super::edge_cache::EdgeCache;
+use super::planner::{link_blocked_node, nearest_by_graph, plan_lazy};
 use super::search::{SearchSpace, Strategy};
 use crate::collision::tracker::Update;
 use crate::collision::{FreeSpaceTracker, LocalPlanner, NodeMasks, ObstacleId, ObstacleMasks};

@@ -10,6 +10,7 @@
 //! ```
 
 pub mod dynamic;
+pub mod edge_cache;
 pub mod endpoint;
 pub mod planner;
 pub mod render;

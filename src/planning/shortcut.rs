@@ -18,7 +18,7 @@
 //! roadmap's units: the pose metric in pose mode, edge weights otherwise), so the length never
 //! increases.
 
-use super::planner::EdgeCache;
+use super::edge_cache::EdgeCache;
 use crate::collision::{LocalPlanner, ObstacleMasks};
 use crate::graph::{Graph, NodeId, NodeMask};
 use crate::imageset::pose::{PoseParam, pose_distance};

@@ -10,15 +10,28 @@ fn sizes_smaller_than_the_set_use_a_prefix_of_its_tracked_points() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let made = Command::new(BIN)
-        .args(["generate", "robot", "--kind", "arm3", "-n", "60", "--size", "32"])
+        .args([
+            "generate", "robot", "--kind", "arm3", "-n", "60", "--size", "32",
+        ])
         .args(["-o", "set"])
         .current_dir(d)
         .output()
         .unwrap();
-    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
     assert!(d.join("set/points").is_dir(), "the set has tracked points");
     let out = Command::new(BIN)
-        .args(["experiment", "local-planners", "--set", "set", "--sizes", "20,40"])
+        .args([
+            "experiment",
+            "local-planners",
+            "--set",
+            "set",
+            "--sizes",
+            "20,40",
+        ])
         .args(["-k", "5", "--metrics", "theta,itp"])
         .current_dir(d)
         .output()
