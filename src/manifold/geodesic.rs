@@ -2,8 +2,9 @@
 //! or from landmarks (landmark Isomap: [`from_sources`] of uniformly drawn landmarks;
 //! [`maxmin_landmarks`] for a max-min choice), one Dijkstra per source.
 
-use crate::graph::{Graph, MinEntry, NodeId};
+use crate::graph::{Graph, NodeId};
 use rayon::prelude::*;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// A dense row-major `rows x cols` matrix of `f32` distances.
@@ -31,22 +32,29 @@ impl DistanceMatrix {
     }
 }
 
+/// A heap of the Dijkstra frontier: `(distance bits << 32) | node`, min first. Distances are
+/// non-negative finite `f32`, whose bit patterns order like the values, so one integer
+/// comparison orders by distance, then by node id.
+pub(crate) type Frontier = BinaryHeap<Reverse<u64>>;
+
+#[inline]
+fn key(d: f32, v: NodeId) -> Reverse<u64> {
+    Reverse(((d.to_bits() as u64) << 32) | v as u64)
+}
+
 /// Dijkstra from `source` writing every distance into `dist` (infinite when unreachable),
-/// reusing `heap`.
+/// reusing `heap` (a binary heap with lazy deletion: stale entries are skipped on pop).
 ///
 /// # Complexity
 /// O((n + m) log n) time.
-pub(crate) fn dijkstra_into(
-    graph: &Graph,
-    source: NodeId,
-    dist: &mut [f32],
-    heap: &mut BinaryHeap<MinEntry>,
-) {
+pub(crate) fn dijkstra_into(graph: &Graph, source: NodeId, dist: &mut [f32], heap: &mut Frontier) {
     dist.fill(f32::INFINITY);
     heap.clear();
     dist[source as usize] = 0.0;
-    heap.push(MinEntry(0.0, source));
-    while let Some(MinEntry(d, u)) = heap.pop() {
+    heap.push(key(0.0, source));
+    while let Some(Reverse(k)) = heap.pop() {
+        let d = f32::from_bits((k >> 32) as u32);
+        let u = k as u32;
         if d > dist[u as usize] {
             continue; // stale entry
         }
@@ -54,7 +62,7 @@ pub(crate) fn dijkstra_into(
             let nd = d + w;
             if nd < dist[v as usize] {
                 dist[v as usize] = nd;
-                heap.push(MinEntry(nd, v));
+                heap.push(key(nd, v));
             }
         }
     }
@@ -85,13 +93,20 @@ pub fn all_pairs(graph: &Graph) -> DistanceMatrix {
     m
 }
 
+/// `d_ij = d_ji = min(d_ij, d_ji)`, in 64 x 64 tiles (a row-by-row pass strides through
+/// the columns and misses the cache at every entry).
 fn symmetrise(m: &mut DistanceMatrix) {
+    const T: usize = 64;
     let n = m.rows;
-    for i in 0..n {
-        for j in i + 1..n {
-            let v = m.data[i * n + j].min(m.data[j * n + i]);
-            m.data[i * n + j] = v;
-            m.data[j * n + i] = v;
+    for bi in (0..n).step_by(T) {
+        for bj in (bi..n).step_by(T) {
+            for i in bi..(bi + T).min(n) {
+                for j in bj.max(i + 1)..(bj + T).min(n) {
+                    let v = m.data[i * n + j].min(m.data[j * n + i]);
+                    m.data[i * n + j] = v;
+                    m.data[j * n + i] = v;
+                }
+            }
         }
     }
 }

@@ -37,33 +37,91 @@ impl<'a> CentredGram<'a> {
     }
 
     /// `y = (B + shift I) x`.
+    ///
+    /// One pass over the upper triangle of `D` (the matrix is symmetric): each entry
+    /// `q = d_ij^2` adds `q x_j` to `y_i` and `q x_i` to `y_j`, half the memory traffic of a
+    /// full pass. The rows are cut into [`SPLITS`] blocks of equal triangle area, summed in
+    /// parallel into one accumulator each and added in block order, so the result does not
+    /// depend on the thread count or scheduling.
     pub fn apply_vec(&self, x: &[f64], y: &mut [f64]) {
         let n = self.d.rows;
         let mean = x.iter().sum::<f64>() / n as f64;
         let xc: Vec<f64> = x.iter().map(|v| v - mean).collect();
-        y.par_iter_mut().enumerate().for_each(|(i, yi)| {
-            let row = self.d.row(i);
-            let mut acc = [0f64; 4];
-            let mut rc = row.chunks_exact(4);
-            let mut xcc = xc.chunks_exact(4);
-            for (r, c) in (&mut rc).zip(&mut xcc) {
-                for k in 0..4 {
-                    let d = r[k] as f64;
-                    acc[k] += d * d * c[k];
+        let bounds = triangle_splits(n);
+        let parts: Vec<Vec<f64>> = bounds
+            .par_windows(2)
+            .map(|w| {
+                let mut acc = vec![0f64; n];
+                for i in w[0]..w[1] {
+                    let row = &self.d.row(i)[i + 1..];
+                    let s = upper_row(row, &xc[i + 1..], xc[i], &mut acc[i + 1..]);
+                    acc[i] += s;
                 }
+                acc
+            })
+            .collect();
+        y.fill(0.0);
+        for p in &parts {
+            for (yi, v) in y.iter_mut().zip(p) {
+                *yi += v;
             }
-            let mut s = acc[0] + acc[1] + acc[2] + acc[3];
-            for (r, c) in rc.remainder().iter().zip(xcc.remainder()) {
-                let d = *r as f64;
-                s += d * d * c;
-            }
-            *yi = s;
-        });
+        }
         let ymean = y.iter().sum::<f64>() / n as f64;
         for (yi, xi) in y.iter_mut().zip(x) {
             *yi = -0.5 * (*yi - ymean) + self.shift * xi;
         }
     }
+}
+
+/// Number of row blocks of a symmetric product (fixed: deterministic sums).
+const SPLITS: usize = 16;
+
+/// Row boundaries `0 = b_0 <= .. <= b_SPLITS = n` cutting the strict upper triangle of an
+/// `n x n` matrix into blocks of about equal area.
+fn triangle_splits(n: usize) -> Vec<usize> {
+    let total = n as f64 * (n as f64 - 1.0) / 2.0;
+    let mut b = vec![0usize];
+    // Rows 0..r hold r (n - 1) - r (r - 1) / 2 entries: invert for each area fraction.
+    for k in 1..SPLITS {
+        let target = total * k as f64 / SPLITS as f64;
+        let nf = n as f64;
+        let a = nf - 0.5;
+        let r = a - (a * a - 2.0 * target).max(0.0).sqrt();
+        b.push((r.round() as usize).clamp(*b.last().unwrap(), n));
+    }
+    b.push(n);
+    b
+}
+
+/// One row of the upper triangle: returns `sum_j q_j xs_j` and adds `q_j xi` to `acc_j`,
+/// with `q_j = row_j^2`.
+#[inline]
+fn upper_row(row: &[f32], xs: &[f64], xi: f64, acc: &mut [f64]) -> f64 {
+    let mut s4 = [0f64; 4];
+    let mut rc = row.chunks_exact(4);
+    let mut xcc = xs.chunks_exact(4);
+    let mut ac = acc.chunks_exact_mut(4);
+    for ((r, c), a) in (&mut rc).zip(&mut xcc).zip(&mut ac) {
+        for k in 0..4 {
+            let d = r[k] as f64;
+            let q = d * d;
+            s4[k] += q * c[k];
+            a[k] += q * xi;
+        }
+    }
+    let mut s = (s4[0] + s4[1]) + (s4[2] + s4[3]);
+    for ((r, c), a) in rc
+        .remainder()
+        .iter()
+        .zip(xcc.remainder())
+        .zip(ac.into_remainder())
+    {
+        let d = *r as f64;
+        let q = d * d;
+        s += q * c;
+        *a += q * xi;
+    }
+    s
 }
 
 impl LinOp<f64> for CentredGram<'_> {
