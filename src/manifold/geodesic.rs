@@ -201,6 +201,40 @@ mod tests {
     }
 
     #[test]
+    fn integer_keyed_dijkstra_matches_the_graph_dijkstra_on_a_random_graph() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 300u32;
+        let mut edges = Vec::new();
+        for u in 0..n {
+            for _ in 0..4 {
+                let v = rng.random_range(0..n);
+                // Weights over many magnitudes  and some exact ties.
+                let w = if rng.random_bool(0.1) {
+                    1.0
+                } else {
+                    rng.random_range(0.0f32..1.0).powi(3) * 1e4
+                };
+                if u != v {
+                    edges.push((u, v, w));
+                }
+            }
+        }
+        let g = Graph::from_edges(n as usize, &edges).unwrap();
+        let d = all_pairs(&g);
+        for s in (0..n).step_by(7) {
+            let sp = g.shortest_paths(s, None);
+            for t in 0..n {
+                let (a, b) = (d.get(s as usize, t as usize), sp.distance(t));
+                assert!(
+                    a == b || (a - b).abs() <= 1e-5 * b,
+                    "{s} -> {t}: {a} vs {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn maxmin_picks_the_far_ends_of_a_path() {
         let edges: Vec<_> = (0..9u32).map(|i| (i, i + 1, 1.0)).collect();
         let g = Graph::from_edges(10, &edges).unwrap();
