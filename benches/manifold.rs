@@ -1,8 +1,8 @@
 //! Isomap speed per stage (graph, geodesics, eigensolve, residual) and landmark accuracy:
 //! the bundled office roadmap (exact, 4,500 nodes), a 5,000-node k = 10 graph of 2-joint
 //! poses (joints -135..135 degrees, not wrapping: dof 2), and 20,000 such poses in landmark
-//! mode (1,000 max-min landmarks) against exact Isomap on a 5,000-node subset. Prints a
-//! table (no criterion: single runs of seconds).
+//! mode (1,000 landmarks drawn uniformly, seeded) against exact Isomap on its first 5,000
+//! poses. Prints a table (no criterion: single runs of seconds).
 //!
 //! `cargo bench -p visual_roadmap --bench manifold`
 
