@@ -2,14 +2,14 @@
 //! `B = -1/2 J D∘D J` of a distance matrix, matrix-free, and landmark MDS (de Silva and
 //! Tenenbaum 2003).
 //!
-//! `B` is never formed: [`CentredGram`] applies it to a vector in one pass over the `f32`
-//! distances (`J x`, then `(D∘D) (J x)` row by row in parallel, then `J` again). faer's
-//! Krylov-Schur solver [`faer::matrix_free::eigen::partial_self_adjoint_eigen`] returns the
-//! eigenpairs of largest *magnitude*, but a double-centred geodesic matrix (not Euclidean)
-//! has large negative eigenvalues; [`top_eigenpairs`] asks for more pairs than it needs and
-//! checks that no larger positive one can be missing, else shifts `B` by its spectral radius
+//! `B` is never formed: [`CentredGram`] applies it to a vector in one pass over the upper
+//! triangle of the `f32` distances (`J x`, then `(D∘D) (J x)` in parallel row blocks, then
+//! `J` again). faer's Krylov-Schur solver
+//! [`faer::matrix_free::eigen::partial_self_adjoint_eigen`] returns the eigenpairs of largest
+//! *magnitude*, but a double-centred geodesic matrix (not Euclidean) has large negative
+//! eigenvalues; [`top_eigenpairs`] shifts `B` by a Gershgorin bound on its spectral radius
 //! (then every eigenvalue is >= 0 and the largest-magnitude ones are the largest algebraic
-//! ones).
+//! ones) and asks for a few more pairs than it needs.
 
 use super::geodesic::DistanceMatrix;
 use super::types::ManifoldError;
@@ -179,22 +179,43 @@ pub fn top_eigenpairs(d: &DistanceMatrix, count: usize) -> Result<Eigenpairs, Ma
     if n < DENSE_BELOW {
         return Ok(dense_top(d, count));
     }
-    // Ask for more pairs than needed: the largest positive ones are among them when the
-    // count-th positive eigenvalue is no smaller than the smallest magnitude returned.
-    let ask = (2 * count + 10).min(n - 1);
-    let (vals, vecs) = largest_magnitude(&CentredGram::new(d, 0.0), ask)?;
-    let mut positive: Vec<usize> = (0..vals.len()).filter(|&i| vals[i] > 0.0).collect();
-    positive.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
-    let min_mag = vals.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
-    if positive.len() >= count && vals[positive[count - 1]] >= min_mag {
-        return Ok(select(&vals, &vecs, &positive[..count], n, 0.0));
-    }
-    // Shift by the spectral radius: B + rho I is positive semi-definite.
-    let rho = vals.iter().fold(0f64, |m, v| m.max(v.abs()));
-    let (vals, vecs) = largest_magnitude(&CentredGram::new(d, rho), count)?;
+    // Shift by a Gershgorin bound on the spectral radius: B + rho I is positive
+    // semi-definite, so its largest-magnitude eigenpairs are B's largest algebraic ones and
+    // a few more than `count` suffice (the Krylov subspace is the same for any shift).
+    let rho = gershgorin_radius(d);
+    let ask = (count + 6).min(n - 1);
+    let (vals, vecs) = largest_magnitude(&CentredGram::new(d, rho), ask)?;
     let mut order: Vec<usize> = (0..vals.len()).collect();
     order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
-    Ok(select(&vals, &vecs, &order, n, rho))
+    Ok(select(&vals, &vecs, &order[..count], n, rho))
+}
+
+/// `max_i sum_j |B_ij|` for `B = -1/2 J (D∘D) J`: an upper bound on its spectral radius.
+fn gershgorin_radius(d: &DistanceMatrix) -> f64 {
+    let n = d.rows;
+    let sq_mean = |i: usize| {
+        d.row(i)
+            .iter()
+            .map(|&v| (v as f64) * (v as f64))
+            .sum::<f64>()
+            / n as f64
+    };
+    let r: Vec<f64> = (0..n).into_par_iter().map(sq_mean).collect();
+    let all = r.iter().sum::<f64>() / n as f64;
+    (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let ri = r[i] - all;
+            d.row(i)
+                .iter()
+                .zip(&r)
+                .map(|(&v, &rj)| {
+                    let q = (v as f64) * (v as f64);
+                    0.5 * (q - ri - rj).abs()
+                })
+                .sum::<f64>()
+        })
+        .reduce(|| 0.0, f64::max)
 }
 
 fn select(vals: &[f64], vecs: &Mat<f64>, order: &[usize], n: usize, shift: f64) -> Eigenpairs {
