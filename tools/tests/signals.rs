@@ -122,23 +122,37 @@ fn sigint_during_bake_exits_130_and_keeps_the_old_roadmap() {
         "{}",
         String::from_utf8_lossy(&made.stderr)
     );
-    std::fs::write(dir.path().join("r.roadmap.ron"), "old").unwrap();
-    let child = Command::new(BIN)
-        .args(["bake", "set", "-o", "r.roadmap.ron"])
-        .current_dir(dir.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Bake reads the set first; interrupt it while it works.
-    std::thread::sleep(Duration::from_millis(300));
-    signal(&child, "-INT");
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{err}");
-    assert_eq!(names(dir.path()), ["r.roadmap.ron", "set"], "{err}");
-    assert_eq!(
-        std::fs::read(dir.path().join("r.roadmap.ron")).unwrap(),
-        b"old"
-    );
+    // Where the signal lands depends on the machine's speed, so interrupt after several
+    // delays: each outcome has its own check, and at least one must land while it works.
+    let mut interrupted = 0;
+    for delay_ms in [20u64, 60, 150, 300, 600] {
+        std::fs::write(dir.path().join("r.roadmap.ron"), "old").unwrap();
+        let child = Command::new(BIN)
+            .args(["bake", "set", "-o", "r.roadmap.ron"])
+            .current_dir(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        signal(&child, "-INT");
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        // Never a temporary left behind, whatever the outcome.
+        assert_eq!(names(dir.path()), ["r.roadmap.ron", "set"], "{err}");
+        let now = std::fs::read(dir.path().join("r.roadmap.ron")).unwrap();
+        match out.status.code() {
+            // Interrupted while working: the old roadmap is kept.
+            Some(130) => {
+                interrupted += 1;
+                assert_eq!(now, b"old", "{err}");
+            }
+            // Finished before the signal: the new roadmap is whole.
+            Some(0) => assert!(now.starts_with(b"// visual_roadmap crc32:"), "{err}"),
+            // Killed before its handler was installed: nothing was written yet.
+            None => assert_eq!(now, b"old", "{err}"),
+            other => panic!("bake after SIGINT at {delay_ms} ms exited {other:?}: {err}"),
+        }
+    }
+    assert!(interrupted > 0, "no SIGINT landed while the bake worked");
 }
