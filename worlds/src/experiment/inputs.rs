@@ -1,7 +1,8 @@
 //! What the experiment measures on, loaded from an image set with the product's own rules:
 //! node masks and backgrounds as `roadmap bake` makes them ([`node_masks`],
 //! [`view_background`]) and obstacles under the collision policy of `roadmap plan`
-//! ([`obstacle_mask`]: background difference grown by the 1 px safety margin).
+//! ([`obstacle_mask`]: the background difference above the obstacle threshold, cast shadows
+//! left out).
 
 use std::sync::Arc;
 
