@@ -21,15 +21,12 @@
 use std::collections::VecDeque;
 
 use bevy::prelude::*;
-use bevy_visual_roadmap::visual_roadmap::graph::NodeId;
 use bevy_visual_roadmap::{
     FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion, IdleHeadState,
     LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
     RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
     VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
 };
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use visual_roadmap_examples::office::{self, OfficeLayout};
 use visual_roadmap_examples::robot::{self, RobotBay};
 use visual_roadmap_examples::{RunOptions, assets_root, example_app};
@@ -73,7 +70,6 @@ fn main() -> AppExit {
         .insert_resource(OfficeData { scene, layout })
         .insert_resource(RobotData { world })
         .insert_resource(bay)
-        .insert_resource(Rng64(ChaCha8Rng::seed_from_u64(opts.seed)))
         .insert_resource(Picker(GoalPicker::new(opts.seed)))
         // Start with an avatar of the row that faces the camera.
         .insert_resource(Followed(DESKS_PER_ROW + 1))
@@ -126,9 +122,6 @@ struct OfficeData {
 struct RobotData {
     world: RobotWorld,
 }
-
-#[derive(Resource)]
-struct Rng64(ChaCha8Rng);
 
 /// Goals for the robot arm.
 #[derive(Resource)]
