@@ -406,10 +406,17 @@ impl Roadmap {
                 }
                 let sizes: Vec<(u32, u32)> =
                     file.views.iter().map(|v| (v.width, v.height)).collect();
-                if m.sizes() != &sizes[..] || section.sources.len() != sizes.len() {
+                if m.sizes() != &sizes[..] {
                     return Err(invalid(format!(
                         "masks are for views of sizes {:?}, the roadmap's views are {sizes:?}",
                         m.sizes()
+                    )));
+                }
+                if section.sources.len() != sizes.len() {
+                    return Err(invalid(format!(
+                        "masks.sources names {} mask sources for the roadmap's {} views",
+                        section.sources.len(),
+                        sizes.len()
                     )));
                 }
                 Some(std::sync::Arc::new(m))
@@ -444,6 +451,8 @@ impl Roadmap {
     /// (unknown fields are errors), then the contents ([`Roadmap::from_file`]). The
     /// entry point of the CLI, the plugin's asset loader and the fuzz target.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Roadmap, RoadmapFileError> {
+        // An editor's UTF-8 byte-order mark before the checksum line is not part of the file.
+        let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
         let body = verified_body(bytes, path)?;
         let text = std::str::from_utf8(body).map_err(|e| RoadmapFileError::Parse {
             path: path.to_path_buf(),

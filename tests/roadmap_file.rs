@@ -63,6 +63,23 @@ fn save_load_round_trip_is_byte_identical() {
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
+#[test]
+fn a_byte_order_mark_before_the_file_is_ignored_and_nothing_else_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("a.roadmap.ron");
+    let r = sample();
+    r.save(&path).unwrap();
+    let text = std::fs::read(&path).unwrap();
+    let mut with_bom = b"\xEF\xBB\xBF".to_vec();
+    with_bom.extend_from_slice(&text);
+    let back = Roadmap::from_bytes(&with_bom, &path).unwrap();
+    assert_eq!(back.to_ron_string().unwrap().as_bytes(), &text[..]);
+    // Any other bytes before the checksum line are still refused.
+    let mut junk = b"x".to_vec();
+    junk.extend_from_slice(&text);
+    assert!(Roadmap::from_bytes(&junk, &path).is_err());
+}
+
 fn load_text(text: &str) -> RoadmapFileError {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.roadmap.ron");
