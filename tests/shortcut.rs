@@ -11,7 +11,7 @@ use visual_roadmap::planning::{Endpoint, Planner, ShortcutMode};
 
 #[path = "support/point_world.rs"]
 mod point_world;
-use point_world::{H, SweptDisc, W, disc, dist, rect, swept};
+use point_world::{H, SweptDisc, W, dist, rect, swept, world_weighted};
 
 /// Disc robots at random points, k-NN edges weighted by the exact distance (the pose metric of
 /// the linear poses `x, y`: joint-space weights).
@@ -23,44 +23,25 @@ struct MotionWorld {
 }
 
 fn motion_world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> MotionWorld {
-    let pos: Vec<(f32, f32)> = (0..n)
-        .map(|_| {
-            (
-                rng.random_range(1.0..W as f32 - 1.0),
-                rng.random_range(1.0..H as f32 - 1.0),
-            )
-        })
-        .collect();
-    let poses: Vec<f64> = pos
+    // The pose metric of linear columns: the Euclidean norm, computed as the planner computes
+    // it (in f64 from the poses).
+    let w = world_weighted(rng, n, k, |a, b, _| {
+        let (dx, dy) = (
+            f64::from(a.0) - f64::from(b.0),
+            f64::from(a.1) - f64::from(b.1),
+        );
+        (dx.powi(2) + dy.powi(2)).sqrt() as f32
+    });
+    let poses = w
+        .pos
         .iter()
         .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
         .collect();
-    let mut edges = Vec::new();
-    for i in 0..n {
-        let mut d: Vec<(f32, usize)> = (0..n)
-            .filter(|&j| j != i)
-            .map(|j| (dist(pos[i], pos[j]), j))
-            .collect();
-        d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for &(_, j) in d.iter().take(k) {
-            // The pose metric of linear columns: the Euclidean norm, computed as the planner
-            // computes it.
-            let (a, b) = (&poses[2 * i..2 * i + 2], &poses[2 * j..2 * j + 2]);
-            let w = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() as f32;
-            edges.push((i as NodeId, j as NodeId, w));
-        }
-    }
-    let graph = Graph::from_edges(n, &edges).unwrap();
-    let masks = NodeMasks::new(
-        vec![(W, H)],
-        pos.iter().map(|&(x, y)| vec![disc(x, y)]).collect(),
-    )
-    .unwrap();
     MotionWorld {
-        pos,
+        pos: w.pos,
         poses,
-        graph,
-        masks,
+        graph: w.graph,
+        masks: w.masks,
     }
 }
 

@@ -37,6 +37,17 @@ pub struct World {
 
 /// The toy roadmap of `n` nodes and `k` neighbours each.
 pub fn world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> World {
+    world_weighted(rng, n, k, |_, _, d| (d * 10.0).round())
+}
+
+/// The toy roadmap with the edge between positions `a` and `b` (at distance `d`) weighted
+/// `weight(a, b, d)`.
+pub fn world_weighted(
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    k: usize,
+    weight: impl Fn((f32, f32), (f32, f32), f32) -> f32,
+) -> World {
     let pos: Vec<(f32, f32)> = (0..n)
         .map(|_| {
             (
@@ -53,7 +64,7 @@ pub fn world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> World {
             .collect();
         d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for &(dd, j) in d.iter().take(k) {
-            edges.push((i as NodeId, j as NodeId, (dd * 10.0).round()));
+            edges.push((i as NodeId, j as NodeId, weight(pos[i], pos[j], dd)));
         }
     }
     let graph = Graph::from_edges(n, &edges).unwrap();
