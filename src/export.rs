@@ -32,6 +32,18 @@ pub enum ExportError {
         #[source]
         source: ImageSetError,
     },
+    /// The roadmap's image set no longer has the views the roadmap was baked from (a view
+    /// gone, or its images or background of another size).
+    #[error(
+        "the image set {} changed since the roadmap was baked: {detail}; re-bake the roadmap from the set as it is now",
+        set.display()
+    )]
+    SetChanged {
+        /// The image-set folder.
+        set: PathBuf,
+        /// What differs, naming the file or view.
+        detail: String,
+    },
     /// A view's background could not be made.
     #[error(transparent)]
     Background(#[from] BakeError),
@@ -83,15 +95,41 @@ pub fn mask_threshold(roadmap: &Roadmap) -> u8 {
 /// mean of the view's images ([`view_background`], as the roadmap's masks were made).
 ///
 /// # Errors
-/// [`ExportError::ImageSet`] or [`ExportError::Background`].
+/// [`ExportError::ImageSet`], [`ExportError::SetChanged`] when a view of the roadmap is
+/// missing from the set or has another size there (naming the background file), or
+/// [`ExportError::Background`].
 pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>, ExportError> {
     let set_path = roadmap.image_set_path();
     let set = ImageSet::open(&set_path).map_err(|source| ExportError::ImageSet {
         set: set_path.clone(),
         source,
     })?;
-    (0..set.views().len())
-        .map(|vi| Ok(view_background(&set, vi, &NoProgress)?.0))
+    roadmap
+        .views()
+        .iter()
+        .map(|want| {
+            let Some(vi) = set.views().iter().position(|v| v.name == want.name) else {
+                return Err(ExportError::SetChanged {
+                    set: set_path.clone(),
+                    detail: format!("it has no view {:?}", want.name),
+                });
+            };
+            let view = &set.views()[vi];
+            if (view.width, view.height) != (want.width, want.height) {
+                let what = view
+                    .background_path()
+                    .map(|p| format!("background {}", p.display()))
+                    .unwrap_or_else(|| format!("the images of view {:?}", want.name));
+                return Err(ExportError::SetChanged {
+                    set: set_path.clone(),
+                    detail: format!(
+                        "{what} is {}x{} but the roadmap's view {:?} is {}x{}",
+                        view.width, view.height, want.name, want.width, want.height
+                    ),
+                });
+            }
+            Ok(view_background(&set, vi, &NoProgress)?.0)
+        })
         .collect()
 }
 

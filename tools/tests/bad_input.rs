@@ -612,3 +612,58 @@ fn huge_k_says_the_range() {
         &["99999999999999999999999", "too large"],
     );
 }
+
+/// A set regenerated at another size after the bake: planning with a scene made for the
+/// roadmap's size names the set's background and asks for a re-bake (the sizes alone would
+/// not say which file is off).
+#[test]
+fn a_set_changed_since_the_bake_names_the_background() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    tiny_set(d);
+    let bake = Command::new(BIN)
+        .args(BAKE)
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(
+        bake.status.success(),
+        "{}",
+        String::from_utf8_lossy(&bake.stderr)
+    );
+    // A scene of the roadmap's 16 x 16: the set's own obstacle scene, kept aside.
+    let scene = d.join("scene16/obstacle_scene");
+    std::fs::create_dir_all(&scene).unwrap();
+    for e in std::fs::read_dir(d.join("set/obstacle_scene")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, scene.join(p.file_name().unwrap())).unwrap();
+    }
+    let regen = Command::new(BIN)
+        .args([
+            "generate", "robot", "--kind", "arm2", "-n", "6", "--size", "24",
+        ])
+        .args(["-o", "set", "--overwrite"])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(
+        regen.status.success(),
+        "{}",
+        String::from_utf8_lossy(&regen.stderr)
+    );
+    case_tree(
+        d,
+        &[
+            "plan",
+            "r.roadmap.ron",
+            "--obstacles",
+            "scene16",
+            "--from",
+            "0",
+            "--to",
+            "1",
+        ],
+        1,
+        &["changed since", "background", "24x24", "16x16", "re-bake"],
+    );
+}
