@@ -22,7 +22,7 @@
 //!    ▼
 //! semantics | collision    semantics | collision, local_planner | manifold
 //!    ▼
-//! idle | planning          idle (on semantics) | planning (on collision)
+//! idle | planning          idle (on semantics), eye_head | planning (on collision)
 //!    ▼
 //! baked roadmap            bake, roadmap, atlas, export
 //! ```
@@ -47,6 +47,8 @@
 //! - [`manifold`]: Isomap embeddings of a roadmap's graph, residual variance and the
 //!   intrinsic dimension of its images.
 //! - [`idle`]: idle head motion: the behaviour model and per-avatar cursors.
+//! - [`eye_head`]: eye-head coordination: a gaze split over the eyes, the head and the chain
+//!   below it (propensity, eyes leading, the vestibulo-ocular reflex, soft limits, lids).
 //! - [`planning`]: start / goal endpoints, lazy shortest paths, dynamic obstacles, rendering.
 //! - [`bake`]: the pipeline from an image set to a baked roadmap.
 //! - [`roadmap`]: the baked roadmap file (`*.roadmap.ron`).
@@ -77,6 +79,7 @@ pub mod local_planner;
 pub mod manifold;
 pub mod semantics;
 
+pub mod eye_head;
 pub mod idle;
 pub mod planning;
 
@@ -91,3 +94,8 @@ pub use graph::{Graph, NodeId, NodeMask};
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
+
+// The eye-head page's example, compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/eye-head.md")]
+struct EyeHeadDoctests;
