@@ -5,13 +5,15 @@
 //!
 //! `cargo bench -p visual_roadmap --bench graph`
 
+mod support;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use petgraph::algo::dijkstra;
 use petgraph::visit::{EdgeRef, NodeFiltered};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::time::Duration;
-use visual_roadmap::graph::{Graph, NodeId, NodeMask};
+use visual_roadmap::graph::{Graph, NodeMask};
 use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::knn::pose_index::PoseIndex;
 
@@ -43,19 +45,7 @@ fn roadmap() -> (Graph, NodeMask) {
 fn benches(c: &mut Criterion) {
     let (graph, free) = roadmap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let pairs: Vec<(NodeId, NodeId)> = (0..64)
-        .map(|_| {
-            loop {
-                let (s, t) = (
-                    rng.random_range(0..N as NodeId),
-                    rng.random_range(0..N as NodeId),
-                );
-                if free.is_free(s) && free.is_free(t) {
-                    break (s, t);
-                }
-            }
-        })
-        .collect();
+    let pairs = support::free_pairs(&mut rng, N, &free, 64);
     let mut g = c.benchmark_group("dijkstra_20000_k10");
     g.sample_size(20)
         .warm_up_time(Duration::from_millis(500))

@@ -6,6 +6,8 @@
 //!
 //! `cargo bench --bench planning`
 
+mod support;
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -123,19 +125,7 @@ fn queries_5000(c: &mut Criterion) {
         .with_local_planner(&lts);
     planner.set_obstacles(vec![obstacle.clone()]).unwrap();
     let free = planner.free().clone();
-    let pairs: Vec<(NodeId, NodeId)> = (0..64)
-        .map(|_| {
-            loop {
-                let (s, t) = (
-                    rng.random_range(0..n as NodeId),
-                    rng.random_range(0..n as NodeId),
-                );
-                if free.is_free(s) && free.is_free(t) {
-                    break (s, t);
-                }
-            }
-        })
-        .collect();
+    let pairs = support::free_pairs(&mut rng, n, &free, 64);
     let found = pairs
         .iter()
         .filter(|&&(s, t)| planner.plan(&Endpoint::Node(s), &Endpoint::Node(t)).is_ok())
@@ -200,19 +190,7 @@ fn roadmap() -> (Graph, NodeMask) {
 fn benches(c: &mut Criterion) {
     let (graph, free) = roadmap();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let pairs: Vec<(NodeId, NodeId)> = (0..64)
-        .map(|_| {
-            loop {
-                let (s, t) = (
-                    rng.random_range(0..N as NodeId),
-                    rng.random_range(0..N as NodeId),
-                );
-                if free.is_free(s) && free.is_free(t) {
-                    break (s, t);
-                }
-            }
-        })
-        .collect();
+    let pairs = support::free_pairs(&mut rng, N, &free, 64);
     let mut g = c.benchmark_group("path_query_20000");
     let mut k = 0;
     g.bench_function("graph_shortest_path", |b| {
