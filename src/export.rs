@@ -11,9 +11,9 @@ use image::RgbImage;
 use thiserror::Error;
 
 use crate::bake::{BakeError, NoProgress, view_background};
-use crate::collision::scene::{SceneError, obstacle_mask, scene_images};
+use crate::collision::scene::{ObstacleShadows, SceneError, obstacle_mask_with, scene_images};
 use crate::collision::{CollisionError, DEFAULT_THRESHOLD, ObstacleMasks, free_space};
-use crate::graph::NodeId;
+use crate::graph::{Graph, NodeId};
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
 use crate::planning::ImageEndpoint;
 use crate::repr::MetricSpec;
@@ -113,7 +113,7 @@ pub fn roadmap_scene_images(
 
 /// The obstacle of the scenes in `folder` for `roadmap`: per view the scene's difference from
 /// `backgrounds` at the roadmap's mask threshold, grown by the safety margin
-/// ([`obstacle_mask`]). Returns the masks and the scene images (for rendering).
+/// ([`obstacle_mask`](crate::collision::scene::obstacle_mask): cast shadows taken out). Returns the masks and the scene images (for rendering).
 ///
 /// # Errors
 /// [`ExportError::Scene`] or [`ExportError::Collision`].
@@ -122,12 +122,27 @@ pub fn obstacles(
     roadmap: &Roadmap,
     backgrounds: &[RgbImage],
 ) -> Result<(ObstacleMasks, Vec<RgbImage>), ExportError> {
+    obstacles_with(folder, roadmap, backgrounds, ObstacleShadows::default())
+}
+
+/// [`obstacles`] with an explicit cast-shadow policy ([`obstacle_mask_with`]; `roadmap plan
+/// --obstacle-shadows`): [`ObstacleShadows::Ignore`] takes the shadows out of the obstacle
+/// (the default), [`ObstacleShadows::Keep`] counts them as obstacle.
+///
+/// # Errors
+/// [`ExportError::Scene`] or [`ExportError::Collision`].
+pub fn obstacles_with(
+    folder: &Path,
+    roadmap: &Roadmap,
+    backgrounds: &[RgbImage],
+    shadows: ObstacleShadows,
+) -> Result<(ObstacleMasks, Vec<RgbImage>), ExportError> {
     let scenes = roadmap_scene_images(folder, roadmap)?;
     let threshold = mask_threshold(roadmap);
     let views = scenes
         .iter()
         .zip(backgrounds)
-        .map(|(s, bg)| obstacle_mask(s, bg, threshold))
+        .map(|(s, bg)| obstacle_mask_with(s, bg, threshold, shadows))
         .collect::<Result<Vec<_>, _>>()?;
     Ok((ObstacleMasks::new(views), scenes))
 }
@@ -206,6 +221,28 @@ pub enum LocalPlannerKind {
     Jnst,
 }
 
+/// LTS over `graph` (the roadmap's graph, shared with the caller's planner) and the roadmap's
+/// masks; when the roadmap has poses, its supports are restricted to each edge's joint-space
+/// ellipse ([`crate::local_planner::Lts::with_poses`]), as `roadmap plan` and the robots of
+/// the Bevy plugin use it. Images only: the thesis's LTS.
+///
+/// # Errors
+/// [`ExportError::NoMasks`] for a roadmap baked without masks; a graph that is not the
+/// roadmap's (another node count) is refused too.
+pub fn lts(
+    r: &Roadmap,
+    graph: std::sync::Arc<Graph>,
+) -> Result<crate::local_planner::Lts, ExportError> {
+    let Some(masks) = r.masks() else {
+        return Err(ExportError::NoMasks);
+    };
+    let lts = crate::local_planner::Lts::new(graph, masks.clone())?;
+    Ok(match r.poses() {
+        Some(poses) if !r.pose_params().is_empty() => lts.with_poses(r.pose_params(), poses)?,
+        _ => lts,
+    })
+}
+
 /// Builds the local planner `kind` over the roadmap (and, for ITP / JNST, its image set);
 /// `None` for [`LocalPlannerKind::None`].
 ///
@@ -217,7 +254,7 @@ pub fn local_planner(
     r: &Roadmap,
 ) -> Result<Option<Box<dyn crate::collision::LocalPlanner>>, ExportError> {
     use crate::features::{LinkCornerSets, LinkPalette, ShiTomasiParams, TrackedPoints};
-    use crate::local_planner::{Itp, Jnst, Lts};
+    use crate::local_planner::{Itp, Jnst};
     use std::sync::Arc;
     let Some(masks) = r.masks() else {
         return Err(ExportError::NoMasks);
@@ -229,10 +266,7 @@ pub fn local_planner(
         .collect();
     Ok(match kind {
         LocalPlannerKind::None => None,
-        LocalPlannerKind::Lts => Some(Box::new(Lts::new(
-            Arc::new(r.graph().clone()),
-            masks.clone(),
-        )?)),
+        LocalPlannerKind::Lts => Some(Box::new(lts(r, Arc::new(r.graph().clone()))?)),
         LocalPlannerKind::Itp => {
             let points = TrackedPoints::read(&set, &views, &names).map_err(|source| {
                 ExportError::Points {
@@ -292,13 +326,25 @@ pub fn edges_csv(r: &Roadmap) -> String {
 /// # Errors
 /// [`ExportError::NoMasks`] for a roadmap baked without masks, or what [`obstacles`] returns.
 pub fn free_csv(r: &Roadmap, folders: &[PathBuf]) -> Result<(String, usize), ExportError> {
+    free_csv_with(r, folders, ObstacleShadows::default())
+}
+
+/// [`free_csv`] with an explicit cast-shadow policy ([`obstacles_with`]).
+///
+/// # Errors
+/// As [`free_csv`].
+pub fn free_csv_with(
+    r: &Roadmap,
+    folders: &[PathBuf],
+    shadows: ObstacleShadows,
+) -> Result<(String, usize), ExportError> {
     let Some(masks) = r.masks() else {
         return Err(ExportError::NoMasks);
     };
     let bgs = backgrounds(r)?;
     let obs: Vec<ObstacleMasks> = folders
         .iter()
-        .map(|f| obstacles(f, r, &bgs).map(|o| o.0))
+        .map(|f| obstacles_with(f, r, &bgs, shadows).map(|o| o.0))
         .collect::<Result<_, _>>()?;
     let free = free_space(masks, &obs)?;
     let mut s = String::from("image,free\n");

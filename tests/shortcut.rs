@@ -1,13 +1,16 @@
 //! Path shortcutting against the exact geometry of the swept-disc world: every connection of
 //! a shortcut path is clear by the exact swept disc, lengths never increase, an open world
-//! gives the straight segment, and the result is deterministic.
+//! gives the straight segment, and the result is deterministic; the same for the stepping
+//! planner's walks among a moving obstacle.
+
+use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use visual_roadmap::collision::{NodeMasks, ObstacleMasks};
+use visual_roadmap::collision::{LocalPlanner, NodeMasks, ObstacleMasks};
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::imageset::PoseParam;
-use visual_roadmap::planning::{Endpoint, Planner, ShortcutMode};
+use visual_roadmap::planning::{DynamicPlanner, Endpoint, Planner, ShortcutMode, StepEvent};
 
 #[path = "support/point_world.rs"]
 mod point_world;
@@ -227,4 +230,162 @@ fn without_joint_weights_only_roadmap_edges_shorten_and_shortest_paths_stay() {
     let mut bare = Planner::new(&w.graph).with_node_masks(&w.masks).unwrap();
     let p = bare.plan(&Endpoint::Node(0), &Endpoint::Node(299)).unwrap();
     assert!(p.shortcut.is_none());
+}
+
+/// Walks a stepping planner to its goal (at most `limit` steps), moving `obstacle` to `moved`
+/// after `move_at` steps; returns the moves (each with the obstacle present when it was
+/// made) and whether it arrived.
+fn walk(
+    dp: &mut DynamicPlanner,
+    first: &ObstacleMasks,
+    moved: &ObstacleMasks,
+    move_at: usize,
+) -> (Vec<(NodeId, NodeId, bool)>, bool) {
+    dp.set_obstacle(0, first.clone()).unwrap();
+    let mut moves = Vec::new();
+    let mut after_move = false;
+    for step in 0..2000 {
+        if step == move_at {
+            dp.set_obstacle(0, moved.clone()).unwrap();
+            after_move = true;
+        }
+        match dp.step() {
+            StepEvent::Moved { from, to } => moves.push((from, to, after_move)),
+            StepEvent::Replanned => {}
+            StepEvent::Arrived => return (moves, true),
+            _ => return (moves, false),
+        }
+    }
+    (moves, false)
+}
+
+#[test]
+fn the_stepping_planner_walks_shortcut_paths_clear_by_the_exact_swept_disc_and_never_longer() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let params = params();
+    let (mut shortened, mut arrived) = (0, 0);
+    for round in 0..3 {
+        let w = motion_world(&mut rng, 400, 8);
+        let graph = Arc::new(w.graph.clone());
+        let masks = Arc::new(w.masks.clone());
+        let lp: Arc<dyn LocalPlanner + Send> = Arc::new(SweptDisc { pos: w.pos.clone() });
+        let (first, moved) = match round % 2 {
+            0 => (rect(28, 6, 34, 42), rect(20, 10, 26, 46)),
+            _ => (rect(10, 20, 54, 26), rect(6, 14, 50, 20)),
+        };
+        let (first, moved) = (
+            ObstacleMasks::new(vec![first]),
+            ObstacleMasks::new(vec![moved]),
+        );
+        let free_both: Vec<NodeId> = (0..400)
+            .filter(|&u| !first.collides(w.masks.node(u)) && !moved.collides(w.masks.node(u)))
+            .collect();
+        for _ in 0..25 {
+            let a = free_both[rng.random_range(0..free_both.len())];
+            let b = free_both[rng.random_range(0..free_both.len())];
+            if a == b {
+                continue;
+            }
+            let planner = |enabled: bool| {
+                let mut dp = DynamicPlanner::new(
+                    Arc::clone(&graph),
+                    Arc::clone(&masks),
+                    Some(Arc::clone(&lp)),
+                    a,
+                    b,
+                )
+                .unwrap()
+                .with_poses(&params, &w.poses, true)
+                .unwrap();
+                dp.shortcut.enabled = enabled;
+                dp
+            };
+            // A fixed obstacle: the same search, so the walk is the plain path shortcut.
+            let (mut on, mut off) = (planner(true), planner(false));
+            let (walked, on_arrived) = walk(&mut on, &first, &first, usize::MAX);
+            let (plain, off_arrived) = walk(&mut off, &first, &first, usize::MAX);
+            assert_eq!(on_arrived, off_arrived, "{a} -> {b}");
+            // The obstacle moves after the first few moves: the path ahead is kept when the
+            // move leaves it clear (its segments re-checked), replanned otherwise.
+            let (dodged, _) = walk(&mut planner(true), &first, &moved, 4);
+            for &(u, v, after) in walked.iter().chain(&dodged) {
+                let o = if after { &moved } else { &first };
+                let (pu, pv) = (w.pos[u as usize], w.pos[v as usize]);
+                assert!(
+                    !o.collides(&[swept(pu, pv)]),
+                    "{a} -> {b}: move {u} -- {v} crosses the obstacle"
+                );
+                assert!(!o.collides(w.masks.node(v)), "{a} -> {b}: stepped onto {v}");
+            }
+            if !on_arrived {
+                continue;
+            }
+            arrived += 1;
+            assert_eq!(walked.last().map(|m| m.1), Some(b));
+            let moves = |m: &[(NodeId, NodeId, bool)]| -> Vec<NodeId> {
+                std::iter::once(a).chain(m.iter().map(|x| x.1)).collect()
+            };
+            let (after, before) = (
+                exact_length(&w.pos, &moves(&walked)),
+                exact_length(&w.pos, &moves(&plain)),
+            );
+            assert!(after <= before + 1e-3, "{a} -> {b}: {after} > {before}");
+            let r = on
+                .last_shortcut()
+                .expect("shortcut is on with a local planner");
+            assert_eq!(r.mode, ShortcutMode::Poses);
+            assert!((f64::from(r.length_before) - before).abs() < 1e-3 * before.max(1.0));
+            assert!((f64::from(r.length_after) - after).abs() < 1e-3 * after.max(1.0));
+            if after < before - 1e-3 {
+                shortened += 1;
+            }
+            // Deterministic.
+            let mut again = planner(true);
+            assert_eq!(walk(&mut again, &first, &moved, 4).0, dodged);
+        }
+    }
+    assert!(arrived > 30, "{arrived} arrived");
+    assert!(
+        shortened * 2 > arrived,
+        "only {shortened} of {arrived} shortened"
+    );
+}
+
+#[test]
+fn the_stepping_planner_without_poses_shortcuts_by_roadmap_edges_only() {
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let w = motion_world(&mut rng, 300, 6);
+    let graph = Arc::new(w.graph.clone());
+    let lp: Arc<dyn LocalPlanner + Send> = Arc::new(SweptDisc { pos: w.pos.clone() });
+    let o = ObstacleMasks::new(vec![rect(30, 0, 34, 40)]);
+    let mut n = 0;
+    for _ in 0..40 {
+        let (a, b) = (rng.random_range(0..300), rng.random_range(0..300));
+        if a == b || o.collides(w.masks.node(a)) || o.collides(w.masks.node(b)) {
+            continue;
+        }
+        let mut dp = DynamicPlanner::new(
+            Arc::clone(&graph),
+            Arc::new(w.masks.clone()),
+            Some(Arc::clone(&lp)),
+            a,
+            b,
+        )
+        .unwrap();
+        let (walked, ok) = walk(&mut dp, &o, &o, usize::MAX);
+        if !ok {
+            continue;
+        }
+        n += 1;
+        let r = dp.last_shortcut().expect("a local planner is present");
+        assert_eq!(r.mode, ShortcutMode::Edges);
+        // Every move is a roadmap edge (nothing else could be checked).
+        for (u, v, _) in walked {
+            assert!(
+                graph.edge_weight(u, v).is_some(),
+                "{u} -- {v} is not an edge"
+            );
+        }
+    }
+    assert!(n > 10, "{n}");
 }

@@ -10,23 +10,35 @@
 //!             │     ── goal blocked    ──> Waiting(GoalInCollision)   (until it frees)
 //!             │     ── no free path    ──> Blocked(NoFreePath)        (until a change)
 //!             │     ── path found      ──> Replanned                  (call step again)
-//!           fresh:  at goal ──> Arrived,  else ──> Moved { from, to } (one edge)
+//!           fresh:  at goal ──> Arrived,  else ──> Moved { from, to } (one connection)
 //! ```
+//!
+//! Every path it plans is shortcut as the static planner's are (module
+//! [`super::shortcut`]; [`DynamicPlanner::shortcut`]): sub-paths are replaced by roadmap
+//! edges, or, with [`DynamicPlanner::with_poses`] on a roadmap whose weights are joint-space
+//! motion, by straight joint-space segments, each checked by the local planner. A move is
+//! then one such connection: a roadmap edge or a checked segment between two nodes' poses.
 
 use super::PlanError;
 use super::edge_cache::EdgeCache;
 use super::planner::{link_blocked_node, nearest_by_graph, plan_lazy};
 use super::search::{SearchSpace, Strategy};
+use super::shortcut::{
+    ShortcutContext, ShortcutOptions, ShortcutReport, can_connect, median_edge_weight, shortcut,
+};
 use crate::collision::tracker::Update;
 use crate::collision::{FreeSpaceTracker, LocalPlanner, NodeMasks, ObstacleId, ObstacleMasks};
 use crate::graph::{Graph, NodeId, NodeMask};
+use crate::imageset::pose::PoseParam;
+use crate::knn::pose_index::PoseIndex;
 use std::sync::Arc;
 
 /// What one [`DynamicPlanner::step`] did.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum StepEvent {
-    /// The robot moved along one edge.
+    /// The robot moved along one connection of its path (a roadmap edge, or a joint-space
+    /// segment a shortcut put in its place).
     Moved {
         /// The node it left.
         from: NodeId,
@@ -63,6 +75,11 @@ pub struct DynamicPlanner {
     stale: bool,
     last_failure: Option<StepEvent>,
     replans: usize,
+    /// Every node's pose, when joint-space shortcuts are allowed ([`DynamicPlanner::with_poses`]).
+    poses: Option<PoseIndex>,
+    /// Median edge weight (the default shortcut step and gap).
+    median_weight: f64,
+    last_shortcut: Option<ShortcutReport>,
     /// Search used when replanning. Default [`Strategy::Bidirectional`].
     pub strategy: Strategy,
     /// After an obstacle change, keep following the current path when it is still free and
@@ -70,6 +87,9 @@ pub struct DynamicPlanner {
     /// route; a path the change blocks is always replanned. Default `true`: the robot does
     /// not switch between equally short routes every time a far-away obstacle moves.
     pub keep_valid_path: bool,
+    /// Path shortcutting after each replan (as [`super::Planner::shortcut`]): on by default,
+    /// applied only with a local planner.
+    pub shortcut: ShortcutOptions,
 }
 
 impl DynamicPlanner {
@@ -98,6 +118,7 @@ impl DynamicPlanner {
                 return Err(PlanError::UnknownNode { node, n });
             }
         }
+        let median_weight = median_edge_weight(&graph);
         Ok(DynamicPlanner {
             cache: EdgeCache::new(&graph),
             space: SearchSpace::new(n),
@@ -112,9 +133,65 @@ impl DynamicPlanner {
             stale: true,
             last_failure: None,
             replans: 0,
+            poses: None,
+            median_weight,
+            last_shortcut: None,
             strategy: Strategy::default(),
             keep_valid_path: true,
+            shortcut: ShortcutOptions::default(),
         })
+    }
+
+    /// Gives every node's pose (`params.len()` values per node, row-major) and says whether
+    /// the graph's edge weights are joint-space motion (a roadmap baked with
+    /// [`crate::roadmap::EdgeWeights::Motion`]): then shortcuts may be straight joint-space
+    /// segments between path nodes, as in [`super::Planner::with_motion_weights`]. Without
+    /// motion weights the poses are not used (only roadmap edges shorten a path).
+    ///
+    /// # Errors
+    /// [`PlanError::PoseLength`] when `poses` does not hold `params.len()` values per node.
+    pub fn with_poses(
+        mut self,
+        params: &[PoseParam],
+        poses: &[f64],
+        motion_weights: bool,
+    ) -> Result<DynamicPlanner, PlanError> {
+        let n = self.graph.node_count();
+        if params.is_empty() || poses.len() != n * params.len() {
+            return Err(PlanError::PoseLength {
+                expected: params.len(),
+                got: poses.len().checked_div(n).unwrap_or(0),
+                names: params
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        self.poses = if motion_weights {
+            let wrap: Vec<bool> = params.iter().map(|p| p.wraps).collect();
+            PoseIndex::new(params, &wrap, poses).ok()
+        } else {
+            None
+        };
+        self.stale = true;
+        Ok(self)
+    }
+
+    /// Lengths before and after shortcutting of the last path planned (`None` before the
+    /// first, or when it was not shortcut).
+    pub fn last_shortcut(&self) -> Option<&ShortcutReport> {
+        self.last_shortcut.as_ref()
+    }
+
+    /// The shortcut settings with the step and gap resolved (the median edge weight).
+    fn shortcut_options(&self) -> ShortcutOptions {
+        let m = self.median_weight;
+        ShortcutOptions {
+            step: Some(self.shortcut.step.unwrap_or(m / 2.0)),
+            max_gap: Some(self.shortcut.max_gap.unwrap_or(m)),
+            ..self.shortcut
+        }
     }
 
     /// Adds or moves obstacle `id` (applied at once; the plan is refreshed on the next step).
@@ -208,8 +285,24 @@ impl DynamicPlanner {
         let (Some(lp), Some(o)) = (&self.local, &self.union) else {
             return true;
         };
+        let options = self.shortcut_options();
         for e in self.path.windows(2) {
             let (u, v) = (e[0].min(e[1]), e[0].max(e[1]));
+            if self.graph.edge_weight(u, v).is_none() {
+                // A shortcut's joint-space segment: the test it passed when it was made.
+                let ctx = ShortcutContext {
+                    graph: &self.graph,
+                    free,
+                    local: lp.as_ref(),
+                    obstacle: Some(o),
+                    poses: self.poses.as_ref(),
+                    options,
+                };
+                if !can_connect(&ctx, &mut self.cache, u, v) {
+                    return false;
+                }
+                continue;
+            }
             let safe = match self.cache.get(&self.graph, u, v) {
                 Some(s) => s,
                 None => {
@@ -283,9 +376,24 @@ impl DynamicPlanner {
             self.strategy,
         );
         self.replans += 1;
+        self.last_shortcut = None;
         match found {
             Some(p) => {
                 self.path = p.nodes;
+                if let (Some(lp), true) = (local, self.shortcut.enabled) {
+                    let ctx = ShortcutContext {
+                        graph: &self.graph,
+                        free,
+                        local: lp,
+                        obstacle: self.union.as_ref(),
+                        poses: self.poses.as_ref(),
+                        options: self.shortcut_options(),
+                    };
+                    let mut checked = 0;
+                    let (nodes, report) = shortcut(&ctx, &mut self.cache, &self.path, &mut checked);
+                    self.path = nodes;
+                    self.last_shortcut = Some(report);
+                }
                 if let Some(u) = prefix {
                     self.path.insert(0, u);
                 }
