@@ -1,9 +1,10 @@
 //! `roadmap export`: take a baked roadmap to other tools as CSV.
 
+use super::plan::ObstacleShadowsArg;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::PathBuf;
-use visual_roadmap::export::{edges_csv, free_csv};
+use visual_roadmap::export::{edges_csv, free_csv_with};
 use visual_roadmap::io::write_atomic;
 use visual_roadmap::roadmap::Roadmap;
 
@@ -24,6 +25,10 @@ pub struct ExportArgs {
     /// Obstacle folders for --free, each holding `obstacle_scene/<view>.png`.
     #[arg(long)]
     pub obstacles: Vec<PathBuf>,
+    /// Cast shadows in the obstacle scenes of --free: remove (not obstacle) or keep (obstacle),
+    /// as `roadmap plan --obstacle-shadows`.
+    #[arg(long, value_enum, default_value = "remove")]
+    pub obstacle_shadows: ObstacleShadowsArg,
 }
 
 /// Runs `roadmap export`. Every output is checked first (no two the same, none the roadmap
@@ -73,7 +78,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         ));
     }
     if let Some(path) = &args.free {
-        let (csv, free) = free_csv(&r, &args.obstacles)?;
+        let (csv, free) = free_csv_with(&r, &args.obstacles, args.obstacle_shadows.into())?;
         let note = format!(
             "wrote {} nodes ({free} free) to {}",
             r.len(),

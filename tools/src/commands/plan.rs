@@ -4,7 +4,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use visual_roadmap::export::{LocalPlannerKind, backgrounds, local_planner, obstacles};
+use visual_roadmap::collision::scene::ObstacleShadows;
+use visual_roadmap::export::{LocalPlannerKind, backgrounds, local_planner, obstacles_with};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::io::write_png_atomic;
 use visual_roadmap::planning::{
@@ -26,6 +27,11 @@ pub struct PlanArgs {
     /// scene such as `<set>/scenes/narrow`); repeat for several obstacles.
     #[arg(long, required = true)]
     pub obstacles: Vec<PathBuf>,
+    /// Cast shadows in the obstacle scenes: remove (a pixel darker than the background by
+    /// one ratio in every channel, its texture kept, is a shadow, not obstacle) or keep
+    /// (every pixel that differs from the background is obstacle).
+    #[arg(long, value_enum, default_value = "remove")]
+    pub obstacle_shadows: ObstacleShadowsArg,
     /// Start (where the robot is: never removed by the obstacle test; a warning says when its
     /// image overlaps an obstacle).
     #[arg(long, required_unless_present = "queries", conflicts_with = "queries")]
@@ -63,6 +69,26 @@ pub struct PlanArgs {
     /// Integer magnification of the rendered image (nearest neighbour).
     #[arg(long, default_value_t = 4)]
     pub render_scale: u32,
+}
+
+/// `--obstacle-shadows` (`roadmap plan`, `roadmap export`): what the obstacle masks do with
+/// cast shadows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ObstacleShadowsArg {
+    /// Shadows are not obstacle.
+    #[default]
+    Remove,
+    /// Shadows are obstacle.
+    Keep,
+}
+
+impl From<ObstacleShadowsArg> for ObstacleShadows {
+    fn from(a: ObstacleShadowsArg) -> ObstacleShadows {
+        match a {
+            ObstacleShadowsArg::Remove => ObstacleShadows::Ignore,
+            ObstacleShadowsArg::Keep => ObstacleShadows::Keep,
+        }
+    }
 }
 
 /// `--local-planner`: which local planner checks a path's edges.
@@ -226,7 +252,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let mut obs = Vec::new();
     let mut scenes = None;
     for folder in &args.obstacles {
-        let (o, s) = obstacles(folder, &r, &bgs)?;
+        let (o, s) = obstacles_with(folder, &r, &bgs, args.obstacle_shadows.into())?;
         obs.push(o);
         scenes.get_or_insert(s);
     }
