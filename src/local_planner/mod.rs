@@ -5,7 +5,7 @@
 //!
 //! | planner | swept image of edge (u, v), per view |
 //! |---|---|
-//! | [`Lts`]  | union of the foreground masks of u, v and their common neighbours N(u) ∩ N(v); of N(u) ∪ N(v) when there is no common neighbour |
+//! | [`Lts`]  | union of the foreground masks of u, v and their common neighbours N(u) ∩ N(v); of N(u) ∪ N(v) when there is no common neighbour; with poses ([`Lts::with_poses`]) only the neighbours inside the edge's joint-space ellipse |
 //! | [`Itp`]  | masks of u and v plus a thick segment between each pair of corresponding tracked points |
 //! | [`Jnst`] | masks of u and v plus, per link, a thick segment from each Shi-Tomasi corner to the nearest corner of the same link in the other image, both ways |
 //!
