@@ -290,6 +290,24 @@ pub fn bake(
     out_dir: &Path,
     progress: &dyn Progress,
 ) -> Result<(Roadmap, BakeReport), BakeError> {
+    let rel = crate::roadmap::relative_path(set.root(), out_dir);
+    bake_recording(set, opts, rel, progress)
+}
+
+/// [`bake`] for a set that is not on disk (an [`ImageSet::from_files`], read by an asset
+/// loader): the roadmap records `image_set_ref` as its image-set path (the set's folder
+/// relative to where the roadmap would be saved, e.g. `set`) instead of a path computed on
+/// the file system. Same roadmap as [`bake`] otherwise, byte for byte.
+///
+/// # Complexity
+/// As [`bake`].
+pub fn bake_recording(
+    set: &ImageSet,
+    opts: &BakeOptions,
+    image_set_ref: String,
+    progress: &dyn Progress,
+) -> Result<(Roadmap, BakeReport), BakeError> {
+    let rel = image_set_ref;
     let n = set.len();
     if opts.k == 0 {
         return Err(BakeError::ZeroK);
@@ -428,7 +446,6 @@ pub fn bake(
         Some(p) => (p.params().to_vec(), Some(p.values())),
         None => (Vec::new(), None),
     };
-    let rel = crate::roadmap::relative_path(set.root(), out_dir);
     let mut report = BakeReport {
         nodes: n,
         edges: graph.edge_count(),
@@ -476,7 +493,7 @@ pub fn bake(
             set.views()
                 .iter()
                 .any(|v| v.has_masks() || v.obstacle_scene_path().is_some())
-                || set.root().join("scenes").is_dir()
+                || set.has_scenes()
         }
     };
     if want_masks {
@@ -774,7 +791,7 @@ pub fn default_metric(set: &ImageSet, base: &PixelSpec) -> MetricSpec {
         .views()
         .iter()
         .any(|v| v.has_masks() || v.obstacle_scene_path().is_some())
-        || set.root().join("scenes").is_dir();
+        || set.has_scenes();
     if planning && set.poses().is_some() {
         MetricSpec::Pose { params: Vec::new() }
     } else {

@@ -26,8 +26,9 @@ mod scan;
 mod scenes;
 pub mod writer;
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use image::{GrayImage, RgbImage};
 use rayon::prelude::*;
@@ -107,6 +108,65 @@ pub struct ImageSet {
     poses: Option<Poses>,
     exemplars: Option<Exemplars>,
     notes: Vec<String>,
+    /// The files' bytes, by full path (`root` joined), for a set built by
+    /// [`ImageSet::from_files`]; `None` for a folder on disk.
+    memory: Option<Arc<BTreeMap<PathBuf, Arc<[u8]>>>>,
+}
+
+/// The files of an image set held in memory (read through an asset loader, an archive, a
+/// network source): each by its path relative to the set folder, `/`-separated, in the
+/// folder layout of [`ImageSet::open`] (`images/<view>/<name>`, `poses.csv`,
+/// `exemplars.ron`, `joints.ron`, `background/<view>.png`, `obstacle_scene/<view>.png`).
+#[derive(Debug, Clone, Default)]
+pub struct ImageSetFiles {
+    files: BTreeMap<String, Arc<[u8]>>,
+}
+
+impl ImageSetFiles {
+    /// No files.
+    pub fn new() -> ImageSetFiles {
+        ImageSetFiles::default()
+    }
+
+    /// Adds (or replaces) the file at `rel` (relative to the set folder, `/`-separated).
+    pub fn insert(&mut self, rel: impl Into<String>, bytes: impl Into<Arc<[u8]>>) {
+        self.files.insert(rel.into(), bytes.into());
+    }
+
+    /// The bytes of the file at `rel`, if held.
+    pub fn get(&self, rel: &str) -> Option<&[u8]> {
+        self.files.get(rel).map(|b| &b[..])
+    }
+
+    /// Number of files held.
+    pub fn len(&self) -> usize {
+        self.files.len()
+    }
+
+    /// Whether no file is held.
+    pub fn is_empty(&self) -> bool {
+        self.files.is_empty()
+    }
+
+    /// The images directly in folder `dir` (`background`), sorted by name, as `(name, rel)`;
+    /// hidden and non-image files are skipped with a note, as in a listed folder.
+    fn images_in(&self, dir: &str, notes: &mut Vec<String>) -> Vec<(String, String)> {
+        let prefix = format!("{dir}/");
+        let mut out = Vec::new();
+        for rel in self.files.keys() {
+            let Some(name) = rel.strip_prefix(&prefix).filter(|n| !n.contains('/')) else {
+                continue;
+            };
+            if name.starts_with('.') {
+                notes.push(format!("skipped hidden file {rel}"));
+            } else if scan::has_image_extension(name) {
+                out.push((name.to_string(), rel.clone()));
+            } else {
+                notes.push(format!("skipped non-image file {rel}"));
+            }
+        }
+        out
+    }
 }
 
 impl ImageSet {
@@ -245,10 +305,171 @@ impl ImageSet {
             poses,
             exemplars,
             notes,
+            memory: None,
         })
     }
 
-    /// The set folder (absolute, symbolic links resolved).
+    /// An image set from files held in memory: the views `views` (folder names under
+    /// `images/`, sorted here; none for a flat one-view set with its images directly in
+    /// `images/`) of the configurations `names` (sorted here; repeats dropped with a note),
+    /// every image taken from `files`. `root` names the set in messages and paths (an asset
+    /// path such as `office/set`); nothing is read from disk.
+    ///
+    /// The checks are those of [`ImageSet::open`] on the same files: sizes from headers
+    /// (one per view), `poses.csv` (with `joints.ron`) and `exemplars.ron` against the names,
+    /// `background/` and `obstacle_scene/` images matched to views and size-checked, with
+    /// the same messages. Exact masks (`masks/`) are not read from memory.
+    ///
+    /// # Errors
+    /// [`ImageSetError::EmptySet`] without names; [`ImageSetError::Io`] (not found) naming an
+    /// image `files` does not hold; any error of [`ImageSet::open`] for the files' contents.
+    ///
+    /// # Complexity
+    /// O(V n log n) time for V views of n images plus V n header reads (in parallel); the
+    /// bytes are shared, not copied.
+    pub fn from_files(
+        root: impl Into<PathBuf>,
+        views: &[String],
+        names: &[String],
+        files: &ImageSetFiles,
+    ) -> Result<ImageSet, ImageSetError> {
+        let root: PathBuf = root.into();
+        let mut notes = Vec::new();
+        let images_dir = root.join("images");
+        let mut sorted: Vec<String> = names.to_vec();
+        sorted.sort();
+        let before = sorted.len();
+        sorted.dedup();
+        if sorted.len() < before {
+            notes.push(format!(
+                "{} repeated image name(s) dropped",
+                before - sorted.len()
+            ));
+        }
+        let names = sorted;
+        if names.is_empty() {
+            return Err(ImageSetError::EmptySet {
+                dir: images_dir,
+                detail: "is given no image names".into(),
+            });
+        }
+        let mut view_names: Vec<String> = views.to_vec();
+        view_names.sort();
+        view_names.dedup();
+        let flat = view_names.is_empty();
+        if flat {
+            view_names.push(String::new());
+        }
+        let mut memory: BTreeMap<PathBuf, Arc<[u8]>> = BTreeMap::new();
+        let mut views: Vec<View> = Vec::with_capacity(view_names.len());
+        for name in view_names {
+            let prefix = if flat {
+                "images".to_string()
+            } else {
+                format!("images/{name}")
+            };
+            let dir = root.join(&prefix);
+            let mut paths = Vec::with_capacity(names.len());
+            let mut bytes = Vec::with_capacity(names.len());
+            for n in &names {
+                let rel = format!("{prefix}/{n}");
+                let path = root.join(&rel);
+                let Some(b) = files.files.get(&rel) else {
+                    return Err(ImageSetError::Io {
+                        path,
+                        source: std::io::Error::new(
+                            std::io::ErrorKind::NotFound,
+                            "not among the image set's files",
+                        ),
+                    });
+                };
+                memory.insert(path.clone(), b.clone());
+                paths.push(path);
+                bytes.push(b.clone());
+            }
+            let sizes: Vec<Result<Size, ImageSetError>> = paths
+                .par_iter()
+                .zip(bytes.par_iter())
+                .map(|(p, b)| scan::read_size_bytes(p, b))
+                .collect();
+            let sizes = sizes.into_iter().collect::<Result<Vec<_>, _>>()?;
+            let size = scan::check_common_size(&dir, &paths, sizes)?;
+            let mut view = new_view(name, dir);
+            view.width = size.width;
+            view.height = size.height;
+            views.push(view);
+        }
+        let size_of = |p: &Path| {
+            let rel = scan::rel(&root, p);
+            let b = files.files.get(&rel).map_or(&[][..], |b| &b[..]);
+            scan::read_size_bytes(p, b)
+        };
+        for folder in ["background", "obstacle_scene"] {
+            let images: Vec<(String, PathBuf)> = files
+                .images_in(folder, &mut notes)
+                .into_iter()
+                .map(|(n, rel)| (n, root.join(rel)))
+                .collect();
+            for (_, p) in &images {
+                if let Some(b) = files.files.get(&scan::rel(&root, p)) {
+                    memory.insert(p.clone(), b.clone());
+                }
+            }
+            let found = if images.is_empty() {
+                vec![None; views.len()]
+            } else {
+                scenes::match_scene_images(&root, folder, &views, images, &mut notes, size_of)?
+            };
+            for (view, f) in views.iter_mut().zip(found) {
+                match folder {
+                    "background" => view.background = f,
+                    _ => view.obstacle_scene = f,
+                }
+            }
+        }
+        if files.files.keys().any(|k| k.starts_with("masks/")) {
+            notes.push("ignored masks/: exact masks are not read from memory".into());
+        }
+        let poses = match files.get("poses.csv") {
+            Some(csv) => {
+                let joints_path = root.join("joints.ron");
+                let joints = files.get("joints.ron").map(|b| (b, joints_path.as_path()));
+                Some(Poses::from_bytes(
+                    csv,
+                    &root.join("poses.csv"),
+                    &names,
+                    joints,
+                )?)
+            }
+            None => None,
+        };
+        let exemplars = match files.get("exemplars.ron") {
+            Some(b) => Some(Exemplars::from_bytes(
+                b,
+                &root.join("exemplars.ron"),
+                &names,
+            )?),
+            None => None,
+        };
+        Ok(ImageSet {
+            root,
+            names,
+            views,
+            poses,
+            exemplars,
+            notes,
+            memory: Some(Arc::new(memory)),
+        })
+    }
+
+    /// Whether the set has a `scenes/` folder (obstacle scenes for planning); never for a
+    /// set from [`ImageSet::from_files`].
+    pub fn has_scenes(&self) -> bool {
+        self.memory.is_none() && self.root.join("scenes").is_dir()
+    }
+
+    /// The set folder (absolute, symbolic links resolved; as given for a set from
+    /// [`ImageSet::from_files`]).
     pub fn root(&self) -> &Path {
         &self.root
     }
@@ -398,7 +619,7 @@ impl ImageSet {
         let Some(path) = v.mask_path(&self.names[index]) else {
             return Ok(None);
         };
-        Ok(Some(decode_gray_checked(&path, v)?))
+        Ok(Some(self.decode_gray_checked(&path, v)?))
     }
 
     /// Decodes the background image of view `view` (`background/<view>.png`), if given.
@@ -409,7 +630,7 @@ impl ImageSet {
         let v = self.view_at(view, 0)?;
         v.background
             .as_deref()
-            .map(|p| decode_rgb_checked(p, v))
+            .map(|p| self.decode_rgb_checked(p, v))
             .transpose()
     }
 
@@ -422,7 +643,7 @@ impl ImageSet {
         let v = self.view_at(view, 0)?;
         v.obstacle_scene
             .as_deref()
-            .map(|p| decode_rgb_checked(p, v))
+            .map(|p| self.decode_rgb_checked(p, v))
             .transpose()
     }
 
@@ -439,7 +660,37 @@ impl ImageSet {
     }
 
     fn decode_checked(&self, view: &View, index: usize) -> Result<RgbImage, ImageSetError> {
-        decode_rgb_checked(&view.image_path(&self.names[index]), view)
+        self.decode_rgb_checked(&view.image_path(&self.names[index]), view)
+    }
+
+    /// Decodes `path`: from the held bytes for a set from [`ImageSet::from_files`], else
+    /// from disk.
+    fn decode(&self, path: &Path) -> Result<image::DynamicImage, ImageSetError> {
+        match &self.memory {
+            None => pixels::decode_dynamic(path),
+            Some(files) => match files.get(path) {
+                Some(bytes) => pixels::decode_dynamic_bytes(path, bytes),
+                None => Err(ImageSetError::Io {
+                    path: path.to_path_buf(),
+                    source: std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        "not among the image set's files",
+                    ),
+                }),
+            },
+        }
+    }
+
+    fn decode_rgb_checked(&self, path: &Path, view: &View) -> Result<RgbImage, ImageSetError> {
+        let img = self.decode(path)?.into_rgb8();
+        check_changed(path, view, img.width(), img.height())?;
+        Ok(img)
+    }
+
+    fn decode_gray_checked(&self, path: &Path, view: &View) -> Result<GrayImage, ImageSetError> {
+        let img = self.decode(path)?.into_luma8();
+        check_changed(path, view, img.width(), img.height())?;
+        Ok(img)
     }
 }
 
@@ -468,17 +719,6 @@ fn check_changed(path: &Path, view: &View, w: u32, h: u32) -> Result<(), ImageSe
     Ok(())
 }
 
-fn decode_rgb_checked(path: &Path, view: &View) -> Result<RgbImage, ImageSetError> {
-    let img = pixels::decode_rgb(path)?;
-    check_changed(path, view, img.width(), img.height())?;
-    Ok(img)
-}
-
-fn decode_gray_checked(path: &Path, view: &View) -> Result<GrayImage, ImageSetError> {
-    let img = pixels::decode_dynamic(path)?.into_luma8();
-    check_changed(path, view, img.width(), img.height())?;
-    Ok(img)
-}
 
 /// Resolves the set folder: `given` itself if it holds `images/`, else the set above when
 /// `given` is its `images/` folder or a view folder in it.

@@ -116,9 +116,32 @@ pub(crate) fn decode_dynamic(path: &Path) -> Result<DynamicImage, ImageSetError>
         .map_err(|e| image_error(path, e, false))
 }
 
-/// Decodes `path` to 8-bit RGB (alpha dropped, 16-bit scaled, gray replicated).
-pub(crate) fn decode_rgb(path: &Path) -> Result<RgbImage, ImageSetError> {
-    Ok(decode_dynamic(path)?.into_rgb8())
+/// [`decode_dynamic`] on bytes held in memory (`path` names them in errors and gives the
+/// fallback format by its extension).
+pub(crate) fn decode_dynamic_bytes(path: &Path, bytes: &[u8]) -> Result<DynamicImage, ImageSetError> {
+    let mut reader = ImageReader::new(std::io::Cursor::new(bytes));
+    if let Ok(format) = image::ImageFormat::from_path(path) {
+        reader.set_format(format);
+    }
+    reader
+        .with_guessed_format()
+        .map_err(|source| ImageSetError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?
+        .decode()
+        .map_err(|e| with_len(image_error(path, e, false), bytes.len()))
+}
+
+/// An error for in-memory bytes: a truncation names their length (not a file's on disk).
+pub(crate) fn with_len(e: ImageSetError, len: usize) -> ImageSetError {
+    match e {
+        ImageSetError::TruncatedImage { path, .. } => ImageSetError::TruncatedImage {
+            path,
+            bytes: len as u64,
+        },
+        e => e,
+    }
 }
 
 /// Luma of an 8-bit RGB pixel (Rec. 709 weights, rounded half up).

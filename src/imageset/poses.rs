@@ -35,6 +35,33 @@ impl Poses {
         parse_bytes(csv, path, names, joints)
     }
 
+    /// The image names of a `poses.csv` (its `image` column, header skipped), sorted in byte
+    /// order without repeats: the configuration names of a set whose folder cannot be listed
+    /// (an image set read through an asset loader). Only the CSV syntax is checked here;
+    /// [`Poses::from_bytes`] then checks the file against these names as usual.
+    ///
+    /// # Errors
+    /// [`ImageSetError::PosesCsv`] naming the line of a CSV syntax error.
+    ///
+    /// # Complexity
+    /// O(b + n log n) for a b-byte file of n rows.
+    pub fn image_names(csv: &[u8], path: &Path) -> Result<Vec<String>, ImageSetError> {
+        let lines = Lines::new(csv);
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(csv);
+        let mut names = std::collections::BTreeSet::new();
+        for record in reader.records().skip(1) {
+            let record = record.map_err(|e| csv_error(path, &lines, e))?;
+            if let Some(name) = record.get(0).filter(|n| !n.is_empty()) {
+                names.insert(name.to_string());
+            }
+        }
+        Ok(names.into_iter().collect())
+    }
+
     /// The parameters (the header's columns after `image`), in file order; each one's kind
     /// comes from its suffix (`_deg`, `_rad`, else linear), its limits and wrap flag from
     /// `joints.ron` or, where that says nothing, from the samples ([`PoseParam::infer`]).

@@ -232,7 +232,37 @@ pub(crate) fn read_sizes(paths: &[PathBuf]) -> Result<Vec<Size>, ImageSetError> 
 
 /// Checks that all images of a folder (`paths`, sorted by name) have one size; returns it.
 pub(crate) fn common_size(dir: &Path, paths: &[PathBuf]) -> Result<Size, ImageSetError> {
-    let sizes = read_sizes(paths)?;
+    check_common_size(dir, paths, read_sizes(paths)?)
+}
+
+/// [`read_size`] on bytes held in memory (`path` names them in errors and gives the fallback
+/// format by its extension).
+pub(crate) fn read_size_bytes(path: &Path, bytes: &[u8]) -> Result<Size, ImageSetError> {
+    if bytes.is_empty() {
+        return Err(ImageSetError::TruncatedImage {
+            path: path.to_path_buf(),
+            bytes: 0,
+        });
+    }
+    let mut reader = ImageReader::new(std::io::Cursor::new(bytes));
+    if let Ok(format) = ImageFormat::from_path(path) {
+        reader.set_format(format);
+    }
+    let (w, h) = reader
+        .with_guessed_format()
+        .map_err(io_err(path))?
+        .into_dimensions()
+        .map_err(|e| super::pixels::with_len(image_error(path, e, true), bytes.len()))?;
+    Ok(Size::new(w, h))
+}
+
+/// The one size of the images `paths` of folder `dir` whose sizes are `sizes`, or the error
+/// naming the first that differs.
+pub(crate) fn check_common_size(
+    dir: &Path,
+    paths: &[PathBuf],
+    sizes: Vec<Size>,
+) -> Result<Size, ImageSetError> {
     let Some(&first) = sizes.first() else {
         return Err(ImageSetError::EmptySet {
             dir: dir.to_path_buf(),

@@ -27,19 +27,32 @@ pub(crate) fn find_scene_images(
     notes: &mut Vec<String>,
 ) -> Result<Vec<Option<PathBuf>>, ImageSetError> {
     let dir = root.join(folder);
-    let mut found: Vec<Option<PathBuf>> = vec![None; views.len()];
     if !dir.is_dir() {
         if dir.exists() {
             notes.push(format!("ignored {folder}: not a folder"));
         }
-        return Ok(found);
+        return Ok(vec![None; views.len()]);
     }
     let listing = list_dir(&dir, root, notes)?;
     for (_, path) in &listing.folders {
         notes.push(format!("skipped folder {}", rel(root, path)));
     }
+    match_scene_images(root, folder, views, listing.images, notes, read_size)
+}
+
+/// Matches the images of a scene folder (`images`: `(name, path)`, sorted by name) to the
+/// views as [`find_scene_images`] does, sizes from `size_of`.
+pub(crate) fn match_scene_images(
+    root: &Path,
+    folder: &str,
+    views: &[View],
+    images: Vec<(String, PathBuf)>,
+    notes: &mut Vec<String>,
+    size_of: impl Fn(&Path) -> Result<Size, ImageSetError>,
+) -> Result<Vec<Option<PathBuf>>, ImageSetError> {
+    let mut found: Vec<Option<PathBuf>> = vec![None; views.len()];
     if is_flat(views) {
-        let mut images = listing.images.into_iter();
+        let mut images = images.into_iter();
         if let Some((_, first)) = images.next() {
             if let Some((_, second)) = images.next() {
                 return Err(ImageSetError::SceneAmbiguous {
@@ -51,7 +64,7 @@ pub(crate) fn find_scene_images(
             found[0] = Some(first);
         }
     } else {
-        for (name, path) in listing.images {
+        for (name, path) in images {
             let stem = Path::new(&name)
                 .file_stem()
                 .and_then(|s| s.to_str())
@@ -76,7 +89,7 @@ pub(crate) fn find_scene_images(
     for (view, path) in views.iter().zip(&found) {
         match path {
             None => notes.push(format!("no {folder} image for view {}", view.label())),
-            Some(path) => check_size(path, view, read_size(path)?)?,
+            Some(path) => check_size(path, view, size_of(path)?)?,
         }
     }
     Ok(found)
