@@ -65,7 +65,11 @@ fn files_of(root: &Path) -> ImageSetFiles {
             if p.is_dir() {
                 walk(root, &p, out);
             } else {
-                let rel = p.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
+                let rel = p
+                    .strip_prefix(root)
+                    .unwrap()
+                    .to_string_lossy()
+                    .replace('\\', "/");
                 out.insert(rel, fs::read(&p).unwrap());
             }
         }
@@ -217,15 +221,20 @@ fn broken_files_fail_with_the_same_messages() {
         (
             "which is not in images/",
             Box::new(|r: &Path| {
-                fs::write(r.join("exemplars.ron"), r#"{"left": ["00000.png", "99999.png"]}"#)
-                    .unwrap()
+                fs::write(
+                    r.join("exemplars.ron"),
+                    r#"{"left": ["00000.png", "99999.png"]}"#,
+                )
+                .unwrap()
             }),
         ),
         (
             "is not a finite number",
             Box::new(|r: &Path| {
                 let p = r.join("poses.csv");
-                let text = fs::read_to_string(&p).unwrap().replace("00004.png,-50,20", "00004.png,-50,up");
+                let text = fs::read_to_string(&p)
+                    .unwrap()
+                    .replace("00004.png,-50,20", "00004.png,-50,up");
                 fs::write(&p, text).unwrap();
             }),
         ),
@@ -242,10 +251,18 @@ fn a_missing_image_and_no_names_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let root = fs::canonicalize(write_set(dir.path())).unwrap();
     let files = files_of(&root);
-    let e = ImageSet::from_files(&root, &["a".into()], &["00000.png".into(), "77777.png".into()], &files)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("images/a/77777.png") && e.contains("not among"), "{e}");
+    let e = ImageSet::from_files(
+        &root,
+        &["a".into()],
+        &["00000.png".into(), "77777.png".into()],
+        &files,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("images/a/77777.png") && e.contains("not among"),
+        "{e}"
+    );
     let e = ImageSet::from_files(&root, &["a".into()], &[], &files)
         .unwrap_err()
         .to_string();

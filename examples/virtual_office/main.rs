@@ -246,9 +246,8 @@ fn setup_scene(
             *desk,
             shirt,
         );
-        let mut idle =
-            IdleHeadMotion::new(roadmap.clone(), opts.seed.wrapping_mul(1000) + i as u64);
-        idle.head = Some(e.head);
+        let idle = IdleHeadMotion::new(roadmap.clone(), opts.seed.wrapping_mul(1000) + i as u64)
+            .with_head(e.head);
         commands.entity(e.root).insert((
             idle,
             Avatar {

@@ -96,13 +96,14 @@ mod avatar;
 mod flipbook;
 #[cfg(feature = "gizmos")]
 mod gizmos;
+mod imageset;
 mod loader;
 mod plugins;
 mod robot;
 
 pub use avatar::{
-    GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
-    TargetUnreachable, gaze_angles_towards,
+    AvatarReady, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest,
+    LookAtStarted, LookAtTarget, NoIdleModel, TargetUnreachable, gaze_angles_towards,
 };
 #[cfg(feature = "flipbook")]
 pub use flipbook::{
@@ -111,6 +112,10 @@ pub use flipbook::{
 };
 #[cfg(feature = "gizmos")]
 pub use gizmos::{CATEGORY_PALETTE, GOAL_COLOR, PATH_COLOR, category_color};
+pub use imageset::{
+    ImageSetLoader, ImageSetLoaderError, ImageSetLoaderSettings, ImageSetManifest, ManifestBake,
+    ManifestEdges, ManifestLabelMethod, ManifestMasks, ManifestWeights,
+};
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
 #[cfg(feature = "gizmos")]
 pub use plugins::DebugGizmosPlugin;
@@ -126,6 +131,19 @@ pub use robot::{
     Waiting,
 };
 pub use visual_roadmap;
+
+/// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
+pub mod prelude {
+    pub use crate::{
+        AvatarReady, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
+        ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel, PathBlocked,
+        PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset, RobotJoint,
+        RobotPlayback, RobotState, TargetUnreachable, VisualObstacle, VisualRoadmapPlugin,
+        VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
+    };
+    #[cfg(feature = "flipbook")]
+    pub use crate::{FlipBook, FlipBookAtlas, FlipBookFrame};
+}
 
 use bevy::prelude::*;
 #[cfg(doc)]

@@ -12,12 +12,14 @@ use bevy::transform::TransformSystems;
 use visual_roadmap::idle::BehaviourConfig;
 
 use crate::avatar::{
-    self, GazeAxis, GazeShifted, IdleHeadMotion, LookAtRequest, TargetUnreachable,
+    self, AvatarReady, GazeAxis, GazeShifted, IdleHeadMotion, IdleHeadState, LookAtRequest,
+    LookAtStarted, LookAtTarget, TargetUnreachable,
 };
 #[cfg(feature = "flipbook")]
 use crate::flipbook;
 #[cfg(feature = "gizmos")]
 use crate::gizmos;
+use crate::imageset::ImageSetLoader;
 use crate::loader::{RoadmapAsset, RoadmapLoader};
 use crate::robot::{
     self, JointKind, PathBlocked, PathFinished, PathStarted, PlanRequest, Replanned, RobotJoint,
@@ -60,6 +62,7 @@ pub struct VisualRoadmapPlugins;
 impl PluginGroup for VisualRoadmapPlugins {
     fn build(self) -> PluginGroupBuilder {
         let group = PluginGroupBuilder::start::<Self>()
+            .add(GroupGuard)
             .add(RoadmapAssetPlugin::default())
             .add(IdleHeadMotionPlugin)
             .add(RobotPlaybackPlugin);
@@ -98,9 +101,41 @@ impl Plugin for VisualRoadmapPlugin {
                  its members) or VisualRoadmapPlugin, not both"
             );
         }
-        app.add_plugins(VisualRoadmapPlugins.set(RoadmapAssetPlugin {
-            behaviour: self.behaviour.clone(),
-        }));
+        app.add_plugins(
+            VisualRoadmapPlugins
+                .set(RoadmapAssetPlugin {
+                    behaviour: self.behaviour.clone(),
+                })
+                .disable::<GroupGuard>(),
+        );
+    }
+}
+
+/// The group's first member: refuses the group after [`VisualRoadmapPlugin`] or after one of
+/// its members, with a message saying what to do (instead of Bevy's "plugin was already
+/// added").
+struct GroupGuard;
+
+impl Plugin for GroupGuard {
+    fn build(&self, app: &mut App) {
+        if app.is_plugin_added::<VisualRoadmapPlugin>() {
+            panic!(
+                "VisualRoadmapPlugins: VisualRoadmapPlugin was already added, and it adds every \
+                 member of VisualRoadmapPlugins itself; add either the group (or its members) or \
+                 VisualRoadmapPlugin, not both"
+            );
+        }
+        if app.is_plugin_added::<RoadmapAssetPlugin>() {
+            panic!(
+                "VisualRoadmapPlugins: RoadmapAssetPlugin was already added; the group adds it \
+                 itself, so add either the group or its members one by one, not both (configure a \
+                 member with VisualRoadmapPlugins.set(..))"
+            );
+        }
+    }
+
+    fn is_unique(&self) -> bool {
+        false
     }
 }
 
@@ -136,6 +171,9 @@ impl Plugin for RoadmapAssetPlugin {
         app.init_asset::<RoadmapAsset>()
             .register_asset_loader(RoadmapLoader {
                 behaviour: self.behaviour.clone(),
+            })
+            .register_asset_loader(ImageSetLoader {
+                behaviour: self.behaviour.clone(),
             });
     }
 }
@@ -153,8 +191,12 @@ impl Plugin for IdleHeadMotionPlugin {
         shared(app);
         app.register_type::<IdleHeadMotion>()
             .register_type::<GazeAxis>()
+            .register_type::<IdleHeadState>()
+            .register_type::<LookAtTarget>()
             .add_message::<LookAtRequest>()
+            .add_message::<AvatarReady>()
             .add_message::<GazeShifted>()
+            .add_message::<LookAtStarted>()
             .add_message::<TargetUnreachable>()
             .add_systems(
                 PostUpdate,
@@ -162,7 +204,12 @@ impl Plugin for IdleHeadMotionPlugin {
                     (avatar::bind_cursors, avatar::rebind_on_reload)
                         .chain()
                         .in_set(VisualRoadmapSystems::Sync),
-                    (avatar::apply_look_at, avatar::advance_cursors)
+                    (
+                        avatar::apply_look_at,
+                        avatar::end_tracking,
+                        avatar::track_targets,
+                        avatar::advance_cursors,
+                    )
                         .chain()
                         .in_set(VisualRoadmapSystems::Step),
                     avatar::write_head_rotation.in_set(VisualRoadmapSystems::Writeback),
@@ -280,7 +327,8 @@ fn require_assets(app: &App, member: &str) {
     if !app.is_plugin_added::<RoadmapAssetPlugin>() {
         panic!(
             "{member} needs RoadmapAssetPlugin: add RoadmapAssetPlugin before {member} (or add \
-             VisualRoadmapPlugins / VisualRoadmapPlugin, which add both in order)"
+             VisualRoadmapPlugins / VisualRoadmapPlugin, which add both in order; if you \
+             disabled RoadmapAssetPlugin in the group, enable it, or disable {member} too)"
         );
     }
 }

@@ -291,7 +291,19 @@ fn the_plugin_after_the_group_panics() {
 }
 
 #[test]
-#[should_panic(expected = "plugin was already added in application")]
+#[should_panic(expected = "VisualRoadmapPlugin was already added, and it adds every member")]
 fn the_group_after_the_plugin_panics() {
     let _ = app((VisualRoadmapPlugin::default(), VisualRoadmapPlugins));
+}
+
+#[test]
+#[should_panic(expected = "RoadmapAssetPlugin was already added; the group adds it itself")]
+fn the_group_after_one_of_its_members_panics() {
+    let _ = app((RoadmapAssetPlugin::default(), VisualRoadmapPlugins));
+}
+
+#[test]
+#[should_panic(expected = "if you disabled RoadmapAssetPlugin in the group, enable it")]
+fn the_group_without_its_asset_member_panics_naming_it() {
+    let _ = app(VisualRoadmapPlugins.build().disable::<RoadmapAssetPlugin>());
 }

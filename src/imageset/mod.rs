@@ -719,7 +719,6 @@ fn check_changed(path: &Path, view: &View, w: u32, h: u32) -> Result<(), ImageSe
     Ok(())
 }
 
-
 /// Resolves the set folder: `given` itself if it holds `images/`, else the set above when
 /// `given` is its `images/` folder or a view folder in it.
 fn locate_root(given: &Path, notes: &mut Vec<String>) -> Result<PathBuf, ImageSetError> {

@@ -118,7 +118,10 @@ pub(crate) fn decode_dynamic(path: &Path) -> Result<DynamicImage, ImageSetError>
 
 /// [`decode_dynamic`] on bytes held in memory (`path` names them in errors and gives the
 /// fallback format by its extension).
-pub(crate) fn decode_dynamic_bytes(path: &Path, bytes: &[u8]) -> Result<DynamicImage, ImageSetError> {
+pub(crate) fn decode_dynamic_bytes(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<DynamicImage, ImageSetError> {
     let mut reader = ImageReader::new(std::io::Cursor::new(bytes));
     if let Ok(format) = image::ImageFormat::from_path(path) {
         reader.set_format(format);

@@ -1,0 +1,327 @@
+//! `*.imageset.ron` assets: the `ImageSetLoader` bakes, from the files it reads through the
+//! `AssetServer`, exactly the roadmap `bake` writes for the same options (the oracle: the
+//! core's `bake` on `ImageSet::open` of the same folder, compared byte for byte); broken sets
+//! fail with the core's message; `AssetServer::reload` after an exemplar edit learns the
+//! labels again; a failed reload keeps the old asset.
+
+use std::fs;
+use std::path::Path;
+use std::time::Duration;
+
+use bevy::asset::LoadState;
+use bevy::prelude::*;
+use bevy_visual_roadmap::visual_roadmap;
+use bevy_visual_roadmap::{IdleHeadMotion, IdleHeadState, ManifestBake, RoadmapAsset};
+use image::{Rgb, RgbImage};
+use visual_roadmap::bake::{NoProgress, bake};
+use visual_roadmap::imageset::ImageSet;
+
+mod common;
+
+/// The image of view `view` at (yaw, pitch) degrees: a bright blob whose place follows the
+/// pose on a gradient, so nearby poses look alike.
+fn render(view: u32, yaw: f64, pitch: f64) -> RgbImage {
+    let (cx, cy) = (6.0 + yaw / 10.0, 6.0 - pitch / 10.0 + view as f64);
+    RgbImage::from_fn(12, 12, |x, y| {
+        let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
+        let v = (255.0 * (-d * d / 6.0).exp()) as u8;
+        Rgb([v, (x * 9 + view * 40) as u8, (y * 9) as u8])
+    })
+}
+
+const EXEMPLARS: &str = r#"{"left": ["00000.png", "00006.png", "00011.png"], "middle": ["00027.png", "00022.png"], "right": ["00054.png", "00048.png", "00043.png"]}"#;
+/// Two images moved from `left` to `middle`.
+const EXEMPLARS_EDITED: &str = r#"{"left": ["00000.png"], "middle": ["00027.png", "00022.png", "00006.png", "00011.png"], "right": ["00054.png", "00048.png", "00043.png"]}"#;
+
+/// A two-view (`a`, `b`) set of an 11 x 5 yaw/pitch grid in `dir/set`, with `poses.csv`,
+/// `exemplars.ron`, and the manifest `dir/grid.imageset.ron`.
+fn write_set(dir: &Path) {
+    let root = dir.join("set");
+    let mut csv = String::from("image,yaw_deg,pitch_deg\n");
+    let mut i = 0;
+    for yi in 0..11 {
+        for pi in 0..5 {
+            let (yaw, pitch) = (-50.0 + 10.0 * yi as f64, -20.0 + 10.0 * pi as f64);
+            let name = format!("{i:05}.png");
+            for (v, view) in ["a", "b"].iter().enumerate() {
+                let p = root.join("images").join(view).join(&name);
+                fs::create_dir_all(p.parent().unwrap()).unwrap();
+                render(v as u32, yaw, pitch).save(&p).unwrap();
+            }
+            csv.push_str(&format!("{name},{yaw},{pitch}\n"));
+            i += 1;
+        }
+    }
+    fs::write(root.join("poses.csv"), csv).unwrap();
+    fs::write(root.join("exemplars.ron"), EXEMPLARS).unwrap();
+    fs::write(
+        dir.join("grid.imageset.ron"),
+        r#"(
+    folder: "set",
+    views: ["a", "b"],
+    bake: (k: 6, views: ["a"], label_views: ["a", "b"], label_k: 1, allow_disconnected: true),
+)"#,
+    )
+    .unwrap();
+}
+
+/// The oracle: `bake` of the folder on disk with the manifest's options, as the text a
+/// `roadmap bake -o <dir>/x.roadmap.ron` writes.
+fn disk_bake(dir: &Path) -> String {
+    let set = ImageSet::open(dir.join("set")).unwrap();
+    let bake_opts = ManifestBake {
+        k: 6,
+        views: vec!["a".into()],
+        label_views: vec!["a".into(), "b".into()],
+        label_k: 1,
+        allow_disconnected: true,
+        ..Default::default()
+    };
+    let opts = bake_opts.options(&set).unwrap();
+    let (roadmap, _) = bake(&set, &opts, &fs::canonicalize(dir).unwrap(), &NoProgress).unwrap();
+    roadmap.to_ron_string().unwrap()
+}
+
+fn app(dir: &Path) -> App {
+    common::headless_app(Some(dir), Duration::from_micros(16_667))
+}
+
+/// Updates until the load of `handle` settles; its final state.
+fn settle(app: &mut App, handle: &Handle<RoadmapAsset>) -> LoadState {
+    for _ in 0..20_000 {
+        app.update();
+        let state = app.world().resource::<AssetServer>().load_state(handle);
+        if matches!(state, LoadState::Loaded | LoadState::Failed(_)) {
+            return state;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("the image set did not load");
+}
+
+fn text_of(app: &App, handle: &Handle<RoadmapAsset>) -> String {
+    app.world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(handle)
+        .unwrap()
+        .roadmap
+        .to_ron_string()
+        .unwrap()
+}
+
+#[test]
+fn an_image_set_loads_as_the_roadmap_bake_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    let mut app = app(dir.path());
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.imageset.ron");
+    let state = settle(&mut app, &handle);
+    assert!(matches!(state, LoadState::Loaded), "{state:?}");
+    assert_eq!(text_of(&app, &handle), disk_bake(dir.path()));
+    let asset = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap();
+    assert_eq!(asset.roadmap.image_set_ref(), "set");
+    assert_eq!(
+        asset.idle.as_ref().unwrap().categories(),
+        ["left", "middle", "right"]
+    );
+    // Avatars move on it like on a baked file.
+    let avatar = app
+        .world_mut()
+        .spawn(IdleHeadMotion::new(handle.clone(), 3))
+        .id();
+    for _ in 0..60 {
+        app.update();
+    }
+    assert!(
+        app.world()
+            .get::<IdleHeadState>(avatar)
+            .unwrap()
+            .sample()
+            .is_some()
+    );
+}
+
+#[test]
+fn exemplar_hot_reload_relearns_the_labels_and_a_failed_reload_keeps_the_asset() {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    let mut app = app(dir.path());
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.imageset.ron");
+    assert!(matches!(settle(&mut app, &handle), LoadState::Loaded));
+    let avatar = app
+        .world_mut()
+        .spawn(IdleHeadMotion::new(handle.clone(), 5))
+        .id();
+    for _ in 0..30 {
+        app.update();
+    }
+    let before = text_of(&app, &handle);
+    let category = |app: &App, node: u32| {
+        let a = app
+            .world()
+            .resource::<Assets<RoadmapAsset>>()
+            .get(&handle)
+            .unwrap();
+        a.roadmap
+            .semantics()
+            .unwrap()
+            .category_name(node as usize)
+            .to_string()
+    };
+    assert_eq!(category(&app, 6), "left");
+
+    // Move two exemplars from `left` to `middle` and reload the manifest.
+    fs::write(dir.path().join("set/exemplars.ron"), EXEMPLARS_EDITED).unwrap();
+    let want = disk_bake(dir.path());
+    assert_ne!(want, before, "the edit changes the labels");
+    app.world()
+        .resource::<AssetServer>()
+        .reload("grid.imageset.ron");
+    let mut modified = 0;
+    for _ in 0..20_000 {
+        app.update();
+        modified += app
+            .world()
+            .resource::<Messages<AssetEvent<RoadmapAsset>>>()
+            .iter_current_update_messages()
+            .filter(|e| matches!(e, AssetEvent::Modified { id } if *id == handle.id()))
+            .count();
+        if modified > 0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(modified, 1);
+    assert_eq!(
+        text_of(&app, &handle),
+        want,
+        "the reloaded asset is the new bake"
+    );
+    assert_eq!(category(&app, 6), "middle");
+    for _ in 0..5 {
+        app.update();
+    }
+    assert_eq!(
+        app.world()
+            .get::<IdleHeadState>(avatar)
+            .unwrap()
+            .cursor()
+            .stats()
+            .rebinds,
+        1,
+        "the avatar rebound to the new model"
+    );
+
+    // A broken image: the reload fails, the last good asset stays in use.
+    fs::write(dir.path().join("set/images/b/00003.png"), b"not a png").unwrap();
+    app.world()
+        .resource::<AssetServer>()
+        .reload("grid.imageset.ron");
+    let mut failed = false;
+    for _ in 0..20_000 {
+        app.update();
+        if matches!(
+            app.world().resource::<AssetServer>().load_state(&handle),
+            LoadState::Failed(_)
+        ) {
+            failed = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(failed, "the broken reload fails");
+    assert_eq!(text_of(&app, &handle), want, "the old asset is kept");
+    for _ in 0..30 {
+        app.update();
+    }
+    assert!(
+        app.world()
+            .get::<IdleHeadState>(avatar)
+            .unwrap()
+            .sample()
+            .is_some()
+    );
+}
+
+/// The load error's text for a set broken by `breaks`.
+fn load_error(breaks: impl Fn(&Path)) -> (String, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    breaks(dir.path());
+    let mut app = app(dir.path());
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.imageset.ron");
+    match settle(&mut app, &handle) {
+        LoadState::Failed(e) => (e.to_string(), dir),
+        s => panic!("loaded: {s:?}"),
+    }
+}
+
+#[test]
+fn broken_sets_fail_with_the_cores_message() {
+    // A corrupt PNG: the core's message, the set named by its asset path.
+    let (e, dir) =
+        load_error(|d| fs::write(d.join("set/images/b/00003.png"), b"not a png").unwrap());
+    let root = fs::canonicalize(dir.path()).unwrap();
+    let disk = ImageSet::open(root.join("set")).unwrap_err().to_string();
+    let want = disk.replace(&format!("{}/", root.display()), "");
+    assert!(e.contains(&want), "{e}\nwant: {want}");
+    // Exemplars naming an image that is not in the set.
+    let (e, _) = load_error(|d| {
+        fs::write(
+            d.join("set/exemplars.ron"),
+            r#"{"left": ["00000.png", "99999.png"]}"#,
+        )
+        .unwrap()
+    });
+    assert!(
+        e.contains(
+            "set/exemplars.ron: category `left` lists image `99999.png`, which is not in images/"
+        ),
+        "{e}"
+    );
+    // A manifest naming a folder that does not exist.
+    let (e, _) = load_error(|d| {
+        fs::write(
+            d.join("grid.imageset.ron"),
+            r#"(folder: "nope", views: ["a"])"#,
+        )
+        .unwrap()
+    });
+    assert!(
+        e.contains("cannot read nope/poses.csv of the image set `nope`"),
+        "{e}"
+    );
+    // A manifest that is not RON of the manifest type.
+    let (e, _) =
+        load_error(|d| fs::write(d.join("grid.imageset.ron"), "(folder: \"set\", k: 3)").unwrap());
+    assert!(
+        e.contains("grid.imageset.ron:1:") && e.contains("fields of ImageSetManifest"),
+        "{e}"
+    );
+    // Bad bake options: the CLI's check, with the manifest's field name.
+    let (e, _) = load_error(|d| {
+        fs::write(
+            d.join("grid.imageset.ron"),
+            r#"(views: ["a", "b"], bake: (k: 0))"#,
+        )
+        .unwrap()
+    });
+    assert!(
+        e.contains("k: 0: every image needs at least one neighbour"),
+        "{e}"
+    );
+    // The app keeps running after all of these (no panic reached here).
+}
