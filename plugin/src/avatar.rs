@@ -694,6 +694,7 @@ pub(crate) fn apply_look_at(
             continue;
         };
         let Some(model) = model_of(&assets, state.asset) else {
+            queued.retain(|q| q.entity != entity);
             queued.push(req);
             continue;
         };

@@ -9,11 +9,14 @@
 //!
 //! ```no_run
 //! use bevy::prelude::*;
-//! use bevy_visual_roadmap::{IdleHeadMotion, VisualRoadmapPlugin};
+//! use bevy_visual_roadmap::prelude::*;
 //!
 //! fn setup(mut commands: Commands, assets: Res<AssetServer>) {
-//!     let roadmap = assets.load("office.roadmap.ron");
-//!     commands.spawn((Transform::default(), IdleHeadMotion::new(roadmap, 7)));
+//!     // Or the image set itself, baked as it loads: "office/office.imageset.ron".
+//!     let roadmap = assets.load("office/office.roadmap.ron");
+//!     commands
+//!         .spawn(IdleHeadMotion::new(roadmap, 7))
+//!         .observe(|ev: On<GazeShifted>| info!("looking at the {}", ev.to_name));
 //! }
 //!
 //! App::new()
@@ -27,7 +30,8 @@
 //! members an app can also add alone (the asset member first) or leave out with
 //! `.disable::<..>()`:
 //!
-//! - [`RoadmapAssetPlugin`]: the [`RoadmapAsset`] and its [`RoadmapLoader`] (needs bevy's
+//! - [`RoadmapAssetPlugin`]: the [`RoadmapAsset`], its [`RoadmapLoader`] (`*.roadmap.ron`)
+//!   and the [`ImageSetLoader`] (`*.imageset.ron`, baked as it loads; needs bevy's
 //!   `AssetPlugin`);
 //! - [`IdleHeadMotionPlugin`]: idle head motion on [`IdleHeadMotion`] avatars, look-at
 //!   requests (needs [`RoadmapAssetPlugin`]);
@@ -68,7 +72,8 @@
 //!             new RobotPlayback -> RobotState (one DynamicPlanner each, edges by LTS);
 //!             AssetEvent::Modified -> robot planners rebuilt, goals re-requested;
 //!             changed / removed VisualObstacle -> set_obstacle / remove_obstacle
-//!  Step:      LookAtRequest messages -> IdleCursor::look_at_*; advance every cursor by
+//!  Step:      LookAtRequest messages -> IdleCursor::look_at_* (queued until bound);
+//!             LookAtTarget avatars re-aim once each shift ends; advance every cursor by
 //!             Time::delta_secs_f64() x time_scale; GazeShifted / TargetUnreachable messages;
 //!             PlanRequest -> set_goal; joints move towards the next waypoint, the planner
 //!             steps at each; PathStarted / PathFinished / PathBlocked / Replanned / Waiting
@@ -131,6 +136,16 @@ pub use robot::{
     Waiting,
 };
 pub use visual_roadmap;
+
+// The Rust blocks of the game-developer guide and of the plugin's reference compile as
+// doctests of this crate.
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/your-game.md")]
+struct YourGameGuide;
+
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/plugin.md")]
+struct PluginReference;
 
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
