@@ -192,7 +192,8 @@ fn both_errors(breaks: impl Fn(&Path)) -> (String, String) {
 fn broken_files_fail_with_the_same_messages() {
     // A corrupt header (fails at open), corrupt pixel data (fails in the bake), a
     // truncated file, an exemplar that is not an image, a bad pose value.
-    let cases: Vec<(&str, Box<dyn Fn(&Path)>)> = vec![
+    type Breaks = Box<dyn Fn(&Path)>;
+    let cases: Vec<(&str, Breaks)> = vec![
         (
             "cannot read the image header",
             Box::new(|r: &Path| fs::write(r.join("images/b/00003.png"), b"not a png").unwrap()),

@@ -354,10 +354,10 @@ pub enum ImageSetLoaderError {
     ImageSet(#[from] ImageSetError),
     /// The bake failed (the same messages as `roadmap bake`).
     #[error(transparent)]
-    Bake(#[from] BakeError),
+    Bake(Box<BakeError>),
     /// The baked roadmap did not round-trip (a bug: the core rejected its own output).
     #[error(transparent)]
-    Roadmap(#[from] RoadmapFileError),
+    Roadmap(Box<RoadmapFileError>),
     /// The idle model could not be built.
     #[error("{path}: cannot build the idle-motion model: {source}")]
     Idle {
@@ -374,6 +374,18 @@ pub enum ImageSetLoaderError {
         /// The panic message.
         message: String,
     },
+}
+
+impl From<BakeError> for ImageSetLoaderError {
+    fn from(e: BakeError) -> Self {
+        ImageSetLoaderError::Bake(Box::new(e))
+    }
+}
+
+impl From<RoadmapFileError> for ImageSetLoaderError {
+    fn from(e: RoadmapFileError) -> Self {
+        ImageSetLoaderError::Roadmap(Box::new(e))
+    }
 }
 
 /// The bake pool: cores - 1 threads (at least 1), created on first use.
