@@ -25,6 +25,8 @@
 //! idle | planning          idle (on semantics) | planning (on collision)
 //!    ▼
 //! baked roadmap            bake, roadmap, atlas, export
+//!    ▼
+//! body schema              reach (on planning, collision's self-contact, roadmap)
 //! ```
 //!
 //! - [`imageset`]: the image-set reader (views, `poses.csv` with the pose metric and angle
@@ -53,6 +55,8 @@
 //! - [`atlas`]: the flip-book atlas of a roadmap's images (layout format and writer).
 //! - [`export`]: what the tools read off a baked roadmap: backgrounds, obstacles under the
 //!   collision policy, edge / free-space CSV, query-image endpoints, local planners.
+//! - [`reach`]: the body schema (thesis ch. 5): the body learned from an agent's own images,
+//!   self-contact removal, and reaching to a desired hand (or arm) image.
 //!
 //! The Bevy plugin (`bevy_visual_roadmap`) and the `roadmap` tool are thin layers over it.
 //! `tests/architecture.rs` fails if two modules, or two files of one module, import each
@@ -84,6 +88,8 @@ pub mod atlas;
 pub mod bake;
 pub mod export;
 pub mod roadmap;
+
+pub mod reach;
 
 pub use graph::{Graph, NodeId, NodeMask};
 

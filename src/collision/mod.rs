@@ -17,12 +17,14 @@ pub mod free_space;
 pub mod node_masks;
 pub mod rle;
 pub mod scene;
+pub mod self_contact;
 pub mod tracker;
 
 pub use foreground::{DEFAULT_THRESHOLD, MeanBackground, foreground_mask, mask_from_image};
 pub use free_space::{free_space, penetration_depths};
 pub use node_masks::NodeMasks;
 pub use rle::RleMask;
+pub use self_contact::{BodyModel, Contact, SelfContactOptions};
 pub use tracker::{FreeSpaceTracker, ObstacleId, Update};
 
 use crate::graph::NodeId;

@@ -249,6 +249,12 @@ pub fn validate(cli: &Cli) -> Result<()> {
                 )?;
             }
         }
+        Command::Generate(Generate::Body(a)) => {
+            range("-n", a.count, 1, 10_000_000)?;
+            range("--size", a.size, 16, 1024)?;
+        }
+        Command::Reach(a) => range("-k", a.k, 1, 1024)?,
+        Command::Body(_) => {}
         Command::Inspect(_) | Command::Export(_) | Command::Truth(_) => {}
     }
     Ok(())

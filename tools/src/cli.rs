@@ -2,7 +2,8 @@
 //! documented command lines) and [`run`], which hands each subcommand to its module.
 
 use crate::commands::{
-    atlas, bake, evaluate, experiment, export, inspect, manifold, office, plan, robots,
+    atlas, bake, body, evaluate, experiment, export, inspect, manifold, office, plan, reach,
+    robots,
 };
 use clap::{Parser, Subcommand};
 
@@ -35,6 +36,13 @@ pub enum Command {
     Manifold(manifold::ManifoldArgs),
     /// Plan a collision-free path on a robot roadmap around obstacle scenes.
     Plan(plan::PlanArgs),
+    /// Reach a desired hand (or arm) image on a body-schema roadmap, around the body and
+    /// obstacles.
+    Reach(reach::ReachArgs),
+    /// The body-schema world: self-contact from images, reach measured against the truth,
+    /// contact sheets.
+    #[command(subcommand)]
+    Body(body::BodyCommand),
     /// Measure a roadmap: idle-motion realism.
     #[command(subcommand)]
     Evaluate(evaluate::Evaluate),
@@ -66,6 +74,8 @@ pub enum Generate {
     Robot(robots::GenerateRobotArgs),
     /// The virtual office: gaze-space and head images of an avatar at a desk.
     Office(office::GenerateOfficeArgs),
+    /// The body-schema agent (thesis ch. 5): views `arm` and `hand`, ages 1-3.
+    Body(body::GenerateBodyArgs),
 }
 
 /// `roadmap truth ...`: checks against a generated world's ground truth.
@@ -92,10 +102,13 @@ pub fn run(cli: &Cli) -> anyhow::Result<()> {
         Command::Atlas(a) => atlas::run(a),
         Command::Manifold(a) => manifold::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Reach(a) => reach::run(a),
+        Command::Body(a) => body::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Experiment(Experiment::LocalPlanners(a)) => experiment::run(a),
         Command::Generate(Generate::Robot(a)) => robots::run_generate(a),
         Command::Generate(Generate::Office(a)) => office::run(a),
+        Command::Generate(Generate::Body(a)) => body::run_generate(a),
         Command::Truth(Truth::EdgeCheck(a)) => robots::run_edge_check(a),
         Command::Truth(Truth::PathCheck(a)) => robots::run_path_check(a),
         Command::ContactSheet(a) => robots::run_contact_sheet(a),

@@ -2,6 +2,7 @@
 
 pub mod atlas;
 pub mod bake;
+pub mod body;
 pub mod evaluate;
 pub mod experiment;
 pub mod export;
@@ -9,4 +10,5 @@ pub mod inspect;
 pub mod manifold;
 pub mod office;
 pub mod plan;
+pub mod reach;
 pub mod robots;

@@ -1,0 +1,273 @@
+//! Self-collision learned from images (thesis ch. 5, "Image Manifolds": the agent "quickly
+//! learns to rule out this part of its motion space"): an agent that sees its own body in
+//! every image of a view finds the body, and the poses where its arm lies over it, from the
+//! set alone.
+//!
+//! - The **static foreground** S is what is foreground (against the bare scene,
+//!   `background/<view>.png`) in nearly all images (share [`SelfContactOptions::static_share`]):
+//!   the body, which never moves.
+//! - Its **reference** is the per-pixel, per-channel median over all images: the body's own
+//!   look. An arm over the body shows as pixels of S that differ from the reference.
+//! - A pose is in **self-contact** when at least [`SelfContactOptions::min_pixels`] pixels of
+//!   S's interior (S less its one-pixel rim) differ. The rim mixes the body with what lies
+//!   next to it, the floor or the arm's own root, so a change there is not a contact; an arm
+//!   that enters the body by more than about a pixel always reaches the interior. Its **arm mask** (the moving part) is its foreground outside S plus the
+//!   differing pixels of S: the mask the planner tests against S (as an obstacle) and against
+//!   the scene's obstacles, so poses on the boundary (touching the body) stay free.
+//!
+//! Nothing here reads the generator's truth: the figures against truth are in
+//! `docs/body-schema.md`.
+
+use image::RgbImage;
+use rayon::prelude::*;
+
+use super::foreground::foreground_mask;
+use super::{CollisionError, RleMask};
+
+/// How the body and the contacts are found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelfContactOptions {
+    /// A pixel is static foreground when it is foreground in at least this share of the
+    /// images (default 0.95).
+    pub static_share: f64,
+    /// Foreground threshold against the background, and change threshold against the
+    /// reference: largest per-channel difference, levels of 255 (default the product's
+    /// [`DEFAULT_THRESHOLD`](super::DEFAULT_THRESHOLD), 24).
+    pub threshold: u8,
+    /// Changed pixels of S that make a contact (default 2: one pixel can be sensor noise).
+    pub min_pixels: u64,
+    /// A static pixel must also look like its median (within `threshold`) in at least this
+    /// share of the images (default 0.6): the body is covered by the arm only now and then,
+    /// while the rim of the arm's own root (always there, but seen at every angle) is not.
+    pub stable_share: f64,
+}
+
+impl Default for SelfContactOptions {
+    fn default() -> Self {
+        SelfContactOptions {
+            static_share: 0.95,
+            threshold: super::DEFAULT_THRESHOLD,
+            min_pixels: 2,
+            stable_share: 0.6,
+        }
+    }
+}
+
+/// What was learned of the body from one view of an image set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyModel {
+    background: RgbImage,
+    reference: RgbImage,
+    static_mask: RleMask,
+    interior: RleMask,
+    options: SelfContactOptions,
+}
+
+/// One image's verdict.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Contact {
+    /// Pixels of S's interior that differ from the reference.
+    pub changed: u64,
+    /// The moving part of the agent (foreground outside S, plus the changed pixels of S's
+    /// interior).
+    pub arm: RleMask,
+}
+
+impl BodyModel {
+    /// Learns the body from the `n` images `image(0..n)` of one view (called twice per
+    /// image, in parallel) and the view's bare scene `background`.
+    ///
+    /// # Errors
+    /// What `image` returns (converted), [`CollisionError::ImageSize`] for an image of another
+    /// size than the background.
+    ///
+    /// # Complexity
+    /// O(n P) time for n images of P pixels; O(P + n |S|) memory.
+    pub fn learn<E: From<CollisionError> + Send>(
+        background: &RgbImage,
+        n: usize,
+        image: impl Fn(usize) -> Result<RgbImage, E> + Sync,
+        options: SelfContactOptions,
+    ) -> Result<BodyModel, E> {
+        let (w, h) = background.dimensions();
+        let p = (w * h) as usize;
+        let counts = (0..n)
+            .into_par_iter()
+            .map(|i| -> Result<Vec<u32>, E> {
+                let img = image(i)?;
+                let fg = foreground_mask(&img, background, options.threshold)?;
+                let mut c = vec![0u32; p];
+                for &(a, b) in fg.runs() {
+                    for v in &mut c[a as usize..b as usize] {
+                        *v += 1;
+                    }
+                }
+                Ok(c)
+            })
+            .try_reduce(
+                || vec![0u32; p],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x += y;
+                    }
+                    Ok(a)
+                },
+            )?;
+        let need = (options.static_share * n as f64).ceil().max(1.0) as u32;
+        let candidates = RleMask::from_predicate(w, h, |i| counts[i] >= need);
+        let pixels: Vec<usize> = candidates
+            .runs()
+            .iter()
+            .flat_map(|&(a, b)| a as usize..b as usize)
+            .collect();
+        // Values of S's pixels in every image: n x |S| x 3 bytes.
+        let values: Vec<Vec<u8>> = (0..n)
+            .into_par_iter()
+            .map(|i| -> Result<Vec<u8>, E> {
+                let img = image(i)?;
+                if img.dimensions() != (w, h) {
+                    return Err(CollisionError::ImageSize {
+                        width: img.width(),
+                        height: img.height(),
+                        bg_width: w,
+                        bg_height: h,
+                    }
+                    .into());
+                }
+                let raw = img.as_raw();
+                Ok(pixels
+                    .iter()
+                    .flat_map(|&q| raw[3 * q..3 * q + 3].iter().copied())
+                    .collect())
+            })
+            .collect::<Result<_, _>>()?;
+        let mut reference = background.clone();
+        let raw = reference.as_mut();
+        let mut column = Vec::with_capacity(n);
+        let mut stable = vec![false; p];
+        let need_stable = (options.stable_share * n as f64).ceil() as usize;
+        for (k, &q) in pixels.iter().enumerate() {
+            let mut median = [0u8; 3];
+            for (ch, m) in median.iter_mut().enumerate() {
+                column.clear();
+                column.extend(values.iter().map(|v| v[3 * k + ch]));
+                let mid = column.len() / 2;
+                *m = *column.select_nth_unstable(mid).1;
+            }
+            let like = values
+                .iter()
+                .filter(|v| (0..3).all(|ch| v[3 * k + ch].abs_diff(median[ch]) <= options.threshold))
+                .count();
+            if like >= need_stable {
+                stable[q] = true;
+                raw[3 * q..3 * q + 3].copy_from_slice(&median);
+            }
+        }
+        let static_mask = RleMask::from_predicate(w, h, |i| stable[i]);
+        let outside = RleMask::full(w, h).difference(&static_mask);
+        let interior = static_mask.difference(&super::scene::dilate(&outside, 1));
+        Ok(BodyModel {
+            background: background.clone(),
+            reference,
+            static_mask,
+            interior,
+            options,
+        })
+    }
+
+    /// The static foreground S (the body as the images show it).
+    pub fn static_mask(&self) -> &RleMask {
+        &self.static_mask
+    }
+
+    /// S less its one-pixel rim: where a change is a contact (the obstacle the planner tests
+    /// arm masks against).
+    pub fn interior(&self) -> &RleMask {
+        &self.interior
+    }
+
+    /// The per-pixel median image (the background outside S).
+    pub fn reference(&self) -> &RgbImage {
+        &self.reference
+    }
+
+    /// The options it was learned with.
+    pub fn options(&self) -> SelfContactOptions {
+        self.options
+    }
+
+    /// The verdict on one image of the view.
+    ///
+    /// # Errors
+    /// [`CollisionError::ImageSize`] for an image of another size.
+    ///
+    /// # Complexity
+    /// O(P) for P pixels.
+    pub fn contact(&self, image: &RgbImage) -> Result<Contact, CollisionError> {
+        let t = self.options.threshold;
+        let fg = foreground_mask(image, &self.background, t)?;
+        let changed = foreground_mask(image, &self.reference, t)?.intersection(&self.interior);
+        let arm = fg.difference(&self.static_mask).union(&changed);
+        Ok(Contact {
+            changed: changed.count(),
+            arm,
+        })
+    }
+
+    /// Whether a verdict is a self-contact (at least `min_pixels` changed pixels of S).
+    pub fn is_contact(&self, c: &Contact) -> bool {
+        c.changed >= self.options.min_pixels
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Rgb;
+
+    /// A 12x8 scene: a 4x4 "body" at x 2..6, y 2..6 in every image; image i has a one-pixel
+    /// "arm" at column 8 + i % 3, row 1..7; images 0 and 1 also put the arm over the body.
+    fn scene(i: usize) -> RgbImage {
+        let mut img = RgbImage::from_pixel(12, 8, Rgb([200, 200, 200]));
+        for y in 2..6 {
+            for x in 2..6 {
+                img.put_pixel(x, y, Rgb([200, 40, 40]));
+            }
+        }
+        for y in 1..7 {
+            img.put_pixel(8 + (i % 3) as u32, y, Rgb([40, 90, 220]));
+        }
+        if i < 2 {
+            for x in 3..5 {
+                img.put_pixel(x, 3, Rgb([40, 90, 220]));
+            }
+        }
+        img
+    }
+
+    #[test]
+    fn finds_the_body_and_the_arm_over_it() {
+        let bg = RgbImage::from_pixel(12, 8, Rgb([200, 200, 200]));
+        let m = BodyModel::learn::<CollisionError>(
+            &bg,
+            40,
+            |i| Ok(scene(i)),
+            SelfContactOptions::default(),
+        )
+        .unwrap();
+        // S is exactly the 4x4 body.
+        let want = RleMask::from_predicate(12, 8, |i| {
+            let (x, y) = (i % 12, i / 12);
+            (2..6).contains(&x) && (2..6).contains(&y)
+        });
+        assert_eq!(m.static_mask(), &want);
+        for i in 0..40 {
+            let c = m.contact(&scene(i)).unwrap();
+            assert_eq!(m.is_contact(&c), i < 2, "image {i}");
+            assert_eq!(c.changed, if i < 2 { 2 } else { 0 });
+            // The arm mask: its column (6 px) plus, over the body, the 2 changed pixels.
+            assert_eq!(c.arm.count(), 6 + c.changed);
+            assert!(!c.arm.difference(&want).is_empty());
+        }
+    }
+}

@@ -1,0 +1,304 @@
+//! Measurements of the body schema against the truth: self-contact found from images
+//! (false-free and removed-free rates) and reaching to hand images of new poses (share of
+//! reaches ending within one hand width, paths through the body or an obstacle at 1 degree).
+
+use std::path::Path;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use super::render::{BodyRenderer, BodyView};
+use super::truth::BodySet;
+use super::world::JOINT_LIMITS;
+use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, WeightChoice, bake};
+use visual_roadmap::collision::{BodyModel, CollisionError, SelfContactOptions};
+use visual_roadmap::graph::NodeId;
+use visual_roadmap::imageset::ImageSet;
+use visual_roadmap::planning::Endpoint;
+use visual_roadmap::reach::{BodySchema, ReachError, ReachOptions};
+use visual_roadmap::repr::{MetricSpec, PixelSpec};
+use visual_roadmap::roadmap::Roadmap;
+
+/// Errors of the measurements.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// The set's truth.
+    #[error(transparent)]
+    Body(#[from] super::BodyError),
+    /// The image set.
+    #[error(transparent)]
+    ImageSet(#[from] visual_roadmap::imageset::ImageSetError),
+    /// Masks.
+    #[error(transparent)]
+    Collision(#[from] CollisionError),
+    /// Reaching (building the schema).
+    #[error(transparent)]
+    Reach(#[from] ReachError),
+    /// Baking.
+    #[error(transparent)]
+    Bake(#[from] visual_roadmap::bake::BakeError),
+    /// The set lacks what the measurement needs.
+    #[error("{0}")]
+    Set(String),
+}
+
+/// Self-contact found from the images against the truth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SelfContactFigures {
+    /// Poses.
+    pub poses: usize,
+    /// Poses in self-contact by the truth.
+    pub truth_contact: usize,
+    /// Poses found in self-contact from the images.
+    pub found_contact: usize,
+    /// Truly in contact but found free.
+    pub false_free: usize,
+    /// Truly free but found in contact (removed).
+    pub removed_free: usize,
+    /// `false_free / truth_contact`.
+    pub false_free_rate: f64,
+    /// `removed_free / (poses - truth_contact)`.
+    pub removed_free_rate: f64,
+    /// Truly free poses whose hand touches the body (the boundary), and of them the ones kept.
+    pub touching: usize,
+    /// Touching poses found free (kept on the boundary).
+    pub touching_kept: usize,
+    /// Pixels of the static foreground found, and of the exact body mask.
+    pub static_pixels: u64,
+    /// Pixels of the exact body (rendered) mask.
+    pub body_pixels: u64,
+    /// Pixels in one of the two but not both.
+    pub static_body_disagreement: u64,
+}
+
+/// Learns the body from the `arm` view of the set at `dir` and compares each pose's verdict
+/// with the truth.
+///
+/// # Errors
+/// Unreadable set, no `background/arm.png`.
+pub fn measure_self_contact(
+    dir: &Path,
+    options: SelfContactOptions,
+) -> Result<SelfContactFigures, EvalError> {
+    let body = BodySet::open(dir)?;
+    let set = ImageSet::open(dir)?;
+    let arm = set
+        .view_index("arm")
+        .ok_or_else(|| EvalError::Set(format!("{} has no `arm` view", dir.display())))?;
+    let bg = set
+        .load_background(arm)?
+        .ok_or_else(|| EvalError::Set(format!("{} has no background/arm.png", dir.display())))?;
+    let model = BodyModel::learn::<EvalError>(&bg, set.len(), |i| Ok(set.load_image(arm, i)?), options)?;
+    let renderer = BodyRenderer::new(body.world());
+    let exact = visual_roadmap::collision::RleMask::from_bits(
+        bg.width(),
+        bg.height(),
+        renderer.body_mask(),
+    );
+    let found: Vec<bool> = {
+        use rayon::prelude::*;
+        (0..set.len())
+            .into_par_iter()
+            .map(|i| -> Result<bool, EvalError> {
+                let c = model.contact(&set.load_image(arm, i)?)?;
+                Ok(model.is_contact(&c))
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let names = set.names();
+    let (mut tc, mut fc, mut ff, mut rf, mut touching, mut kept) = (0, 0, 0, 0, 0, 0);
+    for (i, f) in found.iter().enumerate() {
+        let q = body.pose(&names[i])?;
+        let t = body.truth().self_contact(q);
+        tc += t as usize;
+        fc += *f as usize;
+        ff += (t && !f) as usize;
+        rf += (!t && *f) as usize;
+        if body.truth().touching(q, super::generate::TOUCH_EPS).is_some() {
+            touching += 1;
+            kept += !f as usize;
+        }
+    }
+    let n = set.len();
+    Ok(SelfContactFigures {
+        poses: n,
+        truth_contact: tc,
+        found_contact: fc,
+        false_free: ff,
+        removed_free: rf,
+        false_free_rate: ff as f64 / tc.max(1) as f64,
+        removed_free_rate: rf as f64 / (n - tc).max(1) as f64,
+        touching,
+        touching_kept: kept,
+        static_pixels: model.static_mask().count(),
+        body_pixels: exact.count(),
+        static_body_disagreement: model.static_mask().symmetric_difference(&exact).count(),
+    })
+}
+
+/// Bakes a body set's roadmap as the measurements use it: k-NN on the `view` images
+/// (grayscale, downscaled `downscale` times), joint-space motion weights, no masks (the
+/// body schema makes its own arm masks).
+///
+/// # Errors
+/// Bake errors.
+pub fn bake_body(
+    dir: &Path,
+    view: &str,
+    k: usize,
+    downscale: u32,
+    out_dir: &Path,
+) -> Result<Roadmap, EvalError> {
+    let set = ImageSet::open(dir)?;
+    let opts = BakeOptions {
+        k,
+        metric: MetricSpec::Pixels(PixelSpec {
+            views: vec![view.to_string()],
+            grayscale: true,
+            downscale,
+        }),
+        builder: BuilderChoice::Exact,
+        allow_disconnected: true,
+        labels: None,
+        masks: MaskChoice::Off,
+        mask_threshold: visual_roadmap::collision::DEFAULT_THRESHOLD,
+        edges: visual_roadmap::knn::EdgeOptions::recommended(),
+        weights: WeightChoice::Auto,
+    };
+    Ok(bake(&set, &opts, out_dir, &NoProgress)?.0)
+}
+
+/// Reaching measured against the truth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReachFigures {
+    /// Targets tried.
+    pub targets: usize,
+    /// Reaches found.
+    pub found: usize,
+    /// Reaches whose end pose puts the hand within one hand width of the target's.
+    pub within_hand_width: usize,
+    /// Paths with a node or an edge in contact with the body or the obstacle (truth at 1
+    /// degree).
+    pub bad_paths: usize,
+    /// Edges of all paths, and of them the colliding ones.
+    pub edges: usize,
+    /// Colliding edges (truth at 1 degree).
+    pub bad_edges: usize,
+    /// Median distance from the end hand to the target hand, in hand widths.
+    pub median_error_hand_widths: f64,
+    /// The hand width, workspace units.
+    pub hand_width: f64,
+    /// Mean reach query time, milliseconds (target distances, search, edge checks).
+    pub mean_query_ms: f64,
+    /// Why reaches failed (first few).
+    pub failures: Vec<String>,
+}
+
+/// Reaches to `targets` hand (or arm) images of random poses not in the roadmap whose own
+/// pose is free (of the body and of `scene`), each from a random free node, and checks every
+/// path with the truth.
+///
+/// # Errors
+/// Building the schema or reading the set.
+pub fn measure_reach(
+    roadmap: &Roadmap,
+    scene: Option<&str>,
+    view: &str,
+    targets: usize,
+    seed: u64,
+    options: ReachOptions,
+) -> Result<ReachFigures, EvalError> {
+    let dir = roadmap.image_set_path();
+    let body = BodySet::open(&dir)?;
+    let truth = body.truth();
+    let schema = BodySchema::open(roadmap, options)?;
+    let v = schema.view(view)?;
+    let scene_idx = scene.map(|s| body.scene(s)).transpose()?;
+    let renderer = BodyRenderer::new(body.world());
+    let obstacle = scene_idx.map(|s| {
+        let sc = &renderer.scenes()[s];
+        let bg = renderer.background();
+        let m = visual_roadmap::collision::scene::obstacle_mask(
+            &sc.image,
+            bg,
+            visual_roadmap::collision::DEFAULT_THRESHOLD,
+        );
+        m
+    });
+    let obstacle = obstacle.transpose()?;
+    let rs = schema.scene(obstacle.as_ref())?;
+    let hw = body.world().hand_width();
+    let bview = if view == "hand" { BodyView::Hand } else { BodyView::Arm };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let free_nodes: Vec<NodeId> = (0..roadmap.len() as NodeId)
+        .filter(|&u| rs.free.is_free(u) && !truth.collides(roadmap.pose(u), scene_idx))
+        .collect();
+    if free_nodes.is_empty() {
+        return Err(EvalError::Set("no free node to start from".into()));
+    }
+    let mut fig = ReachFigures {
+        targets: 0,
+        found: 0,
+        within_hand_width: 0,
+        bad_paths: 0,
+        edges: 0,
+        bad_edges: 0,
+        median_error_hand_widths: f64::NAN,
+        hand_width: hw,
+        mean_query_ms: 0.0,
+        failures: Vec::new(),
+    };
+    let mut errors = Vec::new();
+    let mut total_ms = 0.0;
+    let mut k = 0u64;
+    while fig.targets < targets {
+        k += 1;
+        let q: Vec<f64> = JOINT_LIMITS
+            .iter()
+            .map(|&(lo, hi)| rng.random_range(lo..hi))
+            .collect();
+        if truth.collides(&q, scene_idx) {
+            continue;
+        }
+        fig.targets += 1;
+        let (img, _) = renderer.render(&q, bview, (1u64 << 40) + k);
+        let start = free_nodes[rng.random_range(0..free_nodes.len())];
+        let t = std::time::Instant::now();
+        let r = schema.reach(&rs, &Endpoint::Node(start), &img, v);
+        total_ms += t.elapsed().as_secs_f64() * 1e3;
+        let r = match r {
+            Ok(r) => r,
+            Err(e) => {
+                if fig.failures.len() < 5 {
+                    fig.failures.push(e.to_string());
+                }
+                continue;
+            }
+        };
+        fig.found += 1;
+        let (a, b) = (truth.hand_position(&r.end_pose), truth.hand_position(&q));
+        let err = (a[0] - b[0]).hypot(a[1] - b[1]);
+        errors.push(err / hw);
+        fig.within_hand_width += (err <= hw) as usize;
+        let mut bad = r.path.iter().any(|&u| truth.collides(roadmap.pose(u), scene_idx));
+        for w in r.path.windows(2) {
+            fig.edges += 1;
+            if truth
+                .edge_first_collision(roadmap.pose(w[0]), roadmap.pose(w[1]), scene_idx)
+                .is_some()
+            {
+                fig.bad_edges += 1;
+                bad = true;
+            }
+        }
+        fig.bad_paths += bad as usize;
+    }
+    errors.sort_by(f64::total_cmp);
+    if !errors.is_empty() {
+        fig.median_error_hand_widths = errors[errors.len() / 2];
+    }
+    fig.mean_query_ms = total_ms / fig.targets.max(1) as f64;
+    Ok(fig)
+}
