@@ -40,7 +40,9 @@ pub enum ReachError {
     #[error("reading the roadmap's image set: {0}")]
     ImageSet(#[from] ImageSetError),
     /// A view the body schema needs is missing.
-    #[error("the image set has no `{view}` view (views: {available:?}); reach needs a body set with views `arm` and `hand` (`roadmap generate body`)")]
+    #[error(
+        "the image set has no `{view}` view (views: {available:?}); reach needs a body set with views `arm` and `hand` (`roadmap generate body`)"
+    )]
     NoView {
         /// The view asked for.
         view: String,
@@ -48,7 +50,9 @@ pub enum ReachError {
         available: Vec<String>,
     },
     /// The `arm` view has no bare scene.
-    #[error("the image set has no background/arm.png: the body is learned against the bare scene without the agent; add it")]
+    #[error(
+        "the image set has no background/arm.png: the body is learned against the bare scene without the agent; add it"
+    )]
     NoBackground,
     /// Masks or sizes do not fit.
     #[error(transparent)]
@@ -57,7 +61,9 @@ pub enum ReachError {
     #[error(transparent)]
     LocalPlanner(#[from] LocalPlannerError),
     /// The roadmap and its image set disagree.
-    #[error("the roadmap has {roadmap} nodes but its image set has {set} images; re-bake the roadmap")]
+    #[error(
+        "the roadmap has {roadmap} nodes but its image set has {set} images; re-bake the roadmap"
+    )]
     SetChanged {
         /// Nodes of the roadmap.
         roadmap: usize,
@@ -65,7 +71,9 @@ pub enum ReachError {
         set: usize,
     },
     /// The target image has another size than the view.
-    #[error("the target image is {got_w}x{got_h} but the `{view}` view's images are {want_w}x{want_h}; give a target rendered like the set's images")]
+    #[error(
+        "the target image is {got_w}x{got_h} but the `{view}` view's images are {want_w}x{want_h}; give a target rendered like the set's images"
+    )]
     TargetSize {
         /// The view.
         view: String,
@@ -79,7 +87,9 @@ pub enum ReachError {
         want_h: u32,
     },
     /// No image of the view resembles the target.
-    #[error("no image resembles the target: the nearest, {nearest} (node {node}), is at distance {distance:.1}, no nearer than the bare floor ({floor:.1}); give an image of the agent's own hand (or arm) in that view")]
+    #[error(
+        "no image resembles the target: the nearest, {nearest} (node {node}), is at distance {distance:.1}, no nearer than the bare floor ({floor:.1}); give an image of the agent's own hand (or arm) in that view"
+    )]
     NoResemblance {
         /// Nearest node.
         node: NodeId,
@@ -91,7 +101,9 @@ pub enum ReachError {
         floor: f32,
     },
     /// Every image resembling the target is blocked, or none can be reached.
-    #[error("the target cannot be reached: {why}; the nearest image, {nearest} (node {node}), is at distance {distance:.1} (bare floor {floor:.1})")]
+    #[error(
+        "the target cannot be reached: {why}; the nearest image, {nearest} (node {node}), is at distance {distance:.1} (bare floor {floor:.1})"
+    )]
     Unreachable {
         /// Nearest node (blocked or not).
         node: NodeId,
@@ -118,6 +130,9 @@ pub struct ReachOptions {
     pub self_contact: SelfContactOptions,
     /// Pixels compared for the target: grayscale and downscaled (default grayscale, 2).
     pub pixels: PixelOptions,
+    /// Pixels the body is grown by for edge checks only (default 1): 0 keeps every motion
+    /// between boundary poses, at the price of some that graze the body between two images.
+    pub edge_margin_px: u32,
 }
 
 impl Default for ReachOptions {
@@ -129,6 +144,7 @@ impl Default for ReachOptions {
                 grayscale: true,
                 downscale: 2,
             },
+            edge_margin_px: 1,
         }
     }
 }
@@ -137,9 +153,13 @@ impl Default for ReachOptions {
 /// the free nodes under them.
 #[derive(Debug, Clone)]
 pub struct ReachScene {
-    /// The obstacle tested (`arm` view): the body's static foreground less its rim
-    /// ([`BodyModel::interior`]), plus the scene's obstacle mask when given.
+    /// The obstacle nodes are tested against (`arm` view): the body
+    /// ([`BodyModel::body`]), plus the scene's obstacle mask when given.
     pub obstacle: ObstacleMasks,
+    /// The obstacle edges are checked against: the same with the body grown by
+    /// [`ReachOptions::edge_margin_px`] (a motion between two poses beside the body may graze
+    /// it between them).
+    pub edge_obstacle: ObstacleMasks,
     /// Free nodes (neither over the body nor touching the obstacle).
     pub free: NodeMask,
 }
@@ -220,7 +240,7 @@ impl<'r> BodySchema<'r> {
                 let arm_mask = if contact {
                     c.arm
                 } else {
-                    c.arm.difference(model.static_mask())
+                    c.arm.difference(model.body())
                 };
                 Ok((c.changed, arm_mask))
             })
@@ -231,7 +251,9 @@ impl<'r> BodySchema<'r> {
         let mut rows = Vec::new();
         for v in 0..set.views().len() {
             let r = set.load_pixels_of(&[v], &options.pixels, &|_| {})?;
-            let bg = set.load_background(v)?.unwrap_or_else(|| model.reference().clone());
+            let bg = set
+                .load_background(v)?
+                .unwrap_or_else(|| model.reference().clone());
             let b = options.pixels.pixel_row(&[&bg]);
             rows.push((r, b));
         }
@@ -281,7 +303,7 @@ impl<'r> BodySchema<'r> {
     /// # Errors
     /// [`CollisionError::ViewSize`] for an obstacle of another size.
     pub fn scene(&self, obstacle: Option<&RleMask>) -> Result<ReachScene, ReachError> {
-        let mut m = self.model.interior().clone();
+        let m = self.model.body().clone();
         if let Some(o) = obstacle {
             if (o.width(), o.height()) != (m.width(), m.height()) {
                 return Err(CollisionError::ViewSize {
@@ -293,11 +315,19 @@ impl<'r> BodySchema<'r> {
                 }
                 .into());
             }
-            m = m.union(o);
         }
+        let grown = crate::collision::scene::dilate(&m, self.options.edge_margin_px);
+        let (m, grown) = match obstacle {
+            Some(o) => (m.union(o), grown.union(o)),
+            None => (m, grown),
+        };
         let obstacle = ObstacleMasks::new(vec![m]);
         let free = free_space(&self.masks, std::slice::from_ref(&obstacle))?;
-        Ok(ReachScene { obstacle, free })
+        Ok(ReachScene {
+            obstacle,
+            edge_obstacle: ObstacleMasks::new(vec![grown]),
+            free,
+        })
     }
 
     /// Distances from `target` (an image of view `view`) to every node's image of that view,
@@ -404,9 +434,12 @@ impl<'r> BodySchema<'r> {
         }
         planner.link_k = self.options.k;
         planner.shortcut.enabled = false;
-        planner.set_free_mask(scene.free.clone(), vec![scene.obstacle.clone()]);
+        planner.set_free_mask(scene.free.clone(), vec![scene.edge_obstacle.clone()]);
         let goal = Endpoint::Image(ImageEndpoint {
-            masks: vec![RleMask::empty(self.masks.sizes()[0].0, self.masks.sizes()[0].1)],
+            masks: vec![RleMask::empty(
+                self.masks.sizes()[0].0,
+                self.masks.sizes()[0].1,
+            )],
             distances,
         });
         let path = match planner.plan(from, &goal) {

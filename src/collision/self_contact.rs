@@ -8,10 +8,11 @@
 //!   the body, which never moves.
 //! - Its **reference** is the per-pixel, per-channel median over all images: the body's own
 //!   look. An arm over the body shows as pixels of S that differ from the reference.
+//! - The **body** is the largest connected region of S. Other static specks are parts of the
+//!   agent that are always there but are not its body (the arm's own root at the shoulder,
+//!   seen at every angle): they count as arm.
 //! - A pose is in **self-contact** when at least [`SelfContactOptions::min_pixels`] pixels of
-//!   S's interior (S less its one-pixel rim) differ. The rim mixes the body with what lies
-//!   next to it, the floor or the arm's own root, so a change there is not a contact; an arm
-//!   that enters the body by more than about a pixel always reaches the interior. Its **arm mask** (the moving part) is its foreground outside S plus the
+//!   the body differ from the reference. Its **arm mask** (the moving part) is its foreground outside S plus the
 //!   differing pixels of S: the mask the planner tests against S (as an obstacle) and against
 //!   the scene's obstacles, so poses on the boundary (touching the body) stay free.
 //!
@@ -66,10 +67,10 @@ pub struct BodyModel {
 /// One image's verdict.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contact {
-    /// Pixels of S's interior that differ from the reference.
+    /// Pixels of the body that differ from the reference.
     pub changed: u64,
-    /// The moving part of the agent (foreground outside S, plus the changed pixels of S's
-    /// interior).
+    /// The moving part of the agent (foreground outside the body, plus the body's changed
+    /// pixels).
     pub arm: RleMask,
 }
 
@@ -156,7 +157,9 @@ impl BodyModel {
             }
             let like = values
                 .iter()
-                .filter(|v| (0..3).all(|ch| v[3 * k + ch].abs_diff(median[ch]) <= options.threshold))
+                .filter(|v| {
+                    (0..3).all(|ch| v[3 * k + ch].abs_diff(median[ch]) <= options.threshold)
+                })
                 .count();
             if like >= need_stable {
                 stable[q] = true;
@@ -164,8 +167,7 @@ impl BodyModel {
             }
         }
         let static_mask = RleMask::from_predicate(w, h, |i| stable[i]);
-        let outside = RleMask::full(w, h).difference(&static_mask);
-        let interior = static_mask.difference(&super::scene::dilate(&outside, 1));
+        let interior = largest_component(w as usize, h as usize, &stable);
         Ok(BodyModel {
             background: background.clone(),
             reference,
@@ -180,9 +182,9 @@ impl BodyModel {
         &self.static_mask
     }
 
-    /// S less its one-pixel rim: where a change is a contact (the obstacle the planner tests
-    /// arm masks against).
-    pub fn interior(&self) -> &RleMask {
+    /// The body: the largest 4-connected region of S, where a change is a contact (the
+    /// obstacle the planner tests arm masks against).
+    pub fn body(&self) -> &RleMask {
         &self.interior
     }
 
@@ -207,7 +209,7 @@ impl BodyModel {
         let t = self.options.threshold;
         let fg = foreground_mask(image, &self.background, t)?;
         let changed = foreground_mask(image, &self.reference, t)?.intersection(&self.interior);
-        let arm = fg.difference(&self.static_mask).union(&changed);
+        let arm = fg.difference(&self.interior).union(&changed);
         Ok(Contact {
             changed: changed.count(),
             arm,
@@ -218,6 +220,49 @@ impl BodyModel {
     pub fn is_contact(&self, c: &Contact) -> bool {
         c.changed >= self.options.min_pixels
     }
+}
+
+/// The largest 4-connected region of `bits` (a `w` x `h` grid, row-major), ties to the
+/// first found in row-major order.
+fn largest_component(w: usize, h: usize, bits: &[bool]) -> RleMask {
+    let mut label = vec![0u32; w * h];
+    let (mut best, mut best_size, mut next) = (0u32, 0usize, 0u32);
+    let mut stack = Vec::new();
+    for start in 0..w * h {
+        if !bits[start] || label[start] != 0 {
+            continue;
+        }
+        next += 1;
+        label[start] = next;
+        stack.push(start);
+        let mut size = 0;
+        while let Some(i) = stack.pop() {
+            size += 1;
+            let (x, y) = (i % w, i / w);
+            let mut visit = |j: usize| {
+                if bits[j] && label[j] == 0 {
+                    label[j] = next;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
+            }
+        }
+        if size > best_size {
+            (best, best_size) = (next, size);
+        }
+    }
+    RleMask::from_predicate(w as u32, h as u32, |i| best != 0 && label[i] == best)
 }
 
 #[cfg(test)]
@@ -261,6 +306,7 @@ mod tests {
             (2..6).contains(&x) && (2..6).contains(&y)
         });
         assert_eq!(m.static_mask(), &want);
+        assert_eq!(m.body(), &want);
         for i in 0..40 {
             let c = m.contact(&scene(i)).unwrap();
             assert_eq!(m.is_contact(&c), i < 2, "image {i}");

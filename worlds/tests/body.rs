@@ -27,7 +27,11 @@ fn read(p: &Path) -> Vec<u8> {
 #[test]
 fn same_seed_same_bytes_and_every_age_has_the_same_poses() {
     let dir = tempfile::tempdir().unwrap();
-    let (a, b, c) = (dir.path().join("a"), dir.path().join("b"), dir.path().join("c"));
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
     generate_body(&cfg(&a, 1, 30)).unwrap();
     generate_body(&cfg(&b, 1, 30)).unwrap();
     generate_body(&cfg(&c, 3, 30)).unwrap();
@@ -41,11 +45,18 @@ fn same_seed_same_bytes_and_every_age_has_the_same_poses() {
         "scenes/window/obstacle_scene/arm.png",
         "points/arm.csv",
     ] {
-        assert_eq!(read(&a.join(f)), read(&b.join(f)), "{f} differs between runs");
+        assert_eq!(
+            read(&a.join(f)),
+            read(&b.join(f)),
+            "{f} differs between runs"
+        );
     }
     // Same joint samples at age 3, but a bigger agent: other images.
     assert_eq!(read(&a.join("poses.csv")), read(&c.join("poses.csv")));
-    assert_ne!(read(&a.join("images/arm/00007.png")), read(&c.join("images/arm/00007.png")));
+    assert_ne!(
+        read(&a.join("images/arm/00007.png")),
+        read(&c.join("images/arm/00007.png"))
+    );
     // Obstacles only in the arm view; both views have a bare scene.
     assert!(a.join("background/arm.png").is_file() && a.join("background/hand.png").is_file());
     assert!(!a.join("scenes/window/obstacle_scene/hand.png").exists());
@@ -99,7 +110,8 @@ fn ik(world: &BodyWorld, w: [f64; 2]) -> Option<(f64, f64)> {
 fn a_hand_placed_on_the_mouth_by_inverse_kinematics_is_a_self_contact() {
     let world = BodyWorld::new(1, 64, 1, 0, Palette::Standard, 0.0);
     let truth = BodyTruth::new(&world);
-    let visual_roadmap_worlds::robots::geom2::Shape2::Box { center: mouth, .. } = world.mouth else {
+    let visual_roadmap_worlds::robots::geom2::Shape2::Box { center: mouth, .. } = world.mouth
+    else {
         panic!("the mouth is a box")
     };
     let reach = world.palm_offset + world.finger_length / 2.0;
@@ -108,18 +120,32 @@ fn a_hand_placed_on_the_mouth_by_inverse_kinematics_is_a_self_contact() {
         let a = (deg as f64).to_radians();
         // Wrist placed so the hand's centre lands on the mouth, pointing along `a`.
         let w = [mouth[0] - reach * a.cos(), mouth[1] - reach * a.sin()];
-        let Some((q1, q2)) = ik(&world, w) else { continue };
+        let Some((q1, q2)) = ik(&world, w) else {
+            continue;
+        };
         let q3 = (deg as f64 - q1 - q2 + 540.0).rem_euclid(360.0) - 180.0;
         let q = [q1, q2, q3];
-        if q.iter().zip(JOINT_LIMITS).any(|(v, (lo, hi))| !(lo..=hi).contains(v)) {
+        if q.iter()
+            .zip(JOINT_LIMITS)
+            .any(|(v, (lo, hi))| !(lo..=hi).contains(v))
+        {
             continue;
         }
         found += 1;
         let h = truth.hand_position(&q);
-        assert!((h[0] - mouth[0]).hypot(h[1] - mouth[1]) < 1e-9, "FK disagrees with IK at {q:?}");
-        assert!(truth.self_contact(&q), "hand on the mouth at {q:?} is not a contact");
+        assert!(
+            (h[0] - mouth[0]).hypot(h[1] - mouth[1]) < 1e-9,
+            "FK disagrees with IK at {q:?}"
+        );
+        assert!(
+            truth.self_contact(&q),
+            "hand on the mouth at {q:?} is not a contact"
+        );
     }
-    assert!(found > 0, "no pose within the limits puts the hand on the mouth");
+    assert!(
+        found > 0,
+        "no pose within the limits puts the hand on the mouth"
+    );
 }
 
 #[test]
@@ -130,7 +156,11 @@ fn the_arm_stretched_away_from_the_body_is_free_and_interpolation_finds_contacts
     // of the shoulder's stand-off, so nothing touches the body (analytic).
     let away = [-30.0, 0.0, 0.0];
     assert!(!truth.self_contact(&away));
-    assert!(truth.edge_first_collision(&away, &[-30.0, 20.0, 10.0], None).is_none());
+    assert!(
+        truth
+            .edge_first_collision(&away, &[-30.0, 20.0, 10.0], None)
+            .is_none()
+    );
     // Folded back over the body: the forearm crosses it.
     let folded = [120.0, 170.0, 0.0];
     let fa = world.arm(&folded);
@@ -138,7 +168,9 @@ fn the_arm_stretched_away_from_the_body_is_free_and_interpolation_finds_contacts
         panic!()
     };
     assert!(world.in_body(b) || truth.self_contact(&folded));
-    let first = truth.edge_first_collision(&away, &folded, None).expect("the motion crosses the body");
+    let first = truth
+        .edge_first_collision(&away, &folded, None)
+        .expect("the motion crosses the body");
     let steps = BodyTruth::interpolate(&away, &folded);
     assert_eq!(steps.len(), 171, "170 degrees of elbow at 1 degree steps");
     assert!(truth.self_contact(&steps[first]));
@@ -154,10 +186,18 @@ fn the_rendered_arm_overlaps_the_body_exactly_when_the_truth_says_so_up_to_a_pix
     let mut c = cfg(&out, 1, 200);
     c.size = 128;
     let rep = generate_body(&c).unwrap();
-    assert!(rep.self_contact > 20 && rep.self_contact < 180, "{} contacts", rep.self_contact);
+    assert!(
+        rep.self_contact > 20 && rep.self_contact < 180,
+        "{} contacts",
+        rep.self_contact
+    );
     let set = BodySet::open(&out).unwrap();
     let text = std::fs::read_to_string(out.join("truth/self_contact.csv")).unwrap();
-    let flags: Vec<bool> = text.lines().skip(1).map(|l| l.split(',').nth(1) == Some("1")).collect();
+    let flags: Vec<bool> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1) == Some("1"))
+        .collect();
     for (q, f) in set.poses().iter().zip(flags) {
         assert_eq!(set.truth().self_contact(q), f);
     }

@@ -122,6 +122,9 @@ pub struct ReachEvalArgs {
     /// Seed of the targets and starts.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Pixels the body is grown by for edge checks (0 keeps grazing motions).
+    #[arg(long, default_value_t = 1)]
+    pub edge_margin: u32,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -186,6 +189,7 @@ pub fn run(cmd: &BodyCommand) -> anyhow::Result<()> {
             let r = Roadmap::load(&a.roadmap)?;
             let opts = ReachOptions {
                 k: a.k.max(1),
+                edge_margin_px: a.edge_margin.min(8),
                 ..ReachOptions::default()
             };
             let f = measure_reach(&r, a.scene.as_deref(), &a.view, a.targets, a.seed, opts)

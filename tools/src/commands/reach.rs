@@ -40,6 +40,9 @@ pub struct ReachArgs {
     /// Nearest free images the target is linked to.
     #[arg(short = 'k', long, default_value_t = 10)]
     pub k: usize,
+    /// Pixels the body is grown by for edge checks (0 keeps grazing motions).
+    #[arg(long, default_value_t = 1)]
+    pub edge_margin: u32,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -83,10 +86,16 @@ pub fn run(args: &ReachArgs) -> Result<()> {
         &r,
         ReachOptions {
             k: args.k.max(1),
+            edge_margin_px: args.edge_margin.min(8),
             ..ReachOptions::default()
         },
     )
-    .with_context(|| format!("learning the body from {}'s image set", args.roadmap.display()))?;
+    .with_context(|| {
+        format!(
+            "learning the body from {}'s image set",
+            args.roadmap.display()
+        )
+    })?;
     let view = schema.view(&args.view)?;
     let obstacle = match &args.obstacles {
         None => None,
@@ -160,7 +169,11 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             ms
         );
         println!("  {}", out.path.join(" "));
-        let pose: Vec<String> = out.end_pose.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let pose: Vec<String> = out
+            .end_pose
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
         println!("  end pose: {}", pose.join(" "));
     }
     Ok(())
@@ -193,7 +206,11 @@ fn start(text: &str, r: &Roadmap) -> Result<Endpoint> {
         if (u as usize) < r.len() {
             return Ok(Endpoint::Node(u));
         }
-        bail!("--from {u}: the roadmap has {} nodes (0..{})", r.len(), r.len());
+        bail!(
+            "--from {u}: the roadmap has {} nodes (0..{})",
+            r.len(),
+            r.len()
+        );
     }
     bail!("--from {text:?} is not an image of the roadmap, a node number or `pose:s,e,w`")
 }

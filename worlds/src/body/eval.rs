@@ -11,7 +11,9 @@ use serde::Serialize;
 use super::render::{BodyRenderer, BodyView};
 use super::truth::BodySet;
 use super::world::JOINT_LIMITS;
-use visual_roadmap::bake::{BakeOptions, BuilderChoice, MaskChoice, NoProgress, WeightChoice, bake};
+use visual_roadmap::bake::{
+    BakeOptions, BuilderChoice, MaskChoice, NoProgress, WeightChoice, bake,
+};
 use visual_roadmap::collision::{BodyModel, CollisionError, SelfContactOptions};
 use visual_roadmap::graph::NodeId;
 use visual_roadmap::imageset::ImageSet;
@@ -90,7 +92,8 @@ pub fn measure_self_contact(
     let bg = set
         .load_background(arm)?
         .ok_or_else(|| EvalError::Set(format!("{} has no background/arm.png", dir.display())))?;
-    let model = BodyModel::learn::<EvalError>(&bg, set.len(), |i| Ok(set.load_image(arm, i)?), options)?;
+    let model =
+        BodyModel::learn::<EvalError>(&bg, set.len(), |i| Ok(set.load_image(arm, i)?), options)?;
     let renderer = BodyRenderer::new(body.world());
     let exact = visual_roadmap::collision::RleMask::from_bits(
         bg.width(),
@@ -116,7 +119,11 @@ pub fn measure_self_contact(
         fc += *f as usize;
         ff += (t && !f) as usize;
         rf += (!t && *f) as usize;
-        if body.truth().touching(q, super::generate::TOUCH_EPS).is_some() {
+        if body
+            .truth()
+            .touching(q, super::generate::TOUCH_EPS)
+            .is_some()
+        {
             touching += 1;
             kept += !f as usize;
         }
@@ -230,7 +237,11 @@ pub fn measure_reach(
     let obstacle = obstacle.transpose()?;
     let rs = schema.scene(obstacle.as_ref())?;
     let hw = body.world().hand_width();
-    let bview = if view == "hand" { BodyView::Hand } else { BodyView::Arm };
+    let bview = if view == "hand" {
+        BodyView::Hand
+    } else {
+        BodyView::Arm
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let free_nodes: Vec<NodeId> = (0..roadmap.len() as NodeId)
         .filter(|&u| rs.free.is_free(u) && !truth.collides(roadmap.pose(u), scene_idx))
@@ -282,7 +293,10 @@ pub fn measure_reach(
         let err = (a[0] - b[0]).hypot(a[1] - b[1]);
         errors.push(err / hw);
         fig.within_hand_width += (err <= hw) as usize;
-        let mut bad = r.path.iter().any(|&u| truth.collides(roadmap.pose(u), scene_idx));
+        let mut bad = r
+            .path
+            .iter()
+            .any(|&u| truth.collides(roadmap.pose(u), scene_idx));
         for w in r.path.windows(2) {
             fig.edges += 1;
             if truth

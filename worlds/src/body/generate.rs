@@ -103,9 +103,20 @@ pub fn generate_body(cfg: &BodyConfig) -> Result<BodyReport, BodyError> {
         );
     }
     if !(cfg.noise.is_finite() && (0.0..=64.0).contains(&cfg.noise)) {
-        return bad("noise", cfg.noise.to_string(), "use a standard deviation 0..=64 (e.g. --noise 6)");
+        return bad(
+            "noise",
+            cfg.noise.to_string(),
+            "use a standard deviation 0..=64 (e.g. --noise 6)",
+        );
     }
-    let world = BodyWorld::new(cfg.age, cfg.size, cfg.count, cfg.seed, cfg.palette, cfg.noise);
+    let world = BodyWorld::new(
+        cfg.age,
+        cfg.size,
+        cfg.count,
+        cfg.seed,
+        cfg.palette,
+        cfg.noise,
+    );
     let renderer = BodyRenderer::new(&world);
     let truth = BodyTruth::new(&world);
     let views: Vec<&str> = BodyView::ALL.iter().map(|v| v.name()).collect();
@@ -133,7 +144,10 @@ pub fn generate_body(cfg: &BodyConfig) -> Result<BodyReport, BodyError> {
             sc.mask.iter().map(|&m| if m { 255 } else { 0 }).collect(),
         )
         .expect("mask has size*size pixels");
-        writer.write_gray_png(&format!("truth/scenes/{}/obstacle_mask/arm.png", sc.name), &mask)?;
+        writer.write_gray_png(
+            &format!("truth/scenes/{}/obstacle_mask/arm.png", sc.name),
+            &mask,
+        )?;
     }
 
     let rows: Vec<Row> = (0..cfg.count)

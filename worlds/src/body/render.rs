@@ -232,7 +232,9 @@ impl BodyRenderer {
             let normal = Normal::new(0.0, self.world.noise).expect("noise is finite and >= 0");
             for p in image.pixels_mut() {
                 for c in p.0.iter_mut() {
-                    *c = (*c as f64 + normal.sample(&mut rng)).round().clamp(0.0, 255.0) as u8;
+                    *c = (*c as f64 + normal.sample(&mut rng))
+                        .round()
+                        .clamp(0.0, 255.0) as u8;
                 }
             }
         }
@@ -260,10 +262,16 @@ impl BodyRenderer {
             let len = (b[0] - a[0]).hypot(b[1] - a[1]).max(1e-12);
             let n = [-(b[1] - a[1]) / len * radius, (b[0] - a[0]) / len * radius];
             out.push(
-                [a, m, b, [m[0] + n[0], m[1] + n[1]], [m[0] - n[0], m[1] - n[1]]]
-                    .iter()
-                    .map(|&p| self.world_to_pixel(p))
-                    .collect(),
+                [
+                    a,
+                    m,
+                    b,
+                    [m[0] + n[0], m[1] + n[1]],
+                    [m[0] - n[0], m[1] - n[1]],
+                ]
+                .iter()
+                .map(|&p| self.world_to_pixel(p))
+                .collect(),
             );
         }
         let tips: Vec<P2> = arm.parts[3..]
@@ -273,7 +281,10 @@ impl BodyRenderer {
                 Shape2::Box { .. } => None,
             })
             .collect();
-        let mid = [(tips[0][0] + tips[1][0]) / 2.0, (tips[0][1] + tips[1][1]) / 2.0];
+        let mid = [
+            (tips[0][0] + tips[1][0]) / 2.0,
+            (tips[0][1] + tips[1][1]) / 2.0,
+        ];
         out.push(
             [arm.wrist, arm.hand, mid, tips[0], tips[1]]
                 .iter()
@@ -366,7 +377,12 @@ fn pixel_range<'a>(
     let mut bb = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
     for s in shapes {
         let b = s.bounds();
-        bb = [bb[0].min(b[0]), bb[1].min(b[1]), bb[2].max(b[2]), bb[3].max(b[3])];
+        bb = [
+            bb[0].min(b[0]),
+            bb[1].min(b[1]),
+            bb[2].max(b[2]),
+            bb[3].max(b[3]),
+        ];
     }
     if bb[0] > bb[2] {
         return None;

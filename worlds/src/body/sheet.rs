@@ -30,7 +30,10 @@ pub fn body_contact_sheet(dir: &Path, tiles: usize, scale: u32) -> Result<RgbIma
     let world = set.world();
     let mut list: Vec<(RgbImage, Rgb<u8>)> = Vec::new();
     for sc in &world.scenes {
-        let p = dir.join("scenes").join(&sc.name).join("obstacle_scene/arm.png");
+        let p = dir
+            .join("scenes")
+            .join(&sc.name)
+            .join("obstacle_scene/arm.png");
         list.push((load(&p)?, Rgb([250, 250, 250])));
     }
     let n = tiles.min(world.count);

@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use super::world::{BodyWorld, JOINT_NAMES};
 use super::BodyError;
+use super::world::{BodyWorld, JOINT_NAMES};
 use crate::robots::geom2::{P2, shapes_intersect};
 
 /// Which body mark a pose's hand is nearest when it touches the body from outside.
@@ -85,12 +85,16 @@ impl BodyTruth {
             return None;
         }
         let arm = self.world.arm(q);
-        let near = arm.parts.iter().filter(|(_, k)| *k == 2).any(|(s, _)| match *s {
-            crate::robots::geom2::Shape2::Capsule { a, b, radius } => {
-                self.world.segment_body_distance(a, b) <= radius + eps
-            }
-            crate::robots::geom2::Shape2::Box { .. } => false,
-        });
+        let near = arm
+            .parts
+            .iter()
+            .filter(|(_, k)| *k == 2)
+            .any(|(s, _)| match *s {
+                crate::robots::geom2::Shape2::Capsule { a, b, radius } => {
+                    self.world.segment_body_distance(a, b) <= radius + eps
+                }
+                crate::robots::geom2::Shape2::Box { .. } => false,
+            });
         if !near {
             return None;
         }
@@ -128,7 +132,12 @@ impl BodyTruth {
 
     /// The gold-standard edge check: the first interpolated pose (1 degree steps) in
     /// self-contact or touching scene `scene`, `None` when the motion is free.
-    pub fn edge_first_collision(&self, a: &[f64], b: &[f64], scene: Option<usize>) -> Option<usize> {
+    pub fn edge_first_collision(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        scene: Option<usize>,
+    ) -> Option<usize> {
         Self::interpolate(a, b)
             .iter()
             .position(|q| self.collides(q, scene))

@@ -138,7 +138,14 @@ pub struct ArmShapes {
 
 impl BodyWorld {
     /// The agent at `age` (1, 2 or 3), rendered `size` pixels square.
-    pub fn new(age: u32, size: u32, count: usize, seed: u64, palette: Palette, noise: f64) -> BodyWorld {
+    pub fn new(
+        age: u32,
+        size: u32,
+        count: usize,
+        seed: u64,
+        palette: Palette,
+        noise: f64,
+    ) -> BodyWorld {
         let steps = age.saturating_sub(1) as i32;
         let (gw, gl, gb) = (
             GROWTH.0.powi(steps),
@@ -148,7 +155,10 @@ impl BodyWorld {
         let body_center = [-0.42, -0.30];
         let body_axes = [0.26 * gb, 0.17 * gb];
         let radii = [0.032 * gw, 0.028 * gw];
-        let shoulder = [body_center[0] + body_axes[0] + radii[0] + 0.035, body_center[1]];
+        let shoulder = [
+            body_center[0] + body_axes[0] + radii[0] + 0.035,
+            body_center[1],
+        ];
         let (cx, cy) = (body_center[0], body_center[1]);
         let (rx, ry) = (body_axes[0], body_axes[1]);
         BodyWorld {
@@ -233,16 +243,33 @@ impl BodyWorld {
         angle += q[2].to_radians();
         let d = [angle.cos(), angle.sin()];
         let n = [-d[1], d[0]];
-        let c = [wrist[0] + self.palm_offset * d[0], wrist[1] + self.palm_offset * d[1]];
+        let c = [
+            wrist[0] + self.palm_offset * d[0],
+            wrist[1] + self.palm_offset * d[1],
+        ];
         let e1 = [c[0] + self.palm_half * n[0], c[1] + self.palm_half * n[1]];
         let e2 = [c[0] - self.palm_half * n[0], c[1] - self.palm_half * n[1]];
         let fl = self.finger_length;
         let r = self.finger_radius;
         // The forearm reaches into the palm so the hand is attached.
-        parts.push((Shape2::Capsule { a: e1, b: e2, radius: r }, 2));
+        parts.push((
+            Shape2::Capsule {
+                a: e1,
+                b: e2,
+                radius: r,
+            },
+            2,
+        ));
         for e in [e1, e2] {
             let tip = [e[0] + fl * d[0], e[1] + fl * d[1]];
-            parts.push((Shape2::Capsule { a: e, b: tip, radius: r }, 2));
+            parts.push((
+                Shape2::Capsule {
+                    a: e,
+                    b: tip,
+                    radius: r,
+                },
+                2,
+            ));
         }
         let hand = [c[0] + 0.5 * fl * d[0], c[1] + 0.5 * fl * d[1]];
         ArmShapes { parts, wrist, hand }
@@ -369,7 +396,8 @@ fn standard_scenes() -> Vec<Scene> {
     vec![
         Scene {
             name: "window".into(),
-            description: "a bar across the workspace above the agent with a window 0.22 wide".into(),
+            description: "a bar across the workspace above the agent with a window 0.22 wide"
+                .into(),
             obstacles: vec![
                 bx((-1.0 + g0) / 2.0 - 0.05, y, (g0 + 1.0) / 2.0 + 0.05, t),
                 bx((g1 + 1.0) / 2.0 + 0.05, y, (1.0 - g1) / 2.0 + 0.05, t),
