@@ -57,7 +57,11 @@ fn self_contact_from_images_matches_the_truth_on_two_renderers() {
 fn reach_ends_near_the_target_and_never_through_the_body() {
     let dir = tempfile::tempdir().unwrap();
     let set = make(dir.path(), "reach", 1500, Palette::Standard, 0.0);
-    let roadmap = bake_body(&set, "arm", 10, 4, dir.path()).unwrap();
+    let baked = bake_body(&set, "arm", 10, 4, dir.path()).unwrap();
+    // Saved and loaded as the tool does, so its image-set path resolves from the file.
+    let file = dir.path().join("reach.roadmap.ron");
+    baked.save(&file).unwrap();
+    let roadmap = visual_roadmap::roadmap::Roadmap::load(&file).unwrap();
     for scene in [None, Some("window")] {
         let f = measure_reach(&roadmap, scene, "hand", 30, 3, ReachOptions::default()).unwrap();
         eprintln!("{scene:?}: {f:?}");
