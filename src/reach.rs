@@ -29,7 +29,7 @@ use crate::graph::{NodeId, NodeMask};
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
 use crate::local_planner::{LocalPlannerError, Lts};
 use crate::matrix::U8Rows;
-use crate::planning::{Endpoint, ImageEndpoint, PlanError, Planner};
+use crate::planning::{Endpoint, PlanError, Planner};
 use crate::roadmap::Roadmap;
 
 /// Errors of reaching.
@@ -130,8 +130,8 @@ pub struct ReachOptions {
     pub self_contact: SelfContactOptions,
     /// Pixels compared for the target: grayscale and downscaled (default grayscale, 2).
     pub pixels: PixelOptions,
-    /// Pixels the body is grown by for edge checks only (default 1): 0 keeps every motion
-    /// between boundary poses, at the price of some that graze the body between two images.
+    /// Pixels the body is grown by for edge checks only (default 0). A margin cuts off the
+    /// motions of poses beside the body (measured in `docs/body-schema.md`).
     pub edge_margin_px: u32,
 }
 
@@ -144,7 +144,7 @@ impl Default for ReachOptions {
                 grayscale: true,
                 downscale: 2,
             },
-            edge_margin_px: 1,
+            edge_margin_px: 0,
         }
     }
 }
@@ -435,26 +435,36 @@ impl<'r> BodySchema<'r> {
         planner.link_k = self.options.k;
         planner.shortcut.enabled = false;
         planner.set_free_mask(scene.free.clone(), vec![scene.edge_obstacle.clone()]);
-        let goal = Endpoint::Image(ImageEndpoint {
-            masks: vec![RleMask::empty(
-                self.masks.sizes()[0].0,
-                self.masks.sizes()[0].1,
-            )],
-            distances,
-        });
-        let path = match planner.plan(from, &goal) {
-            Ok(p) => p,
-            Err(PlanError::NoFreePath { .. }) => {
-                return Err(unreachable(
-                    "no free path from the start leads to an image that resembles it".into(),
-                ));
+        // The target is placed by its k nearest free images; the reach ends on the nearest
+        // one a free path leads to (each tried in turn, nearest first).
+        let candidates = crate::planning::endpoint::k_nearest(&distances, self.options.k.max(1), |_| true);
+        let mut last_err = None;
+        let mut found = None;
+        for &(g, _) in &candidates {
+            match planner.plan(from, &Endpoint::Node(g)) {
+                Ok(p) => {
+                    found = Some(p);
+                    break;
+                }
+                Err(
+                    e @ (PlanError::NoFreePath { .. }
+                    | PlanError::NotConnected { .. }
+                    | PlanError::GoalInCollision { .. }),
+                ) => last_err = Some(e),
+                Err(e) => return Err(e.into()),
             }
-            Err(PlanError::GoalInCollision { .. }) => {
-                return Err(unreachable(
-                    "no free image that resembles it can be linked to the roadmap".into(),
-                ));
-            }
-            Err(e) => return Err(e.into()),
+        }
+        let Some(path) = found else {
+            let why = match last_err {
+                Some(PlanError::NotConnected { which: "start", .. }) => {
+                    "the start cannot be linked to the roadmap by a safe edge".to_string()
+                }
+                _ => format!(
+                    "no free path from the start leads to any of the {} free images that resemble it most",
+                    candidates.len()
+                ),
+            };
+            return Err(unreachable(why));
         };
         let last = *path.nodes.last().expect("a plan has at least the start");
         Ok(Reach {

@@ -70,7 +70,7 @@ fn reach_ends_near_the_target_and_never_through_the_body() {
             "{scene:?}: a path crosses the body or the obstacle: {f:?}"
         );
         assert!(
-            f.within_hand_width as f64 >= 0.75 * f.targets as f64,
+            f.within_hand_width as f64 >= 0.9 * f.targets as f64,
             "{scene:?}: {f:?}"
         );
     }

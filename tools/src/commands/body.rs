@@ -122,8 +122,8 @@ pub struct ReachEvalArgs {
     /// Seed of the targets and starts.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Pixels the body is grown by for edge checks (0 keeps grazing motions).
-    #[arg(long, default_value_t = 1)]
+    /// Pixels the body is grown by for edge checks (a margin cuts off poses beside the body).
+    #[arg(long, default_value_t = 0)]
     pub edge_margin: u32,
     /// Print JSON.
     #[arg(long)]

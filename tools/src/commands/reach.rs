@@ -40,8 +40,8 @@ pub struct ReachArgs {
     /// Nearest free images the target is linked to.
     #[arg(short = 'k', long, default_value_t = 10)]
     pub k: usize,
-    /// Pixels the body is grown by for edge checks (0 keeps grazing motions).
-    #[arg(long, default_value_t = 1)]
+    /// Pixels the body is grown by for edge checks (a margin cuts off poses beside the body).
+    #[arg(long, default_value_t = 0)]
     pub edge_margin: u32,
     /// Print JSON.
     #[arg(long)]
