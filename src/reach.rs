@@ -304,17 +304,17 @@ impl<'r> BodySchema<'r> {
     /// [`CollisionError::ViewSize`] for an obstacle of another size.
     pub fn scene(&self, obstacle: Option<&RleMask>) -> Result<ReachScene, ReachError> {
         let m = self.model.body().clone();
-        if let Some(o) = obstacle {
-            if (o.width(), o.height()) != (m.width(), m.height()) {
-                return Err(CollisionError::ViewSize {
-                    view: 0,
-                    want_w: m.width(),
-                    want_h: m.height(),
-                    got_w: o.width(),
-                    got_h: o.height(),
-                }
-                .into());
+        if let Some(o) = obstacle
+            && (o.width(), o.height()) != (m.width(), m.height())
+        {
+            return Err(CollisionError::ViewSize {
+                view: 0,
+                want_w: m.width(),
+                want_h: m.height(),
+                got_w: o.width(),
+                got_h: o.height(),
             }
+            .into());
         }
         let grown = crate::collision::scene::dilate(&m, self.options.edge_margin_px);
         let (m, grown) = match obstacle {
@@ -437,7 +437,8 @@ impl<'r> BodySchema<'r> {
         planner.set_free_mask(scene.free.clone(), vec![scene.edge_obstacle.clone()]);
         // The target is placed by its k nearest free images; the reach ends on the nearest
         // one a free path leads to (each tried in turn, nearest first).
-        let candidates = crate::planning::endpoint::k_nearest(&distances, self.options.k.max(1), |_| true);
+        let candidates =
+            crate::planning::endpoint::k_nearest(&distances, self.options.k.max(1), |_| true);
         let mut last_err = None;
         let mut found = None;
         for &(g, _) in &candidates {

@@ -37,13 +37,25 @@ pub enum EvalError {
     Collision(#[from] CollisionError),
     /// Reaching (building the schema).
     #[error(transparent)]
-    Reach(#[from] ReachError),
+    Reach(Box<ReachError>),
     /// Baking.
     #[error(transparent)]
-    Bake(#[from] visual_roadmap::bake::BakeError),
+    Bake(Box<visual_roadmap::bake::BakeError>),
     /// The set lacks what the measurement needs.
     #[error("{0}")]
     Set(String),
+}
+
+impl From<ReachError> for EvalError {
+    fn from(e: ReachError) -> Self {
+        EvalError::Reach(Box::new(e))
+    }
+}
+
+impl From<visual_roadmap::bake::BakeError> for EvalError {
+    fn from(e: visual_roadmap::bake::BakeError) -> Self {
+        EvalError::Bake(Box::new(e))
+    }
 }
 
 /// Self-contact found from the images against the truth.
@@ -227,12 +239,11 @@ pub fn measure_reach(
     let obstacle = scene_idx.map(|s| {
         let sc = &renderer.scenes()[s];
         let bg = renderer.background();
-        let m = visual_roadmap::collision::scene::obstacle_mask(
+        visual_roadmap::collision::scene::obstacle_mask(
             &sc.image,
             bg,
             visual_roadmap::collision::DEFAULT_THRESHOLD,
-        );
-        m
+        )
     });
     let obstacle = obstacle.transpose()?;
     let rs = schema.scene(obstacle.as_ref())?;
