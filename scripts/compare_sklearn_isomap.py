@@ -54,33 +54,48 @@ def main():
     ap.add_argument("--set", default=os.path.join(ROOT, "assets/office/set"))
     ap.add_argument("--view", default="head")
     ap.add_argument("--max-dims", type=int, default=6)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="timed runs of each side, alternating (ours, scikit-learn, ours, ...); the medians are compared")
     args = ap.parse_args()
 
-    subprocess.check_call(["cargo", "build", "--release", "-q", "-p", "visual_roadmap_tools", "--bin", "roadmap"], cwd=ROOT)
+    if not os.environ.get("NO_BUILD"):
+        subprocess.check_call(["cargo", "build", "--release", "-q", "-p", "visual_roadmap_tools", "--bin", "roadmap"], cwd=ROOT)
     target = os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target"))
     exe = os.path.join(target, "release", "roadmap")
     tmp = tempfile.mkdtemp()
     rm = os.path.join(tmp, "set.roadmap.ron")
-    t0 = time.perf_counter()
-    # Isomap's graph: every k-NN pair an edge (union), weighted by the pixel L2 distance.
-    bake_out = subprocess.check_output([exe, "bake", args.set, "--views", args.view, "-k", "10", "--metric", "pixels",
-                                        "--edges", "union", "--weights", "image", "-o", rm], text=True)
-    t_bake = time.perf_counter() - t0
-    t_graph = next((l.split()[-1] for l in bake_out.splitlines() if l.strip().startswith("k-NN graph")), "?")
-    t0 = time.perf_counter()
-    out = subprocess.check_output([exe, "manifold", rm, "--max-dims", str(args.max_dims), "--landmarks", "exact",
-                                   "--json", os.path.join(tmp, "m.json"), "--embedding", os.path.join(tmp, "e.csv")], text=True)
-    t_manifold = time.perf_counter() - t0
-    ours = json.load(open(os.path.join(tmp, "m.json")))
+
+    def ours_run():
+        t0 = time.perf_counter()
+        # Isomap's graph: every k-NN pair an edge (union), weighted by the pixel L2 distance.
+        # Nothing else: Isomap needs no collision masks and no semantic labels.
+        bake_out = subprocess.check_output([exe, "bake", args.set, "--views", args.view, "-k", "10", "--metric", "pixels",
+                                            "--edges", "union", "--weights", "image", "--masks", "off", "--no-labels",
+                                            "--quiet", "-o", rm], text=True)
+        t_bake = time.perf_counter() - t0
+        t_graph = next((l.split()[-1] for l in bake_out.splitlines() if l.strip().startswith("k-NN graph")), "?")
+        t_load = next((l.split()[-1] for l in bake_out.splitlines() if l.strip().startswith("load + represent")), "?")
+        t0 = time.perf_counter()
+        subprocess.check_output([exe, "manifold", rm, "--max-dims", str(args.max_dims), "--landmarks", "exact",
+                                 "--json", os.path.join(tmp, "m.json"), "--embedding", os.path.join(tmp, "e.csv")], text=True)
+        t_manifold = time.perf_counter() - t0
+        return t_bake, t_graph, t_load, t_manifold, json.load(open(os.path.join(tmp, "m.json")))
+
+    first = ours_run()
+    ours = first[4]
     rows = [l.split(",") for l in open(os.path.join(tmp, "e.csv")).read().splitlines()[1:]]
     names = [r[0] for r in rows]
     emb = np.array([[float(x) for x in r[1:]] for r in rows])
 
     folder = os.path.join(args.set, "images", args.view)
     X = np.stack([np.asarray(Image.open(os.path.join(folder, n)).convert("RGB"), dtype=np.float64).ravel() for n in names])
-    t0 = time.perf_counter()
-    iso = Isomap(n_neighbors=10, n_components=args.max_dims).fit(X)
-    t_sk = time.perf_counter() - t0
+    runs_ours, runs_sk = [first], []
+    for r in range(args.repeat):
+        if r > 0:
+            runs_ours.append(ours_run())
+        t0 = time.perf_counter()
+        iso = Isomap(n_neighbors=10, n_components=args.max_dims).fit(X)
+        runs_sk.append(time.perf_counter() - t0)
     Y = iso.embedding_
     G = iso.dist_matrix_
     iu = np.triu_indices(len(X), 1)
@@ -114,12 +129,20 @@ def main():
         print(f"| {d + 1} | {rv_ours[d]:.4f} | {rv_sk[d]:.4f} | {diff:+.4f} |")
     print(f"dof: ours {ours['dof']}, scikit-learn {elbow(rv_sk)} (same elbow rule)")
     print(f"Procrustes correlation of the 2-D embeddings: {pc:.4f}")
-    print(f"time: roadmap bake {t_bake:.2f} s + roadmap manifold {t_manifold:.2f} s = {t_bake + t_manifold:.2f} s; "
-          f"scikit-learn fit {t_sk:.2f} s; ratio {(t_bake + t_manifold) / t_sk:.3f}x")
-    ts = ours["times_s"]
-    print(f"ours per stage: bake {t_bake:.2f} s (k-NN graph {t_graph}), manifold load {ts['load']:.2f} s, "
-          f"geodesics {ts['geodesics']:.2f} s, eigensolve {ts['eigensolve']:.2f} s, residual {ts['residual']:.2f} s")
-    ratio = (t_bake + t_manifold) / t_sk
+    for i, (ro, tsk) in enumerate(zip(runs_ours, runs_sk)):
+        t_bake, t_graph, t_load, t_manifold, o = ro
+        ts = o["times_s"]
+        print(f"run {i + 1}: roadmap bake {t_bake:.2f} s (load + represent {t_load}, k-NN graph {t_graph}) + "
+              f"roadmap manifold {t_manifold:.2f} s (load {ts['load']:.2f} s, geodesics {ts['geodesics']:.2f} s, "
+              f"eigensolve {ts['eigensolve']:.2f} s, residual {ts['residual']:.2f} s) = {t_bake + t_manifold:.2f} s; "
+              f"scikit-learn fit {tsk:.2f} s; ratio {(t_bake + t_manifold) / tsk:.3f}x")
+    med = lambda xs: sorted(xs)[len(xs) // 2]
+    t_ours = med([r[0] + r[3] for r in runs_ours])
+    t_sk = med(runs_sk)
+    load = os.getloadavg()
+    print(f"time (median of {len(runs_ours)}): ours {t_ours:.2f} s, scikit-learn fit {t_sk:.2f} s "
+          f"(load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, {os.cpu_count()} CPUs)")
+    ratio = t_ours / t_sk
     print(f"speed bar: ours {ratio:.3f}x scikit-learn's fit ({'PASS' if ratio <= 0.15 else 'MISS'} at <= 0.15x)")
     ok = worst <= 0.02 and pc >= 0.99 and ours["dof"] == elbow(rv_sk)
     print("PASS" if ok else "FAIL", f"(max |rv difference| {worst:.4f} <= 0.02, Procrustes {pc:.4f} >= 0.99, same dof)")

@@ -224,12 +224,19 @@ fn robot_waits_while_the_goal_is_blocked_then_reaches_it_smoothly() {
     assert_eq!((state.node(), state.joints()), (10, &[0.0, 40.0][..]));
 }
 
-/// The LTS rule computed here from the node masks alone (independent of the core): the
-/// support of edge (u, v) is u, v and their common neighbours, or all their neighbours when
-/// they have none; the edge is unsafe when a support member's mask overlaps the obstacle
-/// (one view here), checked pixel by pixel.
-fn lts_rejects(r: &Roadmap, obstacle: &RleMask, u: NodeId, v: NodeId) -> bool {
+/// Whether LTS rejects edge (u, v) against `obstacle`: the support is the common neighbours
+/// (or, when there are none, the union of both neighbourhoods) plus u and v; with
+/// `restricted`, only the neighbours w with d(u, w) + d(w, v) <= 2 d(u, v) in joint space
+/// (theta-G: the L1 sum of the joint differences) stay, as the core builds LTS for a
+/// roadmap with poses; without it, the thesis's support.
+fn lts_rejects(r: &Roadmap, obstacle: &RleMask, u: NodeId, v: NodeId, restricted: bool) -> bool {
     let g = r.graph();
+    let poses = r.poses().unwrap();
+    let d = |a: NodeId, b: NodeId| {
+        (0..2)
+            .map(|j| (poses[2 * a as usize + j] - poses[2 * b as usize + j]).abs())
+            .sum::<f64>()
+    };
     let nu: Vec<NodeId> = g.neighbor_ids(u).to_vec();
     let nv: Vec<NodeId> = g.neighbor_ids(v).to_vec();
     let common: Vec<NodeId> = nu
@@ -237,11 +244,14 @@ fn lts_rejects(r: &Roadmap, obstacle: &RleMask, u: NodeId, v: NodeId) -> bool {
         .copied()
         .filter(|x| nv.contains(x) && *x != u && *x != v)
         .collect();
-    let mut support = if common.is_empty() {
+    let mut support: Vec<NodeId> = if common.is_empty() {
         nu.iter().chain(&nv).copied().collect()
     } else {
         common
     };
+    if restricted {
+        support.retain(|&w| d(u, w) + d(w, v) <= 2.0 * d(u, v));
+    }
     support.extend([u, v]);
     let masks = r.masks().unwrap();
     support.iter().any(|&q| {
@@ -313,10 +323,13 @@ fn travel(
 }
 
 #[test]
-fn lts_rejects_edges_whose_swept_area_crosses_an_obstacle_between_free_nodes() {
+fn robots_check_edges_with_lts_on_joint_space_supports() {
     let r = grid_robot();
-    // The obstacle covers the centre node (2, 2) only: every other node stays free, but the
-    // swept images of the edges around it (their neighbourhoods) overlap it.
+    // The obstacle covers the centre node (2, 2) only: every other node stays free. On this
+    // 4-neighbour grid no edge has a common neighbour, so the thesis's LTS falls back to
+    // N(u) ∪ N(v), which holds the centre for every edge next to it, and closes the ring
+    // round it; the block moving between two neighbouring cells never meets the centre, and
+    // the joint-space support (the neighbours within each edge's ellipse) keeps those edges.
     let obstacle = block(2, 2);
     let blocked = |u: NodeId| {
         let m = r.masks().unwrap().get(u, 0);
@@ -325,27 +338,34 @@ fn lts_rejects_edges_whose_swept_area_crosses_an_obstacle_between_free_nodes() {
     assert_eq!((0..N * N).filter(|&u| blocked(u)).collect::<Vec<_>>(), [12]);
     let (start, goal) = (10, 14);
     let nodes_only = |u: NodeId, v: NodeId| !blocked(u) && !blocked(v);
-    let lts = |u: NodeId, v: NodeId| nodes_only(u, v) && !lts_rejects(&r, &obstacle, u, v);
-    let (plain, oracle) = (
-        dijkstra(&r, start, &nodes_only)[goal as usize],
-        dijkstra(&r, start, &lts)[goal as usize],
+    let thesis =
+        |u: NodeId, v: NodeId| nodes_only(u, v) && !lts_rejects(&r, &obstacle, u, v, false);
+    let joint = |u: NodeId, v: NodeId| nodes_only(u, v) && !lts_rejects(&r, &obstacle, u, v, true);
+    let hops =
+        |allowed: &dyn Fn(NodeId, NodeId) -> bool| dijkstra(&r, start, allowed)[goal as usize];
+    // Around the centre: 6 hops with node checks, 8 with the thesis's support, 6 with the
+    // joint-space one.
+    assert_eq!(
+        (hops(&nodes_only), hops(&thesis), hops(&joint)),
+        (120.0, 160.0, 120.0)
     );
-    // Around the centre: 6 hops with node checks only, 8 once LTS closes the ring round it.
-    assert_eq!((plain, oracle), (120.0, 160.0));
 
     let path = travel(RobotLocalPlanner::Lts, &obstacle, start, goal);
-    assert_eq!(path.len() as f64 * 20.0, oracle, "{path:?}");
+    assert_eq!(path.len() as f64 * 20.0, hops(&joint), "{path:?}");
     for &(u, v) in &path {
         assert!(
-            lts(u, v),
+            joint(u, v),
             "edge {u}-{v} crosses the obstacle's swept area: {path:?}"
         );
     }
-    // Without the local planner the robot takes the shorter way over such an edge (both
-    // endpoints free).
+    assert!(path.iter().any(|&(u, v)| !thesis(u, v)), "{path:?}");
+    // A support that holds the obstacle rejects the edge: the centre's own edges.
+    for v in [7, 11, 13, 17] {
+        assert!(lts_rejects(&r, &obstacle, 12, v, true));
+    }
+    // Without the local planner the robot takes the same 6 hops (both endpoints free).
     let path = travel(RobotLocalPlanner::None, &obstacle, start, goal);
-    assert_eq!(path.len() as f64 * 20.0, plain, "{path:?}");
-    assert!(path.iter().any(|&(u, v)| !lts(u, v)), "{path:?}");
+    assert_eq!(path.len() as f64 * 20.0, hops(&nodes_only), "{path:?}");
 }
 
 /// A mobile base on a line: 5 nodes, columns `x` (linear, metres: 0, 0.5, .., 2) and

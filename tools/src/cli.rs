@@ -2,8 +2,7 @@
 //! documented command lines) and [`run`], which hands each subcommand to its module.
 
 use crate::commands::{
-    atlas, bake, body, evaluate, experiment, export, inspect, manifold, office, plan, reach,
-    robots,
+    atlas, bake, body, evaluate, experiment, export, inspect, manifold, office, plan, reach, robots,
 };
 use clap::{Parser, Subcommand};
 

@@ -9,9 +9,9 @@ use visual_roadmap::NodeId;
 use visual_roadmap::collision::{LocalPlanner, ObstacleMasks};
 use visual_roadmap::imageset::pose::nearest_pose;
 use visual_roadmap::imageset::pose::{ParamKind, PoseParam};
-use visual_roadmap::local_planner::Lts;
 use visual_roadmap::planning::dynamic::{DynamicPlanner, StepEvent};
 use visual_roadmap::planning::{PlanError, nearest_free_node};
+use visual_roadmap::roadmap::EdgeWeights;
 use visual_roadmap::roadmap::Roadmap;
 
 use super::components::{
@@ -37,12 +37,26 @@ fn build_planner(
     let graph = Arc::new(r.graph().clone());
     let local: Option<Arc<dyn LocalPlanner + Send>> = match robot.local_planner {
         RobotLocalPlanner::None => None,
+        // LTS as the core builds it for a roadmap: supports restricted to each edge's
+        // joint-space neighbourhood when the roadmap has poses.
         RobotLocalPlanner::Lts => Some(Arc::new(
-            Lts::new(Arc::clone(&graph), Arc::clone(masks)).map_err(|e| e.to_string())?,
+            visual_roadmap::export::lts(r, Arc::clone(&graph)).map_err(|e| e.to_string())?,
         )),
     };
     let mut planner = DynamicPlanner::new(graph, Arc::clone(masks), local, start, start)
         .map_err(|e| e.to_string())?;
+    // Shortcuts may then use checked joint-space segments, which playback interpolates.
+    if let Some(poses) = r.poses()
+        && !r.pose_params().is_empty()
+    {
+        planner = planner
+            .with_poses(
+                r.pose_params(),
+                poses,
+                r.bake_params().weights == EdgeWeights::Motion,
+            )
+            .map_err(|e| e.to_string())?;
+    }
     for (obstacle, o) in obstacles {
         if let Err(e) =
             planner.set_obstacle(obstacle.index_u32(), ObstacleMasks::new(o.views.clone()))
