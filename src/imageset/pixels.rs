@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::View;
 use super::error::{ImageSetError, Size};
-use super::scan::image_error;
+use super::scan::{image_error, with_len};
 
 /// How [`ImageSet::load_pixels`](super::ImageSet::load_pixels) turns images into rows.
 #[derive(Clone, Serialize, Deserialize, PartialEq, Eq, Debug)]
@@ -134,17 +134,6 @@ pub(crate) fn decode_dynamic_bytes(
         })?
         .decode()
         .map_err(|e| with_len(image_error(path, e, false), bytes.len()))
-}
-
-/// An error for in-memory bytes: a truncation names their length (not a file's on disk).
-pub(crate) fn with_len(e: ImageSetError, len: usize) -> ImageSetError {
-    match e {
-        ImageSetError::TruncatedImage { path, .. } => ImageSetError::TruncatedImage {
-            path,
-            bytes: len as u64,
-        },
-        e => e,
-    }
 }
 
 /// Luma of an 8-bit RGB pixel (Rec. 709 weights, rounded half up).

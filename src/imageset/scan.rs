@@ -252,7 +252,7 @@ pub(crate) fn read_size_bytes(path: &Path, bytes: &[u8]) -> Result<Size, ImageSe
         .with_guessed_format()
         .map_err(io_err(path))?
         .into_dimensions()
-        .map_err(|e| super::pixels::with_len(image_error(path, e, true), bytes.len()))?;
+        .map_err(|e| with_len(image_error(path, e, true), bytes.len()))?;
     Ok(Size::new(w, h))
 }
 
@@ -279,4 +279,15 @@ pub(crate) fn check_common_size(
         });
     }
     Ok(first)
+}
+
+/// An error for in-memory bytes: a truncation names their length (not a file's on disk).
+pub(crate) fn with_len(e: ImageSetError, len: usize) -> ImageSetError {
+    match e {
+        ImageSetError::TruncatedImage { path, .. } => ImageSetError::TruncatedImage {
+            path,
+            bytes: len as u64,
+        },
+        e => e,
+    }
 }
