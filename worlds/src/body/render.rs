@@ -9,9 +9,7 @@ use rand_distr::{Distribution, Normal};
 
 use super::world::{BodyWorld, Colors, Rgb as Rgb8};
 use crate::robots::geom2::{P2, Shape2};
-
-/// Half the diagonal of a pixel (see the robots renderer: signed distances are 1-Lipschitz).
-const HALF_DIAG: f64 = std::f64::consts::SQRT_2 / 2.0 + 1e-9;
+use crate::robots::render::paint_shapes;
 
 /// The two views of a body-schema set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -297,62 +295,12 @@ impl BodyRenderer {
     /// Paints pixel-space shapes (later over earlier) onto `base`; returns the image and the
     /// any-sub-sample coverage mask of the shapes.
     fn paint(&self, base: &RgbImage, shapes: &[(Shape2, Rgb8)]) -> (RgbImage, Vec<bool>) {
-        let size = self.world.size as usize;
-        let mut img = base.clone();
-        let mut mask = vec![false; size * size];
-        let Some((x0, y0, x1, y1)) = pixel_range(shapes.iter().map(|s| &s.0), size) else {
-            return (img, mask);
-        };
-        let ss = self.world.supersample as usize;
-        let inv = 1.0 / (ss * ss) as f64;
-        let mut d = vec![0.0f64; shapes.len()];
-        for py in y0..y1 {
-            for px in x0..x1 {
-                let c = [px as f64 + 0.5, py as f64 + 0.5];
-                for (k, (s, _)) in shapes.iter().enumerate() {
-                    d[k] = s.sdf(c);
-                }
-                if d.iter().all(|&v| v > HALF_DIAG) {
-                    continue;
-                }
-                let bg = *img.get_pixel(px as u32, py as u32);
-                let top = (0..shapes.len()).rev().find(|&k| d[k] <= HALF_DIAG);
-                let pure = top.filter(|&k| d[k] <= -HALF_DIAG);
-                let out = if let Some(k) = pure {
-                    mask[py * size + px] = true;
-                    let c = shapes[k].1;
-                    Rgb([c.0, c.1, c.2])
-                } else {
-                    let mut acc = [0.0f64; 3];
-                    let mut any = false;
-                    for j in 0..ss {
-                        for i in 0..ss {
-                            let p = [
-                                px as f64 + (i as f64 + 0.5) / ss as f64,
-                                py as f64 + (j as f64 + 0.5) / ss as f64,
-                            ];
-                            let hit = (0..shapes.len())
-                                .rev()
-                                .find(|&k| d[k] <= HALF_DIAG && shapes[k].0.sdf(p) <= 0.0);
-                            let col = match hit {
-                                Some(k) => {
-                                    any = true;
-                                    rgbf(shapes[k].1)
-                                }
-                                None => [bg[0] as f64, bg[1] as f64, bg[2] as f64],
-                            };
-                            for ch in 0..3 {
-                                acc[ch] += col[ch];
-                            }
-                        }
-                    }
-                    mask[py * size + px] = any;
-                    to_u8(acc.map(|a| a * inv))
-                };
-                img.put_pixel(px as u32, py as u32, out);
-            }
-        }
-        (img, mask)
+        paint_shapes(
+            base,
+            shapes,
+            self.world.size as usize,
+            self.world.supersample as usize,
+        )
     }
 }
 
@@ -367,32 +315,4 @@ fn floor_color(base: [f64; 3], p: P2) -> [f64; 3] {
     let shade = 5.0 * (1.3 * x + 0.4).sin() + 4.0 * (1.1 * y - 0.7).cos() + 4.0 * alt;
     let g = if grout { -14.0 } else { 0.0 };
     base.map(|b| b + shade + g)
-}
-
-/// Pixel rectangle `[x0, x1) x [y0, y1)` covering the shapes' bounds, clamped to the image.
-fn pixel_range<'a>(
-    shapes: impl Iterator<Item = &'a Shape2>,
-    size: usize,
-) -> Option<(usize, usize, usize, usize)> {
-    let mut bb = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
-    for s in shapes {
-        let b = s.bounds();
-        bb = [
-            bb[0].min(b[0]),
-            bb[1].min(b[1]),
-            bb[2].max(b[2]),
-            bb[3].max(b[3]),
-        ];
-    }
-    if bb[0] > bb[2] {
-        return None;
-    }
-    let clamp = |v: f64| v.max(0.0).min(size as f64) as usize;
-    let (x0, y0, x1, y1) = (
-        clamp(bb[0].floor()),
-        clamp(bb[1].floor()),
-        clamp(bb[2].ceil() + 1.0),
-        clamp(bb[3].ceil() + 1.0),
-    );
-    (x0 < x1 && y0 < y1).then_some((x0, y0, x1, y1))
 }

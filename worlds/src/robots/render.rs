@@ -255,66 +255,14 @@ impl Renderer {
     }
 
     /// Paints pixel-space shapes (later over earlier) onto the top-view background; returns
-    /// the image and the any-sub-sample coverage mask.
+    /// the image and the any-sub-sample coverage mask ([`paint_shapes`]).
     fn paint_planar(&self, shapes: &[(Shape2, Rgb8)]) -> (RgbImage, Vec<bool>) {
-        let size = self.world.size as usize;
-        let mut img = self.backgrounds[0].clone();
-        let mut mask = vec![false; size * size];
-        let Some((x0, y0, x1, y1)) = pixel_range(shapes.iter().map(|s| &s.0), size) else {
-            return (img, mask);
-        };
-        let ss = self.world.supersample as usize;
-        let inv = 1.0 / (ss * ss) as f64;
-        let mut d = vec![0.0f64; shapes.len()];
-        for py in y0..y1 {
-            for px in x0..x1 {
-                let c = [px as f64 + 0.5, py as f64 + 0.5];
-                for (k, (s, _)) in shapes.iter().enumerate() {
-                    d[k] = s.sdf(c);
-                }
-                if d.iter().all(|&v| v > HALF_DIAG) {
-                    continue;
-                }
-                mask[py * size + px] = true;
-                let bg = *img.get_pixel(px as u32, py as u32);
-                // Topmost shape covering the whole pixel, with nothing above touching it.
-                let top = (0..shapes.len()).rev().find(|&k| d[k] <= HALF_DIAG);
-                let pure = top.filter(|&k| d[k] <= -HALF_DIAG);
-                let out = if let Some(k) = pure {
-                    let c = shapes[k].1;
-                    Rgb([c.0, c.1, c.2])
-                } else {
-                    let mut acc = [0.0f64; 3];
-                    let mut any = false;
-                    for j in 0..ss {
-                        for i in 0..ss {
-                            let p = [
-                                px as f64 + (i as f64 + 0.5) / ss as f64,
-                                py as f64 + (j as f64 + 0.5) / ss as f64,
-                            ];
-                            let hit = (0..shapes.len())
-                                .rev()
-                                .find(|&k| d[k] <= HALF_DIAG && shapes[k].0.sdf(p) <= 0.0);
-                            let col = match hit {
-                                Some(k) => {
-                                    any = true;
-                                    let c = shapes[k].1;
-                                    [c.0 as f64, c.1 as f64, c.2 as f64]
-                                }
-                                None => [bg[0] as f64, bg[1] as f64, bg[2] as f64],
-                            };
-                            for ch in 0..3 {
-                                acc[ch] += col[ch];
-                            }
-                        }
-                    }
-                    mask[py * size + px] = any;
-                    to_u8(acc.map(|a| a * inv))
-                };
-                img.put_pixel(px as u32, py as u32, out);
-            }
-        }
-        (img, mask)
+        paint_shapes(
+            &self.backgrounds[0],
+            shapes,
+            self.world.size as usize,
+            self.world.supersample as usize,
+        )
     }
 
     /// The robot's planar shapes in pixel coordinates with their colours.
@@ -503,6 +451,73 @@ impl Renderer {
     pub fn collides_image(&self, q: &[f64], scene: usize) -> bool {
         (0..self.backgrounds.len()).all(|v| self.overlaps_in_view(q, scene, v))
     }
+}
+
+/// Paints pixel-space shapes (later over earlier) onto `base` (`size` x `size`, `ss` x `ss`
+/// sub-samples per mixed pixel); returns the image and the any-sub-sample coverage mask.
+/// The robot worlds' top view and the body-schema world share it.
+pub(crate) fn paint_shapes(
+    base: &RgbImage,
+    shapes: &[(Shape2, Rgb8)],
+    size: usize,
+    ss: usize,
+) -> (RgbImage, Vec<bool>) {
+    let mut img = base.clone();
+    let mut mask = vec![false; size * size];
+    let Some((x0, y0, x1, y1)) = pixel_range(shapes.iter().map(|s| &s.0), size) else {
+        return (img, mask);
+    };
+    let inv = 1.0 / (ss * ss) as f64;
+    let mut d = vec![0.0f64; shapes.len()];
+    for py in y0..y1 {
+        for px in x0..x1 {
+            let c = [px as f64 + 0.5, py as f64 + 0.5];
+            for (k, (s, _)) in shapes.iter().enumerate() {
+                d[k] = s.sdf(c);
+            }
+            if d.iter().all(|&v| v > HALF_DIAG) {
+                continue;
+            }
+            mask[py * size + px] = true;
+            let bg = *img.get_pixel(px as u32, py as u32);
+            // Topmost shape covering the whole pixel, with nothing above touching it.
+            let top = (0..shapes.len()).rev().find(|&k| d[k] <= HALF_DIAG);
+            let pure = top.filter(|&k| d[k] <= -HALF_DIAG);
+            let out = if let Some(k) = pure {
+                let c = shapes[k].1;
+                Rgb([c.0, c.1, c.2])
+            } else {
+                let mut acc = [0.0f64; 3];
+                let mut any = false;
+                for j in 0..ss {
+                    for i in 0..ss {
+                        let p = [
+                            px as f64 + (i as f64 + 0.5) / ss as f64,
+                            py as f64 + (j as f64 + 0.5) / ss as f64,
+                        ];
+                        let hit = (0..shapes.len())
+                            .rev()
+                            .find(|&k| d[k] <= HALF_DIAG && shapes[k].0.sdf(p) <= 0.0);
+                        let col = match hit {
+                            Some(k) => {
+                                any = true;
+                                let c = shapes[k].1;
+                                [c.0 as f64, c.1 as f64, c.2 as f64]
+                            }
+                            None => [bg[0] as f64, bg[1] as f64, bg[2] as f64],
+                        };
+                        for ch in 0..3 {
+                            acc[ch] += col[ch];
+                        }
+                    }
+                }
+                mask[py * size + px] = any;
+                to_u8(acc.map(|a| a * inv))
+            };
+            img.put_pixel(px as u32, py as u32, out);
+        }
+    }
+    (img, mask)
 }
 
 /// Whether any sub-sample of pixel `(px, py)` lies in `s` (pixel coordinates).
