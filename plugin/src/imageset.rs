@@ -258,18 +258,15 @@ impl ManifestBake {
                 ManifestMasks::Off => MaskChoice::Off,
             },
             mask_threshold: self.mask_threshold,
-            edges: EdgeOptions {
-                rule: match self.edges {
+            edges: EdgeOptions::from_settings(
+                match self.edges {
                     ManifestEdges::Union => EdgeRule::Union,
                     ManifestEdges::Mutual => EdgeRule::Mutual,
                 },
-                degree_cap: self.degree_cap,
-                prune_factor: self.prune,
-                reconnect: !self.no_reconnect
-                    && (self.edges != ManifestEdges::Union
-                        || self.degree_cap.is_some()
-                        || self.prune.is_some()),
-            },
+                self.degree_cap,
+                self.prune,
+                self.no_reconnect,
+            ),
             weights: match self.weights {
                 ManifestWeights::Auto => WeightChoice::Auto,
                 ManifestWeights::Image => WeightChoice::Image,

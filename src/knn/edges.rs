@@ -57,6 +57,24 @@ impl EdgeOptions {
         }
     }
 
+    /// The options as the bake's settings name them (`roadmap bake --edges --degree-cap
+    /// --prune --no-reconnect`, the plugin's image-set manifest): reconnection is on, unless
+    /// `no_reconnect`, whenever the rule, the cap or the pruning can drop a union edge.
+    pub fn from_settings(
+        rule: EdgeRule,
+        degree_cap: Option<usize>,
+        prune_factor: Option<f32>,
+        no_reconnect: bool,
+    ) -> EdgeOptions {
+        EdgeOptions {
+            rule,
+            degree_cap,
+            prune_factor,
+            reconnect: !no_reconnect
+                && (rule != EdgeRule::Union || degree_cap.is_some() || prune_factor.is_some()),
+        }
+    }
+
     /// A one-line description (`union`, `mutual, degree cap 20, prune 3x`).
     pub fn describe(&self) -> String {
         let mut s = match self.rule {

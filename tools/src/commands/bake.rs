@@ -312,18 +312,15 @@ impl BakeArgs {
             labels,
             masks,
             mask_threshold: self.mask_threshold,
-            edges: EdgeOptions {
-                rule: match self.edges {
+            edges: EdgeOptions::from_settings(
+                match self.edges {
                     EdgesArg::Union => EdgeRule::Union,
                     EdgesArg::Mutual => EdgeRule::Mutual,
                 },
-                degree_cap: self.degree_cap,
-                prune_factor: self.prune,
-                reconnect: !self.no_reconnect
-                    && (self.edges != EdgesArg::Union
-                        || self.degree_cap.is_some()
-                        || self.prune.is_some()),
-            },
+                self.degree_cap,
+                self.prune,
+                self.no_reconnect,
+            ),
             weights: match self.weights {
                 WeightsArg::Auto => WeightChoice::Auto,
                 WeightsArg::Image => WeightChoice::Image,
