@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use std::f32::consts::TAU;
 use visual_roadmap::collision::{NodeMasks, ObstacleMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId, NodeMask};
+use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::local_planner::Lts;
 use visual_roadmap::planning::{Endpoint, Planner, Strategy};
 
@@ -117,26 +118,72 @@ fn queries_5000(c: &mut Criterion) {
         )
         .unwrap(),
     );
-    let lts = Lts::new(graph.clone(), masks.clone()).unwrap();
+    // The poses as a roadmap with `poses.csv` has them (radians, as `_rad` columns: the
+    // roadmap's joint-space LTS and motion weights read the same values).
+    let params: Vec<PoseParam> = ["q0_rad", "q1_rad", "q2_rad"]
+        .iter()
+        .map(|name| PoseParam::from_name(name))
+        .collect();
+    let poses: Vec<f64> = q.iter().flat_map(|p| p.map(f64::from)).collect();
     let obstacle = ObstacleMasks::new(vec![box_mask(46, 54, 18, 46)]);
-    let mut planner = Planner::new(&graph)
-        .with_node_masks(&masks)
+    bench_queries(
+        c,
+        "query_5000_obstacle_lts",
+        &graph,
+        &masks,
+        &obstacle,
+        None,
+        &mut rng,
+    );
+    bench_queries(
+        c,
+        "query_5000_obstacle_joint_lts",
+        &graph,
+        &masks,
+        &obstacle,
+        Some((&params, &poses)),
+        &mut rng,
+    );
+}
+
+/// Queries on `graph` with LTS edge checks: the thesis's supports (`joints` `None`) or
+/// supports restricted to each edge's joint-space ellipse with joint-space motion weights
+/// and shortcuts (the defaults of a roadmap baked with poses).
+fn bench_queries(
+    c: &mut Criterion,
+    name: &str,
+    graph: &std::sync::Arc<Graph>,
+    masks: &std::sync::Arc<NodeMasks>,
+    obstacle: &ObstacleMasks,
+    joints: Option<(&[PoseParam], &[f64])>,
+    rng: &mut ChaCha8Rng,
+) {
+    let n = graph.node_count();
+    let mut lts = Lts::new(graph.clone(), masks.clone()).unwrap();
+    if let Some((params, poses)) = joints {
+        lts = lts.with_poses(params, poses).unwrap();
+    }
+    let mut planner = Planner::new(graph)
+        .with_node_masks(masks)
         .unwrap()
         .with_local_planner(&lts);
+    if let Some((params, poses)) = joints {
+        planner = planner.with_poses(params, poses).with_motion_weights(true);
+    }
     planner.set_obstacles(vec![obstacle.clone()]).unwrap();
     let free = planner.free().clone();
-    let pairs = support::free_pairs(&mut rng, n, &free, 64);
+    let pairs = support::free_pairs(rng, n, &free, 64);
     let found = pairs
         .iter()
         .filter(|&&(s, t)| planner.plan(&Endpoint::Node(s), &Endpoint::Node(t)).is_ok())
         .count();
     eprintln!(
-        "queries_5000: {} of {n} nodes free, {found} of {} pairs found, {} edges",
+        "{name}: {} of {n} nodes free, {found} of {} pairs found, {} edges",
         free.free_count(),
         pairs.len(),
         graph.edge_count()
     );
-    let mut g = c.benchmark_group("query_5000_obstacle_lts");
+    let mut g = c.benchmark_group(name);
     let mut k = 0;
     g.bench_function("plan_warm_edge_cache", |b| {
         b.iter(|| {

@@ -270,27 +270,33 @@ pub enum RoadmapFileError {
         /// What does not match (the stated and the computed CRC-32, or the missing line).
         what: String,
     },
-    /// A field (or enum variant) this version does not know.
-    #[error(
-        "{path}: not a valid baked roadmap at {position}: unknown {kind} `{found}`{outer}{hint}. Re-bake it with `roadmap bake` instead of editing it"
-    )]
-    UnknownField {
-        /// The file.
-        path: PathBuf,
-        /// `line:column` of the field.
-        position: String,
-        /// `field` or `variant`.
-        kind: &'static str,
-        /// The name found.
-        found: String,
-        /// ` in <struct>` when known, else empty.
-        outer: String,
-        /// `; did you mean `x`?` naming the nearest known name, else empty.
-        hint: String,
-    },
+    /// A field (or enum variant) this version does not know (boxed: the error type stays
+    /// small for every `Result` that carries it).
+    #[error("{0}")]
+    UnknownField(Box<UnknownField>),
     /// Serialising failed (should not happen for valid data).
     #[error("could not serialise the roadmap: {0}")]
     Serialize(String),
+}
+
+/// A field (or enum variant) of a roadmap file that this version does not know.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error(
+    "{path}: not a valid baked roadmap at {position}: unknown {kind} `{found}`{outer}{hint}. Re-bake it with `roadmap bake` instead of editing it"
+)]
+pub struct UnknownField {
+    /// The file.
+    pub path: PathBuf,
+    /// `line:column` of the field.
+    pub position: String,
+    /// `field` or `variant`.
+    pub kind: &'static str,
+    /// The name found.
+    pub found: String,
+    /// ` in <struct>` when known, else empty.
+    pub outer: String,
+    /// `; did you mean `x`?` naming the nearest known name, else empty.
+    pub hint: String,
 }
 
 impl Roadmap {
@@ -910,7 +916,7 @@ fn parse_error(e: ron::error::SpannedError, path: &Path, line_offset: usize) -> 
                     format!("; known: {}", expected.join(", "))
                 }
             });
-        RoadmapFileError::UnknownField {
+        RoadmapFileError::UnknownField(Box::new(UnknownField {
             path: path.to_path_buf(),
             position: position.clone(),
             kind,
@@ -920,7 +926,7 @@ fn parse_error(e: ron::error::SpannedError, path: &Path, line_offset: usize) -> 
                 .map(|o| format!(" in `{o}`"))
                 .unwrap_or_default(),
             hint,
-        }
+        }))
     };
     match &e.code {
         ron::Error::NoSuchStructField {

@@ -25,8 +25,31 @@ fn brute_overlap(a: &RleMask, b: &RleMask) -> u64 {
         .count() as u64
 }
 
+/// `m` grown by `r` pixels (Chebyshev), by brute force over every pixel pair.
+fn brute_grow(m: &RleMask, r: u32) -> RleMask {
+    let (w, h) = (m.width() as i64, m.height() as i64);
+    let bits = m.to_bits();
+    let on: Vec<(i64, i64)> = (0..w * h)
+        .filter(|&i| bits[i as usize])
+        .map(|i| (i % w, i / w))
+        .collect();
+    RleMask::from_predicate(m.width(), m.height(), |i| {
+        let (x, y) = ((i as i64) % w, (i as i64) / w);
+        on.iter()
+            .any(|&(a, b)| (a - x).abs() <= r as i64 && (b - y).abs() <= r as i64)
+    })
+}
+
 #[test]
 fn a_blocked_start_is_linked_to_free_nodes_by_safe_links_and_warned_about() {
+    // The default slack (1/16 of the image side) and none.
+    for slack in [None, Some(0)] {
+        blocked_starts_are_linked(slack);
+    }
+}
+
+fn blocked_starts_are_linked(slack: Option<u32>) {
+    let r = slack.unwrap_or(visual_roadmap::planning::default_start_slack_px(W, H));
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let mut cases = 0;
     for _ in 0..6 {
@@ -41,6 +64,7 @@ fn a_blocked_start_is_linked_to_free_nodes_by_safe_links_and_warned_about() {
             .unwrap()
             .with_local_planner(&lp);
         planner.set_obstacles(vec![obstacle.clone()]).unwrap();
+        planner.start_slack_px = slack;
         let blocked: Vec<NodeId> = (0..300).filter(|&u| !free.is_free(u)).collect();
         for &s in blocked.iter().take(5) {
             let t = loop {
@@ -73,9 +97,9 @@ fn a_blocked_start_is_linked_to_free_nodes_by_safe_links_and_warned_about() {
                 }]
             );
             // The link leaves the start without sweeping through obstacle pixels other than
-            // those the start's own image already covers (exact swept disc).
+            // those within the slack of the start's own image (exact swept disc).
             let link = swept(w.pos[s as usize], w.pos[p.nodes[1] as usize]);
-            let reduced = wall.difference(w.masks.get(s, 0));
+            let reduced = wall.difference(&brute_grow(w.masks.get(s, 0), r));
             assert_eq!(
                 brute_overlap(&link, &reduced),
                 0,
@@ -97,7 +121,10 @@ fn a_blocked_start_is_linked_to_free_nodes_by_safe_links_and_warned_about() {
             assert!(p.length >= rest + offset - 1e-3);
         }
     }
-    assert!(cases >= 10, "only {cases} blocked starts planned");
+    assert!(
+        cases >= 10,
+        "only {cases} blocked starts planned (slack {slack:?})"
+    );
 }
 
 #[test]

@@ -143,7 +143,7 @@ fn damaged_files_give_clear_errors() {
     // Unknown fields and variants name the nearest known one.
     let e = load_text(&edited(&good, "  edges: [", "  evil: 1,\n  edges: ["));
     assert!(
-        matches!(e, RoadmapFileError::UnknownField { .. }) && e.to_string().contains("`evil`"),
+        matches!(e, RoadmapFileError::UnknownField(_)) && e.to_string().contains("`evil`"),
         "{e}"
     );
     let e = load_text(&edited(&good, "allow_disconnected", "allow_disconected"));

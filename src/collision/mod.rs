@@ -212,6 +212,18 @@ impl ObstacleMasks {
         }
     }
 
+    /// This obstacle with the pixels of `robot` grown by `slack_px` (Chebyshev distance) taken
+    /// out: [`ObstacleMasks::without`] for the links of a start the image test rejects, where
+    /// the robot moving away from where it stands shifts its silhouette by a few pixels along
+    /// the same overlap (`slack_px` 0 is [`ObstacleMasks::without`]).
+    pub fn without_near(&self, robot: &[RleMask], slack_px: u32) -> ObstacleMasks {
+        if slack_px == 0 {
+            return self.without(robot);
+        }
+        let grown: Vec<RleMask> = robot.iter().map(|r| scene::dilate(r, slack_px)).collect();
+        self.without(&grown)
+    }
+
     /// Overlapping pixels per view between the obstacle and `robot`.
     pub fn overlap_per_view(&self, robot: &[RleMask]) -> Vec<u64> {
         self.views

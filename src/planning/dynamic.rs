@@ -21,7 +21,7 @@
 
 use super::PlanError;
 use super::edge_cache::EdgeCache;
-use super::planner::{link_blocked_node, nearest_by_graph, plan_lazy};
+use super::planner::{default_start_slack_px, link_blocked_node, nearest_by_graph, plan_lazy};
 use super::search::{SearchSpace, Strategy};
 use super::shortcut::{
     ShortcutContext, ShortcutOptions, ShortcutReport, can_connect, median_edge_weight, shortcut,
@@ -90,6 +90,9 @@ pub struct DynamicPlanner {
     /// Path shortcutting after each replan (as [`super::Planner::shortcut`]): on by default,
     /// applied only with a local planner.
     pub shortcut: ShortcutOptions,
+    /// Slack around the robot's own pixels when an obstacle came onto its node (as
+    /// [`super::Planner::start_slack_px`]; `None`: [`super::default_start_slack_px`]).
+    pub start_slack_px: Option<u32>,
 }
 
 impl DynamicPlanner {
@@ -139,6 +142,7 @@ impl DynamicPlanner {
             strategy: Strategy::default(),
             keep_valid_path: true,
             shortcut: ShortcutOptions::default(),
+            start_slack_px: None,
         })
     }
 
@@ -353,6 +357,10 @@ impl DynamicPlanner {
                 self.union.as_ref(),
                 self.current,
                 10,
+                self.start_slack_px.unwrap_or_else(|| {
+                    let (w, h) = self.masks.sizes().first().copied().unwrap_or((16, 16));
+                    default_start_slack_px(w, h)
+                }),
             );
             if links.is_empty() {
                 return StepEvent::Blocked(PlanError::StartInCollision {

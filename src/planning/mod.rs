@@ -20,7 +20,8 @@ pub mod shortcut;
 pub use dynamic::{DynamicPlanner, StepEvent};
 pub use endpoint::{Endpoint, ImageEndpoint};
 pub use planner::{
-    EdgeCache, GoalPolicy, PlanNote, PlannedPath, Planner, StartPolicy, nearest_free_node,
+    EdgeCache, GoalPolicy, PlanNote, PlannedPath, Planner, StartPolicy, default_start_slack_px,
+    nearest_free_node,
 };
 pub use render::render_path;
 pub use search::{SearchSpace, Strategy};

@@ -27,12 +27,19 @@ pub enum StartPolicy {
     /// overlaps an obstacle the path carries a [`PlanNote::StartOverlaps`] warning, and the
     /// start is linked to the nearest free nodes it can reach (its free roadmap neighbours
     /// first, then the nearest free nodes by graph distance), each link checked by the local
-    /// planner against the obstacles less the start's own pixels (where the robot is, the
-    /// overlap is the images' error). Default.
+    /// planner against the obstacles less the start's own pixels grown by
+    /// [`Planner::start_slack_px`] (where the robot is, the overlap is the images' error).
+    /// Default.
     #[default]
     RobotIsHere,
     /// A start whose image collides is an error ([`PlanError::StartInCollision`]).
     Reject,
+}
+
+/// The default of [`Planner::start_slack_px`] for `width` x `height` images: 1/16 of the
+/// smaller side, at least 1 (4 px at 64 x 64).
+pub fn default_start_slack_px(width: u32, height: u32) -> u32 {
+    (width.min(height) / 16).max(1)
 }
 
 /// How a goal whose image the obstacle test rejects is treated.
@@ -229,6 +236,14 @@ pub struct Planner<'a> {
     pub strategy: Strategy,
     /// A start the image test rejects. Default [`StartPolicy::RobotIsHere`].
     pub start_policy: StartPolicy,
+    /// Under [`StartPolicy::RobotIsHere`], the links of a start the image test rejects are
+    /// checked against the obstacles less the start's own pixels grown by this many pixels
+    /// ([`ObstacleMasks::without_near`]): where the robot stands free although its image
+    /// overlaps an obstacle in every view, the obstacle hides it (or it hides the obstacle),
+    /// and moving away shifts that overlap by a few pixels before it leaves it. `None` (the
+    /// default) is [`default_start_slack_px`] of the node masks' first view; `Some(0)` takes
+    /// out the start's pixels only.
+    pub start_slack_px: Option<u32>,
     /// A goal the image test rejects. Default [`GoalPolicy::Reject`].
     pub goal_policy: GoalPolicy,
     /// Path shortcutting after a path is found (module [`super::shortcut`]): on by default,
@@ -257,6 +272,7 @@ impl<'a> Planner<'a> {
             link_k: 10,
             strategy: Strategy::default(),
             start_policy: StartPolicy::default(),
+            start_slack_px: None,
             goal_policy: GoalPolicy::default(),
             shortcut: ShortcutOptions::default(),
         }
@@ -391,6 +407,15 @@ impl<'a> Planner<'a> {
         }
     }
 
+    /// [`Planner::start_slack_px`], its default taken from the node masks' size.
+    fn start_slack(&self) -> u32 {
+        self.start_slack_px.unwrap_or_else(|| {
+            self.masks
+                .and_then(|m| m.sizes().first().copied())
+                .map_or(1, |(w, h)| default_start_slack_px(w, h))
+        })
+    }
+
     /// Pixels the obstacles share with `robot`, per view (empty without obstacles).
     fn overlap(&self, robot: &[RleMask]) -> Vec<u64> {
         self.union
@@ -430,6 +455,7 @@ impl<'a> Planner<'a> {
                     self.union.as_ref(),
                     u,
                     self.link_k,
+                    self.start_slack(),
                 );
                 if seeds.is_empty() {
                     seeds = self.link_blocked_by_pose(masks, u);
@@ -453,7 +479,8 @@ impl<'a> Planner<'a> {
                         node: None,
                         overlap_px: self.overlap(&img.masks),
                     });
-                    reduced = obstacle.map(|o| o.without(&img.masks));
+                    let slack = self.start_slack();
+                    reduced = obstacle.map(|o| o.without_near(&img.masks, slack));
                     obstacle = reduced.as_ref();
                 }
                 Ok((self.image_links(img, obstacle, "start")?, None))
@@ -631,10 +658,11 @@ impl Planner<'_> {
         let link_k = self.link_k;
         let free = self.free.clone();
         let graph = self.graph;
+        let slack = self.start_slack();
         let Some(index) = self.joint_index() else {
             return Vec::new();
         };
-        let reduced = union.without(masks.node(u));
+        let reduced = union.without_near(masks.node(u), slack);
         let Ok(reduced_free) = free_space(masks, std::slice::from_ref(&reduced)) else {
             return Vec::new();
         };
@@ -804,9 +832,10 @@ pub(crate) fn nearest_by_graph(
 
 /// Links for a node the image test rejects (a robot standing there): of its `k` nearest free
 /// nodes by graph distance, those whose link is safe against `obstacle` less the node's own
-/// pixels: roadmap edges by the local planner's edge test, farther nodes only when the local
+/// pixels grown by `slack_px` ([`ObstacleMasks::without_near`]): roadmap edges by the local planner's edge test, farther nodes only when the local
 /// planner judges the image (without a local planner, node checks only: the superimposed
 /// image).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn link_blocked_node(
     graph: &Graph,
     masks: &NodeMasks,
@@ -815,13 +844,14 @@ pub(crate) fn link_blocked_node(
     obstacle: Option<&ObstacleMasks>,
     u: NodeId,
     k: usize,
+    slack_px: u32,
 ) -> Vec<(NodeId, f32)> {
     let candidates = nearest_by_graph(graph, u, k, |v| free.is_free(v));
     let Some(obstacle) = obstacle else {
         return candidates;
     };
     let own = masks.node(u);
-    let reduced = obstacle.without(own);
+    let reduced = obstacle.without_near(own, slack_px);
     candidates
         .into_par_iter()
         .filter(|&(v, _)| match local {

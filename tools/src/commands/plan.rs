@@ -49,6 +49,12 @@ pub struct PlanArgs {
     /// notes say so); without it such a goal fails, naming the nearest free node.
     #[arg(long)]
     pub nearest_free_goal: bool,
+    /// A start whose image overlaps an obstacle in every view (the robot is there, so the
+    /// obstacle hides it or it hides the obstacle) leaves by links checked against the
+    /// obstacles less its own pixels grown by this many pixels. Default: 1/16 of the
+    /// smaller image side (4 at 64 x 64); 0 takes out its own pixels only.
+    #[arg(long, value_name = "PX")]
+    pub start_slack_px: Option<u32>,
     /// Local planner checking the path's edges against the obstacles (thesis "Local Planner
     /// in VRM"): lts (superimposed common neighbourhood, needs only the roadmap), itp
     /// (segments between tracked points, needs the set's points/), jnst (joined Shi-Tomasi
@@ -272,6 +278,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if args.nearest_free_goal {
         planner.goal_policy = GoalPolicy::NearestFree;
     }
+    planner.start_slack_px = args.start_slack_px;
     planner.set_obstacles(obs)?;
     let free_nodes = planner.free().free_count();
     if args.queries.is_some() {
