@@ -4,7 +4,8 @@
 //! and work from any asset source) and bakes the same [`RoadmapAsset`] a baked
 //! `*.roadmap.ron` gives, off the main thread, in its own rayon pool of cores - 1.
 
-use std::path::PathBuf;
+use std::collections::HashMap;
+use std::path::{Component, Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::task::{Poll, Waker};
 
@@ -14,7 +15,7 @@ use bevy::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use visual_roadmap::bake::{
-    BakeError, BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, NoProgress,
+    BakeError, BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, Progress,
     WeightChoice, bake_recording, default_metric,
 };
 use visual_roadmap::idle::{BehaviourConfig, IdleError};
@@ -39,7 +40,10 @@ use crate::loader::RoadmapAsset;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ImageSetManifest {
-    /// The image-set folder, relative to the manifest's folder. Default: `"set"`.
+    /// The image-set folder, relative to the manifest's folder, or in another asset source
+    /// (`"imagesets://office/set"`: a shipping build keeps the set's images out of the
+    /// processed assets that way, see `docs/plugin.md`, "Shipping builds"). The roadmap
+    /// records the set's path relative to the manifest's folder. Default: `"set"`.
     pub folder: String,
     /// The view folders under `images/` (an asset source cannot be listed, so they are
     /// named here); empty for a flat one-view set (images directly in `images/`).
@@ -276,6 +280,22 @@ impl ManifestBake {
     }
 }
 
+impl ImageSetManifest {
+    /// The core bake's stages expected for this manifest before the set is read (the
+    /// progress estimate; refined from the set once it is built).
+    fn expected_stages(&self) -> usize {
+        let pose_only = self.bake.metric.trim_start().starts_with("pose");
+        let mut n = usize::from(!pose_only) + 1;
+        if self.exemplars && self.bake.labels {
+            n += 1 + usize::from(!self.bake.label_views.is_empty());
+        }
+        if self.bake.masks == ManifestMasks::On {
+            n += 2;
+        }
+        n
+    }
+}
+
 /// Per-asset load settings of an image set (a `.meta` file or
 /// `AssetServer::load_with_settings`).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -294,6 +314,9 @@ pub struct ImageSetLoaderSettings {
 pub struct ImageSetLoader {
     /// The behaviour config used when the load settings give none.
     pub behaviour: BehaviourConfig,
+    /// Where the loader reports its loads' progress (the plugin shares it as the
+    /// [`ImageSetBakes`] resource).
+    pub progress: ImageSetBakes,
 }
 
 /// Why an image set did not load.
@@ -385,6 +408,212 @@ impl From<RoadmapFileError> for ImageSetLoaderError {
     }
 }
 
+/// The stage name of the loader's own first stage: reading the set's files through the
+/// asset source.
+pub const READING_STAGE: &str = "reading the image set";
+
+/// Where an image-set bake stands: the stage running (the loader's [`READING_STAGE`], then
+/// the core bake's own stages: `decode images`, `k-NN (exact)`, `labels from exemplars`,
+/// ...) and how far it is. Read it from the [`ImageSetBakes`] resource.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BakeStatus {
+    /// The stage running (the last one once `finished`).
+    pub stage: String,
+    /// How far the stage is, 0 to 1.
+    pub stage_fraction: f32,
+    /// How far the whole load is, 0 to 1, never decreasing: (stages done + the stage's
+    /// fraction) / the stages expected for the manifest's options (`stages`); 1 once
+    /// `finished`.
+    pub fraction: f32,
+    /// The stages done, in order.
+    pub completed: Vec<String>,
+    /// The stages expected (the loader's estimate from the options; grows if the bake runs
+    /// more).
+    pub stages: usize,
+    /// The load ended (the asset's `LoadState` says whether it loaded or failed).
+    pub finished: bool,
+}
+
+/// The progress of every image-set load, by manifest asset path: inserted as a resource by
+/// `RoadmapAssetPlugin` and shared with its [`ImageSetLoader`]. An entry appears when a load
+/// of that path starts, is updated from the bake pool while it runs (a progress bar reads it
+/// each frame) and stays, `finished`, until the next load of the same path.
+///
+/// ```no_run
+/// use bevy::prelude::*;
+/// use bevy_visual_roadmap::ImageSetBakes;
+///
+/// fn show(bakes: Res<ImageSetBakes>) {
+///     if let Some(s) = bakes.get("office/office.imageset.ron") {
+///         info!("{}: {:.0} % ({:.0} % of the load)", s.stage, 100.0 * s.stage_fraction, 100.0 * s.fraction);
+///     }
+/// }
+/// ```
+#[derive(Resource, Debug, Clone, Default)]
+pub struct ImageSetBakes {
+    board: Arc<Mutex<HashMap<AssetPath<'static>, Arc<Mutex<BakeStatus>>>>>,
+}
+
+impl ImageSetBakes {
+    /// The status of the latest load of the manifest at `path` (`None`: none started).
+    pub fn get<'a>(&self, path: impl Into<AssetPath<'a>>) -> Option<BakeStatus> {
+        let path = path.into();
+        let board = self.board.lock().unwrap_or_else(|e| e.into_inner());
+        board
+            .get(&path)
+            .map(|s| s.lock().unwrap_or_else(|e| e.into_inner()).clone())
+    }
+
+    /// The status of the latest load of the image set behind `handle`.
+    pub fn of(&self, server: &AssetServer, handle: &Handle<RoadmapAsset>) -> Option<BakeStatus> {
+        self.get(server.get_path(handle.id())?)
+    }
+
+    /// A tracker for a new load of `path`, replacing the previous entry.
+    fn start(&self, path: AssetPath<'static>, stages: usize) -> Tracker {
+        let status = Arc::new(Mutex::new(BakeStatus {
+            stage: READING_STAGE.into(),
+            stage_fraction: 0.0,
+            fraction: 0.0,
+            completed: Vec::new(),
+            stages: stages.max(1),
+            finished: false,
+        }));
+        self.board
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(path, status.clone());
+        Tracker {
+            status,
+            open: Mutex::new(Vec::new()),
+        }
+    }
+}
+
+/// Feeds one load's [`BakeStatus`]: the loader's reads and the core's [`Progress`] calls
+/// (stages may nest: the labels stage decodes its label views inside it). Dropping it marks
+/// the load finished (also on an error or a panic).
+struct Tracker {
+    status: Arc<Mutex<BakeStatus>>,
+    /// The open stages, innermost last: name, units done, units in all.
+    open: Mutex<Vec<(String, u64, u64)>>,
+}
+
+impl Tracker {
+    /// Applies `f` to the open stages and the status, then recomputes the status from the
+    /// innermost open stage.
+    fn apply(&self, f: impl FnOnce(&mut Vec<(String, u64, u64)>, &mut BakeStatus)) {
+        let mut open = self.open.lock().unwrap_or_else(|e| e.into_inner());
+        let mut s = self.status.lock().unwrap_or_else(|e| e.into_inner());
+        f(&mut open, &mut s);
+        match open.last() {
+            Some((name, done, total)) => {
+                s.stage.clone_from(name);
+                s.stage_fraction = (*done as f32 / (*total).max(1) as f32).clamp(0.0, 1.0);
+            }
+            None => s.stage_fraction = 0.0,
+        }
+        s.stages = s.stages.max(s.completed.len() + open.len()).max(1);
+        let done = s.completed.len() as f32 + s.stage_fraction;
+        let overall = (done / s.stages as f32).clamp(0.0, 1.0);
+        s.fraction = s.fraction.max(overall);
+    }
+
+    /// Sets the stages expected in all.
+    fn expect(&self, stages: usize) {
+        self.apply(|_, s| s.stages = stages.max(1));
+    }
+
+    /// Sets the innermost stage's units to `done` of `total`.
+    fn restart_units(&self, done: u64, total: u64) {
+        self.apply(|open, _| {
+            if let Some(top) = open.last_mut() {
+                top.1 = done;
+                top.2 = total.max(1);
+            }
+        });
+    }
+}
+
+impl Progress for Tracker {
+    fn start(&self, stage: &str, total: u64) {
+        self.apply(|open, _| open.push((stage.to_string(), 0, total.max(1))));
+    }
+
+    fn inc(&self, n: u64) {
+        self.apply(|open, _| {
+            if let Some(top) = open.last_mut() {
+                top.1 = (top.1 + n).min(top.2);
+            }
+        });
+    }
+
+    fn finish(&self) {
+        self.apply(|open, s| {
+            if let Some((name, ..)) = open.pop() {
+                s.completed.push(name);
+            }
+        });
+    }
+}
+
+impl Drop for Tracker {
+    fn drop(&mut self) {
+        let mut s = self.status.lock().unwrap_or_else(|e| e.into_inner());
+        s.finished = true;
+        s.fraction = 1.0;
+    }
+}
+
+/// The stages a bake of `set` with `opts` runs, as the core's `bake_recording` starts them
+/// (an estimate for the progress bar: the tracker grows it if more come).
+fn expected_core_stages(set: &ImageSet, opts: &BakeOptions) -> usize {
+    let decodes = |m: &MetricSpec| usize::from(!matches!(m, MetricSpec::Pose { .. }));
+    let mut n = decodes(&opts.metric) + 1; // + the k-NN graph
+    if let (Some(lo), Some(_)) = (&opts.labels, set.exemplars()) {
+        n += 1;
+        if lo.method == LabelMethod::Votes
+            && let Some(m) = &lo.metric
+        {
+            n += decodes(m);
+        }
+    }
+    let planning = set
+        .views()
+        .iter()
+        .any(|v| v.has_masks() || v.obstacle_scene_path().is_some())
+        || set.has_scenes();
+    if matches!(opts.masks, MaskChoice::On) || (matches!(opts.masks, MaskChoice::Auto) && planning)
+    {
+        n += 2; // the mean background, the foreground masks
+    }
+    n
+}
+
+/// `target` relative to `from_dir`, both normalised asset paths (no file system involved):
+/// `..` for each of `from_dir`'s components past the common prefix, then the rest of
+/// `target`, `/`-separated; `.` when they are equal.
+fn relative_asset_path(target: &Path, from_dir: &Path) -> String {
+    let parts = |p: &Path| -> Vec<String> {
+        p.components()
+            .filter_map(|c| match c {
+                Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
+                Component::ParentDir => Some("..".into()),
+                _ => None,
+            })
+            .collect()
+    };
+    let (t, f) = (parts(target), parts(from_dir));
+    let common = t.iter().zip(&f).take_while(|(a, b)| a == b).count();
+    let mut out: Vec<String> = std::iter::repeat_n("..".to_string(), f.len() - common).collect();
+    out.extend(t[common..].iter().cloned());
+    if out.is_empty() {
+        ".".into()
+    } else {
+        out.join("/")
+    }
+}
+
 /// The bake pool: cores - 1 threads (at least 1), created on first use.
 fn bake_pool() -> &'static rayon::ThreadPool {
     static POOL: OnceLock<rayon::ThreadPool> = OnceLock::new();
@@ -471,6 +700,7 @@ impl AssetLoader for ImageSetLoader {
         ctx: &mut LoadContext<'_>,
     ) -> Result<RoadmapAsset, ImageSetLoaderError> {
         let manifest_path = ctx.path().path().to_path_buf();
+        let tracker = Arc::new(self.progress.start(ctx.path().clone_owned(), 1));
         let mut bytes = Vec::new();
         reader
             .read_to_end(&mut bytes)
@@ -491,6 +721,7 @@ impl AssetLoader for ImageSetLoader {
         if let Some(b) = &settings.bake {
             manifest.bake = b.clone();
         }
+        tracker.expect(1 + manifest.expected_stages());
         let folder = ctx
             .path()
             .resolve_embed_str(&manifest.folder)
@@ -502,6 +733,13 @@ impl AssetLoader for ImageSetLoader {
             })?;
         // The set's root as messages name it: its asset path (e.g. `office/set`).
         let root = folder.path().to_path_buf();
+        // What the roadmap records as its image set: the set's path relative to the
+        // manifest's folder (`set`; `office/set` for `imagesets://office/set` beside a manifest
+        // at the root), as `roadmap bake` records it for a roadmap saved beside the manifest.
+        let image_set_ref = relative_asset_path(
+            folder.path(),
+            ctx.path().path().parent().unwrap_or(Path::new("")),
+        );
         let mut files = ImageSetFiles::new();
         let mut optional = Vec::new();
         if manifest.poses {
@@ -516,9 +754,14 @@ impl AssetLoader for ImageSetLoader {
         if manifest.backgrounds {
             optional.extend(manifest.views.iter().map(|v| format!("background/{v}.png")));
         }
+        // The reading stage's total: the optional files, then the images once named.
+        tracker.start(READING_STAGE, optional.len() as u64);
+        let mut read = 0;
         for rel in optional {
             let b = Self::read(ctx, &manifest, &folder, &rel).await?;
             files.insert(rel, b);
+            read += 1;
+            tracker.inc(1);
         }
         let names = if manifest.images.is_empty() {
             let Some(csv) = files.get("poses.csv") else {
@@ -542,13 +785,16 @@ impl AssetLoader for ImageSetLoader {
                 .map(|v| format!("images/{v}"))
                 .collect()
         };
+        tracker.restart_units(read, read + (view_dirs.len() * names.len()) as u64);
         for dir in &view_dirs {
             for name in &names {
                 let rel = format!("{dir}/{name}");
                 let b = Self::read(ctx, &manifest, &folder, &rel).await?;
                 files.insert(rel, b);
+                tracker.inc(1);
             }
         }
+        tracker.finish();
         let behaviour = settings
             .behaviour
             .clone()
@@ -565,7 +811,8 @@ impl AssetLoader for ImageSetLoader {
                         path: path.clone(),
                         message,
                     })?;
-            let (roadmap, _) = bake_recording(&set, &opts, manifest.folder.clone(), &NoProgress)?;
+            tracker.expect(1 + expected_core_stages(&set, &opts));
+            let (roadmap, _) = bake_recording(&set, &opts, image_set_ref, tracker.as_ref())?;
             // Exactly what the baked file gives: written, then read back through the same
             // checks as a `*.roadmap.ron`.
             let text = roadmap.to_ron_string()?;

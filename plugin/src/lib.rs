@@ -95,6 +95,10 @@
 //! `flipbook` (default): [`FlipBook`] playback of a roadmap view's images from a texture
 //! atlas baked by `roadmap atlas` (`bevy_image` + `png`, no render stack; see
 //! `docs/flipbook.md`).
+//! `asset_processor`: Bevy's asset processor (`bevy/asset_processor`) bakes every
+//! `*.imageset.ron` once into the roadmap RON `roadmap bake` writes (`RoadmapSaver`, the
+//! default processor of `imageset.ron`), so a game in `AssetMode::Processed` loads the baked
+//! file and never bakes at start-up (see `docs/plugin.md`, "Shipping builds").
 
 mod avatar;
 #[cfg(feature = "flipbook")]
@@ -104,6 +108,8 @@ mod gizmos;
 mod imageset;
 mod loader;
 mod plugins;
+#[cfg(feature = "asset_processor")]
+mod processor;
 mod robot;
 
 pub use avatar::{
@@ -118,8 +124,9 @@ pub use flipbook::{
 #[cfg(feature = "gizmos")]
 pub use gizmos::{CATEGORY_PALETTE, GOAL_COLOR, PATH_COLOR, category_color};
 pub use imageset::{
-    ImageSetLoader, ImageSetLoaderError, ImageSetLoaderSettings, ImageSetManifest, ManifestBake,
-    ManifestEdges, ManifestLabelMethod, ManifestMasks, ManifestWeights,
+    BakeStatus, ImageSetBakes, ImageSetLoader, ImageSetLoaderError, ImageSetLoaderSettings,
+    ImageSetManifest, ManifestBake, ManifestEdges, ManifestLabelMethod, ManifestMasks,
+    ManifestWeights, READING_STAGE,
 };
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
 #[cfg(feature = "gizmos")]
@@ -130,6 +137,8 @@ pub use plugins::{
     IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin, VisualRoadmapPlugin,
     VisualRoadmapPlugins,
 };
+#[cfg(feature = "asset_processor")]
+pub use processor::{ImageSetProcessor, RoadmapSaver, RoadmapSaverError};
 pub use robot::{
     GoalPicker, JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
     Replanned, RobotJoint, RobotLocalPlanner, RobotPlayback, RobotState, TipChain, VisualObstacle,
@@ -150,11 +159,12 @@ struct PluginReference;
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        AvatarReady, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
-        ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel, PathBlocked,
-        PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset, RobotJoint,
-        RobotPlayback, RobotState, TargetUnreachable, VisualObstacle, VisualRoadmapPlugin,
-        VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
+        AvatarReady, BakeStatus, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
+        ImageSetBakes, ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel,
+        PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset,
+        RobotJoint, RobotPlayback, RobotState, TargetUnreachable, VisualObstacle,
+        VisualRoadmapPlugin, VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems,
+        Waiting,
     };
     #[cfg(feature = "flipbook")]
     pub use crate::{FlipBook, FlipBookAtlas, FlipBookFrame};

@@ -19,7 +19,7 @@ use crate::avatar::{
 use crate::flipbook;
 #[cfg(feature = "gizmos")]
 use crate::gizmos;
-use crate::imageset::ImageSetLoader;
+use crate::imageset::{ImageSetBakes, ImageSetLoader};
 use crate::loader::{RoadmapAsset, RoadmapLoader};
 use crate::robot::{
     self, JointKind, PathBlocked, PathFinished, PathStarted, PlanRequest, Replanned, RobotJoint,
@@ -168,13 +168,18 @@ impl Plugin for RoadmapAssetPlugin {
             );
         }
         shared(app);
+        let progress = ImageSetBakes::default();
         app.init_asset::<RoadmapAsset>()
+            .insert_resource(progress.clone())
             .register_asset_loader(RoadmapLoader {
                 behaviour: self.behaviour.clone(),
             })
             .register_asset_loader(ImageSetLoader {
                 behaviour: self.behaviour.clone(),
+                progress,
             });
+        #[cfg(feature = "asset_processor")]
+        crate::processor::register(app);
     }
 }
 

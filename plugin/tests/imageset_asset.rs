@@ -8,10 +8,13 @@ use std::fs;
 use std::path::Path;
 use std::time::Duration;
 
-use bevy::asset::LoadState;
+use bevy::asset::{AssetLoadFailedEvent, LoadState};
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap;
-use bevy_visual_roadmap::{IdleHeadMotion, IdleHeadState, ManifestBake, RoadmapAsset};
+use bevy_visual_roadmap::{
+    BakeStatus, IdleHeadMotion, IdleHeadState, ImageSetBakes, ManifestBake, READING_STAGE,
+    RoadmapAsset,
+};
 use image::{Rgb, RgbImage};
 use visual_roadmap::bake::{NoProgress, bake};
 use visual_roadmap::imageset::ImageSet;
@@ -324,4 +327,165 @@ fn broken_sets_fail_with_the_cores_message() {
         "{e}"
     );
     // The app keeps running after all of these (no panic reached here).
+}
+
+/// Records the stages a core bake runs, in the order they finish (stages nest: a stage
+/// started inside another finishes first).
+#[derive(Default)]
+struct StageNames {
+    open: std::sync::Mutex<Vec<String>>,
+    finished: std::sync::Mutex<Vec<String>>,
+}
+
+impl visual_roadmap::bake::Progress for StageNames {
+    fn start(&self, stage: &str, _: u64) {
+        self.open.lock().unwrap().push(stage.to_string());
+    }
+    fn inc(&self, _: u64) {}
+    fn finish(&self) {
+        let s = self.open.lock().unwrap().pop().unwrap();
+        self.finished.lock().unwrap().push(s);
+    }
+}
+
+#[test]
+fn bake_progress_is_readable_while_it_runs_and_follows_the_cores_stages() {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    let mut app = app(dir.path());
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.imageset.ron");
+    let mut seen: Vec<BakeStatus> = Vec::new();
+    for _ in 0..20_000 {
+        app.update();
+        if let Some(s) = app
+            .world()
+            .resource::<ImageSetBakes>()
+            .get("grid.imageset.ron")
+        {
+            seen.push(s);
+        }
+        let state = app.world().resource::<AssetServer>().load_state(&handle);
+        if matches!(state, LoadState::Loaded | LoadState::Failed(_)) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(matches!(
+        app.world().resource::<AssetServer>().load_state(&handle),
+        LoadState::Loaded
+    ));
+    // Readable while it ran: unfinished states, fractions in [0, 1] and never decreasing.
+    assert!(seen.iter().any(|s| !s.finished), "{seen:?}");
+    for w in seen.windows(2) {
+        assert!(w[1].fraction >= w[0].fraction, "{:?} -> {:?}", w[0], w[1]);
+    }
+    for s in &seen {
+        assert!((0.0..=1.0).contains(&s.fraction) && (0.0..=1.0).contains(&s.stage_fraction));
+    }
+    // The end: finished at 1, the stages done being the reading and then exactly the stages
+    // the core's bake of the same set on disk runs.
+    let names = StageNames::default();
+    let set = ImageSet::open(dir.path().join("set")).unwrap();
+    let opts = ManifestBake {
+        k: 6,
+        views: vec!["a".into()],
+        label_views: vec!["a".into(), "b".into()],
+        label_k: 1,
+        allow_disconnected: true,
+        ..Default::default()
+    }
+    .options(&set)
+    .unwrap();
+    bake(&set, &opts, dir.path(), &names).unwrap();
+    let mut want = vec![READING_STAGE.to_string()];
+    want.extend(names.finished.into_inner().unwrap());
+    let bakes = app.world().resource::<ImageSetBakes>();
+    let last = bakes.get("grid.imageset.ron").unwrap();
+    assert!(last.finished && last.fraction == 1.0, "{last:?}");
+    assert_eq!(last.completed, want);
+    assert_eq!(
+        last.stages,
+        want.len(),
+        "the estimate of the stages was right"
+    );
+    assert_eq!(
+        bakes.of(app.world().resource::<AssetServer>(), &handle),
+        Some(last)
+    );
+}
+
+#[test]
+fn a_broken_set_fails_its_load_and_the_game_keeps_running() {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    // A second, good copy of the set beside the broken one.
+    fs::create_dir_all(dir.path().join("good")).unwrap();
+    write_set(&dir.path().join("good"));
+    fs::write(dir.path().join("set/images/b/00003.png"), b"not a png").unwrap();
+    let root = fs::canonicalize(dir.path()).unwrap();
+    let cli = ImageSet::open(root.join("set")).unwrap_err().to_string();
+    let want = cli.replace(&format!("{}/", root.display()), "");
+
+    let mut app = app(dir.path());
+    let good: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("good/grid.imageset.ron");
+    assert!(matches!(settle(&mut app, &good), LoadState::Loaded));
+    let avatar = app
+        .world_mut()
+        .spawn(IdleHeadMotion::new(good.clone(), 9))
+        .id();
+    for _ in 0..10 {
+        app.update();
+    }
+    let broken: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.imageset.ron");
+    let mut failures = Vec::new();
+    let mut state = LoadState::Loading;
+    for _ in 0..20_000 {
+        app.update();
+        failures.extend(
+            app.world()
+                .resource::<Messages<AssetLoadFailedEvent<RoadmapAsset>>>()
+                .iter_current_update_messages()
+                .map(|e| (e.path.to_string(), e.error.to_string())),
+        );
+        state = app.world().resource::<AssetServer>().load_state(&broken);
+        if matches!(state, LoadState::Failed(_)) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let LoadState::Failed(e) = state else {
+        panic!("{state:?}")
+    };
+    assert!(e.to_string().contains(&want), "{e}\nwant: {want}");
+    assert_eq!(failures.len(), 1, "{failures:?}");
+    assert_eq!(failures[0].0, "grid.imageset.ron");
+    assert!(failures[0].1.contains(&want), "{}", failures[0].1);
+    let status = app
+        .world()
+        .resource::<ImageSetBakes>()
+        .get("grid.imageset.ron")
+        .unwrap();
+    assert!(status.finished);
+    // The game runs on: the avatar on the good set keeps sampling and shifting gaze.
+    let before = app
+        .world()
+        .get::<IdleHeadState>(avatar)
+        .unwrap()
+        .cursor()
+        .stats();
+    for _ in 0..600 {
+        app.update();
+    }
+    let after = app.world().get::<IdleHeadState>(avatar).unwrap();
+    assert!(after.sample().is_some());
+    assert!(after.cursor().stats().shifts > before.shifts, "{before:?}");
 }
