@@ -30,6 +30,9 @@ pub struct RunOptions {
     pub seed: u64,
     /// Window size in pixels (default 1280 x 720).
     pub window: (u32, u32),
+    /// Load the image set itself (`*.imageset.ron`, baked as it loads, with a progress bar)
+    /// instead of the baked roadmap, where the example has one (`--from-images`).
+    pub from_images: bool,
 }
 
 /// What `--help` prints.
@@ -38,6 +41,7 @@ pub const USAGE: &str = "options:
   --frames <N>             frames before the screenshot (default 150)
   --seed <N>               seed of the scene (default 2018)
   --window <W>x<H>         window size in pixels (default 1280x720)
+  --from-images            bake the roadmap from its image set at start-up (a progress bar shows it)
   --help                   this text";
 
 impl RunOptions {
@@ -48,6 +52,7 @@ impl RunOptions {
             frames: 150,
             seed: 2018,
             window: (1280, 720),
+            from_images: false,
         };
         let mut it = args.into_iter();
         while let Some(a) = it.next() {
@@ -81,6 +86,7 @@ impl RunOptions {
                             format!("--window {v:?}: give <width>x<height>, e.g. 1280x720")
                         })?;
                 }
+                "--from-images" => out.from_images = true,
                 "--help" | "-h" => return Err(USAGE.to_string()),
                 other => return Err(format!("unknown option {other:?}\n{USAGE}")),
             }

@@ -13,7 +13,12 @@
 //! ```text
 //! cargo run --example virtual_office
 //! cargo run --example virtual_office -- --screenshot office.png --frames 150
+//! cargo run --example virtual_office -- --from-images
 //! ```
+//!
+//! `--from-images` loads the office's image set (`office/office.imageset.ron`) instead of its
+//! baked roadmap: the roadmap is baked off the main thread as the game starts, and a progress
+//! bar shows the bake's stage and how far it is (`ImageSetBakes`).
 //!
 //! Keys: `G` new robot goal, `D` gizmos on/off, `Tab` next avatar, `P` pause; click on the
 //! floor or a desk and the avatars near it glance there.
@@ -23,8 +28,8 @@ use std::collections::VecDeque;
 use bevy::prelude::*;
 use bevy_visual_roadmap::{
     FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion, IdleHeadState,
-    LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
-    RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
+    ImageSetBakes, LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
+    Replanned, RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
     VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
 };
 use visual_roadmap_examples::office::{self, OfficeLayout};
@@ -37,6 +42,8 @@ const DESKS_PER_ROW: usize = 4;
 /// Metres per workspace unit of the robot world (its arm reaches 0.9 units).
 const BAY_SCALE: f32 = 1.3;
 const OFFICE_ROADMAP: &str = "office/office.roadmap.ron";
+/// The same roadmap baked from the image set as it loads (`--from-images`).
+const OFFICE_IMAGE_SET: &str = "office/office.imageset.ron";
 /// The gaze view's images as one texture atlas (`roadmap atlas`, docs/flipbook.md).
 const GAZE_ATLAS: &str = "office/office-gaze.atlas.ron";
 const ROBOT_ROADMAP: &str = "robots/arm3.roadmap.ron";
@@ -74,10 +81,11 @@ fn main() -> AppExit {
         // Start with an avatar of the row that faces the camera.
         .insert_resource(Followed(DESKS_PER_ROW + 1))
         .init_resource::<RobotLog>()
-        .add_systems(Startup, (setup_scene, setup_panel))
+        .add_systems(Startup, (setup_scene, setup_panel, setup_bake_bar))
         .add_systems(
             Update,
             (
+                show_bake_progress,
                 controls,
                 walk_passer_by,
                 glance_at_passer_by,
@@ -234,7 +242,11 @@ fn setup_scene(
         );
     }
     // Desks and avatars: one roadmap, a seed each.
-    let roadmap: Handle<RoadmapAsset> = assets.load(OFFICE_ROADMAP);
+    let roadmap: Handle<RoadmapAsset> = assets.load(if opts.from_images {
+        OFFICE_IMAGE_SET
+    } else {
+        OFFICE_ROADMAP
+    });
     for (i, desk) in layout.desks.iter().enumerate() {
         let shirt = office::SHIRTS[i % office::SHIRTS.len()];
         let e = office::spawn_desk(
@@ -459,6 +471,101 @@ fn setup_panel(mut commands: Commands, assets: Res<AssetServer>) {
         },
         BackgroundColor(Color::srgba(0.08, 0.09, 0.12, 0.7)),
     ));
+}
+
+#[derive(Component)]
+struct BakeBar;
+#[derive(Component)]
+struct BakeBarFill;
+#[derive(Component)]
+struct BakeBarText;
+
+const BAKE_BAR_WIDTH_PX: f32 = 360.0;
+
+/// With `--from-images`: a bar at the top while the office bakes from its images.
+fn setup_bake_bar(mut commands: Commands, opts: Res<RunOptions>) {
+    if !opts.from_images {
+        return;
+    }
+    commands
+        .spawn((
+            Node {
+                position_type: PositionType::Absolute,
+                left: Val::Px(10.0),
+                top: Val::Px(10.0),
+                flex_direction: FlexDirection::Column,
+                padding: UiRect::all(Val::Px(8.0)),
+                row_gap: Val::Px(4.0),
+                ..default()
+            },
+            BackgroundColor(Color::srgba(0.08, 0.09, 0.12, 0.86)),
+            BakeBar,
+        ))
+        .with_children(|p| {
+            p.spawn((text("baking the office from its images", 13.0), BakeBarText));
+            p.spawn((
+                Node {
+                    width: Val::Px(BAKE_BAR_WIDTH_PX),
+                    height: Val::Px(10.0),
+                    ..default()
+                },
+                BackgroundColor(Color::srgb(0.25, 0.27, 0.32)),
+            ))
+            .with_children(|bar| {
+                bar.spawn((
+                    Node {
+                        width: Val::Px(0.0),
+                        height: Val::Percent(100.0),
+                        ..default()
+                    },
+                    BackgroundColor(Color::srgb(0.35, 0.75, 0.45)),
+                    BakeBarFill,
+                ));
+            });
+        });
+}
+
+/// The bake's stage and fraction into the bar; the bar goes once the load ends (an error
+/// stays on it, the scene runs on).
+fn show_bake_progress(
+    mut commands: Commands,
+    bakes: Res<ImageSetBakes>,
+    assets: Res<AssetServer>,
+    bars: Query<Entity, With<BakeBar>>,
+    avatars: Query<&IdleHeadMotion>,
+    mut fill: Query<&mut Node, With<BakeBarFill>>,
+    mut label: Query<&mut Text, With<BakeBarText>>,
+) {
+    let Ok(bar) = bars.single() else {
+        return;
+    };
+    let Some(status) = bakes.get(OFFICE_IMAGE_SET) else {
+        return;
+    };
+    if let Ok(mut node) = fill.single_mut() {
+        node.width = Val::Px(BAKE_BAR_WIDTH_PX * status.fraction);
+    }
+    let failed = avatars
+        .iter()
+        .next()
+        .and_then(|m| match assets.load_state(&m.roadmap) {
+            bevy::asset::LoadState::Failed(e) => Some(e.to_string()),
+            _ => None,
+        });
+    if let Ok(mut t) = label.single_mut() {
+        t.0 = match &failed {
+            Some(e) => format!("the office did not bake: {e}"),
+            None => format!(
+                "baking the office from its images: {} ({:.0} %), {:.0} % in all",
+                status.stage,
+                100.0 * status.stage_fraction,
+                100.0 * status.fraction
+            ),
+        };
+    }
+    if status.finished && failed.is_none() {
+        commands.entity(bar).despawn();
+    }
 }
 
 fn build_bars(
