@@ -269,3 +269,75 @@ fn a_missing_image_and_no_names_are_errors() {
         .to_string();
     assert!(e.contains("no images") || e.contains("no image"), "{e}");
 }
+
+/// Writes exact masks `masks/<view>/<name>` for the views `views` of the set at `root`: the
+/// blob's bright pixels (red channel over 128) as foreground.
+fn write_masks(root: &Path, views: &[&str]) {
+    for view in views {
+        let dir = root.join("masks").join(view);
+        fs::create_dir_all(&dir).unwrap();
+        for e in fs::read_dir(root.join("images").join(view)).unwrap() {
+            let p = e.unwrap().path();
+            let img = image::open(&p).unwrap().into_rgb8();
+            let mask = image::GrayImage::from_fn(12, 12, |x, y| {
+                image::Luma([if img.get_pixel(x, y)[0] > 128 { 255 } else { 0 }])
+            });
+            mask.save(dir.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+}
+
+#[test]
+fn exact_masks_from_memory_are_the_masks_on_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = write_set(dir.path());
+    // Masks for view `a` only: `b` has none, as on disk.
+    write_masks(&root, &["a"]);
+    let disk = ImageSet::open(&root).unwrap();
+    let mem = from_memory(&root).unwrap();
+    assert_eq!(mem.views(), disk.views());
+    assert!(mem.views()[0].has_masks() && !mem.views()[1].has_masks());
+    for i in 0..disk.len() {
+        assert_eq!(mem.load_mask(0, i).unwrap(), disk.load_mask(0, i).unwrap());
+        assert!(mem.load_mask(0, i).unwrap().is_some());
+        assert!(mem.load_mask(1, i).unwrap().is_none());
+    }
+    // Auto now stores the masks (a set with masks/ is meant for planning), from the exact
+    // masks; both bakes byte-identical, masks and all.
+    let out = fs::canonicalize(dir.path()).unwrap();
+    for masks in [MaskChoice::Auto, MaskChoice::On] {
+        let (a, _) = bake(&disk, &options(masks), &out, &NoProgress).unwrap();
+        let (b, _) = bake(&mem, &options(masks), &out, &NoProgress).unwrap();
+        assert!(a.masks().is_some());
+        assert_eq!(a.to_ron_string().unwrap(), b.to_ron_string().unwrap());
+    }
+}
+
+#[test]
+fn broken_masks_fail_with_the_same_messages() {
+    // A mask missing, a mask naming no image, a mask of the wrong size.
+    let cases: [&dyn Fn(&Path); 3] = [
+        &|root| fs::remove_file(root.join("masks/a/00007.png")).unwrap(),
+        &|root| {
+            fs::copy(
+                root.join("masks/a/00000.png"),
+                root.join("masks/a/99999.png"),
+            )
+            .unwrap();
+        },
+        &|root| {
+            image::GrayImage::new(5, 5)
+                .save(root.join("masks/a/00003.png"))
+                .unwrap()
+        },
+    ];
+    for breaks in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let root = write_set(dir.path());
+        write_masks(&root, &["a"]);
+        breaks(&root);
+        let disk = ImageSet::open(&root).map(|_| ()).unwrap_err().to_string();
+        let mem = from_memory(&root).map(|_| ()).unwrap_err().to_string();
+        assert_eq!(mem, disk);
+    }
+}

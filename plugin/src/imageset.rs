@@ -61,6 +61,10 @@ pub struct ImageSetManifest {
     /// Read `background/<view>.png` for every view (masks by background difference).
     /// Default: `false`.
     pub backgrounds: bool,
+    /// Read the exact foreground masks `masks/<view>/<name>` (`masks/<name>` for a flat set),
+    /// one per image of every view, as `ImageSet::open` finds them on disk (a set with masks
+    /// is meant for planning: `bake.masks: Auto` stores them). Default: `false`.
+    pub exact_masks: bool,
     /// The bake options.
     pub bake: ManifestBake,
 }
@@ -75,6 +79,7 @@ impl Default for ImageSetManifest {
             joints: false,
             exemplars: true,
             backgrounds: false,
+            exact_masks: false,
             bake: ManifestBake::default(),
         }
     }
@@ -284,12 +289,18 @@ impl ImageSetManifest {
     /// The core bake's stages expected for this manifest before the set is read (the
     /// progress estimate; refined from the set once it is built).
     fn expected_stages(&self) -> usize {
-        let pose_only = self.bake.metric.trim_start().starts_with("pose");
-        let mut n = usize::from(!pose_only) + 1;
+        // `auto` is the pose metric for a set with poses meant for planning (masks).
+        let metric = self.bake.metric.trim();
+        let pose_only =
+            metric.starts_with("pose") || (metric == "auto" && self.poses && self.exact_masks);
+        // Decoding and the exact k-NN for a pixel metric; neither for a pose metric.
+        let mut n = 2 * usize::from(!pose_only);
         if self.exemplars && self.bake.labels {
             n += 1 + usize::from(!self.bake.label_views.is_empty());
         }
-        if self.bake.masks == ManifestMasks::On {
+        if self.bake.masks == ManifestMasks::On
+            || (self.bake.masks == ManifestMasks::Auto && self.exact_masks)
+        {
             n += 2;
         }
         n
@@ -569,7 +580,9 @@ impl Drop for Tracker {
 /// (an estimate for the progress bar: the tracker grows it if more come).
 fn expected_core_stages(set: &ImageSet, opts: &BakeOptions) -> usize {
     let decodes = |m: &MetricSpec| usize::from(!matches!(m, MetricSpec::Pose { .. }));
-    let mut n = decodes(&opts.metric) + 1; // + the k-NN graph
+    // A pixel metric decodes the images, then the exact k-NN runs as a stage; a pose-only
+    // metric does neither (its k-d tree builds the lists at once).
+    let mut n = 2 * decodes(&opts.metric);
     if let (Some(lo), Some(_)) = (&opts.labels, set.exemplars()) {
         n += 1;
         if lo.method == LabelMethod::Votes
@@ -585,7 +598,13 @@ fn expected_core_stages(set: &ImageSet, opts: &BakeOptions) -> usize {
         || set.has_scenes();
     if matches!(opts.masks, MaskChoice::On) || (matches!(opts.masks, MaskChoice::Auto) && planning)
     {
-        n += 2; // the mean background, the foreground masks
+        // The foreground masks, after a mean background of each view that has neither
+        // exact masks nor a background image.
+        n += 1 + set
+            .views()
+            .iter()
+            .filter(|v| !v.has_masks() && v.background_path().is_none())
+            .count();
     }
     n
 }
@@ -776,7 +795,7 @@ impl AssetLoader for ImageSetLoader {
         } else {
             manifest.images.clone()
         };
-        let view_dirs: Vec<String> = if manifest.views.is_empty() {
+        let mut view_dirs: Vec<String> = if manifest.views.is_empty() {
             vec!["images".into()]
         } else {
             manifest
@@ -785,6 +804,13 @@ impl AssetLoader for ImageSetLoader {
                 .map(|v| format!("images/{v}"))
                 .collect()
         };
+        if manifest.exact_masks {
+            let masks: Vec<String> = view_dirs
+                .iter()
+                .map(|d| d.replacen("images", "masks", 1))
+                .collect();
+            view_dirs.extend(masks);
+        }
         tracker.restart_units(read, read + (view_dirs.len() * names.len()) as u64);
         for dir in &view_dirs {
             for name in &names {

@@ -489,3 +489,67 @@ fn a_broken_set_fails_its_load_and_the_game_keeps_running() {
     assert!(after.sample().is_some());
     assert!(after.cursor().stats().shifts > before.shifts, "{before:?}");
 }
+
+#[test]
+fn exact_masks_load_as_the_bake_of_the_set_on_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    // Exact masks for both views: the blob's bright pixels.
+    for view in ["a", "b"] {
+        let masks = dir.path().join("set/masks").join(view);
+        fs::create_dir_all(&masks).unwrap();
+        for e in fs::read_dir(dir.path().join("set/images").join(view)).unwrap() {
+            let p = e.unwrap().path();
+            let img = image::open(&p).unwrap().into_rgb8();
+            image::GrayImage::from_fn(12, 12, |x, y| {
+                image::Luma([if img.get_pixel(x, y)[0] > 128 { 255 } else { 0 }])
+            })
+            .save(masks.join(p.file_name().unwrap()))
+            .unwrap();
+        }
+    }
+    fs::write(
+        dir.path().join("grid.imageset.ron"),
+        r#"(
+    folder: "set",
+    views: ["a", "b"],
+    exact_masks: true,
+    bake: (k: 6, views: ["a"], label_views: ["a", "b"], label_k: 1, allow_disconnected: true),
+)"#,
+    )
+    .unwrap();
+    let mut app = app(dir.path());
+    let handle: Handle<RoadmapAsset> = app
+        .world()
+        .resource::<AssetServer>()
+        .load("grid.imageset.ron");
+    let state = settle(&mut app, &handle);
+    assert!(matches!(state, LoadState::Loaded), "{state:?}");
+    // The oracle reads the masks from disk (`ImageSet::open`); `masks: Auto` stores them.
+    let want = disk_bake(dir.path());
+    assert_eq!(text_of(&app, &handle), want);
+    let asset = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap();
+    assert!(
+        asset.roadmap.masks().is_some(),
+        "masks: Auto stores the exact masks"
+    );
+    assert!(
+        asset
+            .roadmap
+            .mask_info()
+            .unwrap()
+            .0
+            .iter()
+            .all(|s| *s == visual_roadmap::roadmap::MaskSource::Exact)
+    );
+    let status = app
+        .world()
+        .resource::<ImageSetBakes>()
+        .get("grid.imageset.ron")
+        .unwrap();
+    assert_eq!(status.stages, status.completed.len(), "{status:?}");
+}

@@ -318,7 +318,8 @@ impl ImageSet {
     /// The checks are those of [`ImageSet::open`] on the same files: sizes from headers
     /// (one per view), `poses.csv` (with `joints.ron`) and `exemplars.ron` against the names,
     /// `background/` and `obstacle_scene/` images matched to views and size-checked, with
-    /// the same messages. Exact masks (`masks/`) are not read from memory.
+    /// the same messages; exact masks (`masks/<view>/<name>`, `masks/<name>` for a flat set)
+    /// when `files` holds any, one per image, each of its view's size.
     ///
     /// # Errors
     /// [`ImageSetError::EmptySet`] without names; [`ImageSetError::Io`] (not found) naming an
@@ -428,7 +429,51 @@ impl ImageSet {
             }
         }
         if files.files.keys().any(|k| k.starts_with("masks/")) {
-            notes.push("ignored masks/: exact masks are not read from memory".into());
+            // As `ImageSet::open` finds them: `masks/<view>/<name>` (`masks/<name>` for a
+            // flat set), exactly one per image, each of its view's size.
+            let flat = views.len() == 1 && views[0].name.is_empty();
+            if !flat {
+                for (_, rel) in files.images_in("masks", &mut notes) {
+                    notes.push(format!(
+                        "skipped {rel}: masks of a multi-view set go in masks/<view>/"
+                    ));
+                }
+                let mut others: Vec<&str> = files
+                    .files
+                    .keys()
+                    .filter_map(|k| k.strip_prefix("masks/")?.split_once('/').map(|(d, _)| d))
+                    .filter(|d| !views.iter().any(|v| v.name == *d))
+                    .collect();
+                others.dedup();
+                for d in others {
+                    notes.push(format!("skipped masks/{d}: no view named `{d}`"));
+                }
+            }
+            for view in &mut views {
+                let prefix = if flat {
+                    "masks".to_string()
+                } else {
+                    format!("masks/{}", view.name)
+                };
+                let rels = files.images_in(&prefix, &mut notes);
+                if rels.is_empty() {
+                    notes.push(format!("no masks for view {}", view.label()));
+                    continue;
+                }
+                let listed: Vec<(String, PathBuf)> = rels
+                    .iter()
+                    .map(|(n, rel)| (n.clone(), root.join(rel)))
+                    .collect();
+                let dir = root.join(&prefix);
+                scenes::check_mask_names(view, &dir, &listed, &names)?;
+                for ((_, rel), (_, path)) in rels.iter().zip(&listed) {
+                    if let Some(b) = files.files.get(rel) {
+                        scenes::check_size(path, view, scan::read_size_bytes(path, b)?)?;
+                        memory.insert(path.clone(), b.clone());
+                    }
+                }
+                view.masks = Some(dir);
+            }
         }
         let poses = match files.get("poses.csv") {
             Some(csv) => {

@@ -95,7 +95,7 @@ pub(crate) fn match_scene_images(
     Ok(found)
 }
 
-fn check_size(path: &Path, view: &View, found: Size) -> Result<(), ImageSetError> {
+pub(crate) fn check_size(path: &Path, view: &View, found: Size) -> Result<(), ImageSetError> {
     let expected = Size::new(view.width, view.height);
     if found != expected {
         return Err(ImageSetError::SceneSize {
@@ -169,7 +169,25 @@ fn check_masks(
     for (_, path) in &listing.folders {
         notes.push(format!("skipped folder {}", rel(root, path)));
     }
+    check_mask_names(view, mask_dir, &listing.images, names)?;
     let masks = &listing.images;
+    let paths: Vec<PathBuf> = masks.iter().map(|(_, p)| p.clone()).collect();
+    let sizes = read_sizes(&paths)?;
+    for (path, size) in paths.iter().zip(sizes) {
+        check_size(path, view, size)?;
+    }
+    Ok(())
+}
+
+/// That the masks `masks` (name and path, sorted by name) of `view`'s mask folder `mask_dir`
+/// are exactly one per image name: the first that names no image is
+/// [`ImageSetError::MaskUnknown`], a missing one [`ImageSetError::MaskMissing`].
+pub(crate) fn check_mask_names(
+    view: &View,
+    mask_dir: &Path,
+    masks: &[(String, PathBuf)],
+    names: &[String],
+) -> Result<(), ImageSetError> {
     if let Some((_, path)) = masks
         .iter()
         .find(|(m, _)| names.binary_search_by(|n| n.as_str().cmp(m)).is_err())
@@ -191,11 +209,6 @@ fn check_masks(
             name,
             count: names.len() - masks.len(),
         });
-    }
-    let paths: Vec<PathBuf> = masks.iter().map(|(_, p)| p.clone()).collect();
-    let sizes = read_sizes(&paths)?;
-    for (path, size) in paths.iter().zip(sizes) {
-        check_size(path, view, size)?;
     }
     Ok(())
 }
