@@ -48,7 +48,163 @@ fn row(name: &str, graph_s: f64, iso: &Isomap) {
     );
 }
 
+/// Dijkstra with a binary heap and lazy deletion (the geodesic stage's former frontier),
+/// from every source in parallel: the baseline of the indexed 4-ary heap.
+fn binary_heap_all_pairs(g: &Graph) -> Vec<f32> {
+    use rayon::prelude::*;
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let n = g.node_count();
+    let mut data = vec![0f32; n * n];
+    data.par_chunks_mut(n)
+        .enumerate()
+        .for_each_init(BinaryHeap::new, |heap, (s, dist)| {
+            dist.fill(f32::INFINITY);
+            heap.clear();
+            dist[s] = 0.0;
+            heap.push(Reverse(s as u64));
+            while let Some(Reverse(k)) = heap.pop() {
+                let d = f32::from_bits((k >> 32) as u32);
+                let u = k as u32;
+                if d > dist[u as usize] {
+                    continue;
+                }
+                for (v, w) in g.neighbors(u) {
+                    let nd = d + w;
+                    if nd < dist[v as usize] {
+                        dist[v as usize] = nd;
+                        heap.push(Reverse(((nd.to_bits() as u64) << 32) | v as u64));
+                    }
+                }
+            }
+        });
+    data
+}
+
+/// CPU seconds of this process so far (user + system, from /proc/self/stat; 0 elsewhere).
+fn cpu_seconds() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    let f: Vec<&str> = s
+        .rsplit(')')
+        .next()
+        .unwrap_or("")
+        .split_whitespace()
+        .collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// `MANIFOLD_SOLVER=<roadmap>`: the geodesics of that roadmap with the binary heap and
+/// with the indexed 4-ary heap (wall and CPU seconds, distances compared), then the
+/// eigensolve under several tolerances: operator products, time, eigenvalues and residual
+/// variances against the former setting (absolute tolerance 1e-10).
+fn solver_sweep(path: &str) {
+    use visual_roadmap::manifold::geodesic;
+    use visual_roadmap::manifold::mds::{self, SolverParams};
+    use visual_roadmap::manifold::residual;
+    let r = Roadmap::load(path).unwrap();
+    let g = r.graph();
+    let (t, c) = (Instant::now(), cpu_seconds());
+    let old = binary_heap_all_pairs(g);
+    println!(
+        "binary heap Dijkstra, all sources: {:.2} s wall, {:.2} s CPU",
+        t.elapsed().as_secs_f64(),
+        cpu_seconds() - c
+    );
+    let (t, c) = (Instant::now(), cpu_seconds());
+    let d = geodesic::all_pairs_with(g, 0);
+    println!(
+        "all_pairs_with(0) (4-ary heap + symmetrise): {:.2} s wall, {:.2} s CPU; {} nodes",
+        t.elapsed().as_secs_f64(),
+        cpu_seconds() - c,
+        d.rows
+    );
+    let n = d.rows;
+    let same = (0..n).all(|i| {
+        (0..n).all(|j| d.get(i, j).to_bits() == old[i * n + j].min(old[j * n + i]).to_bits())
+    });
+    println!("distances bit-identical to the binary heap's (symmetrised): {same}");
+    for cap in [0usize, 1, 4, 8, 16, 32] {
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let dc = geodesic::all_pairs_with(g, cap);
+        let (secs, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+        let worst = dc
+            .data
+            .iter()
+            .zip(&d.data)
+            .map(|(a, b)| if a == b { 0.0 } else { ((a - b) / b).abs() })
+            .fold(0f32, f32::max);
+        println!(
+            "clusters of <= {cap}: {} hubs of {n}, {secs:.2} s wall, {cpu:.2} s CPU, max relative difference to plain Dijkstra {worst:.1e}",
+            geodesic::hub_count(g, cap)
+        );
+    }
+    drop(old);
+    let dims = 6;
+    let rho = mds::spectral_bound(&d);
+    let mut settings = vec![(
+        "absolute 1e-10".to_string(),
+        SolverParams {
+            tolerance: 1e-10 / rho,
+            ..SolverParams::default()
+        },
+    )];
+    for tol in [1e-8, 1e-10, 1e-12] {
+        settings.push((
+            format!("relative {tol:e}"),
+            SolverParams {
+                tolerance: tol,
+                ..SolverParams::default()
+            },
+        ));
+    }
+    let mut base: Option<(Vec<f64>, Vec<f64>)> = None;
+    for (name, sp) in settings {
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let e = match mds::top_eigenpairs_with(&d, dims, &sp) {
+            Ok(e) => e,
+            Err(err) => {
+                println!("| {name} | failed: {err} |");
+                continue;
+            }
+        };
+        let (secs, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+        let y = mds::coordinates(&e, dims);
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let rv = residual::exact(&d, &y, dims);
+        let (rsecs, rcpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+        let (dl, dr) = match &base {
+            None => (0.0, 0.0),
+            Some((l, v)) => (
+                e.values
+                    .iter()
+                    .zip(l)
+                    .map(|(a, b)| ((a - b) / b).abs())
+                    .fold(0f64, f64::max),
+                rv.iter()
+                    .zip(v)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0f64, f64::max),
+            ),
+        };
+        println!(
+            "| {name} | {} products | eigensolve {secs:.3} s ({cpu:.2} s CPU) | residual {rsecs:.3} s ({rcpu:.2} s CPU) | eigenvalues {dl:.1e} | rv {dr:.1e} | {:?} |",
+            e.products,
+            rv.iter().map(|v| format!("{v:.6}")).collect::<Vec<_>>()
+        );
+        if base.is_none() {
+            base = Some((e.values.clone(), rv));
+        }
+    }
+}
+
 fn main() {
+    if let Ok(path) = std::env::var("MANIFOLD_SOLVER") {
+        solver_sweep(&path);
+        return;
+    }
     println!(
         "| set | nodes | graph s | geodesics s | eigensolve s | residual s | dof | residual variance |"
     );

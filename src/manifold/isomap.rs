@@ -94,6 +94,7 @@ pub fn isomap(graph: &Graph, params: &IsomapParams) -> Result<Isomap, ManifoldEr
             let eig = mds::top_eigenpairs(&d, dims)?;
             let y = mds::coordinates(&eig, dims);
             times.eigensolve = t.elapsed();
+            times.operator_products = eig.products;
             let t = Instant::now();
             let rv = residual::exact(&d, &y, dims);
             times.residual = t.elapsed();
@@ -126,6 +127,7 @@ pub fn isomap(graph: &Graph, params: &IsomapParams) -> Result<Isomap, ManifoldEr
             let eig = mds::top_eigenpairs(&ld, dims)?;
             let y = mds::triangulate(&eig, &ld, &to_nodes, dims);
             times.eigensolve = t.elapsed();
+            times.operator_products = eig.products;
             let t = Instant::now();
             let lm_idx: Vec<usize> = lm.iter().map(|&u| u as usize).collect();
             let rv = residual::landmark(&to_nodes, &lm_idx, &y, dims);

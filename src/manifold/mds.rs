@@ -7,9 +7,12 @@
 //! `J` again). faer's Krylov-Schur solver
 //! [`faer::matrix_free::eigen::partial_self_adjoint_eigen`] returns the eigenpairs of largest
 //! *magnitude*, but a double-centred geodesic matrix (not Euclidean) has large negative
-//! eigenvalues; [`top_eigenpairs`] shifts `B` by a Gershgorin bound on its spectral radius
-//! (then every eigenvalue is >= 0 and the largest-magnitude ones are the largest algebraic
-//! ones) and asks for a few more pairs than it needs.
+//! eigenvalues; [`top_eigenpairs`] shifts `B` by a bound on its spectral radius
+//! ([`spectral_bound`]: then every eigenvalue is >= 0 and the largest-magnitude ones are
+//! the largest algebraic ones) and asks for a few more pairs than it needs. Its tolerance
+//! is relative to that bound (an absolute one would ask for more digits than `f64` holds
+//! when the eigenvalues are 1e11, as for pixel distances, and cost 85 products instead of
+//! faer's minimum of 64 on the office roadmap).
 
 use super::geodesic::DistanceMatrix;
 use super::types::ManifoldError;
@@ -20,6 +23,7 @@ use faer::matrix_free::eigen::{
 };
 use faer::{Col, Mat, MatMut, MatRef, Par};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// `B + shift I` with `B = -1/2 J (D∘D) J` for a square distance matrix `D`, as a faer
 /// linear operator.
@@ -27,13 +31,23 @@ use rayon::prelude::*;
 pub struct CentredGram<'a> {
     d: &'a DistanceMatrix,
     shift: f64,
+    products: AtomicUsize,
 }
 
 impl<'a> CentredGram<'a> {
     /// The operator of a square distance matrix, with `shift` added to its diagonal.
     pub fn new(d: &'a DistanceMatrix, shift: f64) -> CentredGram<'a> {
         assert_eq!(d.rows, d.cols, "a square distance matrix");
-        CentredGram { d, shift }
+        CentredGram {
+            d,
+            shift,
+            products: AtomicUsize::new(0),
+        }
+    }
+
+    /// How many vectors the operator has been applied to so far.
+    pub fn products(&self) -> usize {
+        self.products.load(Ordering::Relaxed)
     }
 
     /// `y = (B + shift I) x`.
@@ -44,31 +58,40 @@ impl<'a> CentredGram<'a> {
     /// parallel into one accumulator each and added in block order, so the result does not
     /// depend on the thread count or scheduling.
     pub fn apply_vec(&self, x: &[f64], y: &mut [f64]) {
+        self.products.fetch_add(1, Ordering::Relaxed);
         let n = self.d.rows;
         let mean = x.iter().sum::<f64>() / n as f64;
         let xc: Vec<f64> = x.iter().map(|v| v - mean).collect();
-        let bounds = triangle_splits(n);
-        let parts: Vec<Vec<f64>> = bounds
-            .par_windows(2)
-            .map(|w| {
-                let mut acc = vec![0f64; n];
-                for i in w[0]..w[1] {
-                    let row = &self.d.row(i)[i + 1..];
-                    let s = upper_row(row, &xc[i + 1..], xc[i], &mut acc[i + 1..]);
-                    acc[i] += s;
-                }
-                acc
-            })
-            .collect();
-        y.fill(0.0);
-        for p in &parts {
-            for (yi, v) in y.iter_mut().zip(p) {
-                *yi += v;
-            }
-        }
+        squared_product(self.d, &xc, y);
         let ymean = y.iter().sum::<f64>() / n as f64;
         for (yi, xi) in y.iter_mut().zip(x) {
             *yi = -0.5 * (*yi - ymean) + self.shift * xi;
+        }
+    }
+}
+
+/// `y = (D∘D) x` for a symmetric distance matrix `D` with a zero diagonal, from its strict
+/// upper triangle: each entry `q = d_ij^2` adds `q x_j` to `y_i` and `q x_i` to `y_j`. The
+/// rows are cut into [`SPLITS`] blocks of equal triangle area, summed in parallel into one
+/// accumulator each and added in block order (deterministic).
+fn squared_product(d: &DistanceMatrix, x: &[f64], y: &mut [f64]) {
+    let n = d.rows;
+    let bounds = triangle_splits(n);
+    let arch = pulp::Arch::new();
+    let parts: Vec<Vec<f64>> = bounds
+        .par_windows(2)
+        .map(|w| {
+            arch.dispatch(UpperBlock {
+                d,
+                xc: x,
+                rows: w[0]..w[1],
+            })
+        })
+        .collect();
+    y.fill(0.0);
+    for p in &parts {
+        for (yi, v) in y.iter_mut().zip(p) {
+            *yi += v;
         }
     }
 }
@@ -93,23 +116,61 @@ fn triangle_splits(n: usize) -> Vec<usize> {
     b
 }
 
+/// Rows `rows` of the upper triangle of `(D∘D) xc`: their full contributions, one
+/// accumulator of length n. Run through [`pulp::Arch::dispatch`], so the loops of
+/// [`upper_row`] (inlined) are compiled for the widest vector unit the CPU has (AVX-512,
+/// AVX2, else SSE2); the arithmetic (separate multiply and add, the same 8 partial sums) is
+/// the same on every path, so the result does not depend on the CPU.
+struct UpperBlock<'a> {
+    d: &'a DistanceMatrix,
+    xc: &'a [f64],
+    rows: std::ops::Range<usize>,
+}
+
+impl pulp::WithSimd for UpperBlock<'_> {
+    type Output = Vec<f64>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<f64> {
+        let n = self.d.rows;
+        let mut acc = vec![0f64; n];
+        for i in self.rows {
+            let row = &self.d.row(i)[i + 1..];
+            let s = upper_row(row, &self.xc[i + 1..], self.xc[i], &mut acc[i + 1..]);
+            acc[i] += s;
+        }
+        acc
+    }
+}
+
+/// Lanes of the partial sums in [`upper_row`].
+const LANES: usize = 8;
+
 /// One row of the upper triangle: returns `sum_j q_j xs_j` and adds `q_j xi` to `acc_j`,
 /// with `q_j = row_j^2`.
-#[inline]
+#[inline(always)]
 fn upper_row(row: &[f32], xs: &[f64], xi: f64, acc: &mut [f64]) -> f64 {
-    let mut s4 = [0f64; 4];
-    let mut rc = row.chunks_exact(4);
-    let mut xcc = xs.chunks_exact(4);
-    let mut ac = acc.chunks_exact_mut(4);
+    let mut s8 = [0f64; LANES];
+    let mut rc = row.chunks_exact(LANES);
+    let mut xcc = xs.chunks_exact(LANES);
+    let mut ac = acc.chunks_exact_mut(LANES);
     for ((r, c), a) in (&mut rc).zip(&mut xcc).zip(&mut ac) {
-        for k in 0..4 {
+        // Local arrays: the loads, the f32 -> f64 widening and the products stay in vector
+        // registers (through slices the compiler keeps them scalar).
+        let r: [f32; LANES] = r.try_into().expect("a full chunk");
+        let c: [f64; LANES] = c.try_into().expect("a full chunk");
+        let mut a8: [f64; LANES] = (&*a).try_into().expect("a full chunk");
+        let q: [f64; LANES] = std::array::from_fn(|k| {
             let d = r[k] as f64;
-            let q = d * d;
-            s4[k] += q * c[k];
-            a[k] += q * xi;
+            d * d
+        });
+        for k in 0..LANES {
+            s8[k] += q[k] * c[k];
+            a8[k] += q[k] * xi;
         }
+        a.copy_from_slice(&a8);
     }
-    let mut s = (s4[0] + s4[1]) + (s4[2] + s4[3]);
+    let mut s = ((s8[0] + s8[1]) + (s8[2] + s8[3])) + ((s8[4] + s8[5]) + (s8[6] + s8[7]));
     for ((r, c), a) in rc
         .remainder()
         .iter()
@@ -163,6 +224,9 @@ pub struct Eigenpairs {
     pub vectors: Vec<f64>,
     /// Size n of the matrix.
     pub n: usize,
+    /// Products of the operator with a vector the iterative solver took (0 for the dense
+    /// solver).
+    pub products: usize,
 }
 
 /// Below this size the dense solver is used (Krylov-Schur needs a subspace larger than the
@@ -174,48 +238,78 @@ const DENSE_BELOW: usize = 64;
 /// # Errors
 /// [`ManifoldError::Eigensolver`] when the Krylov-Schur solver does not converge.
 pub fn top_eigenpairs(d: &DistanceMatrix, count: usize) -> Result<Eigenpairs, ManifoldError> {
+    top_eigenpairs_with(d, count, &SolverParams::default())
+}
+
+/// Settings of the iterative eigensolve (for experiments and tests; [`top_eigenpairs`]
+/// uses the defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverParams {
+    /// Convergence tolerance on a Ritz pair's residual norm, relative to the spectral bound
+    /// used as the shift.
+    pub tolerance: f64,
+    /// Extra pairs asked for beyond the wanted ones.
+    pub extra: usize,
+    /// Minimum and maximum Krylov subspace dimensions (0: faer's defaults).
+    pub min_dim: usize,
+    /// See `min_dim`.
+    pub max_dim: usize,
+    /// Shift by [`spectral_bound`] (else no shift: faer then returns the largest-magnitude
+    /// pairs, which may be negative ones).
+    pub shift: bool,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        SolverParams {
+            tolerance: 1e-10,
+            extra: 6,
+            min_dim: 0,
+            max_dim: 0,
+            shift: true,
+        }
+    }
+}
+
+/// [`top_eigenpairs`] with explicit solver settings.
+///
+/// # Errors
+/// [`ManifoldError::Eigensolver`] when the Krylov-Schur solver does not converge.
+pub fn top_eigenpairs_with(
+    d: &DistanceMatrix,
+    count: usize,
+    sp: &SolverParams,
+) -> Result<Eigenpairs, ManifoldError> {
     let n = d.rows;
     let count = count.min(n);
     if n < DENSE_BELOW {
         return Ok(dense_top(d, count));
     }
-    // Shift by a Gershgorin bound on the spectral radius: B + rho I is positive
+    // Shift by a bound on the spectral radius: B + rho I is positive
     // semi-definite, so its largest-magnitude eigenpairs are B's largest algebraic ones and
     // a few more than `count` suffice (the Krylov subspace is the same for any shift).
-    let rho = gershgorin_radius(d);
-    let ask = (count + 6).min(n - 1);
-    let (vals, vecs) = largest_magnitude(&CentredGram::new(d, rho), ask)?;
+    let rho = spectral_bound(d);
+    let shift = if sp.shift { rho } else { 0.0 };
+    let ask = (count + sp.extra).min(n - 1);
+    let op = CentredGram::new(d, shift);
+    let (vals, vecs) = largest_magnitude(&op, ask, sp, sp.tolerance * rho)?;
     let mut order: Vec<usize> = (0..vals.len()).collect();
     order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
-    Ok(select(&vals, &vecs, &order[..count], n, rho))
+    let mut e = select(&vals, &vecs, &order[..count], n, shift);
+    e.products = op.products();
+    Ok(e)
 }
 
-/// `max_i sum_j |B_ij|` for `B = -1/2 J (D∘D) J`: an upper bound on its spectral radius.
-fn gershgorin_radius(d: &DistanceMatrix) -> f64 {
+/// An upper bound on the spectral radius of `B = -1/2 J (D∘D) J`: half the largest row
+/// sum of `D∘D` (`||B|| <= ||J|| ||D∘D|| ||J|| / 2` with `||J|| = 1`, and the spectral
+/// radius of a non-negative matrix is at most its largest row sum), from one product
+/// `(D∘D) 1`. The shift of the solver's operator and the scale of its tolerance.
+pub fn spectral_bound(d: &DistanceMatrix) -> f64 {
     let n = d.rows;
-    let sq_mean = |i: usize| {
-        d.row(i)
-            .iter()
-            .map(|&v| (v as f64) * (v as f64))
-            .sum::<f64>()
-            / n as f64
-    };
-    let r: Vec<f64> = (0..n).into_par_iter().map(sq_mean).collect();
-    let all = r.iter().sum::<f64>() / n as f64;
-    (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let ri = r[i] - all;
-            d.row(i)
-                .iter()
-                .zip(&r)
-                .map(|(&v, &rj)| {
-                    let q = (v as f64) * (v as f64);
-                    0.5 * (q - ri - rj).abs()
-                })
-                .sum::<f64>()
-        })
-        .reduce(|| 0.0, f64::max)
+    let ones = vec![1f64; n];
+    let mut sums = vec![0f64; n];
+    squared_product(d, &ones, &mut sums);
+    0.5 * sums.iter().fold(0f64, |m, &v| m.max(v))
 }
 
 fn select(vals: &[f64], vecs: &Mat<f64>, order: &[usize], n: usize, shift: f64) -> Eigenpairs {
@@ -234,16 +328,23 @@ fn select(vals: &[f64], vecs: &Mat<f64>, order: &[usize], n: usize, shift: f64) 
         values: order.iter().map(|&c| vals[c] - shift).collect(),
         vectors,
         n,
+        products: 0,
     }
 }
 
 fn largest_magnitude(
     op: &CentredGram<'_>,
     count: usize,
+    sp: &SolverParams,
+    tol: f64,
 ) -> Result<(Vec<f64>, Mat<f64>), ManifoldError> {
     let n = op.nrows();
     let par = Par::rayon(0);
-    let params = PartialEigenParams::default();
+    let params = PartialEigenParams {
+        min_dim: sp.min_dim,
+        max_dim: sp.max_dim,
+        ..PartialEigenParams::default()
+    };
     let mut buf = MemBuffer::new(partial_self_adjoint_eigen_scratch(op, count, par, params));
     // A fixed pseudo-random start vector (deterministic; never the constant vector, which
     // double centring maps to zero).
@@ -264,7 +365,7 @@ fn largest_magnitude(
         &mut vals,
         op,
         v0.as_ref(),
-        1e-10,
+        tol,
         par,
         MemStack::new(&mut buf),
         params,

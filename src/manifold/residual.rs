@@ -32,36 +32,105 @@ pub fn elbow(rv: &[f64]) -> usize {
     rv.len()
 }
 
-/// Sums of one row's pairs: count, Σx, Σx², then per dimension Σy, Σy², Σxy.
-fn row_sums(
-    d_row: &[f32],
-    yi: &[f64],
-    y: &[f64],
-    dims: usize,
-    cols: impl Iterator<Item = usize>,
-) -> Vec<f64> {
-    let mut acc = vec![0f64; 3 + 3 * dims];
-    let mut e2 = vec![0f64; dims];
-    for j in cols {
-        let x = d_row[j] as f64;
-        let yj = &y[j * dims..(j + 1) * dims];
-        let mut s = 0f64;
+/// Lanes of the partial sums in [`RowSums`].
+const LANES: usize = 8;
+
+/// The embedding transposed: `dims x n`, coordinate k of node j at `k * n + j`, so the
+/// columns of one row's pairs are read contiguously.
+fn transpose(y: &[f64], n: usize, dims: usize) -> Vec<f64> {
+    let mut t = vec![0f64; n * dims];
+    for j in 0..n {
         for k in 0..dims {
-            let t = yi[k] - yj[k];
-            s += t * t;
-            e2[k] = s;
-        }
-        acc[0] += 1.0;
-        acc[1] += x;
-        acc[2] += x * x;
-        for k in 0..dims {
-            let e = e2[k].sqrt();
-            acc[3 + 3 * k] += e;
-            acc[4 + 3 * k] += e * e;
-            acc[5 + 3 * k] += x * e;
+            t[k * n + j] = y[j * dims + k];
         }
     }
-    acc
+    t
+}
+
+/// Sums of one row's pairs with the columns `cols` (ranges of node ids): count, Σx, Σx²,
+/// then per dimension Σy, Σy², Σxy (x: the row's distances, y: embedded distances in the
+/// first d coordinates). Run through [`pulp::Arch::dispatch`]: the 8-lane loops (inlined)
+/// are compiled for the CPU's vector width; the lanes are summed in a fixed order, so the
+/// result does not depend on the CPU or the thread count.
+struct RowSums<'a> {
+    d_row: &'a [f32],
+    i: usize,
+    yt: &'a [f64],
+    n: usize,
+    dims: usize,
+    cols: [std::ops::Range<usize>; 2],
+}
+
+impl pulp::WithSimd for RowSums<'_> {
+    type Output = Vec<f64>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<f64> {
+        let RowSums {
+            d_row,
+            i,
+            yt,
+            n,
+            dims,
+            cols,
+        } = self;
+        let yi: Vec<f64> = (0..dims).map(|k| yt[k * n + i]).collect();
+        let mut count = 0usize;
+        let mut sx = [0f64; LANES];
+        let mut sxx = [0f64; LANES];
+        // Per dimension: Σy, Σy², Σxy, lane by lane.
+        let mut sk = vec![[[0f64; LANES]; 3]; dims];
+        let mut tail = vec![0f64; 3 + 3 * dims];
+        for range in cols {
+            count += range.len();
+            let mut j = range.start;
+            while j + LANES <= range.end {
+                let x: [f64; LANES] = std::array::from_fn(|l| d_row[j + l] as f64);
+                for l in 0..LANES {
+                    sx[l] += x[l];
+                    sxx[l] += x[l] * x[l];
+                }
+                let mut s2 = [0f64; LANES];
+                for (k, acc) in sk.iter_mut().enumerate() {
+                    let yk = &yt[k * n + j..k * n + j + LANES];
+                    for l in 0..LANES {
+                        let t = yi[k] - yk[l];
+                        s2[l] += t * t;
+                        let e = s2[l].sqrt();
+                        acc[0][l] += e;
+                        acc[1][l] += e * e;
+                        acc[2][l] += x[l] * e;
+                    }
+                }
+                j += LANES;
+            }
+            for j in j..range.end {
+                let x = d_row[j] as f64;
+                tail[1] += x;
+                tail[2] += x * x;
+                let mut s2 = 0f64;
+                for k in 0..dims {
+                    let t = yi[k] - yt[k * n + j];
+                    s2 += t * t;
+                    let e = s2.sqrt();
+                    tail[3 + 3 * k] += e;
+                    tail[4 + 3 * k] += e * e;
+                    tail[5 + 3 * k] += x * e;
+                }
+            }
+        }
+        let lanes = |v: &[f64; LANES]| v.iter().sum::<f64>();
+        let mut acc = vec![0f64; 3 + 3 * dims];
+        acc[0] = count as f64;
+        acc[1] = lanes(&sx) + tail[1];
+        acc[2] = lanes(&sxx) + tail[2];
+        for (k, a) in sk.iter().enumerate() {
+            for m in 0..3 {
+                acc[3 + 3 * k + m] = lanes(&a[m]) + tail[3 + 3 * k + m];
+            }
+        }
+        acc
+    }
 }
 
 fn finish(rows: Vec<Vec<f64>>, dims: usize) -> Vec<f64> {
@@ -94,9 +163,20 @@ fn finish(rows: Vec<Vec<f64>>, dims: usize) -> Vec<f64> {
 /// summed in order.
 pub fn exact(d: &DistanceMatrix, y: &[f64], dims: usize) -> Vec<f64> {
     let n = d.rows;
+    let yt = transpose(y, n, dims);
+    let arch = pulp::Arch::new();
     let rows: Vec<Vec<f64>> = (0..n)
         .into_par_iter()
-        .map(|i| row_sums(d.row(i), &y[i * dims..(i + 1) * dims], y, dims, i + 1..n))
+        .map(|i| {
+            arch.dispatch(RowSums {
+                d_row: d.row(i),
+                i,
+                yt: &yt,
+                n,
+                dims,
+                cols: [i + 1..n, n..n],
+            })
+        })
         .collect();
     finish(rows, dims)
 }
@@ -111,17 +191,20 @@ pub fn landmark(
     dims: usize,
 ) -> Vec<f64> {
     let n = to_nodes.cols;
+    let yt = transpose(y, n, dims);
+    let arch = pulp::Arch::new();
     let rows: Vec<Vec<f64>> = (0..to_nodes.rows)
         .into_par_iter()
         .map(|l| {
             let me = landmarks[l];
-            row_sums(
-                to_nodes.row(l),
-                &y[me * dims..(me + 1) * dims],
-                y,
+            arch.dispatch(RowSums {
+                d_row: to_nodes.row(l),
+                i: me,
+                yt: &yt,
+                n,
                 dims,
-                (0..n).filter(move |&j| j != me),
-            )
+                cols: [0..me, me + 1..n],
+            })
         })
         .collect();
     finish(rows, dims)
@@ -130,6 +213,92 @@ pub fn landmark(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The oracle: Pearson's r over the listed pairs, two-pass (means first), embedded
+    /// distances recomputed per pair.
+    fn pearson_rv(
+        pairs: &[(usize, usize)],
+        d: &DistanceMatrix,
+        y: &[f64],
+        dims: usize,
+    ) -> Vec<f64> {
+        (1..=dims)
+            .map(|dd| {
+                let xs: Vec<f64> = pairs.iter().map(|&(r, j)| d.get(r, j) as f64).collect();
+                let es: Vec<f64> = pairs
+                    .iter()
+                    .map(|&(r, j)| {
+                        let (a, b) = (&y[r * dims..], &y[j * dims..]);
+                        (0..dd).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+                    })
+                    .collect();
+                let m = xs.len() as f64;
+                let (mx, me) = (xs.iter().sum::<f64>() / m, es.iter().sum::<f64>() / m);
+                let cov: f64 = xs.iter().zip(&es).map(|(x, e)| (x - mx) * (e - me)).sum();
+                let vx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+                let ve: f64 = es.iter().map(|e| (e - me).powi(2)).sum();
+                let r = cov / (vx * ve).sqrt();
+                1.0 - r * r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn residual_variances_match_a_two_pass_pearson_oracle() {
+        // n not a multiple of the 8 lanes; distances of noisy 3-D points.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (n, dims) = (101, 4);
+        let pts: Vec<[f64; 3]> = (0..n)
+            .map(|_| std::array::from_fn(|_| rng.random()))
+            .collect();
+        let mut data = vec![0f32; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let e: f64 = (0..3).map(|k| (pts[i][k] - pts[j][k]).powi(2)).sum();
+                data[i * n + j] = if i == j {
+                    0.0
+                } else {
+                    (e.sqrt() + 0.05 * (i + j) as f64 % 0.1) as f32
+                };
+            }
+        }
+        let d = DistanceMatrix {
+            rows: n,
+            cols: n,
+            data,
+        };
+        let y: Vec<f64> = (0..n * dims)
+            .map(|i| {
+                pts[i / dims].get(i % dims).copied().unwrap_or(0.0) + rng.random::<f64>() * 0.1
+            })
+            .collect();
+        let pairs: Vec<(usize, usize)> = (0..n)
+            .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+            .collect();
+        let want = pearson_rv(&pairs, &d, &y, dims);
+        let got = exact(&d, &y, dims);
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-9, "{got:?} vs {want:?}");
+        }
+        // Landmark mode: rows of three landmarks, each against every other node.
+        let lm = [0usize, 37, 100];
+        let to_nodes = DistanceMatrix {
+            rows: 3,
+            cols: n,
+            data: lm.iter().flat_map(|&l| d.row(l).to_vec()).collect(),
+        };
+        // Landmark l's row holds d(lm[l], j): the oracle's pairs are (lm[l], j), j != lm[l].
+        let lpairs: Vec<(usize, usize)> = lm
+            .iter()
+            .flat_map(|&l| (0..n).filter(move |&j| j != l).map(move |j| (l, j)))
+            .collect();
+        let lwant = pearson_rv(&lpairs, &d, &y, dims);
+        let lgot = landmark(&to_nodes, &lm, &y, dims);
+        for (g, w) in lgot.iter().zip(&lwant) {
+            assert!((g - w).abs() < 1e-9, "{lgot:?} vs {lwant:?}");
+        }
+    }
 
     #[test]
     fn elbow_rule() {

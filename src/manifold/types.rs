@@ -55,6 +55,9 @@ pub struct StageTimes {
     pub eigensolve: Duration,
     /// Residual variances.
     pub residual: Duration,
+    /// Products of the eigensolver's operator with a vector (passes over the distances; 0
+    /// when the dense solver ran).
+    pub operator_products: usize,
 }
 
 /// An Isomap embedding of a roadmap's largest component.

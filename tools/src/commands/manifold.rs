@@ -312,6 +312,7 @@ fn json(r: &Roadmap, label: &str, iso: &Isomap, load: std::time::Duration) -> St
             "eigensolve": t.eigensolve.as_secs_f64(),
             "residual": t.residual.as_secs_f64(),
         },
+        "eigensolve_products": t.operator_products,
     });
     let mut s = serde_json::to_string_pretty(&value).expect("JSON of plain values");
     s.push('\n');
