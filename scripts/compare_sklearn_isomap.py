@@ -13,6 +13,7 @@ It installs what it needs (numpy, scipy, scikit-learn, pillow) into its own venv
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -65,7 +66,12 @@ def main():
     tmp = tempfile.mkdtemp()
     rm = os.path.join(tmp, "set.roadmap.ron")
 
+    def children_cpu():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
     def ours_run():
+        c0 = children_cpu()
         t0 = time.perf_counter()
         # Isomap's graph: every k-NN pair an edge (union), weighted by the pixel L2 distance.
         # Nothing else: Isomap needs no collision masks and no semantic labels.
@@ -79,8 +85,10 @@ def main():
         subprocess.check_output([exe, "manifold", rm, "--max-dims", str(args.max_dims), "--landmarks", "exact",
                                  "--json", os.path.join(tmp, "m.json"), "--embedding", os.path.join(tmp, "e.csv")], text=True)
         t_manifold = time.perf_counter() - t0
+        cpu_ours.append(children_cpu() - c0)
         return t_bake, t_graph, t_load, t_manifold, json.load(open(os.path.join(tmp, "m.json")))
 
+    cpu_ours, cpu_sk = [], []
     first = ours_run()
     ours = first[4]
     rows = [l.split(",") for l in open(os.path.join(tmp, "e.csv")).read().splitlines()[1:]]
@@ -93,9 +101,10 @@ def main():
     for r in range(args.repeat):
         if r > 0:
             runs_ours.append(ours_run())
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         iso = Isomap(n_neighbors=10, n_components=args.max_dims).fit(X)
         runs_sk.append(time.perf_counter() - t0)
+        cpu_sk.append(time.process_time() - c0)
     Y = iso.embedding_
     G = iso.dist_matrix_
     iu = np.triu_indices(len(X), 1)
@@ -134,7 +143,7 @@ def main():
         ts = o["times_s"]
         print(f"run {i + 1}: roadmap bake {t_bake:.2f} s (load + represent {t_load}, k-NN graph {t_graph}) + "
               f"roadmap manifold {t_manifold:.2f} s (load {ts['load']:.2f} s, geodesics {ts['geodesics']:.2f} s, "
-              f"eigensolve {ts['eigensolve']:.2f} s, residual {ts['residual']:.2f} s) = {t_bake + t_manifold:.2f} s; "
+              f"eigensolve {ts['eigensolve']:.2f} s in {o.get('eigensolve_products', '?')} products, residual {ts['residual']:.2f} s) = {t_bake + t_manifold:.2f} s; "
               f"scikit-learn fit {tsk:.2f} s; ratio {(t_bake + t_manifold) / tsk:.3f}x")
     med = lambda xs: sorted(xs)[len(xs) // 2]
     t_ours = med([r[0] + r[3] for r in runs_ours])
@@ -142,6 +151,9 @@ def main():
     load = os.getloadavg()
     print(f"time (median of {len(runs_ours)}): ours {t_ours:.2f} s, scikit-learn fit {t_sk:.2f} s "
           f"(load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, {os.cpu_count()} CPUs)")
+    # CPU seconds (all threads) depend less on what else runs on the machine than wall time.
+    print(f"CPU time (median): ours {med(cpu_ours):.2f} s (bake + manifold processes), "
+          f"scikit-learn fit {med(cpu_sk):.2f} s (all its threads); ratio {med(cpu_ours) / med(cpu_sk):.3f}x")
     ratio = t_ours / t_sk
     print(f"speed bar: ours {ratio:.3f}x scikit-learn's fit ({'PASS' if ratio <= 0.15 else 'MISS'} at <= 0.15x)")
     ok = worst <= 0.02 and pc >= 0.99 and ours["dof"] == elbow(rv_sk)

@@ -178,11 +178,11 @@ pub(crate) fn dijkstra_into(
     heap.push_or_decrease(0.0, source);
     let mut stop = stop;
     while let Some((d, u)) = heap.pop() {
-        if let Some((hub_index, terminals)) = &mut stop {
-            if hub_index[u as usize] != u32::MAX {
-                terminals.push((hub_index[u as usize], d));
-                continue; // a terminal: its own row covers what lies beyond it
-            }
+        if let Some((hub_index, terminals)) = &mut stop
+            && hub_index[u as usize] != u32::MAX
+        {
+            terminals.push((hub_index[u as usize], d));
+            continue; // a terminal: its own row covers what lies beyond it
         }
         for &(v, w) in graph.arcs(u) {
             let nd = d + w;
