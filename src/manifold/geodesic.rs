@@ -212,7 +212,7 @@ pub const CLUSTER_CAP: usize = 16;
 ///
 /// # Complexity
 /// O(h (n + m) log n + (n - h) t n) time for h hubs and t terminals per cluster, n^2 `f32`
-/// of memory plus h n for the hub rows.
+/// of memory (the hubs' rows are read in place).
 pub fn all_pairs(graph: &Graph) -> DistanceMatrix {
     all_pairs_with(graph, CLUSTER_CAP)
 }
@@ -224,42 +224,38 @@ pub fn all_pairs(graph: &Graph) -> DistanceMatrix {
 pub fn all_pairs_with(graph: &Graph, cap: usize) -> DistanceMatrix {
     let n = graph.node_count();
     let adj = &Adjacency::new(graph);
-    let (cluster, hubs) = partition(adj, cap);
+    let hubs = partition(adj, cap);
     let mut hub_index = vec![u32::MAX; n];
     for (i, &h) in hubs.iter().enumerate() {
         hub_index[h as usize] = i as u32;
     }
-    let mut hub_rows = vec![0f32; hubs.len() * n];
+    let mut data = vec![0f32; n * n];
     if n > 0 {
+        // The rows of the one matrix, split into the hubs' and the cluster nodes' (disjoint
+        // borrows): the hubs' are written first, then only read.
+        let mut hub_rows: Vec<&mut [f32]> = Vec::with_capacity(hubs.len());
+        let mut cluster_rows: Vec<(NodeId, &mut [f32])> = Vec::with_capacity(n - hubs.len());
+        for (s, row) in data.chunks_mut(n).enumerate() {
+            if hub_index[s] == u32::MAX {
+                cluster_rows.push((s as NodeId, row));
+            } else {
+                hub_rows.push(row);
+            }
+        }
         hub_rows
-            .par_chunks_mut(n)
+            .par_iter_mut()
             .zip(hubs.par_iter())
             .for_each_init(Frontier::default, |heap, (row, &h)| {
                 dijkstra_into(adj, h, row, heap, None)
             });
-    }
-    let mut data = vec![0f32; n * n];
-    if n > 0 {
-        data.par_chunks_mut(n).enumerate().for_each_init(
+        let hub_rows: Vec<&[f32]> = hub_rows.into_iter().map(|r| &*r).collect();
+        cluster_rows.par_iter_mut().for_each_init(
             || (Frontier::default(), Vec::new()),
             |(heap, terminals), (s, row)| {
-                let hi = hub_index[s];
-                if hi != u32::MAX {
-                    row.copy_from_slice(&hub_rows[hi as usize * n..(hi as usize + 1) * n]);
-                    return;
-                }
-                debug_assert!(cluster[s] != u32::MAX);
                 terminals.clear();
-                dijkstra_into(
-                    adj,
-                    s as NodeId,
-                    row,
-                    heap,
-                    Some((&hub_index, &mut *terminals)),
-                );
+                dijkstra_into(adj, *s, row, heap, Some((&hub_index, &mut *terminals)));
                 for &(h, du) in terminals.iter() {
-                    let hu = &hub_rows[h as usize * n..(h as usize + 1) * n];
-                    for (r, &q) in row.iter_mut().zip(hu) {
+                    for (r, &q) in row.iter_mut().zip(hub_rows[h as usize]) {
                         *r = r.min(du + q);
                     }
                 }
@@ -278,12 +274,12 @@ pub fn all_pairs_with(graph: &Graph, cap: usize) -> DistanceMatrix {
 /// How many of the graph's nodes are hubs (full Dijkstra rows) in [`all_pairs_with`]'s
 /// partition with clusters of at most `cap` nodes.
 pub fn hub_count(graph: &Graph, cap: usize) -> usize {
-    partition(&Adjacency::new(graph), cap).1.len()
+    partition(&Adjacency::new(graph), cap).len()
 }
 
-/// The cluster of each node (`u32::MAX` for a hub) and the hubs, ascending. No edge joins
-/// two different clusters, and no cluster has more than `cap` nodes.
-fn partition(adj: &Adjacency, cap: usize) -> (Vec<u32>, Vec<NodeId>) {
+/// The hubs, ascending: the other nodes form clusters of at most `cap` nodes, and no edge
+/// joins two different clusters.
+fn partition(adj: &Adjacency, cap: usize) -> Vec<NodeId> {
     const UNPLACED: u32 = u32::MAX - 1;
     const HUB: u32 = u32::MAX;
     let n = adj.offsets.len() - 1;
@@ -316,7 +312,7 @@ fn partition(adj: &Adjacency, cap: usize) -> (Vec<u32>, Vec<NodeId>) {
             hubs.push(v as NodeId);
         }
     }
-    (cluster, hubs)
+    hubs
 }
 
 /// `d_ij = d_ji = min(d_ij, d_ji)`, in 64 x 64 tiles (a row-by-row pass strides through
