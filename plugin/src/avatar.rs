@@ -919,9 +919,10 @@ pub(crate) fn advance_cursors(
     }
 }
 
-/// Writeback: head rotations from this frame's samples.
+/// Writeback: head rotations from this frame's samples (not on rigged avatars: their
+/// bones carry the gaze, `crate::rig`).
 pub(crate) fn write_head_rotation(
-    avatars: Query<(Entity, &IdleHeadMotion, &IdleHeadState)>,
+    avatars: Query<(Entity, &IdleHeadMotion, &IdleHeadState), Without<crate::rig::AvatarRig>>,
     mut transforms: Query<&mut Transform>,
 ) {
     for (entity, motion, state) in &avatars {

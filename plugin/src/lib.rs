@@ -104,6 +104,7 @@ mod gizmos;
 mod imageset;
 mod loader;
 mod plugins;
+mod rig;
 mod robot;
 
 pub use avatar::{
@@ -127,8 +128,12 @@ pub use plugins::DebugGizmosPlugin;
 #[cfg(feature = "flipbook")]
 pub use plugins::FlipBookPlugin;
 pub use plugins::{
-    IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin, VisualRoadmapPlugin,
-    VisualRoadmapPlugins,
+    AvatarRigPlugin, IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin,
+    VisualRoadmapPlugin, VisualRoadmapPlugins,
+};
+pub use rig::{
+    AvatarRig, RigBoneMissing, RigBones, RigGaze, RigLids, RigLod, RigLodFocus, RigMode, RigState,
+    RigWeight,
 };
 pub use robot::{
     GoalPicker, JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
@@ -150,11 +155,13 @@ struct PluginReference;
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        AvatarReady, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
+        AvatarReady, AvatarRig, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
         ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel, PathBlocked,
-        PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset, RobotJoint,
-        RobotPlayback, RobotState, TargetUnreachable, VisualObstacle, VisualRoadmapPlugin,
-        VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
+        PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RigBoneMissing, RigBones,
+        RigGaze, RigLids, RigLod, RigLodFocus, RigMode, RigState, RigWeight, RoadmapAsset,
+        RobotJoint, RobotPlayback, RobotState, TargetUnreachable, VisualObstacle,
+        VisualRoadmapPlugin, VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems,
+        Waiting,
     };
     #[cfg(feature = "flipbook")]
     pub use crate::{FlipBook, FlipBookAtlas, FlipBookFrame};
@@ -185,6 +192,9 @@ pub enum VisualRoadmapSystems {
     Step,
     /// Core state -> ECS: head transforms written.
     Writeback,
+    /// Skeletal rigs ([`AvatarRig`]): after `Writeback` and after bevy's `AnimationSystems`
+    /// (the clips' poses of this frame), before `TransformSystems::Propagate`.
+    Rig,
     /// Debug gizmos (feature `gizmos`, setting `debug_gizmos`): after `Writeback` and after
     /// `TransformSystems::Propagate`, so they draw this frame's propagated poses.
     Debug,

@@ -5,7 +5,7 @@
 //! [`VisualRoadmapSettings`] resource and the chained [`VisualRoadmapSystems`] sets in
 //! [`PostUpdate`].
 
-use bevy::app::PluginGroupBuilder;
+use bevy::app::{AnimationSystems, PluginGroupBuilder};
 use bevy::asset::AssetEventSystems;
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
@@ -21,6 +21,10 @@ use crate::flipbook;
 use crate::gizmos;
 use crate::imageset::ImageSetLoader;
 use crate::loader::{RoadmapAsset, RoadmapLoader};
+use crate::rig::{
+    self, AvatarRig, RigBoneMissing, RigBones, RigGaze, RigLids, RigLod, RigLodFocus, RigMode,
+    RigWeight,
+};
 use crate::robot::{
     self, JointKind, PathBlocked, PathFinished, PathStarted, PlanRequest, Replanned, RobotJoint,
     RobotLocalPlanner, RobotPlayback, Waiting,
@@ -32,6 +36,8 @@ use crate::{VisualRoadmapSettings, VisualRoadmapSystems};
 /// - [`RoadmapAssetPlugin`]: the [`RoadmapAsset`] and its loader (`*.roadmap.ron`);
 /// - [`IdleHeadMotionPlugin`]: idle head motion on [`IdleHeadMotion`] avatars, look-at
 ///   requests;
+/// - [`AvatarRigPlugin`]: skeletal rigs ([`AvatarRig`]): the gaze on spine, neck, head and
+///   eyes, layered over animation clips;
 /// - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots, visual obstacles;
 /// - [`FlipBookPlugin`] (feature `flipbook`): atlas flip-books of the avatars' nodes;
 /// - [`DebugGizmosPlugin`] (feature `gizmos`): gaze rays and robot paths.
@@ -65,6 +71,7 @@ impl PluginGroup for VisualRoadmapPlugins {
             .add(GroupGuard)
             .add(RoadmapAssetPlugin::default())
             .add(IdleHeadMotionPlugin)
+            .add(AvatarRigPlugin)
             .add(RobotPlaybackPlugin);
         #[cfg(feature = "flipbook")]
         let group = group.add(FlipBookPlugin);
@@ -213,6 +220,45 @@ impl Plugin for IdleHeadMotionPlugin {
                         .chain()
                         .in_set(VisualRoadmapSystems::Step),
                     avatar::write_head_rotation.in_set(VisualRoadmapSystems::Writeback),
+                ),
+            );
+    }
+}
+
+/// Skeletal rigs: [`AvatarRig`] avatars' bones (spine, neck, head, eyes) carry their gaze
+/// through the core's eye-head coordination, override or additive over animation clips,
+/// faded by [`RigWeight`], with the crowd LOD [`RigLod`]; [`RigBoneMissing`] out. Its system
+/// runs in [`VisualRoadmapSystems::Rig`]: after `Writeback` (this frame's idle gaze) and
+/// bevy's `AnimationSystems` (this frame's clip poses), before transform propagation. Needs
+/// nothing else; with [`IdleHeadMotionPlugin`] the idle motion drives the gaze.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AvatarRigPlugin;
+
+impl Plugin for AvatarRigPlugin {
+    fn build(&self, app: &mut App) {
+        shared(app);
+        app.register_type::<AvatarRig>()
+            .register_type::<RigBones>()
+            .register_type::<RigMode>()
+            .register_type::<RigGaze>()
+            .register_type::<RigWeight>()
+            .register_type::<RigLids>()
+            .register_type::<RigLod>()
+            .register_type::<RigLodFocus>()
+            .init_resource::<RigLod>()
+            .add_message::<RigBoneMissing>()
+            .configure_sets(
+                PostUpdate,
+                VisualRoadmapSystems::Rig
+                    .after(VisualRoadmapSystems::Writeback)
+                    .after(AnimationSystems)
+                    .before(TransformSystems::Propagate),
+            )
+            .add_systems(
+                PostUpdate,
+                (
+                    rig::bind_rigs.in_set(VisualRoadmapSystems::Sync),
+                    rig::drive_rigs.in_set(VisualRoadmapSystems::Rig),
                 ),
             );
     }

@@ -1,0 +1,1000 @@
+//! Skeletal rigs: the avatar's gaze carried by the bones of a skeleton (spine, neck, head,
+//! eyes), through the core's eye-head coordination ([`visual_roadmap::eye_head`]), layered
+//! over animation clips, with a distance LOD for crowds.
+//!
+//! Each frame a rigged avatar's gaze (its [`IdleHeadState`]'s written yaw and pitch, or a
+//! fixed direction) goes through [`EyeHead::step`]: the eyes take the gaze first, the head
+//! follows, its turn shared by the chain's bones (spine -> neck -> head), the eyes
+//! counter-rotating (VOR) and the lids following the eyes' pitch. The rotations are made
+//! about the avatar's own up and left-right axes (its [`AvatarRig::forward`] and
+//! [`AvatarRig::up`]), conjugated into every bone's frame, so any rest pose (non-identity
+//! bone rotations, Mixamo's +Z forward, a 0.01 rig scale) gives the same world motion.
+
+use std::sync::Arc;
+
+use bevy::ecs::entity::EntityHashSet;
+use bevy::prelude::*;
+use visual_roadmap::eye_head::{EyeHead, EyeHeadConfig, EyeHeadPose};
+
+use crate::VisualRoadmapSettings;
+use crate::avatar::IdleHeadState;
+
+/// The bone names of a skeleton (the `Name`s of the entities under the avatar, as a glTF
+/// scene spawns them). `head` is required; `None` leaves a bone out (its chain share goes to
+/// the others).
+#[derive(Reflect, Debug, Clone, PartialEq)]
+pub struct RigBones {
+    /// The head bone, e.g. `Head`, `mixamorig:Head`, `J_Bip_C_Head`.
+    pub head: String,
+    /// The neck bone.
+    pub neck: Option<String>,
+    /// The (upper) spine bone that takes the lowest share of the head's turn.
+    pub spine: Option<String>,
+    /// The avatar's left eye.
+    pub left_eye: Option<String>,
+    /// The avatar's right eye.
+    pub right_eye: Option<String>,
+}
+
+impl Default for RigBones {
+    /// `Head`, `Neck`, `Spine`, `LeftEye`, `RightEye` (the humanoid names of Blender and
+    /// Unity exports).
+    fn default() -> RigBones {
+        RigBones {
+            head: "Head".into(),
+            neck: Some("Neck".into()),
+            spine: Some("Spine".into()),
+            left_eye: Some("LeftEye".into()),
+            right_eye: Some("RightEye".into()),
+        }
+    }
+}
+
+impl RigBones {
+    /// Only a head bone named `head` (no neck, spine or eyes).
+    pub fn named(head: impl Into<String>) -> RigBones {
+        RigBones {
+            head: head.into(),
+            neck: None,
+            spine: None,
+            left_eye: None,
+            right_eye: None,
+        }
+    }
+
+    /// Mixamo's names: `mixamorig:Head`, `mixamorig:Neck`, `mixamorig:Spine2`,
+    /// `mixamorig:LeftEye`, `mixamorig:RightEye`.
+    pub fn mixamo() -> RigBones {
+        RigBones {
+            head: "mixamorig:Head".into(),
+            neck: Some("mixamorig:Neck".into()),
+            spine: Some("mixamorig:Spine2".into()),
+            left_eye: Some("mixamorig:LeftEye".into()),
+            right_eye: Some("mixamorig:RightEye".into()),
+        }
+    }
+
+    /// VRoid / VRM node names: `J_Bip_C_Head`, `J_Bip_C_Neck`, `J_Bip_C_UpperChest`,
+    /// `J_Adj_L_FaceEye`, `J_Adj_R_FaceEye`.
+    pub fn vrm() -> RigBones {
+        RigBones {
+            head: "J_Bip_C_Head".into(),
+            neck: Some("J_Bip_C_Neck".into()),
+            spine: Some("J_Bip_C_UpperChest".into()),
+            left_eye: Some("J_Adj_L_FaceEye".into()),
+            right_eye: Some("J_Adj_R_FaceEye".into()),
+        }
+    }
+
+    /// The neck bone's name (`None`: no neck).
+    pub fn with_neck(mut self, name: Option<&str>) -> RigBones {
+        self.neck = name.map(String::from);
+        self
+    }
+
+    /// The spine bone's name (`None`: no spine).
+    pub fn with_spine(mut self, name: Option<&str>) -> RigBones {
+        self.spine = name.map(String::from);
+        self
+    }
+
+    /// The eye bones' names (left, right; `None`: no eyes).
+    pub fn with_eyes(mut self, eyes: Option<(&str, &str)>) -> RigBones {
+        self.left_eye = eyes.map(|e| e.0.to_string());
+        self.right_eye = eyes.map(|e| e.1.to_string());
+        self
+    }
+
+    /// The bone name of a chain role (`head`, `neck`, `spine`); `None` for another role.
+    fn role(&self, role: &str) -> Option<Option<&str>> {
+        match role {
+            "head" => Some(Some(self.head.as_str())),
+            "neck" => Some(self.neck.as_deref()),
+            "spine" => Some(self.spine.as_deref()),
+            _ => None,
+        }
+    }
+}
+
+/// How the gaze combines with what the bones already hold (an animation clip's pose).
+#[derive(Reflect, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum RigMode {
+    /// The bones take their rest rotation turned by the gaze; a clip's motion of these bones
+    /// is replaced (blended by the [`RigWeight`]).
+    #[default]
+    Override,
+    /// The gaze turns the bones from where the clip put them this frame: the clip's motion
+    /// is kept and the gaze added on top (scaled by the [`RigWeight`]).
+    Additive,
+}
+
+/// Where a rig's gaze comes from.
+#[derive(Reflect, Debug, Clone, Copy, Default, PartialEq)]
+pub enum RigGaze {
+    /// The avatar's idle motion: the written yaw and pitch of its [`IdleHeadState`] (the
+    /// rig waits until the roadmap is loaded).
+    #[default]
+    Idle,
+    /// A fixed direction relative to the body, degrees (yaw positive to the avatar's left,
+    /// pitch up): the game's own look-at, or a test's command.
+    Fixed {
+        /// Left-right, degrees.
+        yaw_deg: f32,
+        /// Up-down, degrees.
+        pitch_deg: f32,
+    },
+}
+
+/// A skeleton whose bones carry the avatar's gaze: put it on the avatar's root (the entity
+/// with [`IdleHeadMotion`](crate::IdleHeadMotion), whose own rotation the idle motion then
+/// leaves alone), above the bones. The bones are found by `Name` among its descendants
+/// (retried every frame until the head is there, e.g. while a glTF scene spawns), and their
+/// rest rotations are captured then. Changing its bones, axes or config rebinds (bones back
+/// to rest first); the gaze, mode and distance change freely.
+///
+/// ```
+/// use bevy_visual_roadmap::{AvatarRig, RigBones, RigMode};
+///
+/// // A Mixamo character (faces +Z), layered over its clips.
+/// let rig = AvatarRig::new(RigBones::mixamo())
+///     .with_forward(bevy::math::Vec3::Z)
+///     .with_mode(RigMode::Additive);
+/// assert_eq!(rig.bones.head, "mixamorig:Head");
+/// ```
+#[derive(Component, Reflect, Debug, Clone)]
+#[reflect(Component)]
+#[require(Transform, RigWeight)]
+pub struct AvatarRig {
+    /// The bones' names.
+    pub bones: RigBones,
+    /// Where the avatar looks at yaw = pitch = 0, in the avatar root's frame. Default
+    /// `-Z` (Bevy's forward); glTF, Mixamo and VRM 1.0 characters face `+Z`.
+    pub forward: Vec3,
+    /// The avatar's up, in its root's frame (yaw turns about it). Default `+Y`.
+    pub up: Vec3,
+    /// Override or additive over the clip. Default: override.
+    pub mode: RigMode,
+    /// Where the gaze comes from. Default: the idle motion.
+    pub gaze: RigGaze,
+    /// Distance to what the avatar looks at, metres (vergence); `None` for far away.
+    pub distance_m: Option<f32>,
+    /// Eye-head settings (limits, propensity, timing, the chain's shares; its chain names
+    /// are roles, `spine`, `neck`, `head`, or bone names). Shared between avatars.
+    #[reflect(ignore)]
+    pub config: Arc<EyeHeadConfig>,
+}
+
+impl AvatarRig {
+    /// A rig on `bones`, forward -Z, up +Y, override mode, the idle gaze, default settings.
+    pub fn new(bones: RigBones) -> AvatarRig {
+        AvatarRig {
+            bones,
+            forward: Vec3::NEG_Z,
+            up: Vec3::Y,
+            mode: RigMode::Override,
+            gaze: RigGaze::Idle,
+            distance_m: None,
+            config: Arc::new(EyeHeadConfig::default()),
+        }
+    }
+
+    /// Another forward axis (in the root's frame), e.g. `Vec3::Z` for Mixamo / glTF.
+    pub fn with_forward(mut self, forward: Vec3) -> AvatarRig {
+        self.forward = forward;
+        self
+    }
+
+    /// Another up axis (in the root's frame).
+    pub fn with_up(mut self, up: Vec3) -> AvatarRig {
+        self.up = up;
+        self
+    }
+
+    /// Override or additive.
+    pub fn with_mode(mut self, mode: RigMode) -> AvatarRig {
+        self.mode = mode;
+        self
+    }
+
+    /// Another gaze source.
+    pub fn with_gaze(mut self, gaze: RigGaze) -> AvatarRig {
+        self.gaze = gaze;
+        self
+    }
+
+    /// Other eye-head settings (validated when the rig binds).
+    pub fn with_config(mut self, config: impl Into<Arc<EyeHeadConfig>>) -> AvatarRig {
+        self.config = config.into();
+        self
+    }
+}
+
+impl Default for AvatarRig {
+    fn default() -> AvatarRig {
+        AvatarRig::new(RigBones::default())
+    }
+}
+
+/// The rig's global weight (0..1 over all its bones), fading towards `target` at `per_sec`
+/// (weight units per second): fade out while a clip needs the head, back in after. At 0 the
+/// bones keep the clip's (or the rest) pose.
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Component)]
+pub struct RigWeight {
+    /// The weight to fade to, 0..=1.
+    pub target: f32,
+    /// Fade speed, weight per second (4: a full fade in 0.25 s; infinite: at once).
+    pub per_sec: f32,
+}
+
+impl Default for RigWeight {
+    fn default() -> RigWeight {
+        RigWeight {
+            target: 1.0,
+            per_sec: 4.0,
+        }
+    }
+}
+
+/// The upper lids of a rigged avatar, written with its bones: for blend shapes (VRM's
+/// `lookDown` / `lookUp`, a lid bone).
+#[derive(Component, Reflect, Debug, Clone, Copy, Default, PartialEq)]
+#[reflect(Component)]
+pub struct RigLids {
+    /// Each upper lid's pitch, degrees (left, right; negative down), following the eyes.
+    pub pitch_deg: [f32; 2],
+    /// How far the lids are lowered, 0..=1 (the lid pitch over the eyes' down limit).
+    pub down: f32,
+    /// How far the lids are raised, 0..=1 (over the eyes' up limit).
+    pub up: f32,
+}
+
+/// A bone the rig names but the avatar's hierarchy does not have (sent once per binding; a
+/// message and an entity event on the avatar). Without the head the rig does not bind
+/// (`required`); without another bone it binds without it, its chain share going to the
+/// others.
+#[derive(Message, EntityEvent, Debug, Clone, PartialEq, Eq)]
+pub struct RigBoneMissing {
+    /// The avatar (the entity with [`AvatarRig`]).
+    pub entity: Entity,
+    /// The bone's role: `head`, `neck`, `spine`, `left eye`, `right eye`, or `chain` for a
+    /// chain link named by a bone name.
+    pub role: String,
+    /// The name looked for.
+    pub name: String,
+    /// Whether the rig cannot work without it.
+    pub required: bool,
+    /// Some of the names that are there (to spot the naming scheme).
+    pub found: Vec<String>,
+}
+
+impl std::fmt::Display for RigBoneMissing {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "avatar {}: no bone named `{}` ({}) under it",
+            self.entity, self.name, self.role
+        )?;
+        if self.found.is_empty() {
+            write!(f, "; it has no named descendants")?;
+        } else {
+            write!(f, "; names there: {}", self.found.join(", "))?;
+        }
+        if self.required {
+            write!(f, "; the rig does not bind")?;
+        } else {
+            write!(f, "; the rig binds without it")?;
+        }
+        write!(
+            f,
+            " (set AvatarRig::bones: RigBones::mixamo(), RigBones::vrm(), RigBones::named(..), or None for a bone the skeleton lacks)"
+        )
+    }
+}
+
+/// Crowd LOD: avatars far from the focus (an entity with [`RigLodFocus`], e.g. the camera)
+/// update their rig every few frames, the skipped frames' time accumulated into the next
+/// step (the core's follower is exact for any step, so the motion stays right). Within
+/// `full_rate_m` every frame; beyond it the period grows by one frame per `band_m`, up to
+/// `max_period`. Without a focus entity, or `enabled: false`, every avatar updates every frame.
+#[derive(Resource, Reflect, Debug, Clone, PartialEq)]
+#[reflect(Resource)]
+pub struct RigLod {
+    /// Whether the LOD is applied. Default: `true`.
+    pub enabled: bool,
+    /// Distance (world units) within which avatars update every frame. Default: 10.
+    pub full_rate_m: f32,
+    /// Each further `band_m` adds a frame to the period. Default: 10.
+    pub band_m: f32,
+    /// Longest period, frames. Default: 8.
+    pub max_period: u32,
+}
+
+impl Default for RigLod {
+    fn default() -> RigLod {
+        RigLod {
+            enabled: true,
+            full_rate_m: 10.0,
+            band_m: 10.0,
+            max_period: 8,
+        }
+    }
+}
+
+impl RigLod {
+    /// The update period (frames) of an avatar at `distance` from the focus.
+    pub fn period(&self, distance: f32) -> u32 {
+        if !self.enabled || !distance.is_finite() || distance <= self.full_rate_m {
+            return 1;
+        }
+        let band = if self.band_m > 0.0 {
+            self.band_m
+        } else {
+            f32::INFINITY
+        };
+        let extra = ((distance - self.full_rate_m) / band).ceil();
+        (1.0 + extra).min(self.max_period.max(1) as f32) as u32
+    }
+}
+
+/// Marks the entity the crowd LOD measures distances from (the camera, or the player).
+#[derive(Component, Reflect, Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[reflect(Component)]
+pub struct RigLodFocus;
+
+/// One bound bone.
+#[derive(Debug, Clone)]
+struct Bone {
+    entity: Entity,
+    /// Its local rotation at bind time.
+    rest: Quat,
+    /// The bones between the previous bone of the chain (or the root) and this one, top
+    /// down: their current rotations are part of this bone's frame.
+    between: Vec<Entity>,
+    /// Its share of the head's turn (chain bones; normalised), 0 for eyes.
+    share: f64,
+    /// The rotation the rig wrote last (to tell a clip's new pose from our own).
+    written: Option<Quat>,
+    /// The pose under the rig: the clip's rotation, or the rest when nothing animates it.
+    base: Quat,
+    /// The last gaze rotation in the bone's frame (applied again on LOD-skipped frames).
+    delta: Quat,
+}
+
+/// A role name and what a bone is looked up by.
+struct Wanted<'a> {
+    role: &'a str,
+    name: &'a str,
+    required: bool,
+}
+
+/// What a binding depends on: another value rebinds.
+#[derive(Debug, Clone)]
+struct BindKey {
+    bones: RigBones,
+    forward: Vec3,
+    up: Vec3,
+    config: Arc<EyeHeadConfig>,
+}
+
+impl BindKey {
+    fn of(rig: &AvatarRig) -> BindKey {
+        BindKey {
+            bones: rig.bones.clone(),
+            forward: rig.forward,
+            up: rig.up,
+            config: rig.config.clone(),
+        }
+    }
+
+    fn matches(&self, rig: &AvatarRig) -> bool {
+        self.bones == rig.bones
+            && self.forward == rig.forward
+            && self.up == rig.up
+            && Arc::ptr_eq(&self.config, &rig.config)
+    }
+}
+
+/// A bound rig's state (inserted when the bones are found): the core's [`EyeHead`], the
+/// bones, the frame's pose.
+#[derive(Component, Debug, Clone)]
+pub struct RigState {
+    key: BindKey,
+    eye_head: EyeHead,
+    pose: EyeHeadPose,
+    chain: Vec<Bone>,
+    eyes: [Option<Bone>; 2],
+    /// The root's descendants above the first chain bone, top down.
+    above: Vec<Entity>,
+    forward: Vec3,
+    up: Vec3,
+    right: Vec3,
+    weight: f32,
+    /// Whether the rig has stepped since it bound (the weight starts at its target).
+    started: bool,
+    pending_dt: f64,
+    period: u32,
+    updated: bool,
+    /// Whether something else (a clip) wrote a bone since the rig last did.
+    animated: bool,
+}
+
+impl RigState {
+    /// This frame's eye-head pose (degrees: gaze, head, eyes, lids, body yaw) as the core
+    /// computed it, before the weight.
+    pub fn pose(&self) -> &EyeHeadPose {
+        &self.pose
+    }
+
+    /// The current weight (fading towards [`RigWeight::target`]).
+    pub fn weight(&self) -> f32 {
+        self.weight
+    }
+
+    /// The LOD's update period of this avatar (1: every frame).
+    pub fn period(&self) -> u32 {
+        self.period
+    }
+
+    /// Whether the rig stepped this frame (false on a LOD-skipped frame).
+    pub fn updated(&self) -> bool {
+        self.updated
+    }
+
+    /// The chain's bones from the body up (entity, share of the head's turn).
+    pub fn chain(&self) -> impl Iterator<Item = (Entity, f64)> + '_ {
+        self.chain.iter().map(|b| (b.entity, b.share))
+    }
+
+    /// The eye bones found (left, right).
+    pub fn eyes(&self) -> [Option<Entity>; 2] {
+        [
+            self.eyes[0].as_ref().map(|b| b.entity),
+            self.eyes[1].as_ref().map(|b| b.entity),
+        ]
+    }
+
+    /// The body frame's rotation for `[yaw, pitch]` degrees: yaw about the avatar's up,
+    /// positive left, pitch about its right axis, positive up (in the root's frame).
+    pub fn gaze_rotation(&self, angles_deg: [f64; 2]) -> Quat {
+        body_rotation(self.up, self.right, angles_deg)
+    }
+
+    /// The avatar's forward and up (orthonormalised) in the root's frame.
+    pub fn axes(&self) -> (Vec3, Vec3) {
+        (self.forward, self.up)
+    }
+}
+
+fn body_rotation(up: Vec3, right: Vec3, a: [f64; 2]) -> Quat {
+    Quat::from_axis_angle(up, (a[0] as f32).to_radians())
+        * Quat::from_axis_angle(right, (a[1] as f32).to_radians())
+}
+
+/// Orthonormal (forward, up, right) from the rig's axes, or why not.
+fn axes(rig: &AvatarRig) -> Result<(Vec3, Vec3, Vec3), String> {
+    let f = rig.forward.normalize_or_zero();
+    let right = f.cross(rig.up).normalize_or_zero();
+    if f == Vec3::ZERO || right == Vec3::ZERO || !right.is_finite() {
+        return Err(format!(
+            "AvatarRig forward {} and up {} must be non-zero and not parallel",
+            rig.forward, rig.up
+        ));
+    }
+    Ok((f, right.cross(f), right))
+}
+
+/// What `bind_rigs` reads of the hierarchy.
+#[derive(bevy::ecs::system::SystemParam)]
+pub(crate) struct Hierarchy<'w, 's> {
+    children: Query<'w, 's, &'static Children>,
+    parents: Query<'w, 's, &'static ChildOf>,
+    names: Query<'w, 's, &'static Name>,
+}
+
+impl Hierarchy<'_, '_> {
+    /// The first descendant of `root` (breadth first) named `name`.
+    fn find(&self, root: Entity, name: &str) -> Option<Entity> {
+        self.children
+            .iter_descendants(root)
+            .find(|e| self.names.get(*e).is_ok_and(|n| n.as_str() == name))
+    }
+
+    /// Up to 12 names of `root`'s descendants.
+    fn some_names(&self, root: Entity) -> Vec<String> {
+        self.children
+            .iter_descendants(root)
+            .filter_map(|e| self.names.get(e).ok().map(|n| n.as_str().to_string()))
+            .take(12)
+            .collect()
+    }
+
+    /// The entities strictly between `top` and `bone` (top down), or `None` when `top` is
+    /// not an ancestor of `bone`.
+    fn between(&self, top: Entity, bone: Entity) -> Option<Vec<Entity>> {
+        let mut path = Vec::new();
+        for a in self.parents.iter_ancestors(bone) {
+            if a == top {
+                path.reverse();
+                return Some(path);
+            }
+            path.push(a);
+        }
+        None
+    }
+}
+
+/// What the bind system writes.
+#[derive(bevy::ecs::system::SystemParam)]
+pub(crate) struct BindOutcomes<'w, 's> {
+    commands: Commands<'w, 's>,
+    missing: MessageWriter<'w, RigBoneMissing>,
+    /// Avatars already warned about (until their rig changes).
+    warned: Local<'s, EntityHashSet>,
+}
+
+impl BindOutcomes<'_, '_> {
+    fn missing(&mut self, ev: RigBoneMissing) {
+        warn!("{ev}");
+        self.missing.write(ev.clone());
+        self.commands.trigger(ev);
+    }
+}
+
+/// Sync: binds new and changed rigs (bones by name, rest rotations), retrying unbound ones
+/// every frame; reports missing bones once.
+pub(crate) fn bind_rigs(
+    rigs: Query<(Entity, Ref<AvatarRig>, Option<&RigState>)>,
+    hierarchy: Hierarchy,
+    mut transforms: Query<&mut Transform>,
+    mut out: BindOutcomes,
+) {
+    for (root, rig, state) in &rigs {
+        if state.is_some() && !rig.is_changed() {
+            continue;
+        }
+        // The gaze, mode and distance change freely; bones, axes or settings rebind.
+        if state.is_some_and(|s| s.key.matches(&rig)) {
+            continue;
+        }
+        if rig.is_changed() {
+            out.warned.remove(&root);
+            // Back to rest before the rest is captured again.
+            if let Some(state) = state {
+                for b in state.chain.iter().chain(state.eyes.iter().flatten()) {
+                    if let Ok(mut t) = transforms.get_mut(b.entity) {
+                        t.rotation = b.rest;
+                    }
+                }
+            }
+        }
+        match bind(root, &rig, &hierarchy, &transforms) {
+            Ok((state, missing)) => {
+                let warn = out.warned.insert(root);
+                if warn {
+                    for m in missing {
+                        out.missing(m);
+                    }
+                }
+                out.commands
+                    .entity(root)
+                    .insert((state, RigLids::default()));
+            }
+            Err(problem) => {
+                if state.is_some() {
+                    out.commands.entity(root).remove::<RigState>();
+                }
+                if out.warned.insert(root) {
+                    match problem {
+                        BindProblem::Missing(m) => out.missing(m),
+                        BindProblem::Invalid(text) => warn!("avatar {root}: {text}"),
+                        BindProblem::NotYet => {
+                            out.warned.remove(&root);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Why a rig did not bind.
+enum BindProblem {
+    /// The hierarchy is not there yet (no named descendants): retried quietly.
+    NotYet,
+    /// The head (or every chain bone) is missing.
+    Missing(RigBoneMissing),
+    /// Settings or hierarchy that cannot work (the text says why and what to do).
+    Invalid(String),
+}
+
+fn bind(
+    root: Entity,
+    rig: &AvatarRig,
+    h: &Hierarchy,
+    transforms: &Query<&mut Transform>,
+) -> Result<(RigState, Vec<RigBoneMissing>), BindProblem> {
+    let (forward, up, right) = axes(rig).map_err(BindProblem::Invalid)?;
+    rig.config
+        .validate()
+        .map_err(|e| BindProblem::Invalid(format!("AvatarRig config: {e}")))?;
+    let found = h.some_names(root);
+    if found.is_empty() {
+        return Err(BindProblem::NotYet);
+    }
+    let missing = |role: &str, name: &str, required: bool| RigBoneMissing {
+        entity: root,
+        role: role.to_string(),
+        name: name.to_string(),
+        required,
+        found: found.clone(),
+    };
+    let Some(head) = h.find(root, &rig.bones.head) else {
+        return Err(BindProblem::Missing(missing("head", &rig.bones.head, true)));
+    };
+    let mut problems = Vec::new();
+    // The chain's links: roles mapped to the rig's names, other names as bone names.
+    let mut links: Vec<(Entity, f64)> = Vec::new();
+    for link in &rig.config.chain {
+        let wanted = match rig.bones.role(&link.name) {
+            Some(None) => continue,
+            Some(Some(name)) => Wanted {
+                role: &link.name,
+                name,
+                required: false,
+            },
+            None => Wanted {
+                role: "chain",
+                name: &link.name,
+                required: false,
+            },
+        };
+        match h.find(root, wanted.name) {
+            Some(e) if !links.iter().any(|l| l.0 == e) => links.push((e, link.weight)),
+            Some(_) => {}
+            None => problems.push(missing(wanted.role, wanted.name, wanted.required)),
+        }
+    }
+    if links.iter().map(|l| l.1).sum::<f64>() <= 0.0 {
+        // No chain bone carries the head's turn: the head carries all of it.
+        links = vec![(head, 1.0)];
+    }
+    // From the body up: order by depth, then each below the previous.
+    let depth = |e: Entity| h.parents.iter_ancestors(e).count();
+    links.sort_by_key(|l| depth(l.0));
+    let total: f64 = links.iter().map(|l| l.1).sum();
+    let mut chain = Vec::with_capacity(links.len());
+    let mut top = root;
+    for (e, w) in links {
+        let between = h.between(top, e).ok_or_else(|| {
+            BindProblem::Invalid(format!(
+                "the rig's chain bones must each be below the previous one (spine -> neck -> \
+                 head): {} is not below {}; fix AvatarRig::bones or the config's chain",
+                name_of(h, e),
+                name_of(h, top)
+            ))
+        })?;
+        let rest = transforms.get(e).map_or(Quat::IDENTITY, |t| t.rotation);
+        chain.push(Bone {
+            entity: e,
+            rest,
+            between,
+            share: w / total,
+            written: None,
+            base: rest,
+            delta: Quat::IDENTITY,
+        });
+        top = e;
+    }
+    let last = top;
+    let mut eyes = [None, None];
+    for (i, (role, name)) in [
+        ("left eye", rig.bones.left_eye.as_deref()),
+        ("right eye", rig.bones.right_eye.as_deref()),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let Some(name) = name else { continue };
+        let Some(e) = h.find(root, name) else {
+            problems.push(missing(role, name, false));
+            continue;
+        };
+        let Some(between) = h.between(last, e) else {
+            return Err(BindProblem::Invalid(format!(
+                "the {role} `{name}` is not below the head bone {}: eyes turn with the head; \
+                 fix AvatarRig::bones",
+                name_of(h, last)
+            )));
+        };
+        let rest = transforms.get(e).map_or(Quat::IDENTITY, |t| t.rotation);
+        eyes[i] = Some(Bone {
+            entity: e,
+            rest,
+            between,
+            share: 0.0,
+            written: None,
+            base: rest,
+            delta: Quat::IDENTITY,
+        });
+    }
+    let above = chain.first().map(|b| b.between.clone()).unwrap_or_default();
+    if let Some(first) = chain.first_mut() {
+        first.between.clear();
+    }
+    Ok((
+        RigState {
+            key: BindKey::of(rig),
+            eye_head: EyeHead::new(),
+            pose: EyeHeadPose::default(),
+            chain,
+            eyes,
+            above,
+            forward,
+            up,
+            right,
+            weight: 0.0,
+            started: false,
+            pending_dt: 0.0,
+            period: 1,
+            updated: false,
+            animated: false,
+        },
+        problems,
+    ))
+}
+
+fn name_of(h: &Hierarchy, e: Entity) -> String {
+    h.names
+        .get(e)
+        .map_or_else(|_| format!("entity {e}"), |n| format!("`{}`", n.as_str()))
+}
+
+/// What `drive_rigs` reads per avatar.
+type RigItem = (
+    Entity,
+    &'static AvatarRig,
+    &'static RigWeight,
+    &'static mut RigState,
+    &'static mut RigLids,
+    Option<&'static IdleHeadState>,
+    Option<&'static GlobalTransform>,
+);
+
+/// Rig: steps every bound rig (or every few frames under the LOD) and writes its bones'
+/// rotations and lids. Runs after bevy's `AnimationSystems` (the clips' poses of this
+/// frame) and before transform propagation.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn drive_rigs(
+    time: Res<Time>,
+    settings: Res<VisualRoadmapSettings>,
+    lod: Res<RigLod>,
+    mut frame: Local<u32>,
+    focus: Query<&GlobalTransform, With<RigLodFocus>>,
+    mut rigs: Query<RigItem>,
+    mut transforms: Query<&mut Transform>,
+    mut commands: Commands,
+) {
+    let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
+        return;
+    };
+    *frame = frame.wrapping_add(1);
+    let focus = focus.iter().next().map(|g| g.translation());
+    for (root, rig, weight, mut state, mut lids, idle, global) in &mut rigs {
+        let state = &mut *state;
+        state.pending_dt += dt;
+        state.period = match (focus, global) {
+            (Some(f), Some(g)) if lod.enabled => lod.period(g.translation().distance(f)),
+            _ => 1,
+        };
+        let due = state.period <= 1 || (frame.wrapping_add(root.index_u32())) % state.period == 0;
+        let gaze = match rig.gaze {
+            RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
+            RigGaze::Idle => idle.filter(|s| s.sample().is_some()).map(|s| {
+                let (y, p) = s.angles_deg();
+                [y as f64, p as f64]
+            }),
+        };
+        state.updated = false;
+        let ok = match gaze {
+            Some(gaze) if due => {
+                let step = state.pending_dt;
+                state.pending_dt = 0.0;
+                state.updated = true;
+                step_rig(rig, weight, state, gaze, step, &mut lids, &mut transforms)
+            }
+            _ if state.animated => reapply(rig.mode, state, &mut transforms),
+            _ => true,
+        };
+        if !ok {
+            // A bone is gone (despawned): bind again.
+            commands.entity(root).remove::<RigState>();
+        }
+    }
+}
+
+/// The pose under the rig for a bone: the clip's new rotation if something rewrote it since
+/// the rig did, else the one remembered.
+fn base_of(b: &mut Bone, current: Quat, animated: &mut bool) -> Quat {
+    if b.written != Some(current) {
+        if b.written.is_some() {
+            *animated = true;
+        }
+        b.base = current;
+    }
+    b.base
+}
+
+/// One rig step: the core's eye-head step, then every bone. `false` when a bone is gone.
+fn step_rig(
+    rig: &AvatarRig,
+    weight: &RigWeight,
+    state: &mut RigState,
+    gaze: [f64; 2],
+    dt: f64,
+    lids: &mut RigLids,
+    transforms: &mut Query<&mut Transform>,
+) -> bool {
+    let cfg = &*rig.config;
+    let pose = state
+        .eye_head
+        .step(cfg, gaze, rig.distance_m.map(f64::from), dt);
+    state.pose = pose;
+    // The weight fades towards its target.
+    let target = weight.target.clamp(0.0, 1.0);
+    if !state.started {
+        state.started = true;
+        state.weight = target;
+    }
+    let max = if weight.per_sec.is_finite() {
+        weight.per_sec.max(0.0) * dt as f32
+    } else {
+        f32::INFINITY
+    };
+    state.weight += (target - state.weight).clamp(-max, max);
+    let w = state.weight;
+    lids.pitch_deg = [pose.lids[0] as f32, pose.lids[1] as f32];
+    let mean = (pose.lids[0] + pose.lids[1]) / 2.0;
+    lids.down = ((-mean / cfg.eyes.down_deg).clamp(0.0, 1.0) as f32) * w;
+    lids.up = ((mean / cfg.eyes.up_deg).clamp(0.0, 1.0) as f32) * w;
+    // Additive: the gaze scaled by the weight; override: blended with the base.
+    let scale = match rig.mode {
+        RigMode::Additive => w as f64,
+        RigMode::Override => 1.0,
+    };
+    let (up, right) = (state.up, state.right);
+    let rot = |a: [f64; 2]| body_rotation(up, right, [a[0] * scale, a[1] * scale]);
+    // The frame above the chain: the root's descendants down to the first chain bone.
+    let mut frame = Quat::IDENTITY;
+    for e in &state.above {
+        let Ok(t) = transforms.get(*e) else {
+            return false;
+        };
+        frame *= t.rotation;
+    }
+    let mut animated = false;
+    let mut cum = [0.0f64; 2];
+    let mut before = Quat::IDENTITY;
+    for b in &mut state.chain {
+        for e in &b.between {
+            let Ok(t) = transforms.get(*e) else {
+                return false;
+            };
+            frame *= t.rotation;
+        }
+        let Ok(mut t) = transforms.get_mut(b.entity) else {
+            return false;
+        };
+        let base = base_of(b, t.rotation, &mut animated);
+        let local = match rig.mode {
+            RigMode::Override => b.rest,
+            RigMode::Additive => base,
+        };
+        // The bone's frame without the gaze (root-relative), and the turn it adds.
+        frame *= local;
+        cum = [
+            cum[0] + pose.head[0] * b.share,
+            cum[1] + pose.head[1] * b.share,
+        ];
+        let upto = rot(cum);
+        let turn = before.inverse() * upto;
+        before = upto;
+        b.delta = (frame.inverse() * turn * frame).normalize();
+        let out = finish(rig.mode, base, local * b.delta, w);
+        if t.rotation != out {
+            t.rotation = out;
+        }
+        b.written = Some(out);
+    }
+    // Eyes: the whole gaze of each eye (head + eye angles) in the body frame, beyond what
+    // the head carries.
+    for (i, slot) in state.eyes.iter_mut().enumerate() {
+        let Some(b) = slot else { continue };
+        let mut f = frame;
+        for e in &b.between {
+            let Ok(t) = transforms.get(*e) else {
+                return false;
+            };
+            f *= t.rotation;
+        }
+        let Ok(mut t) = transforms.get_mut(b.entity) else {
+            return false;
+        };
+        let base = base_of(b, t.rotation, &mut animated);
+        let local = match rig.mode {
+            RigMode::Override => b.rest,
+            RigMode::Additive => base,
+        };
+        f *= local;
+        let e = pose.eyes[i];
+        let total = rot([pose.head[0] + e.yaw, pose.head[1] + e.pitch]);
+        let turn = before.inverse() * total;
+        b.delta = (f.inverse() * turn * f).normalize();
+        let out = finish(rig.mode, base, local * b.delta, w);
+        if t.rotation != out {
+            t.rotation = out;
+        }
+        b.written = Some(out);
+    }
+    state.animated = animated;
+    true
+}
+
+/// The written rotation: additive is `base * delta` (the weight is in the angles); override
+/// blends from the base to `target` by the weight.
+fn finish(mode: RigMode, base: Quat, target: Quat, w: f32) -> Quat {
+    match mode {
+        RigMode::Additive => target,
+        RigMode::Override if w >= 1.0 => target,
+        RigMode::Override => base.slerp(target, w.max(0.0)),
+    }
+}
+
+/// A LOD-skipped frame of an animated rig: the clip rewrote the bones, so the last gaze
+/// rotations go on top again (override: the last target again).
+fn reapply(mode: RigMode, state: &mut RigState, transforms: &mut Query<&mut Transform>) -> bool {
+    let w = state.weight;
+    let mut animated = false;
+    for b in state
+        .chain
+        .iter_mut()
+        .chain(state.eyes.iter_mut().flatten())
+    {
+        let Ok(mut t) = transforms.get_mut(b.entity) else {
+            return false;
+        };
+        if b.written == Some(t.rotation) {
+            continue;
+        }
+        let base = base_of(b, t.rotation, &mut animated);
+        let local = match mode {
+            RigMode::Override => b.rest,
+            RigMode::Additive => base,
+        };
+        let out = finish(mode, base, local * b.delta, w);
+        t.rotation = out;
+        b.written = Some(out);
+    }
+    state.animated |= animated;
+    true
+}
