@@ -437,6 +437,8 @@ pub struct RigState {
     updated: bool,
     /// Whether something else (a clip) wrote a bone since the rig last did.
     animated: bool,
+    /// This frame's idle gaze (`[yaw, pitch]` degrees), when the avatar has idle motion.
+    idle_gaze: Option<[f64; 2]>,
 }
 
 impl RigState {
@@ -759,6 +761,7 @@ fn bind(
             period: 1,
             updated: false,
             animated: false,
+            idle_gaze: None,
         },
         problems,
     ))
@@ -777,9 +780,18 @@ type RigItem = (
     &'static RigWeight,
     &'static mut RigState,
     &'static mut RigLids,
-    Option<&'static IdleHeadState>,
     Option<&'static GlobalTransform>,
 );
+
+/// Rig, first (only with the idle member): this frame's idle gaze of every rigged avatar.
+pub(crate) fn take_idle_gaze(mut rigs: Query<(&mut RigState, &IdleHeadState)>) {
+    for (mut state, idle) in &mut rigs {
+        state.idle_gaze = idle.sample().is_some().then(|| {
+            let (y, p) = idle.angles_deg();
+            [y as f64, p as f64]
+        });
+    }
+}
 
 /// Rig: steps every bound rig (or every few frames under the LOD) and writes its bones'
 /// rotations and lids. Runs after bevy's `AnimationSystems` (the clips' poses of this
@@ -800,7 +812,7 @@ pub(crate) fn drive_rigs(
     };
     *frame = frame.wrapping_add(1);
     let focus = focus.iter().next().map(|g| g.translation());
-    for (root, rig, weight, mut state, mut lids, idle, global) in &mut rigs {
+    for (root, rig, weight, mut state, mut lids, global) in &mut rigs {
         let state = &mut *state;
         state.pending_dt += dt;
         state.period = match (focus, global) {
@@ -810,10 +822,7 @@ pub(crate) fn drive_rigs(
         let due = state.period <= 1 || (frame.wrapping_add(root.index_u32())) % state.period == 0;
         let gaze = match rig.gaze {
             RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
-            RigGaze::Idle => idle.filter(|s| s.sample().is_some()).map(|s| {
-                let (y, p) = s.angles_deg();
-                [y as f64, p as f64]
-            }),
+            RigGaze::Idle => state.idle_gaze,
         };
         state.updated = false;
         let ok = match gaze {
