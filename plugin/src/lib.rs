@@ -35,6 +35,9 @@
 //!   `AssetPlugin`);
 //! - [`IdleHeadMotionPlugin`]: idle head motion on [`IdleHeadMotion`] avatars, look-at
 //!   requests (needs [`RoadmapAssetPlugin`]);
+//! - [`AvatarRigPlugin`]: skeletal rigs: an [`AvatarRig`] avatar's gaze on its spine,
+//!   neck, head and eyes (the core's eye-head coordination), override or additive over
+//!   animation clips, with a crowd LOD (`docs/rigs.md`);
 //! - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots around
 //!   [`VisualObstacle`]s (needs [`RoadmapAssetPlugin`]);
 //! - `FlipBookPlugin` (feature `flipbook`): atlas flip-books of the avatars' nodes;
@@ -81,6 +84,9 @@
 //!             revolute joint Transform.rotation = from_axis_angle(axis, angle);
 //!             prismatic joint Transform.translation = origin + axis * value;
 //!             (feature `flipbook`) FlipBookFrame = the atlas tile of the avatar's node
+//!  Rig:       (after Writeback and bevy's AnimationSystems) AvatarRig bones: the idle
+//!             gaze through EyeHead::step, head turn shared over spine / neck / head, eyes,
+//!             lids; override or additive over the clip, faded by RigWeight, LOD
 //!  Debug:     (feature `gizmos`, setting `debug_gizmos`; after Writeback and after
 //!             TransformSystems::Propagate) gaze rays, robots' planned tip paths
 //! ```
@@ -151,6 +157,10 @@ struct YourGameGuide;
 #[cfg(doctest)]
 #[doc = include_str!("../../docs/plugin.md")]
 struct PluginReference;
+
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/rigs.md")]
+struct RigsGuide;
 
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
