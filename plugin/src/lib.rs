@@ -138,8 +138,8 @@ pub use plugins::{
     VisualRoadmapPlugin, VisualRoadmapPlugins,
 };
 pub use rig::{
-    AvatarRig, RigBoneMissing, RigBones, RigGaze, RigLids, RigLod, RigLodFocus, RigMode, RigState,
-    RigWeight,
+    AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
+    RigState, RigWeight,
 };
 pub use robot::{
     GoalPicker, JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
@@ -168,8 +168,8 @@ pub mod prelude {
         AvatarReady, AvatarRig, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
         ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel, PathBlocked,
         PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RigBoneMissing, RigBones,
-        RigGaze, RigLids, RigLod, RigLodFocus, RigMode, RigState, RigWeight, RoadmapAsset,
-        RobotJoint, RobotPlayback, RobotState, TargetUnreachable, VisualObstacle,
+        RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode, RigState, RigWeight,
+        RoadmapAsset, RobotJoint, RobotPlayback, RobotState, TargetUnreachable, VisualObstacle,
         VisualRoadmapPlugin, VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems,
         Waiting,
     };

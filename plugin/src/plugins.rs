@@ -22,8 +22,8 @@ use crate::gizmos;
 use crate::imageset::ImageSetLoader;
 use crate::loader::{RoadmapAsset, RoadmapLoader};
 use crate::rig::{
-    self, AvatarRig, RigBoneMissing, RigBones, RigGaze, RigLids, RigLod, RigLodFocus, RigMode,
-    RigWeight,
+    self, AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus,
+    RigMode, RigWeight,
 };
 use crate::robot::{
     self, JointKind, PathBlocked, PathFinished, PathStarted, PlanRequest, Replanned, RobotJoint,
@@ -245,6 +245,7 @@ impl Plugin for AvatarRigPlugin {
             .register_type::<RigLids>()
             .register_type::<RigLod>()
             .register_type::<RigLodFocus>()
+            .register_type::<RigHidden>()
             .init_resource::<RigLod>()
             .add_message::<RigBoneMissing>()
             .configure_sets(

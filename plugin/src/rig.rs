@@ -316,7 +316,8 @@ impl std::fmt::Display for RigBoneMissing {
 /// update their rig every few frames, the skipped frames' time accumulated into the next
 /// step (the core's follower is exact for any step, so the motion stays right). Within
 /// `full_rate_m` every frame; beyond it the period grows by one frame per `band_m`, up to
-/// `max_period`. Without a focus entity, or `enabled: false`, every avatar updates every frame.
+/// `max_period`; an avatar marked [`RigHidden`] (out of view) at `max_period`. Without a
+/// focus entity, or `enabled: false`, every avatar updates every frame.
 #[derive(Resource, Reflect, Debug, Clone, PartialEq)]
 #[reflect(Resource)]
 pub struct RigLod {
@@ -361,6 +362,12 @@ impl RigLod {
 #[derive(Component, Reflect, Debug, Clone, Copy, Default, PartialEq, Eq)]
 #[reflect(Component)]
 pub struct RigLodFocus;
+
+/// Marks an avatar the game knows is out of view (e.g. from its camera's visibility): the
+/// LOD updates it at [`RigLod::max_period`] wherever it stands (while the LOD is enabled).
+#[derive(Component, Reflect, Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[reflect(Component)]
+pub struct RigHidden;
 
 /// One bound bone.
 #[derive(Debug, Clone)]
@@ -781,6 +788,7 @@ type RigItem = (
     &'static mut RigState,
     &'static mut RigLids,
     Option<&'static GlobalTransform>,
+    Has<RigHidden>,
 );
 
 /// Rig, first (only with the idle member): this frame's idle gaze of every rigged avatar.
@@ -812,10 +820,11 @@ pub(crate) fn drive_rigs(
     };
     *frame = frame.wrapping_add(1);
     let focus = focus.iter().next().map(|g| g.translation());
-    for (root, rig, weight, mut state, mut lids, global) in &mut rigs {
+    for (root, rig, weight, mut state, mut lids, global, hidden) in &mut rigs {
         let state = &mut *state;
         state.pending_dt += dt;
         state.period = match (focus, global) {
+            _ if hidden && lod.enabled => lod.max_period.max(1),
             (Some(f), Some(g)) if lod.enabled => lod.period(g.translation().distance(f)),
             _ => 1,
         };

@@ -13,8 +13,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap::eye_head::{EyeHeadConfig, OutOfReach};
 use bevy_visual_roadmap::{
-    AvatarRig, IdleHeadMotion, RigBoneMissing, RigBones, RigGaze, RigLod, RigLodFocus, RigMode,
-    RigState, RigWeight, RoadmapAsset, VisualRoadmapPlugin,
+    AvatarRig, IdleHeadMotion, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLod, RigLodFocus,
+    RigMode, RigState, RigWeight, RoadmapAsset, VisualRoadmapPlugin,
 };
 
 mod common;
@@ -541,6 +541,14 @@ fn far_avatars_update_less_often_on_the_same_motion() {
         200.0,
     )
     .0;
+    let hidden = spawn_rig(
+        &mut app,
+        AvatarRig::default().with_gaze(fixed(50.0, -20.0)),
+        1.0,
+        0.5,
+    )
+    .0;
+    app.world_mut().entity_mut(hidden).insert(RigHidden);
     let lod = app.world().resource::<RigLod>().clone();
     let mut updates = 0;
     for frame in 0..240 {
@@ -550,6 +558,8 @@ fn far_avatars_update_less_often_on_the_same_motion() {
         if frame > 2 {
             assert_eq!(f.period(), lod.max_period);
         }
+        // Out of view: the longest period though it stands at the focus.
+        assert_eq!(state(&app, hidden).period(), lod.max_period);
         if f.updated() {
             updates += 1;
             // The skipped frames' time went into the step: the same pose as the near one.

@@ -8,8 +8,7 @@ use std::time::Duration;
 use bevy::animation::animation_curves::{AnimatableCurve, AnimatableKeyframeCurve};
 use bevy::animation::graph::{AnimationGraph, AnimationGraphHandle, AnimationNodeIndex};
 use bevy::animation::{
-    AnimatedBy, AnimationClip, AnimationPlayer, AnimationPlugin, AnimationTargetId,
-    animated_field,
+    AnimatedBy, AnimationClip, AnimationPlayer, AnimationPlugin, AnimationTargetId, animated_field,
 };
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
@@ -91,7 +90,11 @@ fn additive_over_a_real_clip_keeps_the_clip_and_adds_the_gaze() {
         .id();
     let mut bones = Vec::new();
     for (i, name) in NAMES.iter().enumerate() {
-        let parent = if i < 2 { *bones.last().unwrap_or(&root) } else { bones[1] };
+        let parent = if i < 2 {
+            *bones.last().unwrap_or(&root)
+        } else {
+            bones[1]
+        };
         let e = world
             .spawn((
                 Name::new(*name),
@@ -106,7 +109,8 @@ fn additive_over_a_real_clip_keeps_the_clip_and_adds_the_gaze() {
 
     let mut worst = [0.0f32; 2];
     let mut turned = 0.0f64;
-    for _ in 0..180 {
+    let mut checked = 0;
+    for frame in 0..180 {
         app.update();
         let world = app.world();
         let t = world
@@ -126,7 +130,10 @@ fn additive_over_a_real_clip_keeps_the_clip_and_adds_the_gaze() {
         };
         let clip_head = root_at.rotation * sample(0) * sample(1);
         let pose = *world.get::<RigState>(root).unwrap().pose();
-        let gaze = world.get::<RigState>(root).unwrap().gaze_rotation(pose.head);
+        let gaze = world
+            .get::<RigState>(root)
+            .unwrap()
+            .gaze_rotation(pose.head);
         let rot = |e: Entity| {
             world
                 .get::<GlobalTransform>(e)
@@ -135,6 +142,13 @@ fn additive_over_a_real_clip_keeps_the_clip_and_adds_the_gaze() {
                 .1
         };
         let want = root_at.rotation * gaze * root_at.rotation.inverse() * clip_head;
+        // The player applies the clip from its second frame on (the graph is prepared on
+        // the first): check the frames where the neck (not the rig's) shows the clip.
+        let neck = world.get::<Transform>(bones[0]).unwrap().rotation;
+        if frame == 0 && qangle_deg(neck, sample(0)) > 1e-3 {
+            continue;
+        }
+        checked += 1;
         worst[0] = worst[0].max(qangle_deg(rot(bones[1]), want));
         // Eyes (not animated): the whole gaze over the clip's head and their rest.
         let e = pose.eyes[0];
@@ -146,7 +160,12 @@ fn additive_over_a_real_clip_keeps_the_clip_and_adds_the_gaze() {
         worst[1] = worst[1].max(qangle_deg(rot(bones[2]), want));
         turned = turned.min(pose.head[0]);
     }
+    assert!(checked >= 179, "{checked} frames checked");
     assert!(turned < -10.0, "the head turned: {turned}");
-    assert!(worst[0] < 0.05, "head off clip + gaze by {} degrees", worst[0]);
+    assert!(
+        worst[0] < 0.05,
+        "head off clip + gaze by {} degrees",
+        worst[0]
+    );
     assert!(worst[1] < 0.05, "eye off by {} degrees", worst[1]);
 }
