@@ -327,8 +327,8 @@ fn additive_keeps_the_clip_and_adds_the_gaze() {
     }
     assert_eq!(state(&app, root).weight(), 0.0);
     let t = app.world().resource::<Time>().elapsed_secs();
-    for i in 0..6 {
-        let off = qangle_deg(world_rotation(&app, bones[i]), clip_world(i, t));
+    for (i, bone) in bones.iter().enumerate() {
+        let off = qangle_deg(world_rotation(&app, *bone), clip_world(i, t));
         assert!(
             off < 0.02,
             "bone {i} is {off} degrees off the clip at weight 0"
@@ -350,9 +350,9 @@ fn override_fades_to_the_rest_pose_and_back() {
     });
     app.update();
     let root_rot = root_transform(0.0).rotation;
-    for i in 0..6 {
+    for (i, bone) in bones.iter().enumerate() {
         let rest = root_rot * rest_in_root(i);
-        let off = qangle_deg(world_rotation(&app, bones[i]), rest);
+        let off = qangle_deg(world_rotation(&app, *bone), rest);
         assert!(
             off < 0.01,
             "bone {i}: {off} degrees off the rest at weight 0"
