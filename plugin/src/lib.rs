@@ -35,6 +35,9 @@
 //!   `AssetPlugin`);
 //! - [`IdleHeadMotionPlugin`]: idle head motion on [`IdleHeadMotion`] avatars, look-at
 //!   requests (needs [`RoadmapAssetPlugin`]);
+//! - [`AvatarRigPlugin`]: skeletal rigs: an [`AvatarRig`] avatar's gaze on its spine,
+//!   neck, head and eyes (the core's eye-head coordination), override or additive over
+//!   animation clips, with a crowd LOD (`docs/rigs.md`);
 //! - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots around
 //!   [`VisualObstacle`]s (needs [`RoadmapAssetPlugin`]);
 //! - `FlipBookPlugin` (feature `flipbook`): atlas flip-books of the avatars' nodes;
@@ -81,6 +84,9 @@
 //!             revolute joint Transform.rotation = from_axis_angle(axis, angle);
 //!             prismatic joint Transform.translation = origin + axis * value;
 //!             (feature `flipbook`) FlipBookFrame = the atlas tile of the avatar's node
+//!  Rig:       (after Writeback and bevy's AnimationSystems) AvatarRig bones: the idle
+//!             gaze through EyeHead::step, head turn shared over spine / neck / head, eyes,
+//!             lids; override or additive over the clip, faded by RigWeight, LOD
 //!  Debug:     (feature `gizmos`, setting `debug_gizmos`; after Writeback and after
 //!             TransformSystems::Propagate) gaze rays, robots' planned tip paths
 //! ```
@@ -110,6 +116,7 @@ mod loader;
 mod plugins;
 #[cfg(feature = "asset_processor")]
 mod processor;
+mod rig;
 mod robot;
 
 pub use avatar::{
@@ -134,8 +141,12 @@ pub use plugins::DebugGizmosPlugin;
 #[cfg(feature = "flipbook")]
 pub use plugins::FlipBookPlugin;
 pub use plugins::{
-    IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin, VisualRoadmapPlugin,
-    VisualRoadmapPlugins,
+    AvatarRigPlugin, IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin,
+    VisualRoadmapPlugin, VisualRoadmapPlugins,
+};
+pub use rig::{
+    AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
+    RigState, RigWeight,
 };
 #[cfg(feature = "asset_processor")]
 pub use processor::{ImageSetProcessor, RoadmapSaver, RoadmapSaverError};
@@ -156,13 +167,19 @@ struct YourGameGuide;
 #[doc = include_str!("../../docs/plugin.md")]
 struct PluginReference;
 
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/rigs.md")]
+struct RigsGuide;
+
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        AvatarReady, BakeStatus, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
-        ImageSetBakes, ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel,
-        PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned, RoadmapAsset,
-        RobotJoint, RobotPlayback, RobotState, TargetUnreachable, VisualObstacle,
+        AvatarReady, AvatarRig, BakeStatus, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion,
+        IdleHeadState, ImageSetBakes, ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget,
+        NoIdleModel, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
+        RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
+        RigState, RigWeight, RoadmapAsset, RobotJoint, RobotPlayback, RobotState,
+        TargetUnreachable, VisualObstacle,
         VisualRoadmapPlugin, VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems,
         Waiting,
     };
@@ -195,6 +212,9 @@ pub enum VisualRoadmapSystems {
     Step,
     /// Core state -> ECS: head transforms written.
     Writeback,
+    /// Skeletal rigs ([`AvatarRig`]): after `Writeback` and after bevy's `AnimationSystems`
+    /// (the clips' poses of this frame), before `TransformSystems::Propagate`.
+    Rig,
     /// Debug gizmos (feature `gizmos`, setting `debug_gizmos`): after `Writeback` and after
     /// `TransformSystems::Propagate`, so they draw this frame's propagated poses.
     Debug,
