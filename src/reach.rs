@@ -25,7 +25,7 @@ use thiserror::Error;
 use crate::collision::{
     BodyModel, CollisionError, NodeMasks, ObstacleMasks, RleMask, SelfContactOptions, free_space,
 };
-use crate::graph::{NodeId, NodeMask};
+use crate::graph::{Graph, NodeId, NodeMask};
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
 use crate::local_planner::{LocalPlannerError, Lts};
 use crate::matrix::U8Rows;
@@ -116,6 +116,18 @@ pub enum ReachError {
         /// What blocks it.
         why: String,
     },
+    /// The image set given for the roadmap's poses is not a set of the same poses.
+    #[error(
+        "{dir} is not a set of the roadmap's poses: it has {set} images, the roadmap {roadmap} nodes (or their names differ); give a set generated with the same seed and count (`roadmap generate body --seed S -n N --age A`)"
+    )]
+    OtherSet {
+        /// The set's folder.
+        dir: String,
+        /// Its images.
+        set: usize,
+        /// Nodes of the roadmap.
+        roadmap: usize,
+    },
     /// The start or another planning input is invalid.
     #[error(transparent)]
     Plan(#[from] PlanError),
@@ -185,13 +197,15 @@ pub struct Reach {
 /// plans on.
 pub struct BodySchema<'r> {
     roadmap: &'r Roadmap,
+    /// The roadmap's graph, less the edges [`BodySchema::remove_edges`] took out.
+    graph: Graph,
     set: ImageSet,
     model: BodyModel,
     changed: Vec<u64>,
     masks: Arc<NodeMasks>,
     lts: Lts,
-    /// Per view of the set: its pixel rows for target distances and its background row.
-    rows: Vec<(U8Rows, Vec<u8>)>,
+    /// Per view of the set: its index for target distances and its background row.
+    rows: Vec<(TargetIndex, Vec<u8>)>,
     options: ReachOptions,
 }
 
@@ -224,6 +238,40 @@ impl<'r> BodySchema<'r> {
                 set: set.len(),
             });
         }
+        Self::with_set(roadmap, set, options)
+    }
+
+    /// Like [`BodySchema::open`], but with the images of another set of the same poses (the
+    /// thesis's "Growing Body": the roadmap learned at one age used with the images of the
+    /// grown body). Node `u` takes the image of the roadmap's name `u` in that set.
+    ///
+    /// # Errors
+    /// As [`BodySchema::open`]; [`ReachError::OtherSet`] when the set's names are not the
+    /// roadmap's.
+    pub fn open_with_set(
+        roadmap: &'r Roadmap,
+        set_dir: &std::path::Path,
+        options: ReachOptions,
+    ) -> Result<BodySchema<'r>, ReachError> {
+        let set = ImageSet::open(set_dir)?;
+        let names = set.names();
+        let same = names.len() == roadmap.len()
+            && (0..roadmap.len()).all(|u| names[u] == roadmap.name(u as NodeId));
+        if !same {
+            return Err(ReachError::OtherSet {
+                dir: set_dir.display().to_string(),
+                set: set.len(),
+                roadmap: roadmap.len(),
+            });
+        }
+        Self::with_set(roadmap, set, options)
+    }
+
+    fn with_set(
+        roadmap: &'r Roadmap,
+        set: ImageSet,
+        options: ReachOptions,
+    ) -> Result<BodySchema<'r>, ReachError> {
         let arm = view_index(&set, "arm")?;
         let bg = set.load_background(arm)?.ok_or(ReachError::NoBackground)?;
         let model = BodyModel::learn::<ReachError>(
@@ -255,10 +303,11 @@ impl<'r> BodySchema<'r> {
                 .load_background(v)?
                 .unwrap_or_else(|| model.reference().clone());
             let b = options.pixels.pixel_row(&[&bg]);
-            rows.push((r, b));
+            rows.push((TargetIndex::new(r), b));
         }
         Ok(BodySchema {
             roadmap,
+            graph: roadmap.graph().clone(),
             set,
             model,
             changed,
@@ -351,28 +400,69 @@ impl<'r> BodySchema<'r> {
             });
         }
         let q = self.options.pixels.pixel_row(&[target]);
-        let (rows, bg) = &self.rows[view];
-        let l2 = |r: &[u8]| -> f32 {
-            let s: u64 = r
-                .iter()
-                .zip(&q)
-                .map(|(&a, &b)| {
-                    let d = a.abs_diff(b) as u32;
-                    (d * d) as u64
-                })
-                .sum();
-            (s as f64).sqrt() as f32
-        };
-        let d = (0..rows.len())
-            .into_par_iter()
-            .with_min_len(256)
-            .map(|i| l2(rows.row(i)))
+        let (index, bg) = &self.rows[view];
+        let d = index.distances(&q);
+        let floor = (crate::kernels::simd_u8::sq_l2_scalar(bg, &q) as f64).sqrt() as f32;
+        Ok((d, floor))
+    }
+
+    /// The graph reaches plan on: the roadmap's, less the edges removed.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+
+    /// Takes edges out of the graph reaches plan on (an agent that met them colliding:
+    /// thesis ch. 5, "Growing Body"); edges not in the graph are ignored. Returns how many
+    /// were removed.
+    ///
+    /// # Complexity
+    /// O(m + r log r) for m edges, r given.
+    pub fn remove_edges(&mut self, edges: &[(NodeId, NodeId)]) -> usize {
+        let mut gone: Vec<(NodeId, NodeId)> =
+            edges.iter().map(|&(a, b)| (a.min(b), a.max(b))).collect();
+        gone.sort_unstable();
+        gone.dedup();
+        let before = self.graph.edge_count();
+        let kept: Vec<(NodeId, NodeId, f32)> = self
+            .graph
+            .edges()
+            .filter(|&(a, b, _)| gone.binary_search(&(a.min(b), a.max(b))).is_err())
             .collect();
-        Ok((d, l2(bg)))
+        self.graph = Graph::from_edges(self.graph.node_count(), &kept)
+            .expect("a subset of a valid graph's edges is valid");
+        before - self.graph.edge_count()
+    }
+
+    /// Whether the local planner (LTS on the arm masks, `arm` view) judges the motion along
+    /// roadmap edge `u -- v` safe in `scene` (against the body grown by the edge margin and
+    /// the obstacle).
+    pub fn edge_is_safe(&self, scene: &ReachScene, u: NodeId, v: NodeId) -> bool {
+        use crate::collision::LocalPlanner as _;
+        self.lts.edge_is_safe(u, v, &scene.edge_obstacle)
+    }
+
+    /// A planner for many reaches in `scene`: the edge checks of one reach are kept for the
+    /// next (an edge found unsafe stays out of later searches).
+    pub fn planner<'s>(&'s self, scene: &'s ReachScene) -> ReachPlanner<'s> {
+        let mut planner = Planner::new(&self.graph)
+            .with_node_masks(&self.masks)
+            .expect("the arm masks cover every node")
+            .with_local_planner(&self.lts);
+        if let Some(p) = self.roadmap.poses() {
+            planner = planner.with_poses(self.roadmap.pose_params(), p);
+        }
+        planner.link_k = self.options.k;
+        planner.shortcut.enabled = false;
+        planner.set_free_mask(scene.free.clone(), vec![scene.edge_obstacle.clone()]);
+        ReachPlanner {
+            schema: self,
+            scene,
+            planner,
+        }
     }
 
     /// Reaches from `from` to the pose whose image in view `view` resembles `target`, in
-    /// `scene`.
+    /// `scene` (a one-off [`BodySchema::planner`]).
     ///
     /// # Errors
     /// [`ReachError::TargetSize`], [`ReachError::NoResemblance`], [`ReachError::Unreachable`],
@@ -388,8 +478,207 @@ impl<'r> BodySchema<'r> {
         target: &RgbImage,
         view: usize,
     ) -> Result<Reach, ReachError> {
-        let (d, floor) = self.target_distances(target, view)?;
-        let name = |u: NodeId| self.roadmap.name(u).to_string();
+        self.planner(scene).reach(from, target, view)
+    }
+}
+
+/// Exact pixel L2 from a query row to every row of a view, fast when the rows are sparse
+/// around a base image: the base is the per-pixel median of the rows (for the `hand` view,
+/// the bare floor; for the `arm` view, the body on the floor), each row is kept as its
+/// pixels that differ from the base (an inverted index: per pixel, the rows that differ
+/// there and by how much), and
+/// `||r - q||^2 = ||r - b||^2 + ||q - b||^2 - 2 (r - b).(q - b)`, the dot product summed
+/// only over the pixels where both differ from the base. All in integers: the same
+/// distances as the dense sum. Rows that differ from the base in more than a quarter of
+/// their values (a noisy renderer) are kept dense instead.
+struct TargetIndex {
+    n: usize,
+    base: Vec<u8>,
+    /// `||r - b||^2` per row.
+    norms: Vec<u64>,
+    /// Per value index: `offsets[p]..offsets[p + 1]` into `entries`.
+    offsets: Vec<u32>,
+    /// (row, r[p] - b[p]) for every value that differs from the base.
+    entries: Vec<(u32, i16)>,
+    /// The rows themselves when they are not sparse.
+    dense: Option<U8Rows>,
+}
+
+impl TargetIndex {
+    fn new(rows: U8Rows) -> TargetIndex {
+        let (n, dim) = (rows.len(), rows.dim());
+        // The per-value median over the rows, by histogram.
+        let hist = (0..n)
+            .into_par_iter()
+            .fold(
+                || vec![0u32; dim * 256],
+                |mut h, i| {
+                    for (p, &v) in rows.row(i).iter().enumerate() {
+                        h[p * 256 + v as usize] += 1;
+                    }
+                    h
+                },
+            )
+            .reduce(
+                || vec![0u32; dim * 256],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x += y;
+                    }
+                    a
+                },
+            );
+        let half = n.div_ceil(2) as u32;
+        let base: Vec<u8> = (0..dim)
+            .map(|p| {
+                let mut acc = 0;
+                for v in 0..256 {
+                    acc += hist[p * 256 + v];
+                    if acc >= half.max(1) {
+                        return v as u8;
+                    }
+                }
+                255
+            })
+            .collect();
+        let differ = |i: usize| {
+            rows.row(i)
+                .iter()
+                .zip(&base)
+                .filter(|(a, b)| a != b)
+                .count()
+        };
+        let total: usize = (0..n).into_par_iter().map(differ).sum();
+        let norms: Vec<u64> = (0..n)
+            .into_par_iter()
+            .map(|i| crate::kernels::simd_u8::sq_l2_scalar(rows.row(i), &base))
+            .collect();
+        if total > n * dim / 4 {
+            return TargetIndex {
+                n,
+                base,
+                norms,
+                offsets: Vec::new(),
+                entries: Vec::new(),
+                dense: Some(rows),
+            };
+        }
+        let mut counts = vec![0u32; dim + 1];
+        for i in 0..n {
+            for (p, (&a, &b)) in rows.row(i).iter().zip(&base).enumerate() {
+                counts[p + 1] += (a != b) as u32;
+            }
+        }
+        for p in 0..dim {
+            counts[p + 1] += counts[p];
+        }
+        let mut fill = counts.clone();
+        let mut entries = vec![(0u32, 0i16); total];
+        for i in 0..n {
+            for (p, (&a, &b)) in rows.row(i).iter().zip(&base).enumerate() {
+                if a != b {
+                    entries[fill[p] as usize] = (i as u32, a as i16 - b as i16);
+                    fill[p] += 1;
+                }
+            }
+        }
+        TargetIndex {
+            n,
+            base,
+            norms,
+            offsets: counts,
+            entries,
+            dense: None,
+        }
+    }
+
+    /// Distances from `q` (a row of the same length) to every row.
+    fn distances(&self, q: &[u8]) -> Vec<f32> {
+        if let Some(rows) = &self.dense {
+            return (0..rows.len())
+                .into_par_iter()
+                .with_min_len(1024)
+                .map(|i| {
+                    (crate::kernels::simd_u8::sq_l2_scalar(rows.row(i), q) as f64).sqrt() as f32
+                })
+                .collect();
+        }
+        let qn = crate::kernels::simd_u8::sq_l2_scalar(q, &self.base) as i64;
+        let mut dots = vec![0i64; self.n];
+        for (p, (&a, &b)) in q.iter().zip(&self.base).enumerate() {
+            if a == b {
+                continue;
+            }
+            let dq = a as i64 - b as i64;
+            let (s, e) = (self.offsets[p] as usize, self.offsets[p + 1] as usize);
+            for &(row, dr) in &self.entries[s..e] {
+                dots[row as usize] += dq * dr as i64;
+            }
+        }
+        self.norms
+            .iter()
+            .zip(&dots)
+            .map(|(&rn, &dot)| ((rn as i64 + qn - 2 * dot).max(0) as f64).sqrt() as f32)
+            .collect()
+    }
+}
+
+/// Reaches in one scene with the edge checks kept from one reach to the next
+/// ([`BodySchema::planner`]).
+pub struct ReachPlanner<'s> {
+    schema: &'s BodySchema<'s>,
+    scene: &'s ReachScene,
+    planner: Planner<'s>,
+}
+
+impl std::fmt::Debug for ReachPlanner<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReachPlanner")
+            .field("edges_known", &self.planner.edge_cache().known())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ReachPlanner<'_> {
+    /// Reaches from `from` to the pose whose image in view `view` resembles `target`.
+    ///
+    /// # Errors
+    /// [`ReachError::TargetSize`], [`ReachError::NoResemblance`], [`ReachError::Unreachable`],
+    /// or the start's [`PlanError`].
+    ///
+    /// # Complexity
+    /// O(n d) for the target's distances (d bytes per row), then the planner's lazy search:
+    /// O((n' + m') log n') for the nodes settled, one LTS check per unchecked path edge.
+    pub fn reach(
+        &mut self,
+        from: &Endpoint,
+        target: &RgbImage,
+        view: usize,
+    ) -> Result<Reach, ReachError> {
+        let (d, floor) = self.schema.target_distances(target, view)?;
+        self.reach_with_distances(from, &d, floor)
+    }
+
+    /// [`ReachPlanner::reach`] with the target's distances to every node and to the bare
+    /// floor already computed ([`BodySchema::target_distances`]).
+    ///
+    /// # Errors
+    /// As [`ReachPlanner::reach`]; [`ReachError::SetChanged`] for distances of another length.
+    pub fn reach_with_distances(
+        &mut self,
+        from: &Endpoint,
+        d: &[f32],
+        floor: f32,
+    ) -> Result<Reach, ReachError> {
+        let roadmap = self.schema.roadmap;
+        if d.len() != roadmap.len() {
+            return Err(ReachError::SetChanged {
+                roadmap: roadmap.len(),
+                set: d.len(),
+            });
+        }
+        let scene = self.scene;
+        let name = |u: NodeId| roadmap.name(u).to_string();
         let nearest = (0..d.len())
             .min_by(|&a, &b| d[a].total_cmp(&d[b]))
             .map(|u| u as NodeId)
@@ -410,39 +699,21 @@ impl<'r> BodySchema<'r> {
             floor,
             why,
         };
-        let distances: Vec<f32> = d
-            .iter()
-            .enumerate()
-            .map(|(u, &x)| {
-                if x < floor && scene.free.is_free(u as NodeId) {
-                    x
-                } else {
-                    f32::INFINITY
-                }
-            })
-            .collect();
-        if distances.iter().all(|x| !x.is_finite()) {
+        // The target is placed by its k nearest free images; the reach ends on the nearest
+        // one a free path leads to (each tried in turn, nearest first).
+        let candidates =
+            crate::planning::endpoint::k_nearest(d, self.schema.options.k.max(1), |u| {
+                d[u as usize] < floor && scene.free.is_free(u)
+            });
+        if candidates.is_empty() {
             return Err(unreachable(
                 "every image that resembles it is over the body or touches an obstacle".into(),
             ));
         }
-        let mut planner = Planner::new(self.roadmap.graph())
-            .with_node_masks(&self.masks)?
-            .with_local_planner(&self.lts);
-        if let Some(p) = self.roadmap.poses() {
-            planner = planner.with_poses(self.roadmap.pose_params(), p);
-        }
-        planner.link_k = self.options.k;
-        planner.shortcut.enabled = false;
-        planner.set_free_mask(scene.free.clone(), vec![scene.edge_obstacle.clone()]);
-        // The target is placed by its k nearest free images; the reach ends on the nearest
-        // one a free path leads to (each tried in turn, nearest first).
-        let candidates =
-            crate::planning::endpoint::k_nearest(&distances, self.options.k.max(1), |_| true);
         let mut last_err = None;
         let mut found = None;
         for &(g, _) in &candidates {
-            match planner.plan(from, &Endpoint::Node(g)) {
+            match self.planner.plan(from, &Endpoint::Node(g)) {
                 Ok(p) => {
                     found = Some(p);
                     break;
@@ -469,7 +740,7 @@ impl<'r> BodySchema<'r> {
         };
         let last = *path.nodes.last().expect("a plan has at least the start");
         Ok(Reach {
-            end_pose: self.roadmap.pose(last).to_vec(),
+            end_pose: roadmap.pose(last).to_vec(),
             end_distance: d[last as usize],
             nearest_distance: nd,
             floor_distance: floor,
@@ -477,6 +748,97 @@ impl<'r> BodySchema<'r> {
             path: path.nodes,
         })
     }
+
+    /// Edges the local planner has found unsafe so far (each once, `(a, b)` with `a < b`).
+    pub fn unsafe_edges(&self) -> Vec<(NodeId, NodeId)> {
+        let graph = &self.schema.graph;
+        let (offsets, targets, _) = graph.as_csr();
+        let cache = self.planner.edge_cache();
+        let mut out = Vec::new();
+        for u in 0..graph.node_count() {
+            for slot in offsets[u] as usize..offsets[u + 1] as usize {
+                let v = targets[slot];
+                if (u as NodeId) < v && cache.slot_is_unsafe(slot) {
+                    out.push((u as NodeId, v));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The boundary poses of a body set (thesis ch. 5: the poses touching the body, "hand to
+/// mouth"), labelled by the body mark they touch: what [`boundary_poses`] finds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundaryPoses {
+    /// The marks found on the body ([`BodyModel::marks`]), top to bottom.
+    pub marks: Vec<crate::collision::BodyMark>,
+    /// Per image: the index of the mark its hand touches, `None` when it touches none (or
+    /// is in self-contact).
+    pub touched: Vec<Option<usize>>,
+}
+
+impl BoundaryPoses {
+    /// The boundary poses as exemplars of one category per mark (the input of
+    /// [`crate::semantics::learn_labels`] and the shape of `exemplars.ron`): `names[i]`
+    /// names mark `i` (`mark<i+1>` where `names` is short); marks no pose touches are left
+    /// out.
+    pub fn exemplars(&self, names: &[String]) -> Vec<(String, Vec<usize>)> {
+        (0..self.marks.len())
+            .map(|m| {
+                let name = names
+                    .get(m)
+                    .cloned()
+                    .unwrap_or_else(|| format!("mark{}", m + 1));
+                let nodes = (0..self.touched.len())
+                    .filter(|&i| self.touched[i] == Some(m))
+                    .collect();
+                (name, nodes)
+            })
+            .filter(|(_, nodes): &(String, Vec<usize>)| !nodes.is_empty())
+            .collect()
+    }
+}
+
+/// Finds the boundary poses of a body set from its images alone: the body and its marks from
+/// the `arm` view ([`BodyModel`]), each image's verdict, and the hand as the foreground of
+/// its `hand` view (against `background/hand.png`); a pose free of self-contact whose hand
+/// comes within `radius_px` of the body touches the mark nearest the touching pixels.
+///
+/// # Errors
+/// [`ReachError::NoView`] / [`ReachError::NoBackground`] (also for a missing
+/// `background/hand.png`), image errors.
+///
+/// # Complexity
+/// O(n P) for n images of P pixels, parallel.
+pub fn boundary_poses(
+    set: &ImageSet,
+    options: SelfContactOptions,
+    radius_px: u32,
+) -> Result<BoundaryPoses, ReachError> {
+    let arm = view_index(set, "arm")?;
+    let hand = view_index(set, "hand")?;
+    let bg = set.load_background(arm)?.ok_or(ReachError::NoBackground)?;
+    let hand_bg = set.load_background(hand)?.ok_or(ReachError::NoBackground)?;
+    let model =
+        BodyModel::learn::<ReachError>(&bg, set.len(), |i| Ok(set.load_image(arm, i)?), options)?;
+    let marks = model.marks();
+    let touched = (0..set.len())
+        .into_par_iter()
+        .map(|i| -> Result<Option<usize>, ReachError> {
+            let c = model.contact(&set.load_image(arm, i)?)?;
+            if model.is_contact(&c) {
+                return Ok(None);
+            }
+            let h = crate::collision::foreground_mask(
+                &set.load_image(hand, i)?,
+                &hand_bg,
+                options.threshold,
+            )?;
+            Ok(model.touched_mark(&c, &h, &marks, radius_px))
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(BoundaryPoses { marks, touched })
 }
 
 fn view_index(set: &ImageSet, name: &str) -> Result<usize, ReachError> {
@@ -484,4 +846,66 @@ fn view_index(set: &ImageSet, name: &str) -> Result<usize, ReachError> {
         view: name.to_string(),
         available: set.views().iter().map(|v| v.name.clone()).collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn brute(rows: &U8Rows, q: &[u8]) -> Vec<f32> {
+        (0..rows.len())
+            .map(|i| {
+                let s: u64 = rows
+                    .row(i)
+                    .iter()
+                    .zip(q)
+                    .map(|(&a, &b)| (a as i64 - b as i64).pow(2) as u64)
+                    .sum();
+                (s as f64).sqrt() as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn target_index_gives_the_dense_distances_sparse_or_not() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let (n, dim) = (300, 200);
+        // Sparse: a floor of 90 with a few bright values per row; noisy: every value random.
+        for share in [0.03, 1.0] {
+            let data: Vec<u8> = (0..n * dim)
+                .map(|_| {
+                    if rng.random_bool(share) {
+                        rng.random()
+                    } else {
+                        90
+                    }
+                })
+                .collect();
+            let rows = U8Rows::new(n, dim, data);
+            let index = TargetIndex::new(rows.clone());
+            assert_eq!(index.dense.is_some(), share > 0.5);
+            for t in 0..20 {
+                let q: Vec<u8> = if t < 10 {
+                    rows.row(t * 7).to_vec()
+                } else {
+                    (0..dim)
+                        .map(|_| {
+                            if rng.random_bool(0.1) {
+                                rng.random()
+                            } else {
+                                90
+                            }
+                        })
+                        .collect()
+                };
+                assert_eq!(
+                    index.distances(&q),
+                    brute(&rows, &q),
+                    "share {share}, query {t}"
+                );
+            }
+        }
+    }
 }

@@ -24,7 +24,7 @@ pub use foreground::{DEFAULT_THRESHOLD, MeanBackground, foreground_mask, mask_fr
 pub use free_space::{free_space, penetration_depths};
 pub use node_masks::NodeMasks;
 pub use rle::RleMask;
-pub use self_contact::{BodyModel, Contact, SelfContactOptions};
+pub use self_contact::{BodyMark, BodyModel, Contact, SelfContactOptions};
 pub use tracker::{FreeSpaceTracker, ObstacleId, Update};
 
 use crate::graph::NodeId;

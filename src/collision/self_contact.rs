@@ -64,6 +64,16 @@ pub struct BodyModel {
     options: SelfContactOptions,
 }
 
+/// A mark on the body (thesis ch. 5: the mouth, the nose), found from the images: a region of
+/// the body whose own look differs from the body's colour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyMark {
+    /// Its pixels.
+    pub mask: RleMask,
+    /// Its centroid, pixel coordinates (x, y; pixel centres at +0.5).
+    pub centroid: [f64; 2],
+}
+
 /// One image's verdict.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contact {
@@ -220,6 +230,144 @@ impl BodyModel {
     pub fn is_contact(&self, c: &Contact) -> bool {
         c.changed >= self.options.min_pixels
     }
+
+    /// The marks on the body: the 4-connected regions (2 pixels or more) of body pixels whose
+    /// reference colour differs from the body's own colour (the per-channel median of the
+    /// reference over the body) by more than the threshold in some channel. Ordered by
+    /// centroid, top to bottom, then left to right.
+    ///
+    /// # Complexity
+    /// O(P) for P pixels.
+    pub fn marks(&self) -> Vec<BodyMark> {
+        let (w, h) = self.reference.dimensions();
+        let raw = self.reference.as_raw();
+        let body: Vec<usize> = self
+            .interior
+            .runs()
+            .iter()
+            .flat_map(|&(a, b)| a as usize..b as usize)
+            .collect();
+        if body.is_empty() {
+            return Vec::new();
+        }
+        let mut own = [0u8; 3];
+        let mut column: Vec<u8> = Vec::with_capacity(body.len());
+        for (ch, m) in own.iter_mut().enumerate() {
+            column.clear();
+            column.extend(body.iter().map(|&q| raw[3 * q + ch]));
+            let mid = column.len() / 2;
+            *m = *column.select_nth_unstable(mid).1;
+        }
+        let t = self.options.threshold;
+        let mut bits = vec![false; (w * h) as usize];
+        for &q in &body {
+            bits[q] = (0..3).any(|ch| raw[3 * q + ch].abs_diff(own[ch]) > t);
+        }
+        let mut marks: Vec<BodyMark> = components(w as usize, h as usize, &bits)
+            .into_iter()
+            .filter(|c| c.len() >= 2)
+            .map(|pixels| {
+                let n = pixels.len() as f64;
+                let (sx, sy) = pixels.iter().fold((0.0, 0.0), |(x, y), &q| {
+                    (
+                        x + (q % w as usize) as f64 + 0.5,
+                        y + (q / w as usize) as f64 + 0.5,
+                    )
+                });
+                let mut on = vec![false; (w * h) as usize];
+                for &q in &pixels {
+                    on[q] = true;
+                }
+                BodyMark {
+                    mask: RleMask::from_predicate(w, h, |i| on[i]),
+                    centroid: [sx / n, sy / n],
+                }
+            })
+            .collect();
+        marks.sort_by(|a, b| {
+            a.centroid[1]
+                .total_cmp(&b.centroid[1])
+                .then(a.centroid[0].total_cmp(&b.centroid[0]))
+        });
+        marks
+    }
+
+    /// For a pose free of self-contact (`contact` its verdict) whose `hand` (its mask in
+    /// the same image geometry, e.g. the foreground of its `hand` view) comes within
+    /// `radius_px` pixels of the body: the index into `marks` of the mark nearest the pixels
+    /// where it touches (a boundary pose, "hand to mouth"). `None` for a self-contact, a hand
+    /// away from the body, or no marks.
+    ///
+    /// # Complexity
+    /// O(P + M) for P pixels and M mark pixels.
+    pub fn touched_mark(
+        &self,
+        contact: &Contact,
+        hand: &RleMask,
+        marks: &[BodyMark],
+        radius_px: u32,
+    ) -> Option<usize> {
+        if self.is_contact(contact) || marks.is_empty() {
+            return None;
+        }
+        let touch = super::scene::dilate(hand, radius_px).intersection(&self.interior);
+        let w = touch.width() as usize;
+        let (mut n, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
+        for &(a, b) in touch.runs() {
+            for q in a as usize..b as usize {
+                n += 1.0;
+                sx += (q % w) as f64 + 0.5;
+                sy += (q / w) as f64 + 0.5;
+            }
+        }
+        if n == 0.0 {
+            return None;
+        }
+        let c = [sx / n, sy / n];
+        let d = |m: &BodyMark| (m.centroid[0] - c[0]).hypot(m.centroid[1] - c[1]);
+        (0..marks.len()).min_by(|&a, &b| d(&marks[a]).total_cmp(&d(&marks[b])))
+    }
+}
+
+/// The 4-connected regions of `bits` (a `w` x `h` grid, row-major), each its pixel indices,
+/// in the order of their first pixel.
+fn components(w: usize, h: usize, bits: &[bool]) -> Vec<Vec<usize>> {
+    let mut seen = vec![false; w * h];
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..w * h {
+        if !bits[start] || seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut region = Vec::new();
+        while let Some(i) = stack.pop() {
+            region.push(i);
+            let (x, y) = (i % w, i / w);
+            let mut visit = |j: usize| {
+                if bits[j] && !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
+            }
+        }
+        region.sort_unstable();
+        out.push(region);
+    }
+    out
 }
 
 /// The largest 4-connected region of `bits` (a `w` x `h` grid, row-major), ties to the
@@ -288,6 +436,37 @@ mod tests {
             }
         }
         img
+    }
+
+    #[test]
+    fn finds_the_marks_and_the_mark_a_hand_touches() {
+        // The 4x4 body of `scene` with a white mark at (2, 2) and (3, 2), and one at (5, 5).
+        let marked = |i: usize| {
+            let mut img = scene(i + 2);
+            for (x, y) in [(2, 2), (3, 2), (5, 5), (5, 4)] {
+                img.put_pixel(x, y, Rgb([250, 250, 250]));
+            }
+            img
+        };
+        let bg = RgbImage::from_pixel(12, 8, Rgb([200, 200, 200]));
+        let m = BodyModel::learn::<CollisionError>(
+            &bg,
+            30,
+            |i| Ok(marked(i)),
+            SelfContactOptions::default(),
+        )
+        .unwrap();
+        let marks = m.marks();
+        assert_eq!(marks.len(), 2);
+        assert_eq!(marks[0].centroid, [3.0, 2.5]);
+        assert_eq!(marks[1].centroid, [5.5, 5.0]);
+        let c = m.contact(&marked(0)).unwrap();
+        // A one-pixel hand just right of the body at row 5 touches the lower mark; one above
+        // the body's top-left corner touches the upper one; one far away touches nothing.
+        let px = |x: usize, y: usize| RleMask::from_predicate(12, 8, |i| i == y * 12 + x);
+        assert_eq!(m.touched_mark(&c, &px(6, 5), &marks, 1), Some(1));
+        assert_eq!(m.touched_mark(&c, &px(2, 1), &marks, 1), Some(0));
+        assert_eq!(m.touched_mark(&c, &px(10, 1), &marks, 1), None);
     }
 
     #[test]

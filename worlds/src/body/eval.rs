@@ -159,7 +159,8 @@ pub fn measure_self_contact(
 
 /// Bakes a body set's roadmap as the measurements use it: k-NN on the `view` images
 /// (grayscale, downscaled `downscale` times), joint-space motion weights, no masks (the
-/// body schema makes its own arm masks).
+/// body schema makes its own arm masks). The roadmap is saved as `out_dir/body.roadmap.ron`
+/// and read back from there.
 ///
 /// # Errors
 /// Bake errors.
@@ -170,14 +171,29 @@ pub fn bake_body(
     downscale: u32,
     out_dir: &Path,
 ) -> Result<Roadmap, EvalError> {
+    let metric = MetricSpec::Pixels(PixelSpec {
+        views: vec![view.to_string()],
+        grayscale: true,
+        downscale,
+    });
+    bake_body_metric(dir, metric, k, out_dir)
+}
+
+/// [`bake_body`] with any metric (the manifolds of the swatting table: the pose metric, the
+/// hand or arm pixels, the joint sum of terms).
+///
+/// # Errors
+/// Bake errors.
+pub fn bake_body_metric(
+    dir: &Path,
+    metric: MetricSpec,
+    k: usize,
+    out_dir: &Path,
+) -> Result<Roadmap, EvalError> {
     let set = ImageSet::open(dir)?;
     let opts = BakeOptions {
         k,
-        metric: MetricSpec::Pixels(PixelSpec {
-            views: vec![view.to_string()],
-            grayscale: true,
-            downscale,
-        }),
+        metric,
         builder: BuilderChoice::Exact,
         allow_disconnected: true,
         labels: None,
@@ -186,7 +202,16 @@ pub fn bake_body(
         edges: visual_roadmap::knn::EdgeOptions::recommended(),
         weights: WeightChoice::Auto,
     };
-    Ok(bake(&set, &opts, out_dir, &NoProgress)?.0)
+    let roadmap = bake(&set, &opts, out_dir, &NoProgress)?.0;
+    // Saved and read back, so that its image-set path resolves from where it lies.
+    let path = out_dir.join("body.roadmap.ron");
+    let io = |e: visual_roadmap::roadmap::RoadmapFileError| {
+        EvalError::Set(format!("saving the baked roadmap: {e}"))
+    };
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| EvalError::Set(format!("cannot create {}: {e}", out_dir.display())))?;
+    roadmap.save(&path).map_err(io)?;
+    Roadmap::load(&path).map_err(io)
 }
 
 /// Reaching measured against the truth.
@@ -211,6 +236,19 @@ pub struct ReachFigures {
     pub hand_width: f64,
     /// Mean reach query time, milliseconds (target distances, search, edge checks).
     pub mean_query_ms: f64,
+    /// Mean, over the reaches found, of the hand's path length in the workspace: the sum of
+    /// the distances between the hand positions (truth) of consecutive path nodes, from the
+    /// start to the end. Workspace units.
+    pub mean_hand_path: f64,
+    /// Mean, over the reaches found, of the straight distance from the start's hand to the
+    /// end's hand (the shortest the hand path could be).
+    pub mean_hand_straight: f64,
+    /// Mean, over the reaches found, of the hand path's total turning: the sum of the angles
+    /// between consecutive displacement steps of the hand, in degrees (0 for a straight
+    /// path; "swatting" turns a lot).
+    pub mean_turning_deg: f64,
+    /// Mean path nodes over the reaches found.
+    pub mean_nodes: f64,
     /// Why reaches failed (first few).
     pub failures: Vec<String>,
 }
@@ -270,6 +308,10 @@ pub fn measure_reach(
         median_error_hand_widths: f64::NAN,
         hand_width: hw,
         mean_query_ms: 0.0,
+        mean_hand_path: 0.0,
+        mean_hand_straight: 0.0,
+        mean_turning_deg: 0.0,
+        mean_nodes: 0.0,
         failures: Vec::new(),
     };
     let mut errors = Vec::new();
@@ -300,6 +342,16 @@ pub fn measure_reach(
             }
         };
         fig.found += 1;
+        let hands: Vec<[f64; 2]> = r
+            .path
+            .iter()
+            .map(|&u| truth.hand_position(roadmap.pose(u)))
+            .collect();
+        let shape = hand_path_shape(&hands);
+        fig.mean_hand_path += shape.length;
+        fig.mean_hand_straight += shape.straight;
+        fig.mean_turning_deg += shape.turning_deg;
+        fig.mean_nodes += r.path.len() as f64;
         let (a, b) = (truth.hand_position(&r.end_pose), truth.hand_position(&q));
         let err = (a[0] - b[0]).hypot(a[1] - b[1]);
         errors.push(err / hw);
@@ -325,5 +377,148 @@ pub fn measure_reach(
         fig.median_error_hand_widths = errors[errors.len() / 2];
     }
     fig.mean_query_ms = total_ms / fig.targets.max(1) as f64;
+    let found = fig.found.max(1) as f64;
+    fig.mean_hand_path /= found;
+    fig.mean_hand_straight /= found;
+    fig.mean_turning_deg /= found;
+    fig.mean_nodes /= found;
+    Ok(fig)
+}
+
+/// Length, straight distance and total turning of a hand path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandPathShape {
+    /// Sum of the step lengths.
+    pub length: f64,
+    /// Distance from the first point to the last.
+    pub straight: f64,
+    /// Sum of the angles between consecutive non-zero steps, degrees.
+    pub turning_deg: f64,
+}
+
+/// The shape of the hand path through `points` (workspace positions, in order): steps
+/// shorter than 1e-9 are skipped for the turning.
+pub fn hand_path_shape(points: &[[f64; 2]]) -> HandPathShape {
+    let mut length = 0.0;
+    let mut turning = 0.0;
+    let mut prev: Option<[f64; 2]> = None;
+    for w in points.windows(2) {
+        let d = [w[1][0] - w[0][0], w[1][1] - w[0][1]];
+        let l = d[0].hypot(d[1]);
+        length += l;
+        if l < 1e-9 {
+            continue;
+        }
+        if let Some(p) = prev {
+            let cross = p[0] * d[1] - p[1] * d[0];
+            let dot = p[0] * d[0] + p[1] * d[1];
+            turning += cross.abs().atan2(dot).to_degrees();
+        }
+        prev = Some(d);
+    }
+    let straight = match (points.first(), points.last()) {
+        (Some(a), Some(b)) => (b[0] - a[0]).hypot(b[1] - a[1]),
+        _ => 0.0,
+    };
+    HandPathShape {
+        length,
+        straight,
+        turning_deg: turning,
+    }
+}
+
+/// Boundary poses found from the images ([`visual_roadmap::reach::boundary_poses`]) against
+/// the truth's touching poses and the mark each touches.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarkFigures {
+    /// Poses.
+    pub poses: usize,
+    /// Marks found on the body, top to bottom, each named by the truth mark nearest its
+    /// centroid.
+    pub marks: Vec<String>,
+    /// Their centroids, pixels.
+    pub mark_centroids: Vec<[f64; 2]>,
+    /// Poses touching the body by the truth (free, hand within about a pixel).
+    pub truth_touching: usize,
+    /// Poses found touching from the images.
+    pub found_touching: usize,
+    /// Found touching and touching by the truth.
+    pub both: usize,
+    /// Of `both`, labelled with the mark the truth names.
+    pub labelled_right: usize,
+    /// Found touching, but in self-contact by the truth.
+    pub found_in_contact: usize,
+    /// Per truth mark name: truth touching, found with that label.
+    pub per_mark: Vec<(String, usize, usize)>,
+}
+
+/// Finds the boundary poses of the set at `dir` from its images and compares them with the
+/// truth.
+///
+/// # Errors
+/// Unreadable set, missing views or backgrounds.
+pub fn measure_marks(
+    dir: &Path,
+    options: SelfContactOptions,
+    radius_px: u32,
+) -> Result<MarkFigures, EvalError> {
+    let body = BodySet::open(dir)?;
+    let set = ImageSet::open(dir)?;
+    let found = visual_roadmap::reach::boundary_poses(&set, options, radius_px)?;
+    let renderer = BodyRenderer::new(body.world());
+    let w = body.world();
+    let mouth = match w.mouth {
+        crate::robots::geom2::Shape2::Box { center, .. } => center,
+        crate::robots::geom2::Shape2::Capsule { a, .. } => a,
+    };
+    let truth_marks = [
+        (super::Mark::Mouth, renderer.world_to_pixel(mouth)),
+        (super::Mark::Nose, renderer.world_to_pixel(w.nose.0)),
+    ];
+    let named: Vec<super::Mark> = found
+        .marks
+        .iter()
+        .map(|m| {
+            let d = |p: [f64; 2]| (p[0] - m.centroid[0]).hypot(p[1] - m.centroid[1]);
+            truth_marks
+                .iter()
+                .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
+                .expect("two truth marks")
+                .0
+        })
+        .collect();
+    let names = set.names();
+    let mut fig = MarkFigures {
+        poses: set.len(),
+        marks: named.iter().map(|m| m.name().to_string()).collect(),
+        mark_centroids: found.marks.iter().map(|m| m.centroid).collect(),
+        truth_touching: 0,
+        found_touching: 0,
+        both: 0,
+        labelled_right: 0,
+        found_in_contact: 0,
+        per_mark: truth_marks
+            .iter()
+            .map(|(m, _)| (m.name().to_string(), 0, 0))
+            .collect(),
+    };
+    for (i, t) in found.touched.iter().enumerate() {
+        let q = body.pose(&names[i])?;
+        let truth = body.truth().touching(q, super::generate::TOUCH_EPS);
+        let label = t.map(|m| named[m]);
+        fig.truth_touching += truth.is_some() as usize;
+        fig.found_touching += label.is_some() as usize;
+        if label.is_some() && body.truth().self_contact(q) {
+            fig.found_in_contact += 1;
+        }
+        if let (Some(a), Some(b)) = (truth, label) {
+            fig.both += 1;
+            fig.labelled_right += (a == b) as usize;
+        }
+        for (k, (m, _)) in truth_marks.iter().enumerate() {
+            fig.per_mark[k].1 += (truth == Some(*m)) as usize;
+            fig.per_mark[k].2 += (label == Some(*m)) as usize;
+        }
+    }
     Ok(fig)
 }

@@ -25,6 +25,7 @@
 //! ```
 
 pub mod eval;
+pub mod experiment;
 pub mod generate;
 pub mod render;
 pub mod sheet;
