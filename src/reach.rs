@@ -508,8 +508,11 @@ impl TargetIndex {
     fn new(rows: U8Rows) -> TargetIndex {
         let (n, dim) = (rows.len(), rows.dim());
         // The per-value median over the rows, by histogram.
+        // One histogram per thread's share of the rows, not per split.
+        let share = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
         let hist = (0..n)
             .into_par_iter()
+            .with_min_len(share)
             .fold(
                 || vec![0u32; dim * 256],
                 |mut h, i| {

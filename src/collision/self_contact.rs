@@ -231,8 +231,9 @@ impl BodyModel {
         c.changed >= self.options.min_pixels
     }
 
-    /// The marks on the body: the 4-connected regions (2 pixels or more) of body pixels whose
-    /// reference colour differs from the body's own colour (the per-channel median of the
+    /// The marks on the body: the 4-connected regions (2 pixels or more) of body pixels inside
+    /// the body (all four neighbours body too: the rim is anti-aliased) whose reference colour
+    /// differs from the body's own colour (the per-channel median of the
     /// reference over the body) by more than the threshold in some channel. Ordered by
     /// centroid, top to bottom, then left to right.
     ///
@@ -259,9 +260,24 @@ impl BodyModel {
             *m = *column.select_nth_unstable(mid).1;
         }
         let t = self.options.threshold;
-        let mut bits = vec![false; (w * h) as usize];
+        // Inside the body only: its rim is anti-aliased against the floor, not a mark.
+        let (wu, hu) = (w as usize, h as usize);
+        let mut inside = vec![false; wu * hu];
         for &q in &body {
-            bits[q] = (0..3).any(|ch| raw[3 * q + ch].abs_diff(own[ch]) > t);
+            inside[q] = true;
+        }
+        let mut bits = vec![false; wu * hu];
+        for &q in &body {
+            let (x, y) = (q % wu, q / wu);
+            let interior = x > 0
+                && y > 0
+                && x + 1 < wu
+                && y + 1 < hu
+                && inside[q - 1]
+                && inside[q + 1]
+                && inside[q - wu]
+                && inside[q + wu];
+            bits[q] = interior && (0..3).any(|ch| raw[3 * q + ch].abs_diff(own[ch]) > t);
         }
         let mut marks: Vec<BodyMark> = components(w as usize, h as usize, &bits)
             .into_iter()
@@ -440,15 +456,24 @@ mod tests {
 
     #[test]
     fn finds_the_marks_and_the_mark_a_hand_touches() {
-        // The 4x4 body of `scene` with a white mark at (2, 2) and (3, 2), and one at (5, 5).
+        // A 16x10 scene: a 10x8 red body at x 1..11, y 1..9 with two white marks inside,
+        // (3, 3)-(4, 3) and (8, 6)-(8, 7); a one-pixel arm column at x 13 + i % 3.
         let marked = |i: usize| {
-            let mut img = scene(i + 2);
-            for (x, y) in [(2, 2), (3, 2), (5, 5), (5, 4)] {
+            let mut img = RgbImage::from_pixel(16, 10, Rgb([200, 200, 200]));
+            for y in 1..9 {
+                for x in 1..11 {
+                    img.put_pixel(x, y, Rgb([200, 40, 40]));
+                }
+            }
+            for (x, y) in [(3, 3), (4, 3), (8, 6), (8, 7)] {
                 img.put_pixel(x, y, Rgb([250, 250, 250]));
+            }
+            for y in 1..9 {
+                img.put_pixel(13 + (i % 3) as u32, y, Rgb([40, 90, 220]));
             }
             img
         };
-        let bg = RgbImage::from_pixel(12, 8, Rgb([200, 200, 200]));
+        let bg = RgbImage::from_pixel(16, 10, Rgb([200, 200, 200]));
         let m = BodyModel::learn::<CollisionError>(
             &bg,
             30,
@@ -457,16 +482,16 @@ mod tests {
         )
         .unwrap();
         let marks = m.marks();
-        assert_eq!(marks.len(), 2);
-        assert_eq!(marks[0].centroid, [3.0, 2.5]);
-        assert_eq!(marks[1].centroid, [5.5, 5.0]);
+        assert_eq!(marks.len(), 2, "{marks:?}");
+        assert_eq!(marks[0].centroid, [4.0, 3.5]);
+        assert_eq!(marks[1].centroid, [8.5, 7.0]);
         let c = m.contact(&marked(0)).unwrap();
-        // A one-pixel hand just right of the body at row 5 touches the lower mark; one above
-        // the body's top-left corner touches the upper one; one far away touches nothing.
-        let px = |x: usize, y: usize| RleMask::from_predicate(12, 8, |i| i == y * 12 + x);
-        assert_eq!(m.touched_mark(&c, &px(6, 5), &marks, 1), Some(1));
-        assert_eq!(m.touched_mark(&c, &px(2, 1), &marks, 1), Some(0));
-        assert_eq!(m.touched_mark(&c, &px(10, 1), &marks, 1), None);
+        // A one-pixel hand just right of the body at row 7 touches the lower mark; one above
+        // the body at column 3 the upper one; one two pixels away touches nothing.
+        let px = |x: usize, y: usize| RleMask::from_predicate(16, 10, |i| i == y * 16 + x);
+        assert_eq!(m.touched_mark(&c, &px(11, 7), &marks, 1), Some(1));
+        assert_eq!(m.touched_mark(&c, &px(3, 0), &marks, 1), Some(0));
+        assert_eq!(m.touched_mark(&c, &px(12, 4), &marks, 1), None);
     }
 
     #[test]

@@ -205,6 +205,18 @@ pub fn validate(cli: &Cli) -> Result<()> {
                 range("--sizes", s, 2, 10_000_000)?;
             }
         }
+        Command::Experiment(Experiment::BodySchema(a)) => {
+            range("-k", a.k, 1, 1024)?;
+            range("--targets", a.targets, 1, 1_000_000)?;
+            range("--updates", a.updates, 0, 1_000_000)?;
+            range("--size", a.size, 16, 1024)?;
+            for &s in &a.sizes {
+                range("--sizes", s, 2, 1_000_000)?;
+            }
+            if a.growing != 0 {
+                range("--growing", a.growing, 2, 1_000_000)?;
+            }
+        }
         Command::Generate(Generate::Robot(a)) => {
             range("-n", a.count, 1, 10_000_000)?;
             range("--size", a.size, 8, 4096)?;

@@ -64,6 +64,10 @@ pub enum Experiment {
     /// The thesis's table "% bad edges remaining" (local planners x metrics) and the unsafe
     /// fraction against the number of images, on a generated arm set.
     LocalPlanners(experiment::LocalPlannersArgs),
+    /// The body schema (thesis ch. 5): the swatting table (reach with 100 / 1,000 / 10,000
+    /// poses on each manifold) and the growing-body table (the age-1 roadmap at ages 1-3,
+    /// bad edges, and the update from the bad edges met).
+    BodySchema(experiment::BodySchemaArgs),
 }
 
 /// `roadmap generate ...`: synthetic image sets with ground truth.
@@ -105,6 +109,7 @@ pub fn run(cli: &Cli) -> anyhow::Result<()> {
         Command::Body(a) => body::run(a),
         Command::Evaluate(a) => evaluate::run(a),
         Command::Experiment(Experiment::LocalPlanners(a)) => experiment::run(a),
+        Command::Experiment(Experiment::BodySchema(a)) => experiment::run_body_schema(a),
         Command::Generate(Generate::Robot(a)) => robots::run_generate(a),
         Command::Generate(Generate::Office(a)) => office::run(a),
         Command::Generate(Generate::Body(a)) => body::run_generate(a),

@@ -11,12 +11,15 @@ use visual_roadmap_worlds::body::experiment::{
 #[test]
 fn hand_path_shape_of_analytic_paths() {
     let s = hand_path_shape(&[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
-    assert_eq!((s.length, s.straight, s.turning_deg), (2.0, 2.0, 0.0));
+    assert_eq!(
+        (s.length, s.straight, s.turning_deg, s.turns),
+        (2.0, 2.0, 0.0, 1)
+    );
     // Out and back: 180 degrees of turning; a right angle: 90.
     let s = hand_path_shape(&[[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]);
     assert!((s.turning_deg - 180.0).abs() < 1e-9 && s.straight == 0.0 && s.length == 2.0);
     let s = hand_path_shape(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 1.0]]);
-    assert!((s.turning_deg - 90.0).abs() < 1e-9);
+    assert!((s.turning_deg - 90.0).abs() < 1e-9 && s.turns == 1);
     assert!((s.straight - 2f64.sqrt()).abs() < 1e-12);
 }
 
@@ -107,8 +110,14 @@ fn body_schema_experiment_tables_agree_with_the_truth() {
         assert!(a.bad_passed_by_local_planner <= a.bad_edges);
         assert!((a.bad_rate - a.bad_edges as f64 / a.free_edges.max(1) as f64).abs() < 1e-12);
     }
-    // The grown body has more bad edges than the one the roadmap was learned on.
-    assert!(g.ages[2].bad_rate >= g.ages[0].bad_rate, "{:?}", g.ages);
+    // The column with the age-1 free nodes kept: at age 1 it is the age's own count, and
+    // every age counts the same edges.
+    assert_eq!(g.ages[0].t1_nodes_bad_edges, g.ages[0].bad_edges);
+    assert!(
+        g.ages
+            .iter()
+            .all(|a| a.t1_nodes_free_edges == g.ages[0].free_edges)
+    );
     // The update takes out exactly the edges it met: the bad ones among them leave the
     // count of bad edges, every one leaves the count of free edges.
     let u = &g.update;

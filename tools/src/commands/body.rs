@@ -80,6 +80,10 @@ pub enum BodyCommand {
     /// Reach to hand images of random new poses on a roadmap of a body set, and check every
     /// path with the truth at 1 degree.
     ReachEval(ReachEvalArgs),
+    /// Find the boundary poses (the hand touching the body) from the images, label each by
+    /// the body mark it touches, compare with the truth, and optionally write them as
+    /// exemplars (`exemplars.ron`, one category per mark).
+    Marks(MarksArgs),
     /// Write a contact sheet of a body set (frames: red = arm over the body, blue = hand
     /// touching it, green = free).
     Sheet(SheetArgs),
@@ -125,6 +129,27 @@ pub struct ReachEvalArgs {
     /// Pixels the body is grown by for edge checks (a margin cuts off poses beside the body).
     #[arg(long, default_value_t = 0)]
     pub edge_margin: u32,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `roadmap body marks`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MarksArgs {
+    /// A body set (`roadmap generate body`).
+    pub set: PathBuf,
+    /// A hand within this many pixels of the body touches it.
+    #[arg(long, default_value_t = 1)]
+    pub radius: u32,
+    /// Category names of the marks found, top to bottom in the image (default mark1,
+    /// mark2, ...).
+    #[arg(long, value_delimiter = ',')]
+    pub names: Vec<String>,
+    /// Write the boundary poses as exemplars here (a RON map from category to image names,
+    /// the format of `exemplars.ron`).
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -216,6 +241,7 @@ pub fn run(cmd: &BodyCommand) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        BodyCommand::Marks(a) => run_marks(a),
         BodyCommand::Sheet(a) => {
             anyhow::ensure!(
                 (1..=16).contains(&a.scale),
@@ -229,4 +255,53 @@ pub fn run(cmd: &BodyCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+fn run_marks(a: &MarksArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.radius <= 8, "--radius {} must be 0..=8 pixels", a.radius);
+    if let Some(bad) = a.names.iter().find(|n| n.trim().is_empty()) {
+        anyhow::bail!("--names {bad:?}: give a non-empty name per mark, e.g. --names nose,mouth");
+    }
+    let opts = SelfContactOptions::default();
+    let f = visual_roadmap_worlds::body::eval::measure_marks(&a.set, opts, a.radius)
+        .with_context(|| format!("finding the boundary poses of {}", a.set.display()))?;
+    if let Some(out) = &a.out {
+        let set = visual_roadmap::imageset::ImageSet::open(&a.set)?;
+        let found = visual_roadmap::reach::boundary_poses(&set, opts, a.radius)?;
+        let names = set.names();
+        let map: std::collections::BTreeMap<String, Vec<String>> = found
+            .exemplars(&a.names)
+            .into_iter()
+            .map(|(c, nodes)| (c, nodes.into_iter().map(|i| names[i].clone()).collect()))
+            .collect();
+        let text = ron::ser::to_string_pretty(&map, ron::ser::PrettyConfig::new())?;
+        visual_roadmap::io::write_atomic(out, (text + "\n").as_bytes())
+            .with_context(|| format!("writing {}", out.display()))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&f)?);
+        return Ok(());
+    }
+    println!(
+        "{} poses: {} marks found on the body ({}), nearest truth marks",
+        f.poses,
+        f.marks.len(),
+        f.marks
+            .iter()
+            .zip(&f.mark_centroids)
+            .map(|(m, c)| format!("{m} at ({:.1}, {:.1})", c[0], c[1]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "boundary poses: {} found from the images, {} by the truth, {} both; {} of {} labelled with the truth's mark; {} found are in self-contact by the truth",
+        f.found_touching, f.truth_touching, f.both, f.labelled_right, f.both, f.found_in_contact
+    );
+    for (m, t, found) in &f.per_mark {
+        println!("  {m}: {t} touching by the truth, {found} labelled {m}");
+    }
+    if let Some(out) = &a.out {
+        println!("wrote {}", out.display());
+    }
+    Ok(())
 }

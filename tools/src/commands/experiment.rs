@@ -1,5 +1,6 @@
-//! `roadmap experiment local-planners`: the command-line options of the worlds crate's
-//! local-planner experiment (`visual_roadmap_worlds::experiment`).
+//! `roadmap experiment local-planners` and `roadmap experiment body-schema`: the
+//! command-line options of the worlds crate's experiments (`visual_roadmap_worlds::experiment`,
+//! `visual_roadmap_worlds::body::experiment`).
 
 use std::path::PathBuf;
 
@@ -115,5 +116,101 @@ impl LocalPlannersArgs {
 pub fn run(args: &LocalPlannersArgs) -> anyhow::Result<()> {
     let report = run_local_planners(&args.options(), &|line| eprintln!("{line}"))?;
     print!("{}", format_report(&report));
+    Ok(())
+}
+
+/// `--manifolds` of `roadmap experiment body-schema`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BodyManifoldArg {
+    /// The joint angles (the pose metric).
+    Actuator,
+    /// The hand images.
+    Hand,
+    /// The full-arm images.
+    Arm,
+    /// `1*pixels[arm] + 1*pixels[hand] + 1*pose`.
+    Joint,
+}
+
+/// `roadmap experiment body-schema` options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BodySchemaArgs {
+    /// Folder the sets and roadmaps are generated in (its `body-*` and `roadmap-*`
+    /// sub-folders are replaced).
+    #[arg(long, default_value = "body-schema-experiment")]
+    pub work: PathBuf,
+    /// Seed of the joint samples, targets and starts.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Set sizes of the swatting table.
+    #[arg(long, value_delimiter = ',', default_value = "100,1000,10000")]
+    pub sizes: Vec<usize>,
+    /// Manifolds of the swatting table (default: all four).
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub manifolds: Vec<BodyManifoldArg>,
+    /// Reach targets per swatting row.
+    #[arg(long, default_value_t = 100)]
+    pub targets: usize,
+    /// Poses of the growing-body table (0 skips it).
+    #[arg(long, default_value_t = 10_000)]
+    pub growing: usize,
+    /// Obstacle scene of the growing-body table.
+    #[arg(long, default_value = "window")]
+    pub scene: String,
+    /// Reach queries of the update on the age-3 body.
+    #[arg(long, default_value_t = 200)]
+    pub updates: usize,
+    /// Roadmap neighbours.
+    #[arg(short = 'k', long, default_value_t = 10)]
+    pub k: usize,
+    /// Image side in pixels.
+    #[arg(long, default_value_t = 128)]
+    pub size: u32,
+    /// Print the report as JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl BodySchemaArgs {
+    /// The experiment's options.
+    pub fn options(&self) -> visual_roadmap_worlds::body::experiment::BodyExperimentOptions {
+        use visual_roadmap_worlds::body::experiment::{BodyExperimentOptions, Manifold};
+        let manifolds = if self.manifolds.is_empty() {
+            Manifold::ALL.to_vec()
+        } else {
+            self.manifolds
+                .iter()
+                .map(|m| match m {
+                    BodyManifoldArg::Actuator => Manifold::Actuator,
+                    BodyManifoldArg::Hand => Manifold::Hand,
+                    BodyManifoldArg::Arm => Manifold::Arm,
+                    BodyManifoldArg::Joint => Manifold::Joint,
+                })
+                .collect()
+        };
+        BodyExperimentOptions {
+            work: self.work.clone(),
+            seed: self.seed,
+            sizes: self.sizes.clone(),
+            manifolds,
+            targets: self.targets,
+            growing: self.growing,
+            scene: self.scene.clone(),
+            updates: self.updates,
+            k: self.k,
+            size: self.size,
+        }
+    }
+}
+
+/// Runs `roadmap experiment body-schema`: progress on stderr, the tables (or JSON) on stdout.
+pub fn run_body_schema(args: &BodySchemaArgs) -> anyhow::Result<()> {
+    use visual_roadmap_worlds::body::experiment::{format_report, run_body_experiment};
+    let report = run_body_experiment(&args.options(), &|line| eprintln!("{line}"))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", format_report(&report));
+    }
     Ok(())
 }

@@ -247,6 +247,10 @@ pub struct ReachFigures {
     /// between consecutive displacement steps of the hand, in degrees (0 for a straight
     /// path; "swatting" turns a lot).
     pub mean_turning_deg: f64,
+    /// Mean, over the reaches found with at least one turn, of the turning per step: the
+    /// total turning divided by the number of turns, degrees (a smooth path turns little at
+    /// each node).
+    pub mean_turning_per_step_deg: f64,
     /// Mean path nodes over the reaches found.
     pub mean_nodes: f64,
     /// Why reaches failed (first few).
@@ -311,11 +315,13 @@ pub fn measure_reach(
         mean_hand_path: 0.0,
         mean_hand_straight: 0.0,
         mean_turning_deg: 0.0,
+        mean_turning_per_step_deg: 0.0,
         mean_nodes: 0.0,
         failures: Vec::new(),
     };
     let mut errors = Vec::new();
     let mut total_ms = 0.0;
+    let mut turned = 0usize;
     let mut k = 0u64;
     while fig.targets < targets {
         k += 1;
@@ -351,6 +357,10 @@ pub fn measure_reach(
         fig.mean_hand_path += shape.length;
         fig.mean_hand_straight += shape.straight;
         fig.mean_turning_deg += shape.turning_deg;
+        if shape.turns > 0 {
+            fig.mean_turning_per_step_deg += shape.turning_deg / shape.turns as f64;
+            turned += 1;
+        }
         fig.mean_nodes += r.path.len() as f64;
         let (a, b) = (truth.hand_position(&r.end_pose), truth.hand_position(&q));
         let err = (a[0] - b[0]).hypot(a[1] - b[1]);
@@ -381,6 +391,7 @@ pub fn measure_reach(
     fig.mean_hand_path /= found;
     fig.mean_hand_straight /= found;
     fig.mean_turning_deg /= found;
+    fig.mean_turning_per_step_deg /= turned.max(1) as f64;
     fig.mean_nodes /= found;
     Ok(fig)
 }
@@ -394,6 +405,8 @@ pub struct HandPathShape {
     pub straight: f64,
     /// Sum of the angles between consecutive non-zero steps, degrees.
     pub turning_deg: f64,
+    /// Angles summed (consecutive non-zero step pairs).
+    pub turns: usize,
 }
 
 /// The shape of the hand path through `points` (workspace positions, in order): steps
@@ -401,6 +414,7 @@ pub struct HandPathShape {
 pub fn hand_path_shape(points: &[[f64; 2]]) -> HandPathShape {
     let mut length = 0.0;
     let mut turning = 0.0;
+    let mut turns = 0;
     let mut prev: Option<[f64; 2]> = None;
     for w in points.windows(2) {
         let d = [w[1][0] - w[0][0], w[1][1] - w[0][1]];
@@ -413,6 +427,7 @@ pub fn hand_path_shape(points: &[[f64; 2]]) -> HandPathShape {
             let cross = p[0] * d[1] - p[1] * d[0];
             let dot = p[0] * d[0] + p[1] * d[1];
             turning += cross.abs().atan2(dot).to_degrees();
+            turns += 1;
         }
         prev = Some(d);
     }
@@ -424,6 +439,7 @@ pub fn hand_path_shape(points: &[[f64; 2]]) -> HandPathShape {
         length,
         straight,
         turning_deg: turning,
+        turns,
     }
 }
 

@@ -160,6 +160,8 @@ pub struct SwattingRow {
     pub mean_hand_straight: f64,
     /// Mean total turning of the hand path, degrees.
     pub mean_turning_deg: f64,
+    /// Mean turning per step of the hand path, degrees.
+    pub mean_turning_per_step_deg: f64,
     /// Mean path nodes.
     pub mean_nodes: f64,
     /// Paths through the body (truth at 1 degree).
@@ -189,6 +191,10 @@ pub struct AgeRow {
     pub bad_passed_by_local_planner: usize,
     /// The thesis's figure for this age (0, 0, ~25 %).
     pub thesis_bad_rate: f64,
+    /// Edges with both ends free by the age-1 images (no node removed for the grown body).
+    pub t1_nodes_free_edges: usize,
+    /// Of them, those that collide at this age (truth at 1 degree).
+    pub t1_nodes_bad_edges: usize,
 }
 
 /// The update on the age-3 body.
@@ -223,7 +229,8 @@ pub struct GrowingFigures {
     pub ages: Vec<AgeRow>,
     /// The update on the age-3 body.
     pub update: UpdateFigures,
-    /// Seconds the growing-body experiment took (generation included).
+    /// Seconds the growing-body experiment took (generation included; the age-1 set is the
+    /// swatting table's when it has that size).
     pub seconds: f64,
 }
 
@@ -313,6 +320,7 @@ pub fn run_body_experiment(
                 mean_hand_path: f.mean_hand_path,
                 mean_hand_straight: f.mean_hand_straight,
                 mean_turning_deg: f.mean_turning_deg,
+                mean_turning_per_step_deg: f.mean_turning_per_step_deg,
                 mean_nodes: f.mean_nodes,
                 bad_paths: f.bad_paths,
             });
@@ -392,8 +400,15 @@ fn run_growing(
 ) -> Result<GrowingFigures, EvalError> {
     let t = Instant::now();
     let n = o.growing;
+    // The swatting table's set of this size is the age-1 set (same seed, same poses).
     let dirs: Vec<PathBuf> = (1..=3)
-        .map(|age| generate(o, n, age))
+        .map(|age| {
+            if age == 1 && o.sizes.contains(&n) {
+                Ok(o.work.join(format!("body-n{n}-age1")))
+            } else {
+                generate(o, n, age)
+            }
+        })
         .collect::<Result<_, _>>()?;
     progress(&format!(
         "growing body: generated ages 1-3 of {n} poses in {:.1} s",
@@ -408,6 +423,7 @@ fn run_growing(
     )?;
     let mut ages = Vec::new();
     let mut update = None;
+    let mut t1_free: Option<visual_roadmap::graph::NodeMask> = None;
     for (i, dir) in dirs.iter().enumerate() {
         let age = i as u32 + 1;
         let body = BodySet::open(dir)?;
@@ -427,6 +443,21 @@ fn run_growing(
             .count();
         let edges = free_edges(&schema, &rs, &roadmap, truth, scene);
         let bad: Vec<(NodeId, NodeId)> = edges.iter().filter(|e| e.2).map(|e| (e.0, e.1)).collect();
+        let t1 = t1_free.get_or_insert_with(|| rs.free.clone());
+        let t1_edges: Vec<(NodeId, NodeId)> = schema
+            .graph()
+            .edges()
+            .filter(|&(a, b, _)| a < b && t1.is_free(a) && t1.is_free(b))
+            .map(|(a, b, _)| (a, b))
+            .collect();
+        let t1_bad = t1_edges
+            .par_iter()
+            .filter(|&&(a, b)| {
+                truth
+                    .edge_first_collision(roadmap.pose(a), roadmap.pose(b), Some(scene))
+                    .is_some()
+            })
+            .count();
         let passed = bad
             .par_iter()
             .filter(|&&(a, b)| schema.edge_is_safe(&rs, a, b))
@@ -442,6 +473,8 @@ fn run_growing(
             bad_rate: bad.len() as f64 / edges.len().max(1) as f64,
             bad_passed_by_local_planner: passed,
             thesis_bad_rate: THESIS_BAD_RATE[i],
+            t1_nodes_free_edges: t1_edges.len(),
+            t1_nodes_bad_edges: t1_bad,
         };
         progress(&format!(
             "growing body: age {age}: {} nodes removed, {} of {} free edges bad ({:.1} %)",
@@ -568,13 +601,13 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| poses | manifold | reached | within one hand width | median error (hand widths) | hand path / straight | turning (deg) | nodes | paths through the body |"
+        "| poses | manifold | reached | within one hand width | median error (hand widths) | hand path / straight | turning total / per step (deg) | nodes | paths through the body |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for x in &r.swatting {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.0} % | {:.2} | {:.3} / {:.3} | {:.0} | {:.1} | {} |",
+            "| {} | {} | {} | {:.0} % | {:.2} | {:.3} / {:.3} | {:.0} / {:.1} | {:.1} | {} |",
             x.poses,
             x.manifold.name(),
             x.reached,
@@ -583,6 +616,7 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
             x.mean_hand_path,
             x.mean_hand_straight,
             x.mean_turning_deg,
+            x.mean_turning_per_step_deg,
             x.mean_nodes,
             x.bad_paths
         );
@@ -595,13 +629,13 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
         );
         let _ = writeln!(
             s,
-            "| age | removed: over the body | removed: obstacle | colliding (truth) | free edges | bad edges | bad rate | thesis | bad edges the local planner passes |"
+            "| age | removed: over the body | removed: obstacle | colliding (truth) | free edges | bad edges | bad rate | thesis | bad edges the local planner passes | age-1 nodes kept: bad edges |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for a in &g.ages {
             let _ = writeln!(
                 s,
-                "| t{} | {} | {} | {} | {} | {} | {:.1} % | {:.0} % | {} |",
+                "| t{} | {} | {} | {} | {} | {} | {:.1} % | {:.0} % | {} | {} of {} ({:.1} %) |",
                 a.age,
                 a.removed_self_contact,
                 a.removed_obstacle,
@@ -610,7 +644,10 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
                 a.bad_edges,
                 100.0 * a.bad_rate,
                 100.0 * a.thesis_bad_rate,
-                a.bad_passed_by_local_planner
+                a.bad_passed_by_local_planner,
+                a.t1_nodes_bad_edges,
+                a.t1_nodes_free_edges,
+                100.0 * a.t1_nodes_bad_edges as f64 / a.t1_nodes_free_edges.max(1) as f64
             );
         }
         let u = &g.update;

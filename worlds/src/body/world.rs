@@ -329,7 +329,25 @@ impl BodyWorld {
     /// Whether a capsule touches the body.
     pub fn capsule_touches_body(&self, s: &Shape2) -> bool {
         match *s {
-            Shape2::Capsule { a, b, radius } => self.segment_body_distance(a, b) <= radius,
+            Shape2::Capsule { a, b, radius } => {
+                // The body lies inside the circle of its larger semi-axis around its centre:
+                // a segment farther from the centre than that plus the radius cannot touch
+                // it (an exact shortcut past the distance search).
+                let r = self.body_axes[0].max(self.body_axes[1]);
+                let c = self.body_center;
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let len2 = dx * dx + dy * dy;
+                let t = if len2 > 0.0 {
+                    (((c[0] - a[0]) * dx + (c[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d = (a[0] + t * dx - c[0]).hypot(a[1] + t * dy - c[1]);
+                if d > r + radius {
+                    return false;
+                }
+                self.segment_body_distance(a, b) <= radius
+            }
             Shape2::Box { .. } => false,
         }
     }
