@@ -145,5 +145,9 @@ fn body_schema_experiment_tables_agree_with_the_truth() {
         &|_| {},
     )
     .unwrap();
-    assert_eq!(again.swatting[..], r.swatting[..4]);
+    // (Compared as text: a row with no reach has a NaN median, never equal to itself.)
+    assert_eq!(
+        format!("{:?}", again.swatting),
+        format!("{:?}", &r.swatting[..4])
+    );
 }
