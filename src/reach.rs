@@ -759,9 +759,10 @@ impl ReachPlanner<'_> {
         let cache = self.planner.edge_cache();
         let mut out = Vec::new();
         for u in 0..graph.node_count() {
-            for slot in offsets[u] as usize..offsets[u + 1] as usize {
-                let v = targets[slot];
-                if (u as NodeId) < v && cache.slot_is_unsafe(slot) {
+            let start = offsets[u] as usize;
+            let ends = &targets[start..offsets[u + 1] as usize];
+            for (i, &v) in ends.iter().enumerate() {
+                if (u as NodeId) < v && cache.slot_is_unsafe(start + i) {
                     out.push((u as NodeId, v));
                 }
             }

@@ -90,7 +90,7 @@ fn body_distance_is_exact_on_the_axes() {
     assert_eq!(w.body_distance([cx + 0.5 * rx, cy]), 0.0);
     // Beyond the ellipse's vertex (x > rx, y = 0 side): the nearest point is the vertex.
     let d = w.body_distance([cx + rx + 0.03, cy + 0.04]);
-    assert!(d <= 0.05 + 1e-12 && d >= 0.03, "{d}");
+    assert!((0.03..=0.05 + 1e-12).contains(&d), "{d}");
 }
 
 /// The two-link inverse kinematics that puts the wrist at `w`: (shoulder, elbow) degrees.
