@@ -144,12 +144,12 @@ pub use plugins::{
     AvatarRigPlugin, IdleHeadMotionPlugin, RoadmapAssetPlugin, RobotPlaybackPlugin,
     VisualRoadmapPlugin, VisualRoadmapPlugins,
 };
+#[cfg(feature = "asset_processor")]
+pub use processor::{ImageSetProcessor, RoadmapSaver, RoadmapSaverError};
 pub use rig::{
     AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
     RigState, RigWeight,
 };
-#[cfg(feature = "asset_processor")]
-pub use processor::{ImageSetProcessor, RoadmapSaver, RoadmapSaverError};
 pub use robot::{
     GoalPicker, JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
     Replanned, RobotJoint, RobotLocalPlanner, RobotPlayback, RobotState, TipChain, VisualObstacle,
@@ -179,9 +179,8 @@ pub mod prelude {
         NoIdleModel, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
         RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
         RigState, RigWeight, RoadmapAsset, RobotJoint, RobotPlayback, RobotState,
-        TargetUnreachable, VisualObstacle,
-        VisualRoadmapPlugin, VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems,
-        Waiting,
+        TargetUnreachable, VisualObstacle, VisualRoadmapPlugin, VisualRoadmapPlugins,
+        VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
     };
     #[cfg(feature = "flipbook")]
     pub use crate::{FlipBook, FlipBookAtlas, FlipBookFrame};

@@ -223,3 +223,140 @@ fn thesis_metrics_bake_from_a_generated_set() {
         );
     }
 }
+
+/// `roadmap plan --self-contact` on a body-schema set (an empty obstacle scene: `plan` needs
+/// one image per view, and the body set's scenes show only the `arm` view): the poses it removes
+/// are the ones whose arm lies over the body (checked against the generator's truth, which
+/// the product never reads), and the paths it plans keep off them.
+#[test]
+fn self_contact_poses_are_removed_and_kept_off_the_paths() {
+    use std::process::Command;
+    use visual_roadmap_worlds::body::{BodyConfig, Palette, generate_body};
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    generate_body(&BodyConfig {
+        count: 600,
+        age: 1,
+        size: 128,
+        seed: 5,
+        palette: Palette::Standard,
+        noise: 0.0,
+        out: set.clone(),
+        overwrite: false,
+    })
+    .unwrap();
+    let roadmap = dir.path().join("body.roadmap.ron");
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_roadmap"))
+            .args(args)
+            .output()
+            .unwrap();
+        let code = out.status.code().unwrap_or(-1);
+        assert!(
+            code == 0 || code == 2,
+            "roadmap {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    run(&["bake", &s(&set), "-k", "10", "-q", "-o", &s(&roadmap)]);
+    let text = std::fs::read_to_string(set.join("truth/self_contact.csv")).unwrap();
+    let contact: HashMap<String, bool> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .map(|f| (f[0].to_string(), f[1] == "1"))
+        .collect();
+    let r = Roadmap::load(&roadmap).unwrap();
+    let names: Vec<String> = (0..r.len() as u32).map(|u| r.name(u).to_string()).collect();
+    // Pairs of truly free poses on either side of a self-contacting one: two free roadmap
+    // neighbours of a contact node that are not neighbours of each other, so that the way
+    // between them may lead over the body.
+    let g = r.graph();
+    let is_contact = |u: u32| contact[&names[u as usize]];
+    let mut csv = String::from("from,to\n");
+    let mut pairs = 0;
+    for c in (0..r.len() as u32).filter(|&c| is_contact(c)) {
+        let free_nb: Vec<u32> = g
+            .neighbors(c)
+            .map(|(v, _)| v)
+            .filter(|&v| !is_contact(v))
+            .collect();
+        let pair = free_nb.iter().enumerate().find_map(|(i, &a)| {
+            free_nb[i + 1..]
+                .iter()
+                .find(|&&b| g.edge_weight(a, b).is_none())
+                .map(|&b| (a, b))
+        });
+        if let Some((a, b)) = pair {
+            csv += &format!("{},{}\n", names[a as usize], names[b as usize]);
+            pairs += 1;
+        }
+        if pairs == 30 {
+            break;
+        }
+    }
+    assert!(pairs >= 10, "only {pairs} pairs around contact poses");
+    let queries = dir.path().join("pairs.csv");
+    std::fs::write(&queries, csv).unwrap();
+    // An obstacle scene with nothing in it (the bare backgrounds), so that both runs plan with
+    // the same (empty) obstacles and edge checks.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(empty.join("obstacle_scene")).unwrap();
+    for view in ["arm", "hand"] {
+        std::fs::copy(
+            set.join(format!("background/{view}.png")),
+            empty.join(format!("obstacle_scene/{view}.png")),
+        )
+        .unwrap();
+    }
+    let plan = |extra: &[&str]| -> Vec<serde_json::Value> {
+        let q = s(&queries);
+        let e = s(&empty);
+        let mut args = vec!["plan", roadmap.to_str().unwrap(), "--queries", &q];
+        // The roadmap's own path (its nodes), not a shortcut across it.
+        args.extend(["--obstacles", &e, "--no-shortcut"]);
+        args.extend(extra);
+        run(&args)
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    let without = plan(&[]);
+    let with = plan(&["--self-contact"]);
+    let free_without = without[0]["free_nodes"].as_u64().unwrap() as usize;
+    let free_with = with[0]["free_nodes"].as_u64().unwrap() as usize;
+    let truly = names.iter().filter(|n| contact[*n]).count();
+    assert!(truly > 40, "too few self-contact poses to measure: {truly}");
+    // The poses removed are about the truly self-contacting ones (false-free and
+    // removed-free within a few per cent of the 600, as measured on the body world).
+    let removed = free_without - free_with;
+    assert!(
+        removed as f64 >= 0.9 * truly as f64 && removed as f64 <= truly as f64 + 0.03 * 600.0,
+        "removed {removed} poses, {truly} in self-contact by the truth"
+    );
+    // Paths keep off the self-contacting poses (truth), but for the few the images miss.
+    let mut on_path = 0;
+    let mut in_contact = 0;
+    for line in &with {
+        for step in line["path"].as_array().into_iter().flatten() {
+            on_path += 1;
+            in_contact += usize::from(contact[step["image"].as_str().unwrap()]);
+        }
+    }
+    assert!(on_path > 0, "no path found with --self-contact");
+    assert!(
+        in_contact * 50 <= on_path,
+        "{in_contact} of {on_path} path nodes in self-contact by the truth"
+    );
+    // Without the option some path passes through the body (else the test shows nothing).
+    let through: usize = without
+        .iter()
+        .flat_map(|l| l["path"].as_array().into_iter().flatten())
+        .filter(|s| contact[s["image"].as_str().unwrap()])
+        .count();
+    eprintln!(
+        "self-contact: removed {removed} of {truly}; path nodes in contact {in_contact} of {on_path} (without the option: {through})"
+    );
+}

@@ -11,6 +11,7 @@ use visual_roadmap::io::write_png_atomic;
 use visual_roadmap::planning::{
     Endpoint, GoalPolicy, PlanError, PlannedPath, Planner, render_path,
 };
+use visual_roadmap::reach::{BodySchema, ReachOptions};
 use visual_roadmap::roadmap::Roadmap;
 
 /// Plan a collision-free path on a baked roadmap of robot images.
@@ -24,8 +25,9 @@ pub struct PlanArgs {
     /// The baked roadmap (baked with masks, e.g. from a robot set).
     pub roadmap: PathBuf,
     /// Obstacle folders, each holding `obstacle_scene/<view>.png` (an image set or a named
-    /// scene such as `<set>/scenes/narrow`); repeat for several obstacles.
-    #[arg(long, required = true)]
+    /// scene such as `<set>/scenes/narrow`); repeat for several obstacles. Required unless
+    /// --self-contact says what to plan around.
+    #[arg(long, required_unless_present = "self_contact")]
     pub obstacles: Vec<PathBuf>,
     /// Cast shadows in the obstacle scenes: remove (a pixel darker than the background by
     /// one ratio in every channel, its texture kept, is a shadow, not obstacle) or keep
@@ -55,6 +57,11 @@ pub struct PlanArgs {
     /// smaller image side (4 at 64 x 64); 0 takes out its own pixels only.
     #[arg(long, value_name = "PX")]
     pub start_slack_px: Option<u32>,
+    /// Body-schema sets (`roadmap generate body`): remove the poses whose arm lies over the
+    /// agent's own body, found from the set's `arm` images (docs/body-schema.md), as
+    /// obstacle poses are removed.
+    #[arg(long)]
+    pub self_contact: bool,
     /// Local planner checking the path's edges against the obstacles (thesis "Local Planner
     /// in VRM"): lts (superimposed common neighbourhood, needs only the roadmap), itp
     /// (segments between tracked points, needs the set's points/), jnst (joined Shi-Tomasi
@@ -279,7 +286,23 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         planner.goal_policy = GoalPolicy::NearestFree;
     }
     planner.start_slack_px = args.start_slack_px;
+    let kept = args.self_contact.then(|| obs.clone());
     planner.set_obstacles(obs)?;
+    if let Some(obs) = kept {
+        let schema = BodySchema::open(&r, ReachOptions::default()).with_context(|| {
+            format!(
+                "--self-contact: learning the body from {}",
+                r.image_set_path().display()
+            )
+        })?;
+        let mut free = planner.free().clone();
+        for u in 0..r.len() as NodeId {
+            if schema.in_self_contact(u) {
+                free.set(u, false);
+            }
+        }
+        planner.set_free_mask(free, obs);
+    }
     let free_nodes = planner.free().free_count();
     if args.queries.is_some() {
         let mut failed = 0;
