@@ -914,22 +914,6 @@ fn step_rig(
     let mut cum = [0.0f64; 2];
     let mut before = Quat::IDENTITY;
     for b in &mut state.chain {
-        for e in &b.between {
-            let Ok(t) = transforms.get(*e) else {
-                return false;
-            };
-            frame *= t.rotation;
-        }
-        let Ok(mut t) = transforms.get_mut(b.entity) else {
-            return false;
-        };
-        let base = base_of(b, t.rotation, &mut animated);
-        let local = match rig.mode {
-            RigMode::Override => b.rest,
-            RigMode::Additive => base,
-        };
-        // The bone's frame without the gaze (root-relative), and the turn it adds.
-        frame *= local;
         cum = [
             cum[0] + pose.head[0] * b.share,
             cum[1] + pose.head[1] * b.share,
@@ -937,44 +921,59 @@ fn step_rig(
         let upto = rot(cum);
         let turn = before.inverse() * upto;
         before = upto;
-        b.delta = (frame.inverse() * turn * frame).normalize();
-        let out = finish(rig.mode, base, local * b.delta, w);
-        if t.rotation != out {
-            t.rotation = out;
+        if !turn_bone(rig.mode, w, b, &mut frame, turn, transforms, &mut animated) {
+            return false;
         }
-        b.written = Some(out);
     }
     // Eyes: the whole gaze of each eye (head + eye angles) in the body frame, beyond what
     // the head carries.
     for (i, slot) in state.eyes.iter_mut().enumerate() {
         let Some(b) = slot else { continue };
-        let mut f = frame;
-        for e in &b.between {
-            let Ok(t) = transforms.get(*e) else {
-                return false;
-            };
-            f *= t.rotation;
-        }
-        let Ok(mut t) = transforms.get_mut(b.entity) else {
-            return false;
-        };
-        let base = base_of(b, t.rotation, &mut animated);
-        let local = match rig.mode {
-            RigMode::Override => b.rest,
-            RigMode::Additive => base,
-        };
-        f *= local;
         let e = pose.eyes[i];
-        let total = rot([pose.head[0] + e.yaw, pose.head[1] + e.pitch]);
-        let turn = before.inverse() * total;
-        b.delta = (f.inverse() * turn * f).normalize();
-        let out = finish(rig.mode, base, local * b.delta, w);
-        if t.rotation != out {
-            t.rotation = out;
+        let turn = before.inverse() * rot([pose.head[0] + e.yaw, pose.head[1] + e.pitch]);
+        let mut f = frame;
+        if !turn_bone(rig.mode, w, b, &mut f, turn, transforms, &mut animated) {
+            return false;
         }
-        b.written = Some(out);
     }
     state.animated = animated;
+    true
+}
+
+/// Writes bone `b` turned by `turn` (root-relative): `frame` (root-relative, down to the bone's
+/// parent in the chain) is carried through the bones between and the bone's own local
+/// rotation without the gaze, the turn expressed in that frame, and the result written over
+/// the clip's rotation (or the rest pose). `false` when a bone is gone.
+fn turn_bone(
+    mode: RigMode,
+    w: f32,
+    b: &mut Bone,
+    frame: &mut Quat,
+    turn: Quat,
+    transforms: &mut Query<&mut Transform>,
+    animated: &mut bool,
+) -> bool {
+    for e in &b.between {
+        let Ok(t) = transforms.get(*e) else {
+            return false;
+        };
+        *frame *= t.rotation;
+    }
+    let Ok(mut t) = transforms.get_mut(b.entity) else {
+        return false;
+    };
+    let base = base_of(b, t.rotation, animated);
+    let local = match mode {
+        RigMode::Override => b.rest,
+        RigMode::Additive => base,
+    };
+    *frame *= local;
+    b.delta = (frame.inverse() * turn * *frame).normalize();
+    let out = finish(mode, base, local * b.delta, w);
+    if t.rotation != out {
+        t.rotation = out;
+    }
+    b.written = Some(out);
     true
 }
 
