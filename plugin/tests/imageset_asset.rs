@@ -15,24 +15,11 @@ use bevy_visual_roadmap::{
     BakeStatus, IdleHeadMotion, IdleHeadState, ImageSetBakes, ManifestBake, READING_STAGE,
     RoadmapAsset,
 };
-use image::{Rgb, RgbImage};
 use visual_roadmap::bake::{NoProgress, bake};
 use visual_roadmap::imageset::ImageSet;
 
 mod common;
 
-/// The image of view `view` at (yaw, pitch) degrees: a bright blob whose place follows the
-/// pose on a gradient, so nearby poses look alike.
-fn render(view: u32, yaw: f64, pitch: f64) -> RgbImage {
-    let (cx, cy) = (6.0 + yaw / 10.0, 6.0 - pitch / 10.0 + view as f64);
-    RgbImage::from_fn(12, 12, |x, y| {
-        let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
-        let v = (255.0 * (-d * d / 6.0).exp()) as u8;
-        Rgb([v, (x * 9 + view * 40) as u8, (y * 9) as u8])
-    })
-}
-
-const EXEMPLARS: &str = r#"{"left": ["00000.png", "00006.png", "00011.png"], "middle": ["00027.png", "00022.png"], "right": ["00054.png", "00048.png", "00043.png"]}"#;
 /// Two images moved from `left` to `middle`.
 const EXEMPLARS_EDITED: &str = r#"{"left": ["00000.png"], "middle": ["00027.png", "00022.png", "00006.png", "00011.png"], "right": ["00054.png", "00048.png", "00043.png"]}"#;
 
@@ -40,23 +27,7 @@ const EXEMPLARS_EDITED: &str = r#"{"left": ["00000.png"], "middle": ["00027.png"
 /// `exemplars.ron`, and the manifest `dir/grid.imageset.ron`.
 fn write_set(dir: &Path) {
     let root = dir.join("set");
-    let mut csv = String::from("image,yaw_deg,pitch_deg\n");
-    let mut i = 0;
-    for yi in 0..11 {
-        for pi in 0..5 {
-            let (yaw, pitch) = (-50.0 + 10.0 * yi as f64, -20.0 + 10.0 * pi as f64);
-            let name = format!("{i:05}.png");
-            for (v, view) in ["a", "b"].iter().enumerate() {
-                let p = root.join("images").join(view).join(&name);
-                fs::create_dir_all(p.parent().unwrap()).unwrap();
-                render(v as u32, yaw, pitch).save(&p).unwrap();
-            }
-            csv.push_str(&format!("{name},{yaw},{pitch}\n"));
-            i += 1;
-        }
-    }
-    fs::write(root.join("poses.csv"), csv).unwrap();
-    fs::write(root.join("exemplars.ron"), EXEMPLARS).unwrap();
+    common::write_grid_set(&root);
     fs::write(
         dir.join("grid.imageset.ron"),
         r#"(

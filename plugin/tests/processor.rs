@@ -17,7 +17,6 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{IdleHeadMotion, IdleHeadState, RoadmapAsset, VisualRoadmapPlugin};
-use image::{Rgb, RgbImage};
 use visual_roadmap::bake::{
     BakeOptions, BuilderChoice, LabelMethod, LabelOptions, MaskChoice, NoProgress, WeightChoice,
     bake,
@@ -26,41 +25,14 @@ use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::knn::{EdgeOptions, EdgeRule};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 
-/// The image of view `view` at (yaw, pitch) degrees: a bright blob whose place follows the
-/// pose, so nearby poses look alike.
-fn render(view: u32, yaw: f64, pitch: f64) -> RgbImage {
-    let (cx, cy) = (6.0 + yaw / 10.0, 6.0 - pitch / 10.0 + view as f64);
-    RgbImage::from_fn(12, 12, |x, y| {
-        let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
-        let v = (255.0 * (-d * d / 6.0).exp()) as u8;
-        Rgb([v, (x * 9 + view * 40) as u8, (y * 9) as u8])
-    })
-}
-
-const EXEMPLARS: &str = r#"{"left": ["00000.png", "00006.png", "00011.png"], "middle": ["00027.png", "00022.png"], "right": ["00054.png", "00048.png", "00043.png"]}"#;
+mod common;
 
 /// The game's layout under `dir`: `assets/grid.imageset.ron` (the manifest, shipped
 /// processed) naming `imagesets://grid/set`, the two-view 11 x 5 yaw/pitch set under
 /// `imagesets/grid/set` (never shipped).
 fn write_game(dir: &Path) {
     let root = dir.join("imagesets/grid/set");
-    let mut csv = String::from("image,yaw_deg,pitch_deg\n");
-    let mut i = 0;
-    for yi in 0..11 {
-        for pi in 0..5 {
-            let (yaw, pitch) = (-50.0 + 10.0 * yi as f64, -20.0 + 10.0 * pi as f64);
-            let name = format!("{i:05}.png");
-            for (v, view) in ["a", "b"].iter().enumerate() {
-                let p = root.join("images").join(view).join(&name);
-                fs::create_dir_all(p.parent().unwrap()).unwrap();
-                render(v as u32, yaw, pitch).save(&p).unwrap();
-            }
-            csv.push_str(&format!("{name},{yaw},{pitch}\n"));
-            i += 1;
-        }
-    }
-    fs::write(root.join("poses.csv"), csv).unwrap();
-    fs::write(root.join("exemplars.ron"), EXEMPLARS).unwrap();
+    common::write_grid_set(&root);
     fs::create_dir_all(dir.join("assets")).unwrap();
     fs::write(
         dir.join("assets/grid.imageset.ron"),

@@ -2,12 +2,14 @@
 //! helper).
 #![allow(dead_code)]
 
+use std::fs;
 use std::path::Path;
 use std::time::Duration;
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::{VisualRoadmapPlugin, visual_roadmap};
+use image::{Rgb, RgbImage};
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
 use visual_roadmap::imageset::pose::{PoseParam, pose_distance};
@@ -161,4 +163,40 @@ pub fn headless_app(assets: Option<&Path>, frame: Duration) -> App {
     app.finish();
     app.cleanup();
     app
+}
+
+/// The image of view `view` of the grid set at (yaw, pitch) degrees: a bright blob whose place
+/// follows the pose on a gradient, so nearby poses look alike.
+pub fn grid_image(view: u32, yaw: f64, pitch: f64) -> RgbImage {
+    let (cx, cy) = (6.0 + yaw / 10.0, 6.0 - pitch / 10.0 + view as f64);
+    RgbImage::from_fn(12, 12, |x, y| {
+        let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
+        let v = (255.0 * (-d * d / 6.0).exp()) as u8;
+        Rgb([v, (x * 9 + view * 40) as u8, (y * 9) as u8])
+    })
+}
+
+/// The grid set's `exemplars.ron`: three categories along the yaw.
+pub const GRID_EXEMPLARS: &str = r#"{"left": ["00000.png", "00006.png", "00011.png"], "middle": ["00027.png", "00022.png"], "right": ["00054.png", "00048.png", "00043.png"]}"#;
+
+/// Writes the grid set into `root`: two views (`a`, `b`) of an 11 x 5 yaw/pitch grid
+/// ([`grid_image`]), `poses.csv` and `exemplars.ron` ([`GRID_EXEMPLARS`]).
+pub fn write_grid_set(root: &Path) {
+    let mut csv = String::from("image,yaw_deg,pitch_deg\n");
+    let mut i = 0;
+    for yi in 0..11 {
+        for pi in 0..5 {
+            let (yaw, pitch) = (-50.0 + 10.0 * yi as f64, -20.0 + 10.0 * pi as f64);
+            let name = format!("{i:05}.png");
+            for (v, view) in ["a", "b"].iter().enumerate() {
+                let p = root.join("images").join(view).join(&name);
+                fs::create_dir_all(p.parent().unwrap()).unwrap();
+                grid_image(v as u32, yaw, pitch).save(&p).unwrap();
+            }
+            csv.push_str(&format!("{name},{yaw},{pitch}\n"));
+            i += 1;
+        }
+    }
+    fs::write(root.join("poses.csv"), csv).unwrap();
+    fs::write(root.join("exemplars.ron"), GRID_EXEMPLARS).unwrap();
 }
