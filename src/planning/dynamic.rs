@@ -21,7 +21,7 @@
 
 use super::PlanError;
 use super::edge_cache::EdgeCache;
-use super::planner::{default_start_slack_px, link_blocked_node, nearest_by_graph, plan_lazy};
+use super::planner::{link_blocked_node, nearest_by_graph, plan_lazy, start_slack};
 use super::search::{SearchSpace, Strategy};
 use super::shortcut::{
     ShortcutContext, ShortcutOptions, ShortcutReport, can_connect, median_edge_weight, shortcut,
@@ -357,10 +357,7 @@ impl DynamicPlanner {
                 self.union.as_ref(),
                 self.current,
                 10,
-                self.start_slack_px.unwrap_or_else(|| {
-                    let (w, h) = self.masks.sizes().first().copied().unwrap_or((16, 16));
-                    default_start_slack_px(w, h)
-                }),
+                start_slack(self.start_slack_px, Some(&self.masks)),
             );
             if links.is_empty() {
                 return StepEvent::Blocked(PlanError::StartInCollision {

@@ -42,6 +42,16 @@ pub fn default_start_slack_px(width: u32, height: u32) -> u32 {
     (width.min(height) / 16).max(1)
 }
 
+/// A start slack setting resolved: `slack`, or [`default_start_slack_px`] of the first view
+/// of `masks` (1 without masks).
+pub(crate) fn start_slack(slack: Option<u32>, masks: Option<&NodeMasks>) -> u32 {
+    slack.unwrap_or_else(|| {
+        masks
+            .and_then(|m| m.sizes().first().copied())
+            .map_or(1, |(w, h)| default_start_slack_px(w, h))
+    })
+}
+
 /// How a goal whose image the obstacle test rejects is treated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum GoalPolicy {
@@ -409,11 +419,7 @@ impl<'a> Planner<'a> {
 
     /// [`Planner::start_slack_px`], its default taken from the node masks' size.
     fn start_slack(&self) -> u32 {
-        self.start_slack_px.unwrap_or_else(|| {
-            self.masks
-                .and_then(|m| m.sizes().first().copied())
-                .map_or(1, |(w, h)| default_start_slack_px(w, h))
-        })
+        start_slack(self.start_slack_px, self.masks)
     }
 
     /// Pixels the obstacles share with `robot`, per view (empty without obstacles).
