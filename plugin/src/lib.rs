@@ -40,6 +40,8 @@
 //!   animation clips, with a crowd LOD (`docs/rigs.md`);
 //! - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots around
 //!   [`VisualObstacle`]s (needs [`RoadmapAssetPlugin`]);
+//! - [`ReachPlugin`]: [`Reach`] arms that reach with a body-schema roadmap (thesis ch. 5)
+//!   and play the joint path there and back (needs [`RoadmapAssetPlugin`]);
 //! - `FlipBookPlugin` (feature `flipbook`): atlas flip-books of the avatars' nodes;
 //! - `DebugGizmosPlugin` (feature `gizmos`): gaze rays and robot paths.
 //!
@@ -116,6 +118,7 @@ mod loader;
 mod plugins;
 #[cfg(feature = "asset_processor")]
 mod processor;
+mod reach;
 mod rig;
 mod robot;
 
@@ -146,6 +149,10 @@ pub use plugins::{
 };
 #[cfg(feature = "asset_processor")]
 pub use processor::{ImageSetProcessor, RoadmapSaver, RoadmapSaverError};
+pub use reach::{
+    Reach, ReachDone, ReachFailed, ReachPhase, ReachPlugin, ReachPose, ReachReady, ReachRequest,
+    ReachStarted, ReachState, ReachTarget,
+};
 pub use rig::{
     AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
     RigState, RigWeight,
@@ -176,10 +183,11 @@ pub mod prelude {
     pub use crate::{
         AvatarReady, AvatarRig, BakeStatus, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion,
         IdleHeadState, ImageSetBakes, ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget,
-        NoIdleModel, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Replanned,
-        RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
-        RigState, RigWeight, RoadmapAsset, RobotJoint, RobotPlayback, RobotState,
-        TargetUnreachable, VisualObstacle, VisualRoadmapPlugin, VisualRoadmapPlugins,
+        NoIdleModel, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Reach,
+        ReachDone, ReachFailed, ReachPhase, ReachPose, ReachReady, ReachRequest, ReachStarted,
+        ReachState, ReachTarget, Replanned, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids,
+        RigLod, RigLodFocus, RigMode, RigState, RigWeight, RoadmapAsset, RobotJoint, RobotPlayback,
+        RobotState, TargetUnreachable, VisualObstacle, VisualRoadmapPlugin, VisualRoadmapPlugins,
         VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
     };
     #[cfg(feature = "flipbook")]

@@ -39,6 +39,8 @@ use crate::{VisualRoadmapSettings, VisualRoadmapSystems};
 /// - [`AvatarRigPlugin`]: skeletal rigs ([`AvatarRig`]): the gaze on spine, neck, head and
 ///   eyes, layered over animation clips;
 /// - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots, visual obstacles;
+/// - [`ReachPlugin`](crate::ReachPlugin): body-schema arms ([`Reach`](crate::Reach)) that
+///   reach there and back;
 /// - [`FlipBookPlugin`] (feature `flipbook`): atlas flip-books of the avatars' nodes;
 /// - [`DebugGizmosPlugin`] (feature `gizmos`): gaze rays and robot paths.
 ///
@@ -72,7 +74,8 @@ impl PluginGroup for VisualRoadmapPlugins {
             .add(RoadmapAssetPlugin::default())
             .add(IdleHeadMotionPlugin)
             .add(AvatarRigPlugin)
-            .add(RobotPlaybackPlugin);
+            .add(RobotPlaybackPlugin)
+            .add(crate::reach::ReachPlugin);
         #[cfg(feature = "flipbook")]
         let group = group.add(FlipBookPlugin);
         #[cfg(feature = "gizmos")]
