@@ -249,7 +249,32 @@ fn reaches_nodes_and_points_of_the_hand_view() {
             "point ({x:.1}, {y:.1}): the hand ended {err:.2} hand widths off"
         );
     }
+    // The points the virtual office reaches for (`OFFICE_POINTS`: pen at the left, keyboard in
+    // front, mouse at the right of the agent, which faces up the image): the hand ends within
+    // one hand width of the point itself (pixels back to the workspace).
+    let w = body.world();
+    let s = w.size as f64 / (2.0 * w.half_extent);
+    for (name, [x, y]) in OFFICE_POINTS {
+        let at = [x as f64 / s - w.half_extent, w.half_extent - y as f64 / s];
+        let played = play(&mut app, arm, ReachTarget::Point(Vec2::new(x, y)));
+        let err = check_reach(&body, rest, &played, at);
+        println!(
+            "{name} ({x}, {y}): end hand {err:.2} hand widths off; {:?}",
+            played.log
+        );
+        assert!(
+            err <= 1.0,
+            "{name}: the hand ended {err:.2} hand widths off"
+        );
+    }
 }
+
+/// Where the office's objects are in the bundled arm's `hand` view (pixels).
+const OFFICE_POINTS: [(&str, [f32; 2]); 3] = [
+    ("pen", [17.0, 28.0]),
+    ("keyboard", [29.0, 24.0]),
+    ("mouse", [42.0, 33.0]),
+];
 
 #[test]
 fn a_failed_reach_reports_the_cores_error_and_does_not_move() {
