@@ -670,7 +670,11 @@ pub(crate) fn step_arms(
                         Ok(r) => v.push(r),
                         Err(TryRecvError::Empty) => break,
                         Err(TryRecvError::Disconnected) => {
-                            if state.rest.is_none() && state.broken.is_none() {
+                            // Stopped while learning or planning (it panicked): the arm
+                            // cannot reach any more.
+                            let waiting =
+                                state.rest.is_none() || state.phase == ReachPhase::Planning;
+                            if waiting && state.broken.is_none() {
                                 v.push(Reply::Broken("the arm's planning thread stopped".into()));
                             }
                             break;
