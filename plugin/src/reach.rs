@@ -326,7 +326,7 @@ impl Motion {
 
     fn pose(&self) -> [f64; 3] {
         let last = *self.poses.last().expect("a motion has poses");
-        if self.duration <= 0.0 || self.t >= self.duration {
+        if self.poses.len() < 2 || self.duration <= 0.0 || self.t >= self.duration {
             return last;
         }
         let x = self.t / self.duration;
@@ -883,5 +883,52 @@ impl Plugin for ReachPlugin {
                 write_arm_joints.in_set(VisualRoadmapSystems::Writeback),
             ),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Motion;
+
+    #[test]
+    fn motion_eases_along_the_path_and_ends_on_its_last_pose() {
+        let poses = vec![[0.0, 0.0, 0.0], [30.0, 10.0, 0.0], [30.0, 10.0, -60.0]];
+        // Arc length 30 + 60 = 90 degrees at 90 deg/s: one second.
+        let mut m = Motion::new(poses.clone(), 90.0, 0.3);
+        assert!((m.duration - 1.0).abs() < 1e-12);
+        let (mut prev, mut steps) = (poses[0], Vec::new());
+        assert_eq!(m.pose(), poses[0]);
+        let mut ended = false;
+        while !ended {
+            ended = m.advance(0.01);
+            let q = m.pose();
+            // Every frame lies on one of the two segments.
+            let on_first = q[2] == 0.0 && (q[1] - q[0] / 3.0).abs() < 1e-9;
+            let on_second = q[0] == 30.0 && q[1] == 10.0;
+            assert!(on_first || on_second, "{q:?}");
+            let step = (0..3).map(|j| (q[j] - prev[j]).abs()).fold(0.0, f64::max);
+            steps.push(step);
+            prev = q;
+        }
+        assert_eq!(prev, poses[2]);
+        // Minimum jerk: starts and stops slowly, peaks at 1.875 x the mean speed mid-way.
+        let peak = steps.iter().copied().fold(0.0, f64::max);
+        assert!(
+            steps[0] < 0.05 && steps[steps.len() - 1] < 0.05,
+            "{steps:?}"
+        );
+        assert!((peak - 1.875 * 0.9).abs() < 0.02, "peak {peak}");
+    }
+
+    #[test]
+    fn a_one_pose_or_zero_length_motion_stays_put() {
+        let mut m = Motion::new(vec![[5.0, 6.0, 7.0]], 90.0, 0.3);
+        assert!((m.duration - 0.3).abs() < 1e-12);
+        m.advance(0.1);
+        assert_eq!(m.pose(), [5.0, 6.0, 7.0]);
+        let mut m = Motion::new(vec![[1.0, 2.0, 3.0]; 3], f64::NAN, f64::NAN);
+        assert_eq!(m.duration, 0.0);
+        assert!(m.advance(0.0));
+        assert_eq!(m.pose(), [1.0, 2.0, 3.0]);
     }
 }
