@@ -215,6 +215,16 @@ fn reaches_nodes_and_points_of_the_hand_view() {
     let renderer = BodyRenderer::new(body.world());
     let (mut app, arm) = arm_app();
     let rest = state(&app, arm).pose_deg();
+    // The rest node's own hand image: a one-node path, the arm holds where it is.
+    let rest_node = state(&app, arm).rest().unwrap();
+    let played = play(&mut app, arm, ReachTarget::Node(rest_node));
+    assert!(
+        played.log[0].starts_with(&format!("started {rest_node} 1 ")),
+        "{:?}",
+        played.log
+    );
+    assert!(played.frames.iter().all(|&(q, _)| q == rest));
+    check_reach(&body, rest, &played, body.truth().hand_position(&rest));
     // A node's own hand image: the reach ends where that node's hand is.
     for name in ["00010.png", "00123.png", "02000.png"] {
         let u: u32 = name[..5].parse().unwrap();
