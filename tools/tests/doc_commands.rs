@@ -162,6 +162,7 @@ fn documentation() -> Vec<PathBuf> {
         "examples",
         "assets/office",
         "assets/robots",
+        "assets/body",
     ] {
         let Ok(entries) = std::fs::read_dir(root.join(dir)) else {
             continue;
