@@ -33,6 +33,9 @@ pub struct RunOptions {
     /// Load the image set itself (`*.imageset.ron`, baked as it loads, with a progress bar)
     /// instead of the baked roadmap, where the example has one (`--from-images`).
     pub from_images: bool,
+    /// Start with the camera close in front of the followed avatar's face, where the example
+    /// has one (`--follow-closeup`).
+    pub closeup: bool,
 }
 
 /// What `--help` prints.
@@ -42,6 +45,7 @@ pub const USAGE: &str = "options:
   --seed <N>               seed of the scene (default 2018)
   --window <W>x<H>         window size in pixels (default 1280x720)
   --from-images            bake the roadmap from its image set at start-up (a progress bar shows it)
+  --follow-closeup         start with the camera close in front of the followed avatar's face
   --help                   this text";
 
 impl RunOptions {
@@ -53,6 +57,7 @@ impl RunOptions {
             seed: 2018,
             window: (1280, 720),
             from_images: false,
+            closeup: false,
         };
         let mut it = args.into_iter();
         while let Some(a) = it.next() {
@@ -87,6 +92,7 @@ impl RunOptions {
                         })?;
                 }
                 "--from-images" => out.from_images = true,
+                "--follow-closeup" => out.closeup = true,
                 "--help" | "-h" => return Err(USAGE.to_string()),
                 other => return Err(format!("unknown option {other:?}\n{USAGE}")),
             }
@@ -257,6 +263,8 @@ mod tests {
         assert_eq!(o.screenshot, Some(PathBuf::from("out/a.png")));
         assert_eq!((o.frames, o.seed), (12, 5));
         assert_eq!(parse(&[]).unwrap().frames, 150);
+        assert!(parse(&["--follow-closeup"]).unwrap().closeup);
+        assert!(!parse(&[]).unwrap().closeup);
         assert!(parse(&["--frames", "0"]).unwrap_err().contains("--frames"));
         assert!(parse(&["--frames"]).unwrap_err().contains("needs a value"));
         assert!(

@@ -2,7 +2,7 @@
 //! the generator's types, so the example shows exactly the world the images were rendered
 //! from): the scene's workstation (desk, screen, keyboard, mouse, notepad, pen) copied to every
 //! desk of a grid, the room (floor, walls, door, poster, window) stretched around the grid,
-//! and at each desk a seated avatar whose head is the scene's head parts.
+//! and at each desk a seated rigged character whose head is the scene's head parts.
 //!
 //! Coordinates are the scene's (Bevy's: metres, +Y up; a desk frame's avatar looks along -Z
 //! at yaw 0). The ceiling and the wall nearest the viewer are cut away so an overview camera
@@ -13,6 +13,8 @@ use std::path::Path;
 
 use bevy::prelude::*;
 use visual_roadmap_worlds::office::scene::{Category, OfficeScene, SceneObject, Shape};
+
+use crate::character::{BodyColors, CharacterAssets, Humanoid, spawn_character};
 
 /// Reads and validates the scene file.
 pub fn load_scene(path: &Path) -> Result<OfficeScene, String> {
@@ -282,24 +284,30 @@ pub fn spawn_object(
 }
 
 /// One desk's avatar: the entities the plugin and the example drive.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct AvatarEntities {
-    /// The desk frame (carries `IdleHeadMotion`).
+    /// The desk frame (carries `IdleHeadMotion` and the rig).
     pub root: Entity,
-    /// The head (its rotation is the pose).
+    /// The face's frame on the head bone (looks along its -Z): where the avatar's head is.
     pub head: Entity,
+    /// The character's bones.
+    pub humanoid: Humanoid,
 }
 
-/// Spawns a desk at `desk`: the scene's workstation, a chair, a seated body in `shirt`
-/// colour and the scene's head at `head_center`. Returns the desk frame and the head.
+/// Spawns a desk at `desk`: the scene's workstation, a chair, and a seated rigged character
+/// ([`crate::character`]) in `shirt` colour with the scene's head at `head_center`, its idle
+/// clip's pace and phase from `seed`. Returns the desk frame, the face and the bones.
+#[allow(clippy::too_many_arguments)]
 pub fn spawn_desk(
     commands: &mut Commands,
     meshes: &mut Assets<Mesh>,
     materials: &mut Assets<StandardMaterial>,
     shared: &mut SharedAssets,
+    character: &CharacterAssets,
     scene: &OfficeScene,
     desk: Transform,
     shirt: [u8; 3],
+    seed: u64,
 ) -> AvatarEntities {
     let root = commands
         .spawn((Name::new("desk"), desk, Visibility::default()))
@@ -308,8 +316,7 @@ pub fn spawn_desk(
         spawn_object(commands, meshes, materials, shared, root, o);
     }
     let h = Vec3::from(scene.head_center);
-    let body = [
-        // Chair seat and back, torso, upper arms towards the desk.
+    let chair = [
         (
             "seat",
             [60, 60, 70],
@@ -328,20 +335,8 @@ pub fn spawn_desk(
             Vec3::new(0.0, 0.22, h.z + 0.12),
             Vec3::new(0.05, 0.44, 0.05),
         ),
-        (
-            "torso",
-            shirt,
-            Vec3::new(0.0, h.y - 0.38, h.z + 0.06),
-            Vec3::new(0.36, 0.5, 0.22),
-        ),
-        (
-            "lap",
-            [50, 55, 80],
-            Vec3::new(0.0, 0.53, h.z - 0.1),
-            Vec3::new(0.34, 0.12, 0.4),
-        ),
     ];
-    for (name, color, center, size) in body {
+    for (name, color, center, size) in chair {
         let child = commands
             .spawn((
                 Name::new(name),
@@ -363,27 +358,23 @@ pub fn spawn_desk(
             .id();
         commands.entity(root).add_child(child);
     }
-    let head = commands
-        .spawn((
-            Name::new("head"),
-            Transform::from_translation(h),
-            Visibility::default(),
-        ))
-        .id();
-    for part in &scene.head {
-        let (mesh, transform) = shared.mesh(meshes, &part.shape);
-        let child = commands
-            .spawn((
-                Name::new(part.name.clone()),
-                Mesh3d(mesh),
-                MeshMaterial3d(shared.material(materials, part.color, false)),
-                transform,
-            ))
-            .id();
-        commands.entity(head).add_child(child);
+    let humanoid = spawn_character(
+        commands,
+        meshes,
+        materials,
+        shared,
+        character,
+        root,
+        &scene.head,
+        h,
+        BodyColors::new(shirt, &scene.head),
+        seed,
+    );
+    AvatarEntities {
+        root,
+        head: humanoid.face,
+        humanoid,
     }
-    commands.entity(root).add_child(head);
-    AvatarEntities { root, head }
 }
 
 /// Distinct shirt colours for the avatars.

@@ -20,18 +20,30 @@
 //! baked roadmap: the roadmap is baked off the main thread as the game starts, and a progress
 //! bar shows the bake's stage and how far it is (`ImageSetBakes`).
 //!
-//! Keys: `G` new robot goal, `D` gizmos on/off, `Tab` next avatar, `P` pause; click on the
-//! floor or a desk and the avatars near it glance there.
+//! The avatars are rigged characters generated in code (`visual_roadmap_examples::character`:
+//! a skinned body on a Mixamo-named skeleton, eyes and lids, an idle clip of breathing and
+//! typing played by bevy's `AnimationPlayer`); the plugin's `AvatarRig` puts each one's idle
+//! gaze on its spine, neck, head and eyes, additive over the clip.
+//!
+//! Keys: `G` new robot goal, `D` gizmos on/off, `Tab` next avatar, `C` close-up of the
+//! followed avatar's face (`--follow-closeup` starts with it), `P` pause; click on the floor
+//! or a desk and the avatars near it glance there.
 
 use std::collections::VecDeque;
 
+use std::sync::Arc;
+
+use bevy::mesh::skinning::SkinnedMeshInverseBindposes;
 use bevy::prelude::*;
+use bevy_visual_roadmap::visual_roadmap::eye_head::EyeHeadConfig;
 use bevy_visual_roadmap::{
-    FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion, IdleHeadState,
-    ImageSetBakes, LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
-    Replanned, RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin, VisualRoadmapSettings,
-    VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
+    AvatarRig, FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion,
+    IdleHeadState, ImageSetBakes, LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal,
+    PlanRequest, Replanned, RigBones, RigMode, RoadmapAsset, RobotPlayback, RobotState,
+    VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color,
+    gaze_angles_towards,
 };
+use visual_roadmap_examples::character::{CharacterAssets, CharacterPlugin, Skeleton};
 use visual_roadmap_examples::office::{self, OfficeLayout};
 use visual_roadmap_examples::robot::{self, RobotBay};
 use visual_roadmap_examples::{RunOptions, assets_root, example_app};
@@ -69,7 +81,7 @@ fn main() -> AppExit {
         .with_scale(Vec3::splat(BAY_SCALE));
     let bay = RobotBay::new(&world, bay_frame);
     let mut app = example_app("Visual roadmaps: the virtual office", &opts);
-    app.add_plugins(VisualRoadmapPlugin::default())
+    app.add_plugins((VisualRoadmapPlugin::default(), CharacterPlugin))
         .insert_resource(VisualRoadmapSettings {
             debug_gizmos: true,
             ..default()
@@ -80,6 +92,7 @@ fn main() -> AppExit {
         .insert_resource(Picker(GoalPicker::new(opts.seed)))
         // Start with an avatar of the row that faces the camera.
         .insert_resource(Followed(DESKS_PER_ROW + 1))
+        .insert_resource(Closeup(opts.closeup))
         .init_resource::<RobotLog>()
         .add_systems(Startup, (setup_scene, setup_panel, setup_bake_bar))
         .add_systems(
@@ -91,6 +104,7 @@ fn main() -> AppExit {
                 glance_at_passer_by,
                 click_to_glance,
                 move_cart,
+                follow_closeup,
                 robot::refresh_obstacle_masks,
                 robot_goals,
                 fade_markers,
@@ -154,6 +168,17 @@ struct GazeTally {
 #[derive(Resource, Debug)]
 struct Followed(usize);
 
+/// Whether the camera is close in front of the followed avatar's face (`C`,
+/// `--follow-closeup`).
+#[derive(Resource, Debug)]
+struct Closeup(bool);
+
+/// The camera, with its overview placement (where `C` brings it back).
+#[derive(Component)]
+struct MainCamera {
+    overview: Transform,
+}
+
 #[derive(Component)]
 struct FollowMarker;
 
@@ -209,10 +234,16 @@ impl RobotLog {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn setup_scene(
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
+    (mut bindposes, mut clips, mut graphs): (
+        ResMut<Assets<SkinnedMeshInverseBindposes>>,
+        ResMut<Assets<AnimationClip>>,
+        ResMut<Assets<AnimationGraph>>,
+    ),
     assets: Res<AssetServer>,
     office_data: Res<OfficeData>,
     robot_data: Res<RobotData>,
@@ -247,21 +278,36 @@ fn setup_scene(
     } else {
         OFFICE_ROADMAP
     });
+    // The rigged characters: one skeleton, material and idle clip for all; the rig puts the
+    // idle gaze on their bones (Mixamo names), additive over the clip's breathing.
+    let character = CharacterAssets::new(
+        Skeleton::for_head(&scene.head),
+        &mut bindposes,
+        &mut materials,
+        &mut clips,
+        &mut graphs,
+    );
+    let eye_head = Arc::new(EyeHeadConfig::default());
     for (i, desk) in layout.desks.iter().enumerate() {
         let shirt = office::SHIRTS[i % office::SHIRTS.len()];
+        let seed = opts.seed.wrapping_mul(1000) + i as u64;
         let e = office::spawn_desk(
             &mut commands,
             &mut meshes,
             &mut materials,
             &mut shared,
+            &character,
             scene,
             *desk,
             shirt,
+            seed,
         );
-        let idle = IdleHeadMotion::new(roadmap.clone(), opts.seed.wrapping_mul(1000) + i as u64)
-            .with_head(e.head);
+        let idle = IdleHeadMotion::new(roadmap.clone(), seed).with_head(e.head);
         commands.entity(e.root).insert((
             idle,
+            AvatarRig::new(RigBones::mixamo())
+                .with_mode(RigMode::Additive)
+                .with_config(eye_head.clone()),
             Avatar {
                 index: i,
                 head: e.head,
@@ -374,12 +420,10 @@ fn setup_scene(
         ..default()
     });
     let centre = Vec3::new((lo.x + hi.x) / 2.0 + 0.3, 0.7, (lo.y + hi.y) / 2.0);
-    commands.spawn((
-        Camera3d::default(),
-        // Moved right of the room's centre: the room fills the part left of the panel.
-        Transform::from_translation(centre + Vec3::new(1.9, 7.3, 8.2))
-            .looking_at(centre + Vec3::new(1.9, 0.0, -0.2), Vec3::Y),
-    ));
+    // Moved right of the room's centre: the room fills the part left of the panel.
+    let overview = Transform::from_translation(centre + Vec3::new(1.9, 7.3, 8.2))
+        .looking_at(centre + Vec3::new(1.9, 0.0, -0.2), Vec3::Y);
+    commands.spawn((Camera3d::default(), overview, MainCamera { overview }));
 }
 
 /// The panel's pieces.
@@ -460,7 +504,7 @@ fn setup_panel(mut commands: Commands, assets: Res<AssetServer>) {
     });
     commands.spawn((
         text(
-            "G  new robot goal    D  gizmos on/off    Tab  next avatar    P  pause    click  avatars glance there",
+            "G  new robot goal    D  gizmos on/off    Tab  next avatar    C  close-up    P  pause    click  avatars glance there",
             14.0,
         ),
         Node {
@@ -637,6 +681,7 @@ fn controls(
     mut time: ResMut<Time<Virtual>>,
     mut settings: ResMut<VisualRoadmapSettings>,
     mut followed: ResMut<Followed>,
+    mut closeup: ResMut<Closeup>,
     avatars: Query<&Avatar>,
     mut log: ResMut<RobotLog>,
 ) {
@@ -657,6 +702,39 @@ fn controls(
     if keys.just_pressed(KeyCode::KeyG) {
         log.want_goal = true;
     }
+    if keys.just_pressed(KeyCode::KeyC) {
+        closeup.0 = !closeup.0;
+    }
+}
+
+/// The camera: the overview, or (close-up) 0.8 m in front of the followed avatar's face and
+/// a little to its right, in its desk's frame (the head turns, the camera stays).
+fn follow_closeup(
+    closeup: Res<Closeup>,
+    followed: Res<Followed>,
+    avatars: Query<(&Avatar, &GlobalTransform)>,
+    heads: Query<&GlobalTransform>,
+    mut cameras: Query<(&mut Transform, &MainCamera)>,
+) {
+    let Ok((mut t, camera)) = cameras.single_mut() else {
+        return;
+    };
+    if !closeup.0 {
+        if *t != camera.overview {
+            *t = camera.overview;
+        }
+        return;
+    }
+    let Some((avatar, desk)) = avatars.iter().find(|a| a.0.index == followed.0) else {
+        return;
+    };
+    let Ok(head) = heads.get(avatar.head) else {
+        return;
+    };
+    let frame = desk.rotation();
+    let at = head.translation();
+    let eye = at + frame * Vec3::new(0.22, 0.08, -0.78);
+    *t = Transform::from_translation(eye).looking_at(at + Vec3::Y * 0.02, Vec3::Y);
 }
 
 /// Whether an avatar whose head is at `head` (turned by its desk's rotation `frame`) can look
