@@ -39,11 +39,14 @@ use bevy_visual_roadmap::visual_roadmap::eye_head::EyeHeadConfig;
 use bevy_visual_roadmap::{
     AvatarRig, FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion,
     IdleHeadState, ImageSetBakes, LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal,
-    PlanRequest, Replanned, RigBones, RigMode, RoadmapAsset, RobotPlayback, RobotState,
-    VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color,
-    gaze_angles_towards,
+    PlanRequest, Reach, ReachPhase, ReachPose, ReachRequest, ReachState, ReachTarget, Replanned,
+    RigBones, RigMode, RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin,
+    VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
 };
-use visual_roadmap_examples::character::{CharacterAssets, CharacterPlugin, Skeleton};
+use visual_roadmap::idle::Phase;
+use visual_roadmap_examples::character::{
+    ArmPose, CharacterAssets, CharacterPlugin, Skeleton, apply_arm_pose,
+};
 use visual_roadmap_examples::office::{self, OfficeLayout};
 use visual_roadmap_examples::robot::{self, RobotBay};
 use visual_roadmap_examples::{RunOptions, assets_root, example_app};
@@ -56,6 +59,18 @@ const BAY_SCALE: f32 = 1.3;
 const OFFICE_ROADMAP: &str = "office/office.roadmap.ron";
 /// The same roadmap baked from the image set as it loads (`--from-images`).
 const OFFICE_IMAGE_SET: &str = "office/office.imageset.ron";
+/// The avatars' arm: a body-schema roadmap of top-view images of the arm (docs/body-schema.md).
+const ARM_ROADMAP: &str = "body/arm.roadmap.ron";
+/// Where the hand goes for each object the idle gaze settles on: points of the arm set's
+/// `hand` view (64 x 64 pixels seen from above, the avatar facing up the image), each mapped
+/// by the plugin to the set's image whose hand is there, then planned on the arm's roadmap.
+const REACH_POINTS: [(&str, Vec2); 3] = [
+    ("pen", Vec2::new(17.0, 28.0)),
+    ("keyboard", Vec2::new(29.0, 24.0)),
+    ("mouse", Vec2::new(42.0, 33.0)),
+];
+/// Seconds after a reach before the same avatar reaches again.
+const REACH_COOLDOWN_SECS: f32 = 6.0;
 /// The gaze view's images as one texture atlas (`roadmap atlas`, docs/flipbook.md).
 const GAZE_ATLAS: &str = "office/office-gaze.atlas.ron";
 const ROBOT_ROADMAP: &str = "robots/arm3.roadmap.ron";
@@ -125,6 +140,13 @@ fn main() -> AppExit {
             )
                 .chain()
                 .after(VisualRoadmapSystems::Writeback),
+        )
+        .add_systems(
+            PostUpdate,
+            (reach_for_objects, arm_follows_reach)
+                .chain()
+                .after(VisualRoadmapSystems::Writeback)
+                .before(apply_arm_pose),
         );
     app.run()
 }
@@ -162,6 +184,72 @@ struct Avatar {
 #[derive(Component, Debug, Clone, Default)]
 struct GazeTally {
     secs: Vec<f64>,
+}
+
+/// An avatar's reaching: the object last reached for, the time until it may reach again,
+/// and the arm's pose at rest when the reach began (the character's typing pose stands for
+/// it, so the bones move by the roadmap's joint path relative to it).
+#[derive(Component, Debug, Clone, Default)]
+struct ArmReach {
+    last: Option<&'static str>,
+    cooldown: f32,
+    rest_deg: Option<[f64; 3]>,
+}
+
+/// When an avatar's idle gaze settles (dwells) on the pen, the keyboard or the mouse and its
+/// arm is at rest, the arm reaches there and back (`ReachRequest` on the arm roadmap).
+fn reach_for_objects(
+    time: Res<Time>,
+    mut avatars: Query<(Entity, &IdleHeadState, &ReachState, &mut ArmReach)>,
+    mut requests: MessageWriter<ReachRequest>,
+) {
+    for (entity, state, reach, mut arm) in &mut avatars {
+        arm.cooldown = (arm.cooldown - time.delta_secs()).max(0.0);
+        let Some(sample) = state.sample() else {
+            continue;
+        };
+        if sample.phase != Phase::Dwelling {
+            continue;
+        }
+        let name = state.category_name();
+        let Some(&(object, point)) = REACH_POINTS.iter().find(|(n, _)| *n == name) else {
+            // Looking elsewhere: the next look at an object may reach for it again.
+            arm.last = None;
+            continue;
+        };
+        if arm.last == Some(object)
+            || arm.cooldown > 0.0
+            || !reach.is_ready()
+            || reach.phase() != ReachPhase::Idle
+        {
+            continue;
+        }
+        arm.last = Some(object);
+        arm.cooldown = REACH_COOLDOWN_SECS;
+        requests.write(ReachRequest {
+            entity,
+            target: ReachTarget::Point(point),
+        });
+    }
+}
+
+/// Puts the arm roadmap's joint path on the character's right arm while it reaches: the
+/// bones turn by the path's angles relative to the rest pose (so the arm leaves and comes
+/// back to the clip's typing pose without a jump); at rest the clip has the arm.
+fn arm_follows_reach(mut avatars: Query<(&ReachPose, &ReachState, &mut ArmReach, &mut ArmPose)>) {
+    for (pose, state, mut arm, mut bones) in &mut avatars {
+        if pose.phase == ReachPhase::Idle || pose.phase == ReachPhase::Planning {
+            if bones.right.is_some() {
+                bones.clear();
+            }
+            arm.rest_deg = None;
+            continue;
+        }
+        let now = state.pose_deg();
+        let rest = *arm.rest_deg.get_or_insert(now);
+        let d = |k: usize| ((now[k] - rest[k]) as f32).to_radians();
+        bones.set_arm_pose(d(0), d(1), d(2));
+    }
 }
 
 /// Index of the avatar the panel shows.
@@ -278,6 +366,8 @@ fn setup_scene(
     } else {
         OFFICE_ROADMAP
     });
+    // Their right arms reach for the pen, the keyboard and the mouse on one arm roadmap.
+    let arm: Handle<RoadmapAsset> = assets.load(ARM_ROADMAP);
     // The rigged characters: one skeleton, material and idle clip for all; the rig puts the
     // idle gaze on their bones (Mixamo names), additive over the clip's breathing.
     let character = CharacterAssets::new(
@@ -305,6 +395,8 @@ fn setup_scene(
         let idle = IdleHeadMotion::new(roadmap.clone(), seed).with_head(e.head);
         commands.entity(e.root).insert((
             idle,
+            Reach::new(arm.clone()),
+            ArmReach::default(),
             AvatarRig::new(RigBones::mixamo())
                 .with_mode(RigMode::Additive)
                 .with_config(eye_head.clone()),
@@ -962,13 +1054,20 @@ fn tally_gaze(time: Res<Time>, mut avatars: Query<(&IdleHeadState, &mut GazeTall
 fn update_panel(
     roadmaps: Res<Assets<RoadmapAsset>>,
     followed: Res<Followed>,
-    avatars: Query<(&Avatar, &IdleHeadMotion, Option<&IdleHeadState>, &GazeTally)>,
+    avatars: Query<(
+        &Avatar,
+        &IdleHeadMotion,
+        Option<&IdleHeadState>,
+        &GazeTally,
+        Option<(&ReachState, &ArmReach)>,
+    )>,
     mut title: Query<&mut Text, (With<PanelTitle>, Without<PanelCategory>, Without<BarValue>)>,
     mut category: Query<&mut Text, (With<PanelCategory>, Without<PanelTitle>, Without<BarValue>)>,
     mut values: Query<(&mut Text, &BarValue), (Without<PanelTitle>, Without<PanelCategory>)>,
     mut bars: Query<(&mut Node, &Bar)>,
 ) {
-    let Some((avatar, motion, state, tally)) = avatars.iter().find(|a| a.0.index == followed.0)
+    let Some((avatar, motion, state, tally, arm)) =
+        avatars.iter().find(|a| a.0.index == followed.0)
     else {
         return;
     };
@@ -1006,7 +1105,18 @@ fn update_panel(
             (false, visual_roadmap::idle::Phase::Shifting) => "turning to",
             (false, visual_roadmap::idle::Phase::Dwelling) => "looking at",
         };
-        t.0 = format!("{doing}: {what}   (node {})", sample.node);
+        let hand = match arm {
+            Some((reach, arm)) => match (reach.phase(), arm.last) {
+                (ReachPhase::Reaching, Some(o)) => format!("\nright hand: reaching for the {o}"),
+                (ReachPhase::Holding, Some(o)) => format!("\nright hand: at the {o}"),
+                (ReachPhase::Returning, _) => "\nright hand: back to the keyboard".to_string(),
+                (ReachPhase::Planning, Some(o)) => format!("\nright hand: planning to the {o}"),
+                _ if reach.error().is_some() => "\nright hand: cannot reach".to_string(),
+                _ => "\nright hand: typing".to_string(),
+            },
+            None => String::new(),
+        };
+        t.0 = format!("{doing}: {what}   (node {}){hand}", sample.node);
     }
     let learned = model.target_shares();
     let total: f64 = tally.secs.iter().sum();
