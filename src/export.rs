@@ -11,7 +11,9 @@ use image::RgbImage;
 use thiserror::Error;
 
 use crate::bake::{BakeError, NoProgress, view_background};
-use crate::collision::scene::{ObstacleShadows, SceneError, obstacle_mask_with, scene_images};
+use crate::collision::scene::{
+    ObstacleShadows, SceneError, obstacle_mask_with, scene_images, scene_images_seen,
+};
 use crate::collision::{CollisionError, DEFAULT_THRESHOLD, ObstacleMasks, free_space};
 use crate::graph::{Graph, NodeId};
 use crate::imageset::{ImageSet, ImageSetError, PixelOptions};
@@ -167,22 +169,44 @@ pub fn obstacles(
 /// --obstacle-shadows`): [`ObstacleShadows::Ignore`] takes the shadows out of the obstacle
 /// (the default), [`ObstacleShadows::Keep`] counts them as obstacle.
 ///
+/// **The obstacle rule over the views that have an image.** `folder` needs an obstacle image
+/// for at least one of the roadmap's views ([`scene_images_seen`]). A view without one does
+/// not see the obstacle ([`ObstacleMasks::from_seen`]): it never proves a configuration free,
+/// so a view without an obstacle image never hides a collision seen in another view, and the
+/// multi-view rule is decided by the views that have one. Its scene image (for rendering) is
+/// the view's background.
+///
 /// # Errors
-/// [`ExportError::Scene`] or [`ExportError::Collision`].
+/// [`ExportError::Scene`] (no image for any view: [`SceneError::NoView`], naming the files
+/// expected) or [`ExportError::Collision`].
 pub fn obstacles_with(
     folder: &Path,
     roadmap: &Roadmap,
     backgrounds: &[RgbImage],
     shadows: ObstacleShadows,
 ) -> Result<(ObstacleMasks, Vec<RgbImage>), ExportError> {
-    let scenes = roadmap_scene_images(folder, roadmap)?;
+    let views = roadmap.views();
+    let seen = scene_images_seen(
+        folder,
+        views.iter().map(|v| (v.name.as_str(), v.width, v.height)),
+    )?;
     let threshold = mask_threshold(roadmap);
-    let views = scenes
+    let masks = seen
         .iter()
         .zip(backgrounds)
-        .map(|(s, bg)| obstacle_mask_with(s, bg, threshold, shadows))
+        .map(|(s, bg)| {
+            s.as_ref()
+                .map(|s| obstacle_mask_with(s, bg, threshold, shadows))
+                .transpose()
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok((ObstacleMasks::new(views), scenes))
+    let sizes: Vec<(u32, u32)> = views.iter().map(|v| (v.width, v.height)).collect();
+    let scenes = seen
+        .into_iter()
+        .zip(backgrounds)
+        .map(|(s, bg)| s.unwrap_or_else(|| bg.clone()))
+        .collect();
+    Ok((ObstacleMasks::from_seen(masks, &sizes), scenes))
 }
 
 /// A query configuration given as images (one per roadmap view, each the view's size), linked

@@ -131,6 +131,18 @@ pub enum ReachError {
     /// The start or another planning input is invalid.
     #[error(transparent)]
     Plan(#[from] PlanError),
+    /// An obstacle folder could not be read ([`crate::export::obstacles`]).
+    #[error(transparent)]
+    Obstacles(#[from] crate::export::ExportError),
+    /// An obstacle folder has no image for the `arm` view, the one reach checks.
+    #[error(
+        "{} has no obstacle image for the `arm` view: reach checks the arm against obstacles in the `arm` view, so the folder needs obstacle_scene/arm.png (e.g. <set>/scenes/window)",
+        folder.display()
+    )]
+    ArmUnseen {
+        /// The obstacle folder.
+        folder: std::path::PathBuf,
+    },
 }
 
 /// How a body schema is built and queried.
@@ -377,6 +389,31 @@ impl<'r> BodySchema<'r> {
             edge_obstacle: ObstacleMasks::new(vec![grown]),
             free,
         })
+    }
+
+    /// [`BodySchema::scene`] with the obstacle of the scene folder `folder` (holding
+    /// `obstacle_scene/arm.png`, e.g. `<set>/scenes/window`), loaded as `roadmap plan` loads
+    /// it ([`crate::export::obstacles`]: the roadmap's mask threshold, its set's backgrounds,
+    /// cast shadows taken out, the obstacle rule over the views that have an image). Reach
+    /// checks the `arm` view, so that view must have one.
+    ///
+    /// # Errors
+    /// [`ReachError::Obstacles`] for a folder that cannot be read or has no image for any
+    /// view, [`ReachError::ArmUnseen`] when the `arm` view has none, else as
+    /// [`BodySchema::scene`].
+    pub fn scene_in(&self, folder: &std::path::Path) -> Result<ReachScene, ReachError> {
+        let backgrounds = crate::export::backgrounds(self.roadmap)?;
+        let (obstacle, _) = crate::export::obstacles(folder, self.roadmap, &backgrounds)?;
+        let arm = self
+            .roadmap
+            .views()
+            .iter()
+            .position(|v| v.name == "arm")
+            .filter(|&v| obstacle.sees(v))
+            .ok_or_else(|| ReachError::ArmUnseen {
+                folder: folder.to_path_buf(),
+            })?;
+        self.scene(Some(&obstacle.views[arm]))
     }
 
     /// Distances from `target` (an image of view `view`) to every node's image of that view,

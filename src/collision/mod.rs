@@ -141,6 +141,33 @@ impl ObstacleMasks {
         ObstacleMasks { views }
     }
 
+    /// An obstacle seen in only some views: `views[v]` is view `v`'s mask, `None` for a view
+    /// without an obstacle image. Such a view does not see the obstacle: its mask is the
+    /// whole image ([`RleMask::full`]), so every robot seen in it overlaps it there, and the
+    /// multi-view rule ([`ObstacleMasks::collides`], the local planners' swept images, the
+    /// [`FreeSpaceTracker`]) is decided by the views that see the obstacle: a view without an
+    /// obstacle image never hides a collision seen in another view. `sizes` gives each view's
+    /// `(width, height)`.
+    ///
+    /// # Panics
+    /// If `views` and `sizes` differ in length (a programming error).
+    pub fn from_seen(views: Vec<Option<RleMask>>, sizes: &[(u32, u32)]) -> ObstacleMasks {
+        assert_eq!(views.len(), sizes.len(), "one size per view");
+        ObstacleMasks {
+            views: views
+                .into_iter()
+                .zip(sizes)
+                .map(|(m, &(w, h))| m.unwrap_or_else(|| RleMask::full(w, h)))
+                .collect(),
+        }
+    }
+
+    /// Whether view `view` sees the obstacle (it had an obstacle image): `false` for a view
+    /// [`ObstacleMasks::from_seen`] filled in, or out of range.
+    pub fn sees(&self, view: usize) -> bool {
+        self.views.get(view).is_some_and(|m| !m.is_full())
+    }
+
     /// An obstacle with nothing in any view, for views of the given `(width, height)`.
     pub fn empty(sizes: &[(u32, u32)]) -> ObstacleMasks {
         ObstacleMasks {
@@ -192,7 +219,9 @@ impl ObstacleMasks {
 
     /// The multi-view rule: a configuration whose per-view robot masks are `robot` collides
     /// only if it overlaps the obstacle in **every** view (free if free in at least one).
-    /// An obstacle with no views never collides.
+    /// A view without an obstacle image ([`ObstacleMasks::from_seen`]) is covered wholly, so
+    /// it is overlapped wherever the robot shows in it and the views that see the obstacle
+    /// decide. An obstacle with no views never collides.
     #[inline]
     pub fn collides(&self, robot: &[RleMask]) -> bool {
         !self.views.is_empty() && self.views.iter().zip(robot).all(|(o, r)| r.overlaps(o))
@@ -201,13 +230,20 @@ impl ObstacleMasks {
     /// This obstacle with the pixels of `robot` (one mask per view) taken out: where a robot
     /// known to be there overlaps the obstacle's image, the overlap is the images' error, not
     /// a collision (the planner checks a start's links against this).
+    /// A view that does not see the obstacle stays unseen.
     pub fn without(&self, robot: &[RleMask]) -> ObstacleMasks {
         ObstacleMasks {
             views: self
                 .views
                 .iter()
                 .zip(robot)
-                .map(|(o, r)| o.difference(r))
+                .map(|(o, r)| {
+                    if o.is_full() {
+                        o.clone()
+                    } else {
+                        o.difference(r)
+                    }
+                })
                 .collect(),
         }
     }
@@ -234,14 +270,16 @@ impl ObstacleMasks {
     }
 
     /// Degree of penetration under the multi-view rule: the smallest per-view overlap in
-    /// pixels (0 exactly when [`ObstacleMasks::collides`] is false).
+    /// pixels over the views that see the obstacle (0 exactly when
+    /// [`ObstacleMasks::collides`] is false).
     pub fn penetration(&self, robot: &[RleMask]) -> u64 {
-        if self.views.is_empty() {
+        if !self.collides(robot) {
             return 0;
         }
         self.views
             .iter()
             .zip(robot)
+            .filter(|(o, _)| !o.is_full())
             .map(|(o, r)| r.penetration(o))
             .min()
             .unwrap_or(0)
@@ -275,5 +313,54 @@ pub trait LocalPlanner: Sync {
     ) -> Option<bool> {
         let _ = (image, v, obstacle);
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    /// A 4x1 mask with the given pixels set.
+    fn px(bits: &[u32]) -> RleMask {
+        RleMask::from_predicate(4, 1, |i| bits.contains(&(i as u32)))
+    }
+
+    #[test]
+    fn an_obstacle_seen_in_one_view_decides_by_that_view_alone() {
+        let sizes = [(4, 1), (4, 1)];
+        // Seen in view 0 (pixel 1), no image for view 1.
+        let o = ObstacleMasks::from_seen(vec![Some(px(&[1])), None], &sizes);
+        assert!(o.sees(0) && !o.sees(1) && !o.sees(2));
+        // Robots: over the obstacle in view 0 (wherever they are in view 1), and beside it.
+        let over = vec![px(&[1, 2]), px(&[3])];
+        let beside = vec![px(&[2]), px(&[1])];
+        assert!(o.collides(&over));
+        assert!(!o.collides(&beside));
+        assert_eq!(o.penetration(&over), 1);
+        assert_eq!(o.penetration(&beside), 0);
+        // Brute force over view 0 alone, for every robot of one pixel per view.
+        let nodes: Vec<Vec<RleMask>> = (0..4)
+            .flat_map(|a| (0..4).map(move |b| vec![px(&[a]), px(&[b])]))
+            .collect();
+        let masks = Arc::new(NodeMasks::new(sizes.to_vec(), nodes.clone()).unwrap());
+        let free = free_space(&masks, std::slice::from_ref(&o)).unwrap();
+        let mut tracker = FreeSpaceTracker::new(Arc::clone(&masks));
+        tracker.set_obstacle(1, o.clone()).unwrap();
+        for (u, n) in nodes.iter().enumerate() {
+            let want = !n[0].get(1, 0);
+            assert_eq!(free.is_free(u as NodeId), want, "node {u}");
+            assert_eq!(
+                tracker.free().is_free(u as NodeId),
+                want,
+                "tracker, node {u}"
+            );
+        }
+        // Taking a start's pixels out keeps the unseen view unseen.
+        let w = o.without(&over);
+        assert!(!w.sees(1) && w.views[0].is_empty());
+        // With the obstacle seen in both views, view 1 can prove freedom again.
+        let both = ObstacleMasks::from_seen(vec![Some(px(&[1])), Some(px(&[0]))], &sizes);
+        assert!(!both.collides(&over));
     }
 }

@@ -192,6 +192,12 @@ impl RleMask {
         self.runs.is_empty()
     }
 
+    /// Whether every pixel is foreground (a mask of no pixels is not full). O(1).
+    pub fn is_full(&self) -> bool {
+        let n = u64::from(self.width) * u64::from(self.height);
+        n > 0 && self.runs.len() == 1 && self.runs[0] == (0, n as u32)
+    }
+
     /// Whether pixel `(x, y)` is foreground (`false` outside the image). O(log runs).
     pub fn get(&self, x: u32, y: u32) -> bool {
         if x >= self.width || y >= self.height {

@@ -214,6 +214,18 @@ pub enum SceneError {
         /// The file expected.
         path: PathBuf,
     },
+    /// A folder holds an obstacle image for none of the roadmap's views.
+    #[error(
+        "{} holds no obstacle scene for any view of the roadmap: expected at least one of {}; an obstacle folder holds obstacle_scene/<view>.png for the views that see the obstacle (e.g. <set>/scenes/window)",
+        dir.display(),
+        expected.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+    )]
+    NoView {
+        /// The folder searched.
+        dir: PathBuf,
+        /// The files expected, one per view.
+        expected: Vec<PathBuf>,
+    },
     /// A scene image could not be decoded.
     #[error("reading obstacle scene {}", path.display())]
     Decode {
@@ -240,6 +252,49 @@ pub enum SceneError {
     },
 }
 
+/// The obstacle scenes of `folder` for the views that have one (`(name, width, height)`, in
+/// order; `None` for a view without `<view>.png`): the obstacle rule applies over the views
+/// that have an obstacle image ([`crate::collision::ObstacleMasks::from_seen`]). Files as
+/// [`scene_images`]; a single unnamed view needs its one PNG.
+///
+/// # Errors
+/// [`SceneError::NoView`] when no view has an image (naming the files expected), else as
+/// [`scene_images`] for the images found.
+pub fn scene_images_seen<'a>(
+    folder: &Path,
+    views: impl IntoIterator<Item = (&'a str, u32, u32)>,
+) -> Result<Vec<Option<RgbImage>>, SceneError> {
+    let dir = scene_dir(folder);
+    let mut out = Vec::new();
+    let mut expected = Vec::new();
+    for (name, width, height) in views {
+        if name.is_empty() {
+            out.push(Some(scene_image(&dir, name, width, height)?));
+            continue;
+        }
+        let path = dir.join(format!("{name}.png"));
+        if path.is_file() {
+            out.push(Some(scene_image(&dir, name, width, height)?));
+        } else {
+            expected.push(path);
+            out.push(None);
+        }
+    }
+    if !out.is_empty() && out.iter().all(Option::is_none) {
+        return Err(SceneError::NoView { dir, expected });
+    }
+    Ok(out)
+}
+
+/// `folder/obstacle_scene` when it is a folder, else `folder`.
+fn scene_dir(folder: &Path) -> PathBuf {
+    if folder.join("obstacle_scene").is_dir() {
+        folder.join("obstacle_scene")
+    } else {
+        folder.to_path_buf()
+    }
+}
+
 /// The obstacle scenes of `folder`, one image per view (`(name, width, height)`, in order):
 /// `folder/obstacle_scene/<view>.png` (an image set or a named scene such as
 /// `<set>/scenes/narrow`), or `folder/<view>.png`. A single unnamed view takes the one PNG
@@ -251,58 +306,60 @@ pub fn scene_images<'a>(
     folder: &Path,
     views: impl IntoIterator<Item = (&'a str, u32, u32)>,
 ) -> Result<Vec<RgbImage>, SceneError> {
-    let dir = if folder.join("obstacle_scene").is_dir() {
-        folder.join("obstacle_scene")
-    } else {
-        folder.to_path_buf()
-    };
-    let mut out = Vec::new();
-    for (name, width, height) in views {
-        let path = if name.is_empty() {
-            let pngs: Vec<PathBuf> = std::fs::read_dir(&dir)
-                .map_err(|source| SceneError::ReadDir {
-                    path: dir.clone(),
-                    source,
-                })?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "png"))
-                .collect();
-            match &pngs[..] {
-                [one] => one.clone(),
-                [] => return Err(SceneError::NoPng(dir)),
-                _ => {
-                    return Err(SceneError::SeveralPngs {
-                        dir,
-                        count: pngs.len(),
-                    });
-                }
-            }
-        } else {
-            dir.join(format!("{name}.png"))
-        };
-        if !path.is_file() {
-            return Err(SceneError::Missing {
-                view: name.to_string(),
-                path,
-            });
-        }
-        let img = image::open(&path)
-            .map_err(|source| SceneError::Decode {
-                path: path.clone(),
+    let dir = scene_dir(folder);
+    views
+        .into_iter()
+        .map(|(name, width, height)| scene_image(&dir, name, width, height))
+        .collect()
+}
+
+/// View `name`'s scene image in `dir` (the one PNG for an unnamed view), checked against the
+/// view's size.
+fn scene_image(dir: &Path, name: &str, width: u32, height: u32) -> Result<RgbImage, SceneError> {
+    let dir = dir.to_path_buf();
+    let path = if name.is_empty() {
+        let pngs: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(|source| SceneError::ReadDir {
+                path: dir.clone(),
                 source,
             })?
-            .into_rgb8();
-        if img.dimensions() != (width, height) {
-            return Err(SceneError::Size {
-                got: img.dimensions(),
-                path,
-                view: name.to_string(),
-                want: (width, height),
-            });
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "png"))
+            .collect();
+        match &pngs[..] {
+            [one] => one.clone(),
+            [] => return Err(SceneError::NoPng(dir)),
+            _ => {
+                return Err(SceneError::SeveralPngs {
+                    dir,
+                    count: pngs.len(),
+                });
+            }
         }
-        out.push(img);
+    } else {
+        dir.join(format!("{name}.png"))
+    };
+    if !path.is_file() {
+        return Err(SceneError::Missing {
+            view: name.to_string(),
+            path,
+        });
     }
-    Ok(out)
+    let img = image::open(&path)
+        .map_err(|source| SceneError::Decode {
+            path: path.clone(),
+            source,
+        })?
+        .into_rgb8();
+    if img.dimensions() != (width, height) {
+        return Err(SceneError::Size {
+            got: img.dimensions(),
+            path,
+            view: name.to_string(),
+            want: (width, height),
+        });
+    }
+    Ok(img)
 }
 
 #[cfg(test)]
@@ -446,5 +503,18 @@ mod tests {
         RgbImage::new(4, 3).save(scenes.join("other.png")).unwrap();
         let e = scene_images(&scenes, [("", 4, 3)]).unwrap_err();
         assert!(matches!(e, SceneError::SeveralPngs { count: 2, .. }));
+        // The views that have an image: `side` has none, which is no error while `top` has.
+        let a = image::open(scenes.join("top.png")).unwrap().into_rgb8();
+        let got = scene_images_seen(&dir.path().join("s"), [("top", 4, 3), ("side", 4, 3)]);
+        assert_eq!(got.unwrap(), vec![Some(a), None]);
+        let e = scene_images_seen(&scenes, [("side", 4, 3), ("front", 4, 3)]).unwrap_err();
+        assert!(
+            matches!(&e, SceneError::NoView { expected, .. } if expected.len() == 2),
+            "{e}"
+        );
+        assert!(e.to_string().contains("side.png") && e.to_string().contains("front.png"));
+        // An image that is there is still checked.
+        let e = scene_images_seen(&scenes, [("top", 5, 3), ("side", 4, 3)]).unwrap_err();
+        assert!(matches!(e, SceneError::Size { .. }), "{e}");
     }
 }

@@ -224,8 +224,8 @@ fn thesis_metrics_bake_from_a_generated_set() {
     }
 }
 
-/// `roadmap plan --self-contact` on a body-schema set (an empty obstacle scene: `plan` needs
-/// one image per view, and the body set's scenes show only the `arm` view): the poses it removes
+/// `roadmap plan --self-contact` on a body-schema set (with an empty obstacle scene, so that
+/// both runs plan with the same edge checks): the poses it removes
 /// are the ones whose arm lies over the body (checked against the generator's truth, which
 /// the product never reads), and the paths it plans keep off them.
 #[test]
@@ -358,5 +358,179 @@ fn self_contact_poses_are_removed_and_kept_off_the_paths() {
         .count();
     eprintln!(
         "self-contact: removed {removed} of {truly}; path nodes in contact {in_contact} of {on_path} (without the option: {through})"
+    );
+}
+
+/// `roadmap plan --obstacles <scene>` on a body-schema set, whose scenes hold an obstacle image
+/// for the `arm` view only: the obstacle rule applies over the views that have an image, so
+/// the poses removed are exactly those whose `arm` mask overlaps the obstacle pixel by pixel
+/// (a brute-force check on the bits, not the RLE merge walk), the `hand` view (no image)
+/// never frees one, and every pose on the paths is clear of the obstacle by the generator's
+/// truth. A folder with an image for no view is an error naming the files expected.
+#[test]
+fn obstacles_seen_in_the_arm_view_only_remove_the_arm_overlaps() {
+    use std::process::Command;
+    use visual_roadmap_worlds::body::{BodyConfig, BodySet, Palette, generate_body};
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    generate_body(&BodyConfig {
+        count: 500,
+        age: 1,
+        size: 128,
+        seed: 7,
+        palette: Palette::Standard,
+        noise: 0.0,
+        out: set.clone(),
+        overwrite: false,
+    })
+    .unwrap();
+    let roadmap = dir.path().join("body.roadmap.ron");
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let roadmap_cmd = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_roadmap"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let out = roadmap_cmd(&["bake", &s(&set), "-k", "10", "-q", "-o", &s(&roadmap)]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = Roadmap::load(&roadmap).unwrap();
+    let names: Vec<String> = (0..r.len() as u32).map(|u| r.name(u).to_string()).collect();
+    let scene = set.join("scenes/window");
+    assert!(!scene.join("obstacle_scene/hand.png").exists());
+
+    // Brute force over the `arm` view: the obstacle's pixels (the scene against the bare
+    // floor) and each node's baked arm mask, pixel by pixel.
+    let arm = r.views().iter().position(|v| v.name == "arm").unwrap();
+    assert_eq!(r.views().len(), 2, "both views baked");
+    let bg = image::open(set.join("background/arm.png"))
+        .unwrap()
+        .into_rgb8();
+    let img = image::open(scene.join("obstacle_scene/arm.png"))
+        .unwrap()
+        .into_rgb8();
+    let obstacle = visual_roadmap::collision::scene::obstacle_mask(
+        &img,
+        &bg,
+        visual_roadmap::export::mask_threshold(&r),
+    )
+    .unwrap()
+    .to_bits();
+    let masks = r.masks().unwrap();
+    let brute: Vec<bool> = (0..r.len() as u32)
+        .map(|u| {
+            let m = masks.get(u, arm).to_bits();
+            m.iter().zip(&obstacle).any(|(a, b)| *a && *b)
+        })
+        .collect();
+    let brute_removed = brute.iter().filter(|&&b| b).count();
+    assert!(
+        brute_removed > 20 && brute_removed < r.len() / 2,
+        "{brute_removed} of {} poses overlap the bar",
+        r.len()
+    );
+    // The core's free space (shared by plan, export and reach) removes exactly those.
+    let (csv, free_count) = visual_roadmap::export::free_csv(&r, &[scene.clone()]).unwrap();
+    for (u, line) in csv.lines().skip(1).enumerate() {
+        let (name, free) = line.split_once(',').unwrap();
+        assert_eq!(name, names[u]);
+        assert_eq!(
+            free == "true",
+            !brute[u],
+            "{name}: free {free}, overlaps {}",
+            brute[u]
+        );
+    }
+    assert_eq!(free_count, r.len() - brute_removed);
+
+    // Paths between random free poses: every pose on them clear of the bar by the truth.
+    let body = BodySet::open(&set).unwrap();
+    let window = body.scene("window").unwrap();
+    let free: Vec<u32> = (0..r.len() as u32)
+        .filter(|&u| !brute[u as usize])
+        .collect();
+    let mut csv = String::from("from,to\n");
+    for i in 0..40 {
+        let a = free[(i * 37) % free.len()];
+        let b = free[(i * 101 + 13) % free.len()];
+        if a != b {
+            csv += &format!("{},{}\n", names[a as usize], names[b as usize]);
+        }
+    }
+    let queries = dir.path().join("pairs.csv");
+    std::fs::write(&queries, csv).unwrap();
+    let out = roadmap_cmd(&[
+        "plan",
+        &s(&roadmap),
+        "--queries",
+        &s(&queries),
+        "--obstacles",
+        &s(&scene),
+        "--no-shortcut",
+    ]);
+    assert!(
+        matches!(out.status.code(), Some(0 | 2)),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(lines.len() >= 35, "{} answers", lines.len());
+    let mut found = 0;
+    let mut poses = 0;
+    for line in &lines {
+        assert_eq!(
+            line["free_nodes"].as_u64().unwrap() as usize,
+            r.len() - brute_removed
+        );
+        let Some(path) = line["path"].as_array() else {
+            continue;
+        };
+        found += 1;
+        for step in path {
+            let name = step["image"].as_str().unwrap();
+            let u = r.node_named(name).unwrap();
+            poses += 1;
+            assert!(
+                !body.truth().obstacle_contact(r.pose(u), window),
+                "{name} on a path touches the bar (truth)"
+            );
+        }
+    }
+    assert!(
+        found * 2 >= lines.len(),
+        "{found} of {} paths found",
+        lines.len()
+    );
+    eprintln!(
+        "window: {brute_removed} of {} poses removed; {found} paths, {poses} poses clear of the bar",
+        r.len()
+    );
+
+    // A folder with no obstacle image for any view: a clear error naming the files.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(empty.join("obstacle_scene")).unwrap();
+    let out = roadmap_cmd(&[
+        "plan",
+        &s(&roadmap),
+        "--from",
+        &names[free[0] as usize],
+        "--to",
+        &names[free[1] as usize],
+        "--obstacles",
+        &s(&empty),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("no obstacle scene for any view") && err.contains("arm.png"),
+        "{err}"
     );
 }

@@ -7,9 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 
-use visual_roadmap::collision::scene::obstacle_mask;
 use visual_roadmap::graph::NodeId;
-use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::planning::Endpoint;
 use visual_roadmap::reach::{BodySchema, ReachError, ReachOptions};
 use visual_roadmap::roadmap::Roadmap;
@@ -97,29 +95,10 @@ pub fn run(args: &ReachArgs) -> Result<()> {
         )
     })?;
     let view = schema.view(&args.view)?;
-    let obstacle = match &args.obstacles {
-        None => None,
-        Some(dir) => {
-            let path = dir.join("obstacle_scene").join("arm.png");
-            let scene = image::open(&path)
-                .with_context(|| {
-                    format!(
-                        "reading {} (an obstacle folder holds obstacle_scene/arm.png, e.g. <set>/scenes/window)",
-                        path.display()
-                    )
-                })?
-                .into_rgb8();
-            let set = ImageSet::open(r.image_set_path())?;
-            let arm = set.view_index("arm").context("the set has no `arm` view")?;
-            let bg = set
-                .load_background(arm)?
-                .context("the set has no background/arm.png")?;
-            let m = obstacle_mask(&scene, &bg, visual_roadmap::collision::DEFAULT_THRESHOLD)
-                .with_context(|| format!("{}", path.display()))?;
-            Some(m)
-        }
+    let rs = match &args.obstacles {
+        None => schema.scene(None)?,
+        Some(dir) => schema.scene_in(dir)?,
     };
-    let rs = schema.scene(obstacle.as_ref())?;
     let from = start(&args.from, &r)?;
     let t = std::time::Instant::now();
     let res = schema.reach(&rs, &from, &target, view);

@@ -277,18 +277,11 @@ pub fn measure_reach(
     let schema = BodySchema::open(roadmap, options)?;
     let v = schema.view(view)?;
     let scene_idx = scene.map(|s| body.scene(s)).transpose()?;
+    let rs = match scene {
+        None => schema.scene(None)?,
+        Some(s) => schema.scene_in(&dir.join("scenes").join(s))?,
+    };
     let renderer = BodyRenderer::new(body.world());
-    let obstacle = scene_idx.map(|s| {
-        let sc = &renderer.scenes()[s];
-        let bg = renderer.background();
-        visual_roadmap::collision::scene::obstacle_mask(
-            &sc.image,
-            bg,
-            visual_roadmap::collision::DEFAULT_THRESHOLD,
-        )
-    });
-    let obstacle = obstacle.transpose()?;
-    let rs = schema.scene(obstacle.as_ref())?;
     let hw = body.world().hand_width();
     let bview = if view == "hand" {
         BodyView::Hand

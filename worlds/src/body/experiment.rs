@@ -13,7 +13,7 @@
 //!   body, each edge met that is bad (refused by the local planner, or colliding when the
 //!   path is executed) taken out of the graph, and the bad-edge rate after.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
@@ -26,10 +26,7 @@ use super::render::{BodyRenderer, BodyView};
 use super::truth::{BodySet, BodyTruth};
 use super::world::JOINT_LIMITS;
 use super::{BodyConfig, Palette, generate_body};
-use visual_roadmap::collision::RleMask;
-use visual_roadmap::collision::scene::obstacle_mask;
 use visual_roadmap::graph::NodeId;
-use visual_roadmap::imageset::ImageSet;
 use visual_roadmap::planning::Endpoint;
 use visual_roadmap::reach::{BodySchema, ReachOptions, ReachScene};
 use visual_roadmap::repr::{MetricSpec, PixelSpec, WeightedMetric};
@@ -341,31 +338,6 @@ pub fn run_body_experiment(
     })
 }
 
-/// The scene's obstacle in the `arm` view of the set at `dir`, from its own images
-/// (`scenes/<scene>/obstacle_scene/arm.png` against `background/arm.png`).
-fn scene_obstacle(dir: &Path, scene: &str) -> Result<RleMask, EvalError> {
-    let path = dir
-        .join("scenes")
-        .join(scene)
-        .join("obstacle_scene")
-        .join("arm.png");
-    let img = image::open(&path)
-        .map_err(|e| EvalError::Set(format!("cannot read {}: {e}", path.display())))?
-        .into_rgb8();
-    let set = ImageSet::open(dir)?;
-    let arm = set
-        .view_index("arm")
-        .ok_or_else(|| EvalError::Set(format!("{} has no `arm` view", dir.display())))?;
-    let bg = set
-        .load_background(arm)?
-        .ok_or_else(|| EvalError::Set(format!("{} has no background/arm.png", dir.display())))?;
-    Ok(obstacle_mask(
-        &img,
-        &bg,
-        visual_roadmap::collision::DEFAULT_THRESHOLD,
-    )?)
-}
-
 /// Per edge of the schema's graph with both ends free: (u, v, collides at this age by the
 /// truth).
 fn free_edges(
@@ -430,8 +402,7 @@ fn run_growing(
         let truth = body.truth();
         let scene = body.scene(&o.scene)?;
         let mut schema = BodySchema::open_with_set(&roadmap, dir, ReachOptions::default())?;
-        let obstacle = scene_obstacle(dir, &o.scene)?;
-        let rs = schema.scene(Some(&obstacle))?;
+        let rs = schema.scene_in(&dir.join("scenes").join(&o.scene))?;
         let nodes = roadmap.len();
         let sc = (0..nodes as NodeId)
             .filter(|&u| schema.in_self_contact(u))
