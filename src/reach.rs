@@ -752,7 +752,25 @@ impl ReachPlanner<'_> {
         }
         let mut last_err = None;
         let mut found = None;
+        // From a free start node, the candidates no path of free nodes and edges not known
+        // to be unsafe leads to cannot be reached: the lazy search would only exhaust the
+        // start's component to learn it (the slow queries: the nearest images of a target in
+        // a pocket the start cannot reach are usually all there). They are skipped; the
+        // component is found again after each failure, as that failure's edge checks may
+        // have cut it. The candidate reached is the same.
+        let start_node = match *from {
+            Endpoint::Node(u) if (u as usize) < d.len() && scene.free.is_free(u) => Some(u),
+            _ => None,
+        };
+        let mut component: Option<Vec<bool>> = None;
         for &(g, _) in &candidates {
+            if let Some(u) = start_node {
+                let c = component.get_or_insert_with(|| self.component_of(u));
+                if !c[g as usize] {
+                    last_err = Some(PlanError::NoFreePath { from: u, to: g });
+                    continue;
+                }
+            }
             match self.planner.plan(from, &Endpoint::Node(g)) {
                 Ok(p) => {
                     found = Some(p);
@@ -762,7 +780,10 @@ impl ReachPlanner<'_> {
                     e @ (PlanError::NoFreePath { .. }
                     | PlanError::NotConnected { .. }
                     | PlanError::GoalInCollision { .. }),
-                ) => last_err = Some(e),
+                ) => {
+                    last_err = Some(e);
+                    component = None;
+                }
                 Err(e) => return Err(e.into()),
             }
         }
@@ -787,6 +808,34 @@ impl ReachPlanner<'_> {
             edges_checked: path.edges_checked,
             path: path.nodes,
         })
+    }
+
+    /// The nodes a path of free nodes over edges not found unsafe so far leads to from the
+    /// free node `u` (a depth-first walk of the graph).
+    ///
+    /// # Complexity
+    /// O(n + m).
+    fn component_of(&self, u: NodeId) -> Vec<bool> {
+        let graph = &self.schema.graph;
+        let (offsets, targets, _) = graph.as_csr();
+        let cache = self.planner.edge_cache();
+        let free = &self.scene.free;
+        let mut seen = vec![false; graph.node_count()];
+        seen[u as usize] = true;
+        let mut stack = vec![u];
+        while let Some(a) = stack.pop() {
+            let (lo, hi) = (
+                offsets[a as usize] as usize,
+                offsets[a as usize + 1] as usize,
+            );
+            for (slot, &b) in targets[lo..hi].iter().enumerate() {
+                if !seen[b as usize] && free.is_free(b) && !cache.slot_is_unsafe(lo + slot) {
+                    seen[b as usize] = true;
+                    stack.push(b);
+                }
+            }
+        }
+        seen
     }
 
     /// Edges the local planner has found unsafe so far (each once, `(a, b)` with `a < b`).

@@ -94,6 +94,9 @@ fn main() {
         let (mut whole, mut dist, mut search, mut warm_ms) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut found, mut edges) = (0, 0);
+        // Per cold query: (ms, search ms, edges checked, path nodes, rank of the end among
+        // the free images nearest the target: > 0 when nearer ones could not be reached).
+        let mut per_query: Vec<(f64, f64, usize, usize, usize)> = Vec::new();
         let mut k = 0u64;
         while whole.len() < TARGETS {
             k += 1;
@@ -115,9 +118,32 @@ fn main() {
             dist.push((t1 - t0).as_secs_f64() * 1e3);
             search.push((t2 - t1).as_secs_f64() * 1e3);
             whole.push((t2 - t0).as_secs_f64() * 1e3);
-            if let Ok(r) = &r {
-                found += 1;
-                edges += r.edges_checked;
+            let rank = |last: NodeId| {
+                let dl = d[last as usize];
+                (0..d.len())
+                    .filter(|&u| rs.free.is_free(u as NodeId) && d[u] < floor)
+                    .filter(|&u| d[u] < dl || (d[u] == dl && (u as NodeId) < last))
+                    .count()
+            };
+            match &r {
+                Ok(r) => {
+                    found += 1;
+                    edges += r.edges_checked;
+                    per_query.push((
+                        (t2 - t0).as_secs_f64() * 1e3,
+                        (t2 - t1).as_secs_f64() * 1e3,
+                        r.edges_checked,
+                        r.path.len(),
+                        rank(*r.path.last().expect("a path")),
+                    ));
+                }
+                Err(_) => per_query.push((
+                    (t2 - t0).as_secs_f64() * 1e3,
+                    (t2 - t1).as_secs_f64() * 1e3,
+                    0,
+                    0,
+                    usize::MAX,
+                )),
             }
             // Warm: one planner for all queries, edge checks kept.
             let t = Instant::now();
@@ -140,5 +166,20 @@ fn main() {
         stats("  target distances (all images)", &mut dist);
         stats("  search and edge checks", &mut search);
         stats("query, warm (edge checks kept)", &mut warm_ms);
+        // The slowest 5 %: what their searches did.
+        per_query.sort_by(|a, b| b.0.total_cmp(&a.0));
+        println!(
+            "  slowest {} cold queries (ms whole / search, edges checked, path nodes, end's rank among the nearest free images):",
+            TARGETS / 20
+        );
+        for &(ms, sm, e, nodes, rank) in per_query.iter().take(TARGETS / 20) {
+            if rank == usize::MAX {
+                println!("    {ms:7.2} / {sm:7.2} ms: not reached");
+            } else {
+                println!(
+                    "    {ms:7.2} / {sm:7.2} ms: {e} edges checked, {nodes} nodes, end rank {rank}"
+                );
+            }
+        }
     }
 }
