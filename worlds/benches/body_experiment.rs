@@ -4,7 +4,8 @@
 //! wall and process CPU time.
 //!
 //! `cargo bench -p visual_roadmap_worlds --bench body_experiment` (`-- 3000` for a smaller
-//! largest size, `-- growing` for the growing-body table alone).
+//! largest size, `-- growing` for the growing-body table alone, `-- swatting` for the
+//! swatting table alone).
 
 use std::time::Instant;
 
@@ -20,6 +21,8 @@ fn main() {
     let tmp = tempfile::tempdir().expect("temp dir");
     // `-- growing`: the growing-body table alone.
     let growing_only = std::env::args().any(|a| a == "growing");
+    // `-- swatting`: the swatting table alone.
+    let swatting_only = std::env::args().any(|a| a == "swatting");
     let mut sizes = if growing_only {
         Vec::new()
     } else {
@@ -29,7 +32,7 @@ fn main() {
     let o = BodyExperimentOptions {
         work: tmp.path().join("work"),
         sizes,
-        growing: n,
+        growing: if swatting_only { 0 } else { n },
         ..BodyExperimentOptions::default()
     };
     let t = Instant::now();

@@ -3,7 +3,7 @@
 
 use visual_roadmap::graph::NodeId;
 use visual_roadmap_worlds::body::BodySet;
-use visual_roadmap_worlds::body::eval::{bake_body, hand_path_shape};
+use visual_roadmap_worlds::body::eval::{bake_body, hand_path_shape, turning_at_scale};
 use visual_roadmap_worlds::body::experiment::{
     BodyExperimentOptions, Manifold, format_report, run_body_experiment,
 };
@@ -21,6 +21,34 @@ fn hand_path_shape_of_analytic_paths() {
     let s = hand_path_shape(&[[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 1.0]]);
     assert!((s.turning_deg - 90.0).abs() < 1e-9 && s.turns == 1);
     assert!((s.straight - 2f64.sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn turning_at_scale_of_analytic_paths() {
+    // A straight line with a fine zigzag: every point turns, the line does not.
+    let zigzag: Vec<[f64; 2]> = (0..=100)
+        .map(|i| [i as f64 * 0.01, if i % 2 == 0 { 0.001 } else { -0.001 }])
+        .collect();
+    assert!(hand_path_shape(&zigzag).turning_deg > 2000.0);
+    let t = turning_at_scale(&zigzag, 0.1);
+    assert!(t < 25.0, "{t}");
+    // A quarter circle turns 90 degrees however it is sampled (less one chord's angle).
+    let arc: Vec<[f64; 2]> = (0..=1000)
+        .map(|i| {
+            let a = std::f64::consts::FRAC_PI_2 * i as f64 / 1000.0;
+            [a.cos(), a.sin()]
+        })
+        .collect();
+    let t = turning_at_scale(&arc, 0.1);
+    assert!((80.0..=90.0).contains(&t), "{t}");
+    // A right-angle corner: cut by the resampling, still 90 degrees in all.
+    let corner = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
+    assert!((turning_at_scale(&corner, 0.3) - 90.0).abs() < 1e-9);
+    // No scale: the points as they are.
+    assert_eq!(
+        turning_at_scale(&zigzag, 0.0),
+        hand_path_shape(&zigzag).turning_deg
+    );
 }
 
 #[test]

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::render::{BodyRenderer, BodyView};
-use super::truth::BodySet;
+use super::truth::{BodySet, BodyTruth};
 use super::world::JOINT_LIMITS;
 use visual_roadmap::bake::{
     BakeOptions, BuilderChoice, MaskChoice, NoProgress, WeightChoice, bake,
@@ -251,10 +251,21 @@ pub struct ReachFigures {
     /// total turning divided by the number of turns, degrees (a smooth path turns little at
     /// each node).
     pub mean_turning_per_step_deg: f64,
+    /// Mean, over the reaches found, of the turning of the hand's trajectory at the hand's
+    /// scale ([`turning_at_scale`]: the trajectory the agent follows, joints interpolated
+    /// between the path's poses, resampled every half hand width), degrees.
+    pub mean_turning_hand_scale_deg: f64,
+    /// Mean, over the reaches found that move the hand, of that turning per hand width the
+    /// hand travels, degrees.
+    pub mean_turning_per_hand_width_deg: f64,
     /// Mean path nodes over the reaches found.
     pub mean_nodes: f64,
     /// Why reaches failed (first few).
     pub failures: Vec<String>,
+    /// The paths through the body or an obstacle (truth, 1 degree), first few: the reach,
+    /// its first colliding edge, where on it the truth finds the collision, and what the
+    /// images showed at its ends.
+    pub bad_path_records: Vec<String>,
 }
 
 /// Reaches to `targets` hand (or arm) images of random poses not in the roadmap whose own
@@ -309,9 +320,13 @@ pub fn measure_reach(
         mean_hand_straight: 0.0,
         mean_turning_deg: 0.0,
         mean_turning_per_step_deg: 0.0,
+        mean_turning_hand_scale_deg: 0.0,
+        mean_turning_per_hand_width_deg: 0.0,
         mean_nodes: 0.0,
         failures: Vec::new(),
+        bad_path_records: Vec::new(),
     };
+    let mut moved = 0usize;
     let mut errors = Vec::new();
     let mut total_ms = 0.0;
     let mut turned = 0usize;
@@ -354,24 +369,80 @@ pub fn measure_reach(
             fig.mean_turning_per_step_deg += shape.turning_deg / shape.turns as f64;
             turned += 1;
         }
+        let trajectory = hand_trajectory(truth, r.path.iter().map(|&u| roadmap.pose(u)));
+        let scaled = turning_at_scale(&trajectory, hw / 2.0);
+        fig.mean_turning_hand_scale_deg += scaled;
+        let travelled = hand_path_shape(&trajectory).length;
+        if travelled > 1e-9 {
+            fig.mean_turning_per_hand_width_deg += scaled * hw / travelled;
+            moved += 1;
+        }
         fig.mean_nodes += r.path.len() as f64;
         let (a, b) = (truth.hand_position(&r.end_pose), truth.hand_position(&q));
         let err = (a[0] - b[0]).hypot(a[1] - b[1]);
         errors.push(err / hw);
         fig.within_hand_width += (err <= hw) as usize;
-        let mut bad = r
+        let bad_node = r
             .path
             .iter()
-            .any(|&u| truth.collides(roadmap.pose(u), scene_idx));
+            .find(|&&u| truth.collides(roadmap.pose(u), scene_idx));
+        let mut bad = bad_node.is_some();
+        let mut first_bad_edge = None;
         for w in r.path.windows(2) {
             fig.edges += 1;
-            if truth
-                .edge_first_collision(roadmap.pose(w[0]), roadmap.pose(w[1]), scene_idx)
-                .is_some()
+            if let Some(at) =
+                truth.edge_first_collision(roadmap.pose(w[0]), roadmap.pose(w[1]), scene_idx)
             {
                 fig.bad_edges += 1;
                 bad = true;
+                first_bad_edge.get_or_insert((w[0], w[1], at));
             }
+        }
+        if bad && fig.bad_path_records.len() < 5 {
+            let pose = |u: NodeId| {
+                let p = roadmap.pose(u);
+                format!(
+                    "{} ({:.1}, {:.1}, {:.1})",
+                    roadmap.name(u),
+                    p[0],
+                    p[1],
+                    p[2]
+                )
+            };
+            let mut rec = format!(
+                "target {k}: path of {} nodes from {} to {}",
+                r.path.len(),
+                pose(start),
+                pose(*r.path.last().expect("a path"))
+            );
+            if let Some(&u) = bad_node {
+                rec += &format!("; node {} collides (truth)", pose(u));
+            }
+            if let Some((a, b, at)) = first_bad_edge {
+                let steps = BodyTruth::interpolate(roadmap.pose(a), roadmap.pose(b));
+                let q = &steps[at];
+                let what = if truth.self_contact(q) {
+                    "the body"
+                } else {
+                    "the obstacle"
+                };
+                rec += &format!(
+                    "; edge {} -- {} meets {what} at step {at} of {} ({:.1}, {:.1}, {:.1}), {} steps in contact; body pixels changed in the images at its ends: {} / {}",
+                    pose(a),
+                    pose(b),
+                    steps.len() - 1,
+                    q[0],
+                    q[1],
+                    q[2],
+                    steps
+                        .iter()
+                        .filter(|q| truth.collides(q, scene_idx))
+                        .count(),
+                    schema.changed_pixels()[a as usize],
+                    schema.changed_pixels()[b as usize]
+                );
+            }
+            fig.bad_path_records.push(rec);
         }
         fig.bad_paths += bad as usize;
     }
@@ -385,8 +456,63 @@ pub fn measure_reach(
     fig.mean_hand_straight /= found;
     fig.mean_turning_deg /= found;
     fig.mean_turning_per_step_deg /= turned.max(1) as f64;
+    fig.mean_turning_hand_scale_deg /= found;
+    fig.mean_turning_per_hand_width_deg /= moved.max(1) as f64;
     fig.mean_nodes /= found;
     Ok(fig)
+}
+
+/// The hand's trajectory through `poses` as the agent follows it (thesis ch. 5, "Swatting":
+/// "trajectories followed by the agent in the workspace"): the joints move linearly between
+/// consecutive poses ([`BodyTruth::interpolate`], 1 degree steps), and the hand's position
+/// (truth) at every step, from the first pose to the last.
+pub fn hand_trajectory<'a>(
+    truth: &BodyTruth,
+    poses: impl IntoIterator<Item = &'a [f64]>,
+) -> Vec<[f64; 2]> {
+    let poses: Vec<&[f64]> = poses.into_iter().collect();
+    let mut out = Vec::new();
+    if let Some(first) = poses.first() {
+        out.push(truth.hand_position(first));
+    }
+    for w in poses.windows(2) {
+        for q in BodyTruth::interpolate(w[0], w[1]).iter().skip(1) {
+            out.push(truth.hand_position(q));
+        }
+    }
+    out
+}
+
+/// The total turning (degrees) of the path through `points` seen at the scale `step`: the
+/// path is resampled every `step` of its arc length (the first point, then one point each
+/// `step` along it, then the last), and the angles between consecutive chords are summed
+/// ([`hand_path_shape`]). Wiggles much smaller than `step` hardly count; turns at that
+/// scale or larger count in full, however finely the path is sampled. A `step` of 0 or
+/// less gives the turning of the points as they are.
+pub fn turning_at_scale(points: &[[f64; 2]], step: f64) -> f64 {
+    if step <= 0.0 || points.len() < 3 {
+        return hand_path_shape(points).turning_deg;
+    }
+    let mut out = vec![points[0]];
+    // Arc length still to go to the next sample.
+    let mut to_go = step;
+    for w in points.windows(2) {
+        let d = [w[1][0] - w[0][0], w[1][1] - w[0][1]];
+        let l = d[0].hypot(d[1]);
+        let mut at = 0.0;
+        while l - at >= to_go {
+            at += to_go;
+            let t = at / l;
+            out.push([w[0][0] + t * d[0], w[0][1] + t * d[1]]);
+            to_go = step;
+        }
+        to_go -= l - at;
+    }
+    let last = *points.last().expect("at least 3 points");
+    if out.last() != Some(&last) {
+        out.push(last);
+    }
+    hand_path_shape(&out).turning_deg
 }
 
 /// Length, straight distance and total turning of a hand path.

@@ -159,6 +159,13 @@ pub struct SwattingRow {
     pub mean_turning_deg: f64,
     /// Mean turning per step of the hand path, degrees.
     pub mean_turning_per_step_deg: f64,
+    /// Mean turning of the hand's trajectory at the hand's scale, degrees
+    /// ([`super::eval::turning_at_scale`], every half hand width).
+    pub mean_turning_hand_scale_deg: f64,
+    /// Mean of that turning per hand width travelled, degrees.
+    pub mean_turning_per_hand_width_deg: f64,
+    /// Paths through the body: what the first few met ([`super::eval::ReachFigures`]).
+    pub bad_path_records: Vec<String>,
     /// Mean path nodes.
     pub mean_nodes: f64,
     /// Paths through the body (truth at 1 degree).
@@ -272,6 +279,22 @@ pub fn run_body_experiment(
     if o.k == 0 || o.targets == 0 {
         return Err(EvalError::Set("-k and --targets must be at least 1".into()));
     }
+    if let Some(&n) = o.sizes.iter().find(|&&n| n < 2) {
+        return Err(EvalError::Set(format!(
+            "--sizes {n}: a roadmap needs at least 2 poses"
+        )));
+    }
+    if o.growing >= 2 {
+        // The scene is checked before any set is generated.
+        let world = super::world::BodyWorld::new(1, o.size, 1, o.seed, Palette::Standard, 0.0);
+        if !world.scenes.iter().any(|s| s.name == o.scene) {
+            return Err(super::BodyError::UnknownScene {
+                name: o.scene.clone(),
+                available: world.scenes.iter().map(|s| s.name.clone()).collect(),
+            }
+            .into());
+        }
+    }
     std::fs::create_dir_all(&o.work)
         .map_err(|e| EvalError::Set(format!("cannot create {}: {e}", o.work.display())))?;
     let t = Instant::now();
@@ -318,9 +341,18 @@ pub fn run_body_experiment(
                 mean_hand_straight: f.mean_hand_straight,
                 mean_turning_deg: f.mean_turning_deg,
                 mean_turning_per_step_deg: f.mean_turning_per_step_deg,
+                mean_turning_hand_scale_deg: f.mean_turning_hand_scale_deg,
+                mean_turning_per_hand_width_deg: f.mean_turning_per_hand_width_deg,
                 mean_nodes: f.mean_nodes,
                 bad_paths: f.bad_paths,
+                bad_path_records: f.bad_path_records.clone(),
             });
+            for rec in &f.bad_path_records {
+                progress(&format!(
+                    "swatting: {n} poses, {}: bad path: {rec}",
+                    m.name()
+                ));
+            }
         }
     }
     let swatting_seconds = t.elapsed().as_secs_f64();
@@ -558,6 +590,13 @@ fn run_update(
     })
 }
 
+/// The columns of the swatting table [`format_report`] prints (docs/body-schema.md names the
+/// same).
+pub const SWATTING_HEADER: &str = "| poses | manifold | reached | within one hand width | median error (hand widths) | hand path / straight | turning per step (deg) | turning at the hand's scale: total / per hand width (deg) | path nodes | paths through the body (1 degree) |";
+
+/// The columns of the growing-body table [`format_report`] prints.
+pub const GROWING_HEADER: &str = "| age | removed: over the body | removed: obstacle | colliding (truth) | free edges | bad edges | bad rate | thesis | bad edges the local planner passes | age-1 free nodes kept: bad edges |";
+
 /// The report as the command prints it: the two tables.
 pub fn format_report(r: &BodyExperimentReport) -> String {
     use std::fmt::Write as _;
@@ -570,15 +609,12 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
         r.seed,
         r.swatting_seconds
     );
-    let _ = writeln!(
-        s,
-        "| poses | manifold | reached | within one hand width | median error (hand widths) | hand path / straight | turning total / per step (deg) | nodes | paths through the body |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "{SWATTING_HEADER}");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for x in &r.swatting {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.0} % | {:.2} | {:.3} / {:.3} | {:.0} / {:.1} | {:.1} | {} |",
+            "| {} | {} | {} | {:.0} % | {:.2} | {:.3} / {:.3} | {:.1} | {:.0} / {:.1} | {:.1} | {} |",
             x.poses,
             x.manifold.name(),
             x.reached,
@@ -586,8 +622,9 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
             x.median_error_hand_widths,
             x.mean_hand_path,
             x.mean_hand_straight,
-            x.mean_turning_deg,
             x.mean_turning_per_step_deg,
+            x.mean_turning_hand_scale_deg,
+            x.mean_turning_per_hand_width_deg,
             x.mean_nodes,
             x.bad_paths
         );
@@ -598,10 +635,7 @@ pub fn format_report(r: &BodyExperimentReport) -> String {
             "\nGrowing body (thesis ch. 5): the age-1 roadmap's graph ({} poses) with each age's images, scene `{}` ({:.1} s)",
             g.poses, g.scene, g.seconds
         );
-        let _ = writeln!(
-            s,
-            "| age | removed: over the body | removed: obstacle | colliding (truth) | free edges | bad edges | bad rate | thesis | bad edges the local planner passes | age-1 nodes kept: bad edges |"
-        );
+        let _ = writeln!(s, "{GROWING_HEADER}");
         let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
         for a in &g.ages {
             let _ = writeln!(
