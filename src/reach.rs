@@ -133,7 +133,7 @@ pub enum ReachError {
     Plan(#[from] PlanError),
     /// An obstacle folder could not be read ([`crate::export::obstacles`]).
     #[error(transparent)]
-    Obstacles(#[from] crate::export::ExportError),
+    Obstacles(Box<crate::export::ExportError>),
     /// An obstacle folder has no image for the `arm` view, the one reach checks.
     #[error(
         "{} has no obstacle image for the `arm` view: reach checks the arm against obstacles in the `arm` view, so the folder needs obstacle_scene/arm.png (e.g. <set>/scenes/window)",
@@ -143,6 +143,12 @@ pub enum ReachError {
         /// The obstacle folder.
         folder: std::path::PathBuf,
     },
+}
+
+impl From<crate::export::ExportError> for ReachError {
+    fn from(e: crate::export::ExportError) -> Self {
+        ReachError::Obstacles(Box::new(e))
+    }
 }
 
 /// How a body schema is built and queried.

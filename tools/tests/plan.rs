@@ -434,7 +434,8 @@ fn obstacles_seen_in_the_arm_view_only_remove_the_arm_overlaps() {
         r.len()
     );
     // The core's free space (shared by plan, export and reach) removes exactly those.
-    let (csv, free_count) = visual_roadmap::export::free_csv(&r, &[scene.clone()]).unwrap();
+    let (csv, free_count) =
+        visual_roadmap::export::free_csv(&r, std::slice::from_ref(&scene)).unwrap();
     for (u, line) in csv.lines().skip(1).enumerate() {
         let (name, free) = line.split_once(',').unwrap();
         assert_eq!(name, names[u]);
