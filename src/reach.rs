@@ -131,6 +131,24 @@ pub enum ReachError {
     /// The start or another planning input is invalid.
     #[error(transparent)]
     Plan(#[from] PlanError),
+    /// An obstacle folder could not be read ([`crate::export::obstacles`]).
+    #[error(transparent)]
+    Obstacles(Box<crate::export::ExportError>),
+    /// An obstacle folder has no image for the `arm` view, the one reach checks.
+    #[error(
+        "{} has no obstacle image for the `arm` view: reach checks the arm against obstacles in the `arm` view, so the folder needs obstacle_scene/arm.png (e.g. <set>/scenes/window)",
+        folder.display()
+    )]
+    ArmUnseen {
+        /// The obstacle folder.
+        folder: std::path::PathBuf,
+    },
+}
+
+impl From<crate::export::ExportError> for ReachError {
+    fn from(e: crate::export::ExportError) -> Self {
+        ReachError::Obstacles(Box::new(e))
+    }
 }
 
 /// How a body schema is built and queried.
@@ -377,6 +395,31 @@ impl<'r> BodySchema<'r> {
             edge_obstacle: ObstacleMasks::new(vec![grown]),
             free,
         })
+    }
+
+    /// [`BodySchema::scene`] with the obstacle of the scene folder `folder` (holding
+    /// `obstacle_scene/arm.png`, e.g. `<set>/scenes/window`), loaded as `roadmap plan` loads
+    /// it ([`crate::export::obstacles`]: the roadmap's mask threshold, its set's backgrounds,
+    /// cast shadows taken out, the obstacle rule over the views that have an image). Reach
+    /// checks the `arm` view, so that view must have one.
+    ///
+    /// # Errors
+    /// [`ReachError::Obstacles`] for a folder that cannot be read or has no image for any
+    /// view, [`ReachError::ArmUnseen`] when the `arm` view has none, else as
+    /// [`BodySchema::scene`].
+    pub fn scene_in(&self, folder: &std::path::Path) -> Result<ReachScene, ReachError> {
+        let backgrounds = crate::export::backgrounds(self.roadmap)?;
+        let (obstacle, _) = crate::export::obstacles(folder, self.roadmap, &backgrounds)?;
+        let arm = self
+            .roadmap
+            .views()
+            .iter()
+            .position(|v| v.name == "arm")
+            .filter(|&v| obstacle.sees(v))
+            .ok_or_else(|| ReachError::ArmUnseen {
+                folder: folder.to_path_buf(),
+            })?;
+        self.scene(Some(&obstacle.views[arm]))
     }
 
     /// Distances from `target` (an image of view `view`) to every node's image of that view,
@@ -715,7 +758,25 @@ impl ReachPlanner<'_> {
         }
         let mut last_err = None;
         let mut found = None;
+        // From a free start node, the candidates no path of free nodes and edges not known
+        // to be unsafe leads to cannot be reached: the lazy search would only exhaust the
+        // start's component to learn it (the slow queries: the nearest images of a target in
+        // a pocket the start cannot reach are usually all there). They are skipped; the
+        // component is found again after each failure, as that failure's edge checks may
+        // have cut it. The candidate reached is the same.
+        let start_node = match *from {
+            Endpoint::Node(u) if (u as usize) < d.len() && scene.free.is_free(u) => Some(u),
+            _ => None,
+        };
+        let mut component: Option<Vec<bool>> = None;
         for &(g, _) in &candidates {
+            if let Some(u) = start_node {
+                let c = component.get_or_insert_with(|| self.component_of(u));
+                if !c[g as usize] {
+                    last_err = Some(PlanError::NoFreePath { from: u, to: g });
+                    continue;
+                }
+            }
             match self.planner.plan(from, &Endpoint::Node(g)) {
                 Ok(p) => {
                     found = Some(p);
@@ -725,7 +786,10 @@ impl ReachPlanner<'_> {
                     e @ (PlanError::NoFreePath { .. }
                     | PlanError::NotConnected { .. }
                     | PlanError::GoalInCollision { .. }),
-                ) => last_err = Some(e),
+                ) => {
+                    last_err = Some(e);
+                    component = None;
+                }
                 Err(e) => return Err(e.into()),
             }
         }
@@ -750,6 +814,34 @@ impl ReachPlanner<'_> {
             edges_checked: path.edges_checked,
             path: path.nodes,
         })
+    }
+
+    /// The nodes a path of free nodes over edges not found unsafe so far leads to from the
+    /// free node `u` (a depth-first walk of the graph).
+    ///
+    /// # Complexity
+    /// O(n + m).
+    fn component_of(&self, u: NodeId) -> Vec<bool> {
+        let graph = &self.schema.graph;
+        let (offsets, targets, _) = graph.as_csr();
+        let cache = self.planner.edge_cache();
+        let free = &self.scene.free;
+        let mut seen = vec![false; graph.node_count()];
+        seen[u as usize] = true;
+        let mut stack = vec![u];
+        while let Some(a) = stack.pop() {
+            let (lo, hi) = (
+                offsets[a as usize] as usize,
+                offsets[a as usize + 1] as usize,
+            );
+            for (slot, &b) in targets[lo..hi].iter().enumerate() {
+                if !seen[b as usize] && free.is_free(b) && !cache.slot_is_unsafe(lo + slot) {
+                    seen[b as usize] = true;
+                    stack.push(b);
+                }
+            }
+        }
+        seen
     }
 
     /// Edges the local planner has found unsafe so far (each once, `(a, b)` with `a < b`).
