@@ -6,17 +6,12 @@
 //! no transform propagation, as in `avatars.rs`).
 
 use std::sync::Arc;
-use std::time::Duration;
 
-use bevy::asset::LoadState;
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::eye_head::EyeHeadConfig;
-use bevy_visual_roadmap::{
-    AvatarRig, IdleHeadMotion, RigBones, RigGaze, RigLod, RigLodFocus, RoadmapAsset,
-};
+use bevy_visual_roadmap::{AvatarRig, IdleHeadMotion, RigBones, RigGaze, RigLod, RigLodFocus};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
-#[path = "../tests/common/mod.rs"]
 mod common;
 
 const AVATARS: u32 = 10_000;
@@ -32,21 +27,7 @@ enum Crowd {
 }
 
 fn app_with(dir: &std::path::Path, crowd: Crowd, lod: bool) -> App {
-    let mut app = common::headless_app(Some(dir), Duration::from_micros(16_667));
-    let handle: Handle<RoadmapAsset> = app
-        .world()
-        .resource::<AssetServer>()
-        .load("grid.roadmap.ron");
-    for _ in 0..10_000 {
-        app.update();
-        if matches!(
-            app.world().resource::<AssetServer>().load_state(&handle),
-            LoadState::Loaded
-        ) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    let (mut app, handle) = common::crowd_app(dir);
     app.world_mut().resource_mut::<RigLod>().enabled = lod;
     let focus = Transform::from_xyz(100.0, 1.6, 100.0);
     app.world_mut()
@@ -89,17 +70,13 @@ fn app_with(dir: &std::path::Path, crowd: Crowd, lod: bool) -> App {
         bone(world, "RightEye", head, Quat::from_rotation_y(-0.1), 0.08);
     }
     // Bind the cursors and rigs, warm up.
-    for _ in 0..20 {
-        app.update();
-    }
+    common::warm_up(&mut app, 20);
     app
 }
 
 fn frames(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
-    common::yaw_pitch_grid(61, 31, 2.0, 0.0, true)
-        .save(dir.path().join("grid.roadmap.ron"))
-        .unwrap();
+    common::write_grid(dir.path());
     let mut group = c.benchmark_group("rigged_avatars_frame");
     group.throughput(Throughput::Elements(AVATARS as u64));
     for (name, crowd, lod) in [
@@ -109,8 +86,8 @@ fn frames(c: &mut Criterion) {
         ("idle_rig", Crowd::IdleRig, false),
         ("idle_rig_lod", Crowd::IdleRig, true),
     ] {
-        let mut app = app_with(dir.path(), crowd, lod);
-        group.bench_function(format!("{AVATARS}_{name}"), |b| b.iter(|| app.update()));
+        let name = format!("{AVATARS}_{name}");
+        common::bench_frame(&mut group, &name, || app_with(dir.path(), crowd, lod));
     }
     group.finish();
 }

@@ -439,13 +439,37 @@ pub struct RigState {
     weight: f32,
     /// Whether the rig has stepped since it bound (the weight starts at its target).
     started: bool,
-    pending_dt: f64,
+    /// The LOD period (a copy of the slot's, written when it changes).
     period: u32,
+    /// Whether the rig stepped this frame.
     updated: bool,
-    /// Whether something else (a clip) wrote a bone since the rig last did.
+}
+
+/// The crowd LOD's per-avatar fields, the only ones the every-frame pass reads and writes of
+/// an avatar not due this frame (16 bytes, apart from the [`RigState`], whose fields and
+/// bones are read only on update frames).
+#[derive(Component, Debug, Clone, Copy)]
+pub(crate) struct RigLodSlot {
+    /// Frame time since the rig last stepped, seconds.
+    pending_dt: f64,
+    /// The update period, frames.
+    period: u32,
+    /// Whether the rig stepped last frame (its [`RigState::updated`] is cleared this one).
+    updated: bool,
+    /// Whether something else (a clip) wrote a bone since the rig last did: skipped frames
+    /// put the last gaze back over the clip's pose.
     animated: bool,
-    /// This frame's idle gaze (`[yaw, pitch]` degrees), when the avatar has idle motion.
-    idle_gaze: Option<[f64; 2]>,
+}
+
+impl Default for RigLodSlot {
+    fn default() -> RigLodSlot {
+        RigLodSlot {
+            pending_dt: 0.0,
+            period: 1,
+            updated: false,
+            animated: false,
+        }
+    }
 }
 
 impl RigState {
@@ -607,11 +631,11 @@ pub(crate) fn bind_rigs(
                 }
                 out.commands
                     .entity(root)
-                    .insert((state, RigLids::default()));
+                    .insert((state, RigLids::default(), RigLodSlot::default()));
             }
             Err(problem) => {
                 if state.is_some() {
-                    out.commands.entity(root).remove::<RigState>();
+                    out.commands.entity(root).remove::<(RigState, RigLodSlot)>();
                 }
                 if out.warned.insert(root) {
                     match problem {
@@ -764,11 +788,8 @@ fn bind(
             right,
             weight: 0.0,
             started: false,
-            pending_dt: 0.0,
             period: 1,
             updated: false,
-            animated: false,
-            idle_gaze: None,
         },
         problems,
     ))
@@ -780,31 +801,26 @@ fn name_of(h: &Hierarchy, e: Entity) -> String {
         .map_or_else(|_| format!("entity {e}"), |n| format!("`{}`", n.as_str()))
 }
 
-/// What `drive_rigs` reads per avatar.
+/// What `drive_rigs` reads per avatar: the LOD's slot, position and mark on every frame,
+/// the rest only when the avatar is due (the items are fetched lazily).
 type RigItem = (
     Entity,
+    &'static mut RigLodSlot,
+    Option<&'static GlobalTransform>,
+    Has<RigHidden>,
     &'static AvatarRig,
     &'static RigWeight,
     &'static mut RigState,
     &'static mut RigLids,
-    Option<&'static GlobalTransform>,
-    Has<RigHidden>,
+    Option<&'static IdleHeadState>,
 );
-
-/// Rig, first (only with the idle member): this frame's idle gaze of every rigged avatar.
-pub(crate) fn take_idle_gaze(mut rigs: Query<(&mut RigState, &IdleHeadState)>) {
-    for (mut state, idle) in &mut rigs {
-        state.idle_gaze = idle.sample().is_some().then(|| {
-            let (y, p) = idle.angles_deg();
-            [y as f64, p as f64]
-        });
-    }
-}
 
 /// Rig: steps every bound rig (or every few frames under the LOD) and writes its bones'
 /// rotations and lids. Runs after bevy's `AnimationSystems` (the clips' poses of this
-/// frame) and before transform propagation.
-#[allow(clippy::too_many_arguments)]
+/// frame) and after the idle motion's `Writeback` (this frame's idle gaze), before
+/// transform propagation. An avatar not due this frame costs the pass its
+/// [`RigLodSlot`] and position; its rig state and bones are left alone (unless a clip
+/// animates them: then the last gaze goes back over the clip's pose).
 pub(crate) fn drive_rigs(
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
@@ -820,33 +836,57 @@ pub(crate) fn drive_rigs(
     };
     *frame = frame.wrapping_add(1);
     let focus = focus.iter().next().map(|g| g.translation());
-    for (root, rig, weight, mut state, mut lids, global, hidden) in &mut rigs {
-        let state = &mut *state;
-        state.pending_dt += dt;
-        state.period = match (focus, global) {
-            _ if hidden && lod.enabled => lod.max_period.max(1),
+    let hidden_period = lod.max_period.max(1);
+    for (root, mut slot, global, hidden, rig, weight, mut state, mut lids, idle) in &mut rigs {
+        let slot = &mut *slot;
+        slot.pending_dt += dt;
+        let period = match (focus, global) {
+            _ if hidden && lod.enabled => hidden_period,
             (Some(f), Some(g)) if lod.enabled => lod.period(g.translation().distance(f)),
             _ => 1,
         };
-        let due = state.period <= 1 || (frame.wrapping_add(root.index_u32())) % state.period == 0;
-        let gaze = match rig.gaze {
-            RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
-            RigGaze::Idle => state.idle_gaze,
+        if period != slot.period {
+            slot.period = period;
+            state.period = period;
+        }
+        let due = period <= 1 || (frame.wrapping_add(root.index_u32())) % period == 0;
+        let gaze = if due {
+            match rig.gaze {
+                RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
+                RigGaze::Idle => idle.filter(|i| i.sample().is_some()).map(|i| {
+                    let (y, p) = i.angles_deg();
+                    [y as f64, p as f64]
+                }),
+            }
+        } else {
+            None
         };
-        state.updated = false;
+        let stepped_before = slot.updated;
+        slot.updated = gaze.is_some();
         let ok = match gaze {
-            Some(gaze) if due => {
-                let step = state.pending_dt;
-                state.pending_dt = 0.0;
+            Some(gaze) => {
+                let step = slot.pending_dt;
+                slot.pending_dt = 0.0;
+                let state = &mut *state;
                 state.updated = true;
                 step_rig(rig, weight, state, gaze, step, &mut lids, &mut transforms)
+                    .map(|animated| slot.animated = animated)
             }
-            _ if state.animated => reapply(rig.mode, state, &mut transforms),
-            _ => true,
+            None => {
+                if stepped_before {
+                    state.updated = false;
+                }
+                if slot.animated {
+                    reapply(rig.mode, &mut state, &mut transforms)
+                        .map(|animated| slot.animated |= animated)
+                } else {
+                    Some(())
+                }
+            }
         };
-        if !ok {
+        if ok.is_none() {
             // A bone is gone (despawned): bind again.
-            commands.entity(root).remove::<RigState>();
+            commands.entity(root).remove::<(RigState, RigLodSlot)>();
         }
     }
 }
@@ -863,7 +903,8 @@ fn base_of(b: &mut Bone, current: Quat, animated: &mut bool) -> Quat {
     b.base
 }
 
-/// One rig step: the core's eye-head step, then every bone. `false` when a bone is gone.
+/// One rig step: the core's eye-head step, then every bone. Whether a clip wrote a bone
+/// since the rig did; `None` when a bone is gone.
 fn step_rig(
     rig: &AvatarRig,
     weight: &RigWeight,
@@ -872,7 +913,7 @@ fn step_rig(
     dt: f64,
     lids: &mut RigLids,
     transforms: &mut Query<&mut Transform>,
-) -> bool {
+) -> Option<bool> {
     let cfg = &*rig.config;
     let pose = state
         .eye_head
@@ -906,7 +947,7 @@ fn step_rig(
     let mut frame = Quat::IDENTITY;
     for e in &state.above {
         let Ok(t) = transforms.get(*e) else {
-            return false;
+            return None;
         };
         frame *= t.rotation;
     }
@@ -922,7 +963,7 @@ fn step_rig(
         let turn = before.inverse() * upto;
         before = upto;
         if !turn_bone(rig.mode, w, b, &mut frame, turn, transforms, &mut animated) {
-            return false;
+            return None;
         }
     }
     // Eyes: the whole gaze of each eye (head + eye angles) in the body frame, beyond what
@@ -933,11 +974,10 @@ fn step_rig(
         let turn = before.inverse() * rot([pose.head[0] + e.yaw, pose.head[1] + e.pitch]);
         let mut f = frame;
         if !turn_bone(rig.mode, w, b, &mut f, turn, transforms, &mut animated) {
-            return false;
+            return None;
         }
     }
-    state.animated = animated;
-    true
+    Some(animated)
 }
 
 /// Writes bone `b` turned by `turn` (root-relative): `frame` (root-relative, down to the bone's
@@ -988,8 +1028,13 @@ fn finish(mode: RigMode, base: Quat, target: Quat, w: f32) -> Quat {
 }
 
 /// A LOD-skipped frame of an animated rig: the clip rewrote the bones, so the last gaze
-/// rotations go on top again (override: the last target again).
-fn reapply(mode: RigMode, state: &mut RigState, transforms: &mut Query<&mut Transform>) -> bool {
+/// rotations go on top again (override: the last target again). Whether a clip wrote a
+/// bone; `None` when a bone is gone.
+fn reapply(
+    mode: RigMode,
+    state: &mut RigState,
+    transforms: &mut Query<&mut Transform>,
+) -> Option<bool> {
     let w = state.weight;
     let mut animated = false;
     for b in state
@@ -998,7 +1043,7 @@ fn reapply(mode: RigMode, state: &mut RigState, transforms: &mut Query<&mut Tran
         .chain(state.eyes.iter_mut().flatten())
     {
         let Ok(mut t) = transforms.get_mut(b.entity) else {
-            return false;
+            return None;
         };
         if b.written == Some(t.rotation) {
             continue;
@@ -1012,6 +1057,5 @@ fn reapply(mode: RigMode, state: &mut RigState, transforms: &mut Query<&mut Tran
         t.rotation = out;
         b.written = Some(out);
     }
-    state.animated |= animated;
-    true
+    Some(animated)
 }
