@@ -24,6 +24,8 @@ fn frames(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
     common::write_grid(dir.path());
     let mut group = c.benchmark_group("idle_avatars_frame");
+    // CPU-time samples run 150 ms each (common::bench_frame).
+    group.sample_size(20);
     for n in [0u64, 1_000, 10_000] {
         group.throughput(Throughput::Elements(n.max(1)));
         common::bench_frame(&mut group, &format!("{n}"), || app_with(dir.path(), n));

@@ -79,6 +79,8 @@ fn frames(c: &mut Criterion) {
     common::write_grid(dir.path());
     let mut group = c.benchmark_group("rigged_avatars_frame");
     group.throughput(Throughput::Elements(AVATARS as u64));
+    // CPU-time samples run 150 ms each (common::bench_frame).
+    group.sample_size(20);
     for (name, crowd, lod) in [
         ("idle_only", Crowd::IdleOnly, false),
         ("rig_fixed_gaze", Crowd::RigFixed, false),

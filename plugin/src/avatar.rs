@@ -432,20 +432,52 @@ type AvatarBinding = (
     Has<NoIdleModel>,
 );
 
+/// The avatars `bind_cursors` looks at: not bound yet, changed, or changed earlier to a
+/// roadmap still loading (a bound, unchanged avatar is not visited: a crowd's frame does not
+/// read every avatar's state to find none to bind).
+#[derive(bevy::ecs::system::SystemParam)]
+pub(crate) struct BindCandidates<'w, 's> {
+    unbound: Query<'w, 's, Entity, (With<IdleHeadMotion>, Without<IdleHeadState>)>,
+    changed: Query<'w, 's, Entity, (With<IdleHeadState>, Changed<IdleHeadMotion>)>,
+    /// Bound avatars whose motion changed to a roadmap not loaded yet (they idle on the old
+    /// one meanwhile).
+    waiting: Local<'s, Vec<Entity>>,
+    /// This frame's candidates (reused).
+    list: Local<'s, Vec<Entity>>,
+}
+
 /// Sync: builds a cursor for each new or changed [`IdleHeadMotion`] whose roadmap is loaded.
 pub(crate) fn bind_cursors(
     mut commands: Commands,
     assets: Res<Assets<RoadmapAsset>>,
     avatars: Query<AvatarBinding>,
+    mut candidates: BindCandidates,
     mut ready: MessageWriter<AvatarReady>,
 ) {
-    for (entity, motion, state, no_model) in &avatars {
+    let c = &mut candidates;
+    let mut list = std::mem::take(&mut *c.list);
+    list.clear();
+    list.extend(c.unbound.iter());
+    list.extend(c.changed.iter());
+    let (changed, unbound) = (&c.changed, &c.unbound);
+    list.extend(
+        c.waiting
+            .drain(..)
+            .filter(|e| !changed.contains(*e) && !unbound.contains(*e)),
+    );
+    for &entity in &list {
+        let Ok((entity, motion, state, no_model)) = avatars.get(entity) else {
+            continue;
+        };
         let id = motion.roadmap.id();
         let bound = state.is_some_and(|s| s.asset == id) || no_model;
         if bound && !motion.is_changed() {
             continue;
         }
         let Some(asset) = assets.get(id) else {
+            if state.is_some() {
+                c.waiting.push(entity);
+            }
             continue;
         };
         let Some(model) = asset.idle.as_ref() else {
@@ -482,6 +514,7 @@ pub(crate) fn bind_cursors(
         ready.write(AvatarReady { entity });
         commands.trigger(AvatarReady { entity });
     }
+    *c.list = list;
 }
 
 /// Sync: on hot reload (`AssetEvent::Modified`) cursors rebind to the new model, continuing

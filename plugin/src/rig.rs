@@ -629,9 +629,11 @@ pub(crate) fn bind_rigs(
                         out.missing(m);
                     }
                 }
-                out.commands
-                    .entity(root)
-                    .insert((state, RigLids::default(), RigLodSlot::default()));
+                out.commands.entity(root).insert((
+                    state,
+                    RigLids::default(),
+                    RigLodSlot::default(),
+                ));
             }
             Err(problem) => {
                 if state.is_some() {

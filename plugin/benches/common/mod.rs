@@ -58,9 +58,11 @@ pub fn warm_up(app: &mut App, frames: usize) {
 ///
 /// The clock is the process's CPU time (the sum over its threads, Linux's
 /// `/proc/self/task/*/schedstat`): on a machine shared with other builds the wall clock
-/// counts the waits for a core as frame time. `BENCH_CLOCK=wall` (or no `/proc`) times the
-/// wall clock instead: that is the frame's latency when bevy's `multi_threaded` spreads a
-/// system over threads (their CPU time adds up).
+/// counts the waits for a core as frame time. The kernel updates that sum at its scheduler
+/// ticks, so each sample runs whole batches for at least [`CPU_WINDOW`] and is scaled to the
+/// batch criterion asked for. `BENCH_CLOCK=wall` (or no `/proc`) times the wall clock
+/// instead: that is the frame's latency when bevy's `multi_threaded` spreads a system over
+/// threads (their CPU time adds up).
 pub fn bench_frame(
     group: &mut BenchmarkGroup<'_, WallTime>,
     name: &str,
@@ -71,17 +73,27 @@ pub fn bench_frame(
     group.bench_function(name, |b| {
         let app = built.get_or_insert_with(&mut app);
         b.iter_custom(|iters| {
-            let (cpu, start) = (process_cpu_time().filter(|_| !wall), Instant::now());
-            for _ in 0..iters {
+            let start = Instant::now();
+            let Some(cpu) = process_cpu_time().filter(|_| !wall) else {
+                for _ in 0..iters {
+                    app.update();
+                }
+                return start.elapsed();
+            };
+            let mut frames = 0u64;
+            while frames < iters || start.elapsed() < CPU_WINDOW {
                 app.update();
+                frames += 1;
             }
-            match (cpu, process_cpu_time()) {
-                (Some(a), Some(b)) => b.saturating_sub(a),
-                _ => start.elapsed(),
-            }
+            let used = process_cpu_time().map_or(Duration::ZERO, |t| t.saturating_sub(cpu));
+            used.mul_f64(iters as f64 / frames as f64)
         })
     });
 }
+
+/// The shortest stretch one CPU-time sample runs (the kernel's CPU-time sum moves at its
+/// scheduler ticks, a few milliseconds apart).
+pub const CPU_WINDOW: Duration = Duration::from_millis(150);
 
 /// The CPU time of this process so far (all its threads; Linux), `None` where `/proc` does
 /// not give it.
