@@ -823,6 +823,7 @@ type RigItem = (
 /// transform propagation. An avatar not due this frame costs the pass its
 /// [`RigLodSlot`] and position; its rig state and bones are left alone (unless a clip
 /// animates them: then the last gaze goes back over the clip's pose).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn drive_rigs(
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
