@@ -446,7 +446,7 @@ pub struct RigState {
 }
 
 /// The crowd LOD's per-avatar fields, the only ones the every-frame pass reads and writes of
-/// an avatar not due this frame (16 bytes, apart from the [`RigState`], whose fields and
+/// an avatar not due this frame (32 bytes, apart from the [`RigState`], whose fields and
 /// bones are read only on update frames).
 #[derive(Component, Debug, Clone, Copy)]
 pub(crate) struct RigLodSlot {
@@ -459,6 +459,8 @@ pub(crate) struct RigLodSlot {
     /// Whether something else (a clip) wrote a bone since the rig last did: skipped frames
     /// put the last gaze back over the clip's pose.
     animated: bool,
+    /// This frame's idle gaze (`[yaw, pitch]` degrees), when the avatar has idle motion.
+    idle_gaze: Option<[f32; 2]>,
 }
 
 impl Default for RigLodSlot {
@@ -468,6 +470,7 @@ impl Default for RigLodSlot {
             period: 1,
             updated: false,
             animated: false,
+            idle_gaze: None,
         }
     }
 }
@@ -803,6 +806,18 @@ fn name_of(h: &Hierarchy, e: Entity) -> String {
         .map_or_else(|_| format!("entity {e}"), |n| format!("`{}`", n.as_str()))
 }
 
+/// Rig, first (only with the idle member, so that an app without it has no system touching
+/// the idle components): this frame's idle gaze of every rigged avatar, into its small
+/// LOD slot.
+pub(crate) fn take_idle_gaze(mut rigs: Query<(&mut RigLodSlot, &IdleHeadState)>) {
+    for (mut slot, idle) in &mut rigs {
+        slot.idle_gaze = idle.sample().is_some().then(|| {
+            let (y, p) = idle.angles_deg();
+            [y, p]
+        });
+    }
+}
+
 /// What `drive_rigs` reads per avatar: the LOD's slot, position and mark on every frame,
 /// the rest only when the avatar is due (the items are fetched lazily).
 type RigItem = (
@@ -814,12 +829,11 @@ type RigItem = (
     &'static RigWeight,
     &'static mut RigState,
     &'static mut RigLids,
-    Option<&'static IdleHeadState>,
 );
 
 /// Rig: steps every bound rig (or every few frames under the LOD) and writes its bones'
 /// rotations and lids. Runs after bevy's `AnimationSystems` (the clips' poses of this
-/// frame) and after the idle motion's `Writeback` (this frame's idle gaze), before
+/// frame) and after `take_idle_gaze` (this frame's idle gaze), before
 /// transform propagation. An avatar not due this frame costs the pass its
 /// [`RigLodSlot`] and position; its rig state and bones are left alone (unless a clip
 /// animates them: then the last gaze goes back over the clip's pose).
@@ -840,7 +854,7 @@ pub(crate) fn drive_rigs(
     *frame = frame.wrapping_add(1);
     let focus = focus.iter().next().map(|g| g.translation());
     let hidden_period = lod.max_period.max(1);
-    for (root, mut slot, global, hidden, rig, weight, mut state, mut lids, idle) in &mut rigs {
+    for (root, mut slot, global, hidden, rig, weight, mut state, mut lids) in &mut rigs {
         let slot = &mut *slot;
         slot.pending_dt += dt;
         let period = match (focus, global) {
@@ -856,10 +870,7 @@ pub(crate) fn drive_rigs(
         let gaze = if due {
             match rig.gaze {
                 RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
-                RigGaze::Idle => idle.filter(|i| i.sample().is_some()).map(|i| {
-                    let (y, p) = i.angles_deg();
-                    [y as f64, p as f64]
-                }),
+                RigGaze::Idle => slot.idle_gaze.map(|[y, p]| [y as f64, p as f64]),
             }
         } else {
             None
