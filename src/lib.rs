@@ -46,8 +46,10 @@
 //!   [`collision::LocalPlanner`] trait.
 //! - [`local_planner`]: the LTS, JNST and ITP local planners testing roadmap edges.
 //! - [`semantics`]: gaze categories of every image, learned from exemplars.
-//! - [`manifold`]: Isomap embeddings of a roadmap's graph, residual variance and the
-//!   intrinsic dimension of its images.
+//! - `manifold` (Cargo feature `manifold`, on by default): Isomap embeddings of a roadmap's
+//!   graph, residual variance and the intrinsic dimension of its images. The workspace's
+//!   plugin and examples build the core without it, so a game never compiles its linear
+//!   algebra (faer, pulp).
 //! - [`idle`]: idle head motion: the behaviour model and per-avatar cursors.
 //! - [`eye_head`]: eye-head coordination: a gaze split over the eyes, the head and the chain
 //!   below it (propensity, eyes leading, the vestibulo-ocular reflex, soft limits, lids).
@@ -80,6 +82,7 @@ pub mod graph;
 
 pub mod collision;
 pub mod local_planner;
+#[cfg(feature = "manifold")]
 pub mod manifold;
 pub mod semantics;
 

@@ -1,6 +1,7 @@
 //! The manifold module against independent oracles: faer's dense symmetric eigensolver,
 //! MDS of points on a known plane, a Swiss roll with known geodesics, a circle that needs
 //! two dimensions, landmark against exact Isomap, a disconnected graph and bad input.
+#![cfg(feature = "manifold")]
 
 use faer::Mat;
 use rand::{Rng, SeedableRng};

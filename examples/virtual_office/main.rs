@@ -39,9 +39,10 @@ use bevy_visual_roadmap::visual_roadmap::eye_head::EyeHeadConfig;
 use bevy_visual_roadmap::{
     AvatarRig, FlipBook, FlipBookAtlas, FlipBookFrame, GazeTarget, GoalPicker, IdleHeadMotion,
     IdleHeadState, ImageSetBakes, LookAtRequest, PathBlocked, PathFinished, PathStarted, PlanGoal,
-    PlanRequest, Reach, ReachPhase, ReachPose, ReachRequest, ReachState, ReachTarget, Replanned,
-    RigBones, RigMode, RoadmapAsset, RobotPlayback, RobotState, VisualRoadmapPlugin,
-    VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color, gaze_angles_towards,
+    PlanRequest, Reach, ReachFailed, ReachPhase, ReachPose, ReachRequest, ReachStarted, ReachState,
+    ReachTarget, Replanned, RigBones, RigMode, RoadmapAsset, RobotPlayback, RobotState,
+    VisualRoadmapPlugin, VisualRoadmapSettings, VisualRoadmapSystems, Waiting, category_color,
+    gaze_angles_towards,
 };
 use visual_roadmap::idle::Phase;
 use visual_roadmap_examples::character::{
@@ -143,7 +144,7 @@ fn main() -> AppExit {
         )
         .add_systems(
             PostUpdate,
-            (reach_for_objects, arm_follows_reach)
+            (reach_for_objects, log_reaches, arm_follows_reach)
                 .chain()
                 .after(VisualRoadmapSystems::Writeback)
                 .before(apply_arm_pose),
@@ -226,10 +227,24 @@ fn reach_for_objects(
         }
         arm.last = Some(object);
         arm.cooldown = REACH_COOLDOWN_SECS;
+        info!("{entity}: the right hand reaches for the {object}");
         requests.write(ReachRequest {
             entity,
             target: ReachTarget::Point(point),
         });
+    }
+}
+
+/// Logs each reach the arm roadmap planned (how long, how many nodes) or refused (why).
+fn log_reaches(mut started: MessageReader<ReachStarted>, mut failed: MessageReader<ReachFailed>) {
+    for m in started.read() {
+        info!(
+            "{}: reach planned in {:.1} ms, {} nodes to node {}",
+            m.entity, m.query_ms, m.nodes, m.goal
+        );
+    }
+    for m in failed.read() {
+        warn!("{}: reach refused: {}", m.entity, m.reason);
     }
 }
 
