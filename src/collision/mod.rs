@@ -133,12 +133,19 @@ pub enum CollisionError {
 pub struct ObstacleMasks {
     /// One mask per view.
     pub views: Vec<RleMask>,
+    /// Per view, whether it has no obstacle image ([`ObstacleMasks::from_seen`]: its mask is
+    /// the whole image standing in for "not seen"). Empty when every view sees the obstacle.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    unseen: Vec<bool>,
 }
 
 impl ObstacleMasks {
     /// Wraps per-view masks.
     pub fn new(views: Vec<RleMask>) -> ObstacleMasks {
-        ObstacleMasks { views }
+        ObstacleMasks {
+            views,
+            unseen: Vec::new(),
+        }
     }
 
     /// An obstacle seen in only some views: `views[v]` is view `v`'s mask, `None` for a view
@@ -153,25 +160,31 @@ impl ObstacleMasks {
     /// If `views` and `sizes` differ in length (a programming error).
     pub fn from_seen(views: Vec<Option<RleMask>>, sizes: &[(u32, u32)]) -> ObstacleMasks {
         assert_eq!(views.len(), sizes.len(), "one size per view");
+        let mut unseen: Vec<bool> = views.iter().map(Option::is_none).collect();
+        if !unseen.contains(&true) {
+            unseen.clear();
+        }
         ObstacleMasks {
             views: views
                 .into_iter()
                 .zip(sizes)
                 .map(|(m, &(w, h))| m.unwrap_or_else(|| RleMask::full(w, h)))
                 .collect(),
+            unseen,
         }
     }
 
     /// Whether view `view` sees the obstacle (it had an obstacle image): `false` for a view
     /// [`ObstacleMasks::from_seen`] filled in, or out of range.
     pub fn sees(&self, view: usize) -> bool {
-        self.views.get(view).is_some_and(|m| !m.is_full())
+        view < self.views.len() && !self.unseen.get(view).copied().unwrap_or(false)
     }
 
     /// An obstacle with nothing in any view, for views of the given `(width, height)`.
     pub fn empty(sizes: &[(u32, u32)]) -> ObstacleMasks {
         ObstacleMasks {
             views: sizes.iter().map(|&(w, h)| RleMask::empty(w, h)).collect(),
+            unseen: Vec::new(),
         }
     }
 
@@ -213,6 +226,14 @@ impl ObstacleMasks {
             for (a, b) in acc.views.iter_mut().zip(&o.views) {
                 *a = a.union(b);
             }
+            // A view is unseen in the union only where no obstacle has an image for it.
+            if !acc.unseen.is_empty() {
+                let n = acc.views.len();
+                acc.unseen = (0..n).map(|v| !acc.sees(v) && !o.sees(v)).collect();
+                if !acc.unseen.contains(&true) {
+                    acc.unseen.clear();
+                }
+            }
         }
         Some(acc)
     }
@@ -237,14 +258,16 @@ impl ObstacleMasks {
                 .views
                 .iter()
                 .zip(robot)
-                .map(|(o, r)| {
-                    if o.is_full() {
-                        o.clone()
-                    } else {
+                .enumerate()
+                .map(|(v, (o, r))| {
+                    if self.sees(v) {
                         o.difference(r)
+                    } else {
+                        o.clone()
                     }
                 })
                 .collect(),
+            unseen: self.unseen.clone(),
         }
     }
 
@@ -279,8 +302,9 @@ impl ObstacleMasks {
         self.views
             .iter()
             .zip(robot)
-            .filter(|(o, _)| !o.is_full())
-            .map(|(o, r)| r.penetration(o))
+            .enumerate()
+            .filter(|(v, _)| self.sees(*v))
+            .map(|(_, (o, r))| r.penetration(o))
             .min()
             .unwrap_or(0)
     }
@@ -359,6 +383,17 @@ mod tests {
         // Taking a start's pixels out keeps the unseen view unseen.
         let w = o.without(&over);
         assert!(!w.sees(1) && w.views[0].is_empty());
+        // An obstacle image that covers the whole view is seen, not "no image": its
+        // penetration counts there and a start's pixels come out of it.
+        let full = ObstacleMasks::new(vec![RleMask::full(4, 1), RleMask::full(4, 1)]);
+        assert!(full.sees(0) && full.sees(1));
+        assert_eq!(full.penetration(&over), 1);
+        assert_eq!(full.without(&over).views[1], px(&[0, 1, 2]));
+        // The union keeps a view unseen only where no obstacle has an image for it.
+        let u = ObstacleMasks::union_all([&o, &full]).unwrap();
+        assert!(u.sees(0) && u.sees(1));
+        let u = ObstacleMasks::union_all([&o, &o]).unwrap();
+        assert!(u.sees(0) && !u.sees(1));
         // With the obstacle seen in both views, view 1 can prove freedom again.
         let both = ObstacleMasks::from_seen(vec![Some(px(&[1])), Some(px(&[0]))], &sizes);
         assert!(!both.collides(&over));
