@@ -224,6 +224,22 @@ fn thesis_metrics_bake_from_a_generated_set() {
     }
 }
 
+/// A body-schema set of `count` age-1 poses at 128 pixels, no noise, written to `set`.
+fn write_body_set(set: &std::path::Path, count: usize, seed: u64) {
+    use visual_roadmap_worlds::body::{BodyConfig, Palette, generate_body};
+    generate_body(&BodyConfig {
+        count,
+        age: 1,
+        size: 128,
+        seed,
+        palette: Palette::Standard,
+        noise: 0.0,
+        out: set.to_path_buf(),
+        overwrite: false,
+    })
+    .unwrap();
+}
+
 /// `roadmap plan --self-contact` on a body-schema set (with an empty obstacle scene, so that
 /// both runs plan with the same edge checks): the poses it removes
 /// are the ones whose arm lies over the body (checked against the generator's truth, which
@@ -231,20 +247,9 @@ fn thesis_metrics_bake_from_a_generated_set() {
 #[test]
 fn self_contact_poses_are_removed_and_kept_off_the_paths() {
     use std::process::Command;
-    use visual_roadmap_worlds::body::{BodyConfig, Palette, generate_body};
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
-    generate_body(&BodyConfig {
-        count: 600,
-        age: 1,
-        size: 128,
-        seed: 5,
-        palette: Palette::Standard,
-        noise: 0.0,
-        out: set.clone(),
-        overwrite: false,
-    })
-    .unwrap();
+    write_body_set(&set, 600, 5);
     let roadmap = dir.path().join("body.roadmap.ron");
     let run = |args: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_roadmap"))
@@ -370,20 +375,10 @@ fn self_contact_poses_are_removed_and_kept_off_the_paths() {
 #[test]
 fn obstacles_seen_in_the_arm_view_only_remove_the_arm_overlaps() {
     use std::process::Command;
-    use visual_roadmap_worlds::body::{BodyConfig, BodySet, Palette, generate_body};
+    use visual_roadmap_worlds::body::BodySet;
     let dir = tempfile::tempdir().unwrap();
     let set = dir.path().join("set");
-    generate_body(&BodyConfig {
-        count: 500,
-        age: 1,
-        size: 128,
-        seed: 7,
-        palette: Palette::Standard,
-        noise: 0.0,
-        out: set.clone(),
-        overwrite: false,
-    })
-    .unwrap();
+    write_body_set(&set, 500, 7);
     let roadmap = dir.path().join("body.roadmap.ron");
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
     let roadmap_cmd = |args: &[&str]| {
