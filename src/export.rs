@@ -102,6 +102,38 @@ pub fn mask_threshold(roadmap: &Roadmap) -> u8 {
 /// [`ExportError::Background`].
 pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>, ExportError> {
     let set_path = roadmap.image_set_path();
+    // The set's own backgrounds, read without scanning its images (a 5,000-image set's
+    // headers and masks cost half a second per call); a view without one falls back to the
+    // full scan below, which makes the mean background and names what changed.
+    let views: Vec<(&str, u32, u32)> = roadmap
+        .views()
+        .iter()
+        .map(|v| (v.name.as_str(), v.width, v.height))
+        .collect();
+    match ImageSet::read_backgrounds(&set_path, &views) {
+        Ok(Some(bgs)) => return Ok(bgs),
+        Ok(None) => {}
+        Err(ImageSetError::SceneSize {
+            path,
+            view,
+            expected,
+            found,
+        }) => {
+            return Err(ExportError::SetChanged {
+                set: set_path.clone(),
+                detail: format!(
+                    "background {} is {}x{} but the roadmap's view {view} is {}x{}",
+                    path.display(),
+                    found.width,
+                    found.height,
+                    expected.width,
+                    expected.height
+                ),
+            });
+        }
+        // Anything else (a set that moved, an unreadable folder) is reported by the scan.
+        Err(_) => {}
+    }
     let set = ImageSet::open(&set_path).map_err(|source| ExportError::ImageSet {
         set: set_path.clone(),
         source,

@@ -54,10 +54,12 @@ pub fn grow_obstacle(mask: &RleMask) -> RleMask {
     dilate(mask, OBSTACLE_MARGIN_PX)
 }
 
-/// Shadow test: the largest spread (max - min) of a shadow pixel's per-channel ratios
-/// scene / background. A cast shadow dims every channel by one factor; an obstacle's own
-/// colour rarely matches the floor's in every channel's proportion.
-pub const SHADOW_RATIO_SPREAD: f32 = 0.06;
+/// Shadow test: how far (a fraction of the background's level) each channel of a shadow pixel
+/// may be from the background dimmed by the pixel's mean ratio `k` (scene / background), or
+/// [`SHADOW_TEXTURE_TOLERANCE`] levels where that is more (dark backgrounds, where 8-bit
+/// quantisation and sensor noise outweigh a fraction). A cast shadow dims every channel by one
+/// factor; an obstacle's own colour rarely matches the floor's in every channel's proportion.
+pub const SHADOW_RATIO_TOLERANCE: f32 = 0.03;
 
 /// Shadow test: the range of the mean ratio scene / background a shadow pixel may have.
 pub const SHADOW_RATIO_RANGE: (f32, f32) = (0.3, 0.95);
@@ -121,11 +123,12 @@ pub fn obstacle_mask_with(
 /// The cast-shadow pixels of `scene` over `background`: conservative, since a pixel called
 /// shadow is one no collision test sees. A pixel is shadow when
 /// - it differs from the background by more than `threshold` (it is foreground),
-/// - it is darker in every channel, each background channel at least 16 levels, and its
-///   per-channel ratios scene / background lie within [`SHADOW_RATIO_SPREAD`] of each other,
-///   their mean `k` in [`SHADOW_RATIO_RANGE`],
-/// - it is not on the image border, and every pixel of its 3x3 neighbourhood is either the
-///   background dimmed by `k` (within [`SHADOW_TEXTURE_TOLERANCE`] in every channel: the
+/// - it is darker in every channel, each background channel at least 16 levels, the mean `k`
+///   of its per-channel ratios scene / background in [`SHADOW_RATIO_RANGE`], and each channel
+///   within [`SHADOW_RATIO_TOLERANCE`] of the background's level (or [`SHADOW_TEXTURE_TOLERANCE`]
+///   levels, whichever is more) of the background dimmed by `k`,
+/// - every pixel of its 3x3 neighbourhood (the part inside the image, on the border) is either
+///   the background dimmed by `k` (within [`SHADOW_TEXTURE_TOLERANCE`] in every channel: the
 ///   background's texture is kept under it) or the background itself (within `threshold`).
 ///   A neighbour that is neither is an obstacle's pixel, and the pixel stays obstacle: an
 ///   obstacle's own grey over a textured floor does not follow the floor's texture, and the
@@ -152,19 +155,22 @@ pub fn shadow_mask(
             }
             r[c] = s[3 * p + c] as f32 / b[3 * p + c] as f32;
         }
-        let (lo, hi) = (r[0].min(r[1]).min(r[2]), r[0].max(r[1]).max(r[2]));
         let k = (r[0] + r[1] + r[2]) / 3.0;
-        (hi - lo <= SHADOW_RATIO_SPREAD && k >= SHADOW_RATIO_RANGE.0 && k <= SHADOW_RATIO_RANGE.1)
-            .then_some(k)
+        let consistent = (0..3).all(|c| {
+            let b = b[3 * p + c] as f32;
+            (s[3 * p + c] as f32 - k * b).abs()
+                <= (SHADOW_RATIO_TOLERANCE * b).max(SHADOW_TEXTURE_TOLERANCE)
+        });
+        (consistent && k >= SHADOW_RATIO_RANGE.0 && k <= SHADOW_RATIO_RANGE.1).then_some(k)
     };
     Ok(RleMask::from_predicate(w as u32, h as u32, |i| {
         let (x, y) = (i % w, i / w);
-        if !fg[i] || x == 0 || y == 0 || x + 1 >= w || y + 1 >= h {
+        if !fg[i] {
             return false;
         }
         let Some(k) = ratio(i) else { return false };
-        (y - 1..=y + 1).all(|yy| {
-            (x - 1..=x + 1).all(|xx| {
+        (y.saturating_sub(1)..=(y + 1).min(h - 1)).all(|yy| {
+            (x.saturating_sub(1)..=(x + 1).min(w - 1)).all(|xx| {
                 let q = 3 * (yy * w + xx);
                 let dimmed = (0..3).all(|c| {
                     (s[q + c] as f32 - k * b[q + c] as f32).abs() <= SHADOW_TEXTURE_TOLERANCE
@@ -471,6 +477,70 @@ mod tests {
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .any(|(x, y)| grey(x, y) && floor(x, y) == [130, 120, 110]);
         assert!(grey_ratio_ok);
+    }
+
+    #[test]
+    fn shadows_over_dark_noisy_surfaces_and_at_the_border_are_shadow() {
+        // A dark, shaded surface (a robot's pedestal: levels 40..90, a bluish tint) under a
+        // shadow of ratio 0.85 that runs off the image's bottom edge, each pixel of scene and
+        // background with its own noise of up to 1 level per channel, as a renderer's
+        // sensor noise and 8-bit rounding give. A fraction of the level alone (3 % of 60 is
+        // 1.8 levels) calls such pixels obstacle; the level floor keeps them shadow. A black
+        // box sits in the shadow: its pixels and their rim stay obstacle.
+        let (w, h) = (20u32, 14u32);
+        let noise = |x: u32, y: u32, c: u32, salt: u32| -> f32 {
+            let mut v = (x * 73_856_093) ^ (y * 19_349_663) ^ (c * 83_492_791) ^ salt;
+            v ^= v >> 13;
+            v = v.wrapping_mul(0x5bd1_e995);
+            v ^= v >> 15;
+            (v % 3) as f32 - 1.0
+        };
+        let surface = |x: u32, y: u32| -> [f32; 3] {
+            let v = 40.0 + 50.0 * x as f32 / w as f32 + 2.0 * (y % 3) as f32;
+            [v, v + 2.0, v + 12.0]
+        };
+        let px = |v: [f32; 3], x: u32, y: u32, salt: u32| {
+            image::Rgb([0, 1, 2].map(|c| (v[c] + noise(x, y, c as u32, salt)).round() as u8))
+        };
+        let bg = RgbImage::from_fn(w, h, |x, y| px(surface(x, y), x, y, 1));
+        let shadow = |x: u32, y: u32| (3..17).contains(&x) && y >= 5;
+        let bx = |x: u32, y: u32| (8..11).contains(&x) && (8..10).contains(&y);
+        let scene = RgbImage::from_fn(w, h, |x, y| {
+            if bx(x, y) {
+                image::Rgb([4, 4, 4])
+            } else if shadow(x, y) {
+                px(surface(x, y).map(|v| v * 0.85), x, y, 2)
+            } else {
+                *bg.get_pixel(x, y)
+            }
+        });
+        let m = obstacle_mask(&scene, &bg, 24).unwrap().to_bits();
+        let (mut shadow_px, mut border_px) = (0, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                let near_box = (x.saturating_sub(1)..=x + 1)
+                    .any(|xx| (y.saturating_sub(1)..=y + 1).any(|yy| bx(xx, yy)));
+                if bx(x, y) {
+                    assert!(m[i], "box pixel ({x}, {y}) lost");
+                } else if shadow(x, y) && !near_box {
+                    // The shadow's own edge: the step from lit to shadowed is in the
+                    // background's texture only where the texture test allows it.
+                    let edge = x == 3 || x == 16 || y == 5;
+                    if !edge {
+                        assert!(!m[i], "shadow pixel ({x}, {y}) called obstacle");
+                        shadow_px += 1;
+                        border_px += usize::from(y == h - 1);
+                    }
+                } else if near_box && !bx(x, y) {
+                    assert!(m[i], "rim ({x}, {y}) of the box called shadow");
+                }
+            }
+        }
+        assert!(
+            shadow_px >= 70 && border_px >= 10,
+            "{shadow_px} {border_px}"
+        );
     }
 
     #[test]

@@ -309,6 +309,48 @@ impl ImageSet {
         })
     }
 
+    /// The background images (`background/<view>.png`) of the set at `root` for the views
+    /// `views` (`(name, width, height)`, `""` for a flat one-view set), read without scanning
+    /// the set's images: what a roadmap's obstacle tests need when the set has not changed.
+    /// `None` when some view has no background image (its background is then the mean of its
+    /// images, which needs [`ImageSet::open`]).
+    ///
+    /// # Errors
+    /// [`ImageSetError::SceneSize`] naming a background whose size is not its view's, the
+    /// errors of listing `background/` and of decoding.
+    ///
+    /// # Complexity
+    /// O(V) file reads for V views, independent of the set's size.
+    pub fn read_backgrounds(
+        root: impl AsRef<Path>,
+        views: &[(&str, u32, u32)],
+    ) -> Result<Option<Vec<RgbImage>>, ImageSetError> {
+        let root = root.as_ref();
+        let views: Vec<View> = views
+            .iter()
+            .map(|&(name, width, height)| {
+                let mut v = new_view(name.to_string(), root.join("images").join(name));
+                (v.width, v.height) = (width, height);
+                v
+            })
+            .collect();
+        let mut notes = Vec::new();
+        let found = scenes::find_scene_images(root, "background", &views, &mut notes)?;
+        let Some(paths) = found.into_iter().collect::<Option<Vec<PathBuf>>>() else {
+            return Ok(None);
+        };
+        paths
+            .iter()
+            .zip(&views)
+            .map(|(path, view)| {
+                let img = pixels::decode_dynamic(path)?.into_rgb8();
+                check_changed(path, view, img.width(), img.height())?;
+                Ok(img)
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(Some)
+    }
+
     /// An image set from files held in memory: the views `views` (folder names under
     /// `images/`, sorted here; none for a flat one-view set with its images directly in
     /// `images/`) of the configurations `names` (sorted here; repeats dropped with a note),
