@@ -8,10 +8,13 @@
 //! nearest free images, and every path edge is checked by the LTS local planner against the
 //! body. No inverse kinematics: the joint path is the path's own `poses.csv` rows.
 //!
-//! Each [`Reach`] entity gets a worker thread that learns its body once (seconds for a few
-//! thousand images) and then plans each request off the main thread (a query takes about a
-//! millisecond on the bundled 3,000-pose arm); the main thread only plays the joint path.
+//! A worker thread per body (one per roadmap, image set and `k`, shared by every [`Reach`]
+//! entity on them, as a crowd of avatars with one arm model is) learns the body once
+//! (seconds for a few thousand images) and then plans each arm's requests off the main
+//! thread, one at a time (a query takes about a millisecond on the bundled 3,000-pose arm);
+//! the main thread only plays the joint paths.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::sync::{Arc, Mutex};
@@ -343,9 +346,20 @@ impl Motion {
     }
 }
 
-struct Job {
-    from: NodeId,
-    target: ReachTarget,
+/// What a body's worker does for one arm; its one reply goes to `reply`, a channel of that
+/// job's own (so that a worker that stops mid-job disconnects it).
+enum Job {
+    /// A new arm on the body: pick and check its rest node, answer [`Reply::Ready`].
+    Bind {
+        rest: Option<NodeId>,
+        reply: Sender<Reply>,
+    },
+    /// Plan a reach from `from`.
+    Plan {
+        from: NodeId,
+        target: ReachTarget,
+        reply: Sender<Reply>,
+    },
 }
 
 struct Planned {
@@ -364,10 +378,37 @@ enum Reply {
     Planned(Result<Planned, String>),
 }
 
+/// An arm's link to its body's worker: the worker's job queue and the reply channel of the
+/// arm's job in flight.
 struct Worker {
+    body: BodyKey,
     jobs: Sender<Job>,
     replies: Mutex<Receiver<Reply>>,
 }
+
+impl Worker {
+    /// Sends `job` (made with a fresh reply channel), which becomes the arm's job in flight;
+    /// false when the body's worker has stopped.
+    fn send(&mut self, job: impl FnOnce(Sender<Reply>) -> Job) -> bool {
+        let (tx, rx) = mpsc::channel();
+        self.replies = Mutex::new(rx);
+        self.jobs.send(job(tx)).is_ok()
+    }
+}
+
+/// Which body a worker learned: the roadmap (by its allocation: every arm of one loaded
+/// asset shares it), the image-set folder and the target links `k`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+struct BodyKey {
+    roadmap: usize,
+    dir: PathBuf,
+    k: usize,
+}
+
+/// The bodies' workers, one per [`BodyKey`]; the roadmap is held so that its address is not
+/// reused while the entry lives. Entries no arm uses any more are dropped when an arm binds.
+#[derive(Resource, Default)]
+pub(crate) struct ReachBodies(HashMap<BodyKey, (Arc<Roadmap>, Sender<Job>)>);
 
 impl std::fmt::Debug for Worker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -384,21 +425,84 @@ fn pose3(p: &[f64]) -> [f64; 3] {
     [0, 1, 2].map(|j| p.get(j).copied().unwrap_or(0.0))
 }
 
-/// The worker: learns the body, then plans each job from its channel until the arm is gone.
-fn run_worker(
-    roadmap: Arc<Roadmap>,
-    dir: PathBuf,
-    rest: Option<NodeId>,
-    k: usize,
-    jobs: Receiver<Job>,
-    replies: Sender<Reply>,
-) {
-    let broken = |e: String| {
-        let _ = replies.send(Reply::Broken(e));
+/// A body's worker: learns the body, then serves its arms' jobs until every arm is gone.
+fn run_worker(roadmap: Arc<Roadmap>, dir: PathBuf, k: usize, jobs: Receiver<Job>) {
+    let body = match learn(&roadmap, &dir, k) {
+        Ok(b) => b,
+        Err(e) => {
+            // Every arm of this body hears why, now and later.
+            while let Ok(job) = jobs.recv() {
+                let (Job::Bind { reply, .. } | Job::Plan { reply, .. }) = job;
+                let _ = reply.send(Reply::Broken(e.clone()));
+            }
+            return;
+        }
     };
+    let mut planner = body.schema.planner(&body.scene);
+    while let Ok(job) = jobs.recv() {
+        match job {
+            Job::Bind { rest, reply } => {
+                let _ = reply.send(body.bind(&roadmap, rest));
+            }
+            Job::Plan {
+                from,
+                target,
+                reply,
+            } => {
+                let t0 = std::time::Instant::now();
+                let (set, hand, arm) = (&body.set, body.hand, body.arm);
+                let target = match target {
+                    ReachTarget::Hand(img) => Ok((img, hand)),
+                    ReachTarget::Arm(img) => Ok((img, arm)),
+                    ReachTarget::Node(u) if (u as usize) < set.len() => set
+                        .load_image(hand, u as usize)
+                        .map(|i| (Arc::new(i), hand))
+                        .map_err(|e| e.to_string()),
+                    ReachTarget::Node(u) => Err(format!(
+                        "node {u} is not in the roadmap (it has {} nodes)",
+                        set.len()
+                    )),
+                    ReachTarget::Point(p) => nearest_hand(&body.centroids, p).and_then(|u| {
+                        set.load_image(hand, u as usize)
+                            .map(|i| (Arc::new(i), hand))
+                            .map_err(|e| e.to_string())
+                    }),
+                };
+                let result = target.and_then(|(img, view)| {
+                    planner
+                        .reach(&Endpoint::Node(from), &img, view)
+                        .map_err(|e| e.to_string())
+                });
+                let query_ms = t0.elapsed().as_secs_f64() * 1e3;
+                let planned = result.map(|r| Planned {
+                    poses: r.path.iter().map(|&u| pose3(roadmap.pose(u))).collect(),
+                    path: r.path,
+                    query_ms,
+                });
+                let _ = reply.send(Reply::Planned(planned));
+            }
+        }
+    }
+}
+
+/// A body learned once for all its arms.
+struct Body<'r> {
+    schema: BodySchema<'r>,
+    scene: visual_roadmap::reach::ReachScene,
+    set: ImageSet,
+    hand: usize,
+    arm: usize,
+    limits: [[f64; 2]; 3],
+    /// Where each node's hand is in the `hand` view, for point targets.
+    centroids: Vec<Option<[f32; 2]>>,
+}
+
+/// Learns the body of `roadmap` from its image set `dir`: self-contact, the free nodes, and
+/// each node's hand centroid.
+fn learn<'r>(roadmap: &'r Roadmap, dir: &std::path::Path, k: usize) -> Result<Body<'r>, String> {
     let params = roadmap.pose_params();
     if params.len() != 3 || roadmap.poses().is_none() {
-        return broken(format!(
+        return Err(format!(
             "the roadmap has {} pose columns; a reaching arm needs a body-schema roadmap with three (shoulder_deg, elbow_deg, wrist_deg: `roadmap generate body`)",
             params.len()
         ));
@@ -414,54 +518,14 @@ fn run_worker(
         k: k.max(1),
         ..ReachOptions::default()
     };
-    let schema = match BodySchema::open_with_set(&roadmap, &dir, options) {
-        Ok(s) => s,
-        Err(e) => return broken(format!("{}: {e}", dir.display())),
-    };
-    let scene = match schema.scene(None) {
-        Ok(s) => s,
-        Err(e) => return broken(e.to_string()),
-    };
-    let (hand, arm) = match (schema.view("hand"), schema.view("arm")) {
-        (Ok(h), Ok(a)) => (h, a),
-        (Err(e), _) | (_, Err(e)) => return broken(e.to_string()),
-    };
-    let set = match ImageSet::open(&dir) {
-        Ok(s) => s,
-        Err(e) => return broken(e.to_string()),
-    };
-    let free = |u: NodeId| scene.free.is_free(u);
-    let rest = match rest {
-        Some(u) if (u as usize) >= roadmap.len() => {
-            return broken(format!(
-                "rest node {u} is not in the roadmap (it has {} nodes)",
-                roadmap.len()
-            ));
-        }
-        Some(u) if !free(u) => {
-            return broken(format!(
-                "rest node {u} ({}) is over the body (self-contact, learned from its image); rest at a free node",
-                roadmap.name(u)
-            ));
-        }
-        Some(u) => u,
-        None => {
-            let mid = limits.map(|[lo, hi]| (lo + hi) / 2.0);
-            let d = |u: NodeId| {
-                let p = roadmap.pose(u);
-                (0..3).map(|j| (p[j] - mid[j]).powi(2)).sum::<f64>()
-            };
-            match (0..roadmap.len() as NodeId)
-                .filter(|&u| free(u))
-                .min_by(|&a, &b| d(a).total_cmp(&d(b)))
-            {
-                Some(u) => u,
-                None => return broken("every node of the roadmap is over the body".into()),
-            }
-        }
-    };
+    let schema = BodySchema::open_with_set(roadmap, dir, options)
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    let scene = schema.scene(None).map_err(|e| e.to_string())?;
+    let hand = schema.view("hand").map_err(|e| e.to_string())?;
+    let arm = schema.view("arm").map_err(|e| e.to_string())?;
+    let set = ImageSet::open(dir).map_err(|e| e.to_string())?;
     // Where each node's hand is in the `hand` view (the centroid of its foreground against
-    // the bare floor), for point targets; and the typical hand's size in pixels.
+    // the bare floor), for point targets.
     let centroids: Vec<Option<[f32; 2]>> = match set.load_background(hand) {
         Ok(Some(bg)) => (0..set.len())
             .into_par_iter()
@@ -483,47 +547,57 @@ fn run_worker(
             .collect(),
         _ => vec![None; set.len()],
     };
-    let ready = Reply::Ready {
-        rest,
-        rest_pose: pose3(roadmap.pose(rest)),
+    Ok(Body {
+        schema,
+        scene,
+        set,
+        hand,
+        arm,
         limits,
-    };
-    if replies.send(ready).is_err() {
-        return;
-    }
-    let mut planner = schema.planner(&scene);
-    while let Ok(job) = jobs.recv() {
-        let t0 = std::time::Instant::now();
-        let target = match job.target {
-            ReachTarget::Hand(img) => Ok((img, hand)),
-            ReachTarget::Arm(img) => Ok((img, arm)),
-            ReachTarget::Node(u) if (u as usize) < set.len() => set
-                .load_image(hand, u as usize)
-                .map(|i| (Arc::new(i), hand))
-                .map_err(|e| e.to_string()),
-            ReachTarget::Node(u) => Err(format!(
-                "node {u} is not in the roadmap (it has {} nodes)",
-                set.len()
-            )),
-            ReachTarget::Point(p) => nearest_hand(&centroids, p).and_then(|u| {
-                set.load_image(hand, u as usize)
-                    .map(|i| (Arc::new(i), hand))
-                    .map_err(|e| e.to_string())
-            }),
+        centroids,
+    })
+}
+
+impl Body<'_> {
+    /// An arm's rest node (`rest`, or the free node nearest the middle of the joint
+    /// limits), checked free: [`Reply::Ready`], or why not.
+    fn bind(&self, roadmap: &Roadmap, rest: Option<NodeId>) -> Reply {
+        let free = |u: NodeId| self.scene.free.is_free(u);
+        let rest = match rest {
+            Some(u) if (u as usize) >= roadmap.len() => {
+                return Reply::Broken(format!(
+                    "rest node {u} is not in the roadmap (it has {} nodes)",
+                    roadmap.len()
+                ));
+            }
+            Some(u) if !free(u) => {
+                return Reply::Broken(format!(
+                    "rest node {u} ({}) is over the body (self-contact, learned from its image); rest at a free node",
+                    roadmap.name(u)
+                ));
+            }
+            Some(u) => u,
+            None => {
+                let mid = self.limits.map(|[lo, hi]| (lo + hi) / 2.0);
+                let d = |u: NodeId| {
+                    let p = roadmap.pose(u);
+                    (0..3).map(|j| (p[j] - mid[j]).powi(2)).sum::<f64>()
+                };
+                match (0..roadmap.len() as NodeId)
+                    .filter(|&u| free(u))
+                    .min_by(|&a, &b| d(a).total_cmp(&d(b)))
+                {
+                    Some(u) => u,
+                    None => {
+                        return Reply::Broken("every node of the roadmap is over the body".into());
+                    }
+                }
+            }
         };
-        let result = target.and_then(|(img, view)| {
-            planner
-                .reach(&Endpoint::Node(job.from), &img, view)
-                .map_err(|e| e.to_string())
-        });
-        let query_ms = t0.elapsed().as_secs_f64() * 1e3;
-        let reply = result.map(|r| Planned {
-            poses: r.path.iter().map(|&u| pose3(roadmap.pose(u))).collect(),
-            path: r.path,
-            query_ms,
-        });
-        if replies.send(Reply::Planned(reply)).is_err() {
-            break;
+        Reply::Ready {
+            rest,
+            rest_pose: pose3(roadmap.pose(rest)),
+            limits: self.limits,
         }
     }
 }
@@ -573,11 +647,23 @@ pub(crate) fn bind_arms(
     assets: Res<Assets<RoadmapAsset>>,
     server: Res<AssetServer>,
     root: Option<Res<ReachAssetRoot>>,
+    mut bodies: ResMut<ReachBodies>,
     mut arms: Query<(Entity, &Reach, &mut ReachState)>,
     mut failed: MessageWriter<ReachFailed>,
 ) {
+    let unbound = |s: &ReachState| s.worker.is_none() && s.broken.is_none();
+    if !arms.iter().any(|(_, _, s)| unbound(s)) {
+        return;
+    }
+    // The bodies the bound arms use; the others (their arms despawned, their asset
+    // reloaded) are dropped when a new body is needed, which ends their workers.
+    let used: std::collections::HashSet<BodyKey> = arms
+        .iter()
+        .filter_map(|(_, _, s)| s.worker.as_ref().map(|w| w.body.clone()))
+        .collect();
+    let mut pruned = false;
     for (entity, reach, mut state) in &mut arms {
-        if state.worker.is_some() || state.broken.is_some() {
+        if !unbound(&state) {
             continue;
         }
         let Some(asset) = assets.get(&reach.roadmap) else {
@@ -594,18 +680,50 @@ pub(crate) fn bind_arms(
         };
         let roadmap = Arc::clone(&asset.roadmap);
         let dir = image_set_dir(reach, &roadmap, &server, root.as_deref());
-        let (jobs, job_rx) = mpsc::channel();
-        let (reply_tx, replies) = mpsc::channel();
-        let (rest, k) = (reach.rest, reach.k);
-        let spawned = std::thread::Builder::new()
-            .name(format!("reach {entity}"))
-            .spawn(move || run_worker(roadmap, dir, rest, k, job_rx, reply_tx));
-        match spawned {
-            Ok(_) => {
-                state.worker = Some(Worker {
+        let key = BodyKey {
+            roadmap: Arc::as_ptr(&roadmap) as usize,
+            dir: dir.clone(),
+            k: reach.k,
+        };
+        let jobs = match bodies.0.get(&key) {
+            Some((_, jobs)) => Ok(jobs.clone()),
+            None => {
+                if !pruned {
+                    pruned = true;
+                    bodies.0.retain(|k, _| used.contains(k));
+                }
+                let (jobs, job_rx) = mpsc::channel();
+                let (rm, d, k) = (Arc::clone(&roadmap), dir.clone(), reach.k);
+                std::thread::Builder::new()
+                    .name(format!("reach body {}", dir.display()))
+                    .spawn(move || run_worker(rm, d, k, job_rx))
+                    .map(|_| {
+                        bodies.0.insert(key.clone(), (roadmap, jobs.clone()));
+                        jobs
+                    })
+            }
+        };
+        let rest = reach.rest;
+        match jobs {
+            Ok(jobs) => {
+                let (tx, rx) = mpsc::channel();
+                let mut worker = Worker {
+                    body: key,
                     jobs,
-                    replies: Mutex::new(replies),
-                });
+                    replies: Mutex::new(rx),
+                };
+                drop(tx);
+                if worker.send(|reply| Job::Bind { rest, reply }) {
+                    state.worker = Some(worker);
+                } else {
+                    let ev = ReachFailed {
+                        entity,
+                        reason: "the arm's planning thread stopped".into(),
+                    };
+                    state.broken = Some(ev.reason.clone());
+                    failed.write(ev.clone());
+                    commands.trigger(ev);
+                }
             }
             Err(e) => {
                 let ev = ReachFailed {
@@ -670,11 +788,13 @@ pub(crate) fn step_arms(
                         Ok(r) => v.push(r),
                         Err(TryRecvError::Empty) => break,
                         Err(TryRecvError::Disconnected) => {
-                            // Stopped while learning or planning (it panicked): the arm
-                            // cannot reach any more.
+                            // The job's channel closed without its reply: the worker
+                            // stopped while learning or planning (it panicked), and the arm
+                            // cannot reach any more. (After its reply a job's channel is
+                            // closed too, and the arm no longer waits on it.)
                             let waiting =
                                 state.rest.is_none() || state.phase == ReachPhase::Planning;
-                            if waiting && state.broken.is_none() {
+                            if waiting && v.is_empty() && state.broken.is_none() {
                                 v.push(Reply::Broken("the arm's planning thread stopped".into()));
                             }
                             break;
@@ -740,9 +860,13 @@ pub(crate) fn step_arms(
             }
         } else if let (Some(rest), ReachPhase::Idle) = (state.rest, state.phase)
             && let Some(target) = state.pending.take()
-            && let Some(w) = &state.worker
+            && let Some(w) = &mut state.worker
         {
-            if w.jobs.send(Job { from: rest, target }).is_ok() {
+            if w.send(|reply| Job::Plan {
+                from: rest,
+                target,
+                reply,
+            }) {
                 state.phase = ReachPhase::Planning;
             } else {
                 out.failed(entity, "the arm's planning thread stopped".into());
@@ -844,8 +968,9 @@ pub(crate) fn write_arm_joints(
     }
 }
 
-/// Reaching arms ([`Reach`]): a worker thread per arm learns its body from the roadmap's
-/// image set and plans each [`ReachRequest`] with the core's body schema; the arm plays the
+/// Reaching arms ([`Reach`]): a worker thread per body (roadmap, image set, `k`), shared by
+/// the arms on it, learns the body from the roadmap's image set once and plans each
+/// [`ReachRequest`] with the core's body schema; the arm plays the
 /// joint path there and back. [`ReachReady`], [`ReachStarted`], [`ReachDone`],
 /// [`ReachFailed`] out. Needs [`RoadmapAssetPlugin`](crate::RoadmapAssetPlugin) added before
 /// it.
@@ -868,6 +993,7 @@ impl Plugin for ReachPlugin {
         app.insert_resource(ReachAssetRoot(
             FileAssetReader::get_base_path().join(folder),
         ))
+        .init_resource::<ReachBodies>()
         .register_type::<ReachPose>()
         .register_type::<ReachPhase>()
         .add_message::<ReachRequest>()

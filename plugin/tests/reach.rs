@@ -336,3 +336,79 @@ fn a_failed_reach_reports_the_cores_error_and_does_not_move() {
     let err = check_reach(&body, rest, &played, body.truth().hand_position(&q));
     assert!(err <= 1.0, "the hand ended {err:.2} hand widths off");
 }
+
+#[test]
+fn arms_on_one_roadmap_share_its_body_and_reach_side_by_side() {
+    let body = body();
+    let renderer = BodyRenderer::new(body.world());
+    let (mut app, arm) = arm_app();
+    let rest_node = state(&app, arm).rest().unwrap();
+    let rest = state(&app, arm).pose_deg();
+    let handle = app.world().get::<Reach>(arm).unwrap().roadmap.clone();
+    // A second arm resting where the first does, and a third whose rest is no node: the
+    // body is learned already, the second is ready at once and the third fails alone.
+    let second = app
+        .world_mut()
+        .spawn(Reach::new(handle.clone()).with_rest(rest_node))
+        .id();
+    let third = app
+        .world_mut()
+        .spawn(Reach::new(handle).with_rest(99_999))
+        .id();
+    let t0 = Instant::now();
+    while !state(&app, second).is_ready() || state(&app, third).error().is_none() {
+        assert!(state(&app, second).error().is_none());
+        assert!(!state(&app, third).is_ready());
+        assert!(t0.elapsed() < Duration::from_secs(60), "never bound");
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let e = state(&app, third).error().unwrap();
+    assert!(e.contains("rest node 99999 is not in the roadmap"), "{e}");
+    assert!(state(&app, arm).error().is_none());
+    assert_eq!(state(&app, second).pose_deg(), rest);
+    // Both reach, each for its own target, requested in the same frame.
+    let targets = free_targets(&body, 2);
+    for (&a, (t, q)) in [arm, second].iter().zip(targets.iter().enumerate()) {
+        let (img, _) = renderer.render(q, BodyView::Hand, 77 + t as u64);
+        app.world_mut().write_message(ReachRequest {
+            entity: a,
+            target: ReachTarget::Hand(img.into()),
+        });
+    }
+    let truth = body.truth();
+    let mut held: [Option<[f64; 3]>; 2] = [None; 2];
+    let mut moved = [false; 2];
+    let t0 = Instant::now();
+    loop {
+        app.update();
+        for (i, &a) in [arm, second].iter().enumerate() {
+            let s = state(&app, a);
+            let q = s.pose_deg();
+            assert!(!truth.self_contact(&q), "arm {i}: {q:?} touches the body");
+            moved[i] |= s.phase() == ReachPhase::Reaching;
+            if s.phase() == ReachPhase::Holding {
+                held[i].get_or_insert(q);
+            }
+        }
+        let idle = [arm, second]
+            .iter()
+            .all(|&a| state(&app, a).phase() == ReachPhase::Idle);
+        if idle && moved.iter().all(|&m| m) {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "never done");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for (i, &a) in [arm, second].iter().enumerate() {
+        assert_eq!(state(&app, a).pose_deg(), rest, "arm {i} is back at rest");
+        let q = held[i].expect("held at the target");
+        let hand = truth.hand_position(&q);
+        let want = truth.hand_position(&targets[i]);
+        let err = (hand[0] - want[0]).hypot(hand[1] - want[1]) / body.world().hand_width();
+        assert!(
+            err <= 1.0,
+            "arm {i}: the hand ended {err:.2} hand widths off"
+        );
+    }
+}
