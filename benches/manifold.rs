@@ -97,7 +97,8 @@ fn cpu_seconds() -> f64 {
 }
 
 /// `MANIFOLD_SOLVER=<roadmap>`: the geodesics of that roadmap with the binary heap and
-/// with the indexed 4-ary heap (wall and CPU seconds, distances compared), then the
+/// with the indexed 4-ary heap (wall and CPU seconds, distances compared), the pruned
+/// rounds of `all_pairs` from several first-round sizes, then the
 /// eigensolve under several tolerances: operator products, time, eigenvalues and residual
 /// variances against the former setting (absolute tolerance 1e-10).
 fn solver_sweep(path: &str) {
@@ -114,9 +115,9 @@ fn solver_sweep(path: &str) {
         cpu_seconds() - c
     );
     let (t, c) = (Instant::now(), cpu_seconds());
-    let d = geodesic::all_pairs_with(g, 0);
+    let d = geodesic::all_pairs_with(g, usize::MAX);
     println!(
-        "all_pairs_with(0) (4-ary heap + symmetrise): {:.2} s wall, {:.2} s CPU; {} nodes",
+        "one plain Dijkstra per source (4-ary heap + symmetrise): {:.2} s wall, {:.2} s CPU; {} nodes",
         t.elapsed().as_secs_f64(),
         cpu_seconds() - c,
         d.rows
@@ -126,9 +127,9 @@ fn solver_sweep(path: &str) {
         (0..n).all(|j| d.get(i, j).to_bits() == old[i * n + j].min(old[j * n + i]).to_bits())
     });
     println!("distances bit-identical to the binary heap's (symmetrised): {same}");
-    for cap in [0usize, 1, 4, 8, 16, 32] {
+    for first in [1usize, 8, geodesic::FIRST_ROUND, 128, 512] {
         let (t, c) = (Instant::now(), cpu_seconds());
-        let dc = geodesic::all_pairs_with(g, cap);
+        let dc = geodesic::all_pairs_with(g, first);
         let (secs, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
         let worst = dc
             .data
@@ -137,8 +138,7 @@ fn solver_sweep(path: &str) {
             .map(|(a, b)| if a == b { 0.0 } else { ((a - b) / b).abs() })
             .fold(0f32, f32::max);
         println!(
-            "clusters of <= {cap}: {} hubs of {n}, {secs:.2} s wall, {cpu:.2} s CPU, max relative difference to plain Dijkstra {worst:.1e}",
-            geodesic::hub_count(g, cap)
+            "pruned rounds from {first} sources: {secs:.2} s wall, {cpu:.2} s CPU, max relative difference to plain Dijkstra {worst:.1e}"
         );
     }
     drop(old);
@@ -200,7 +200,51 @@ fn solver_sweep(path: &str) {
     }
 }
 
+/// `MANIFOLD_STAGES=<roadmap>`: the exact stages of that roadmap (geodesics, eigensolve,
+/// residual) `MANIFOLD_REPEAT` times (default 5), the fastest wall and CPU seconds of each:
+/// the figures least disturbed by other work on a shared machine.
+fn stages(path: &str) {
+    use visual_roadmap::manifold::geodesic;
+    use visual_roadmap::manifold::mds;
+    use visual_roadmap::manifold::residual;
+    let repeat: usize = std::env::var("MANIFOLD_REPEAT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5);
+    let r = Roadmap::load(path).unwrap();
+    let g = r.graph();
+    let dims = 6;
+    let mut best = [(f64::INFINITY, f64::INFINITY); 3];
+    let mut keep = |i: usize, t: Instant, c: f64| {
+        let (w, p) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
+        best[i] = (best[i].0.min(w), best[i].1.min(p));
+    };
+    let mut products = 0;
+    let mut rv = Vec::new();
+    for _ in 0..repeat {
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let d = geodesic::all_pairs(g);
+        keep(0, t, c);
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let e = mds::top_eigenpairs(&d, dims).unwrap();
+        let y = mds::coordinates(&e, dims);
+        keep(1, t, c);
+        products = e.products;
+        let (t, c) = (Instant::now(), cpu_seconds());
+        rv = residual::exact(&d, &y, dims);
+        keep(2, t, c);
+    }
+    for (name, (w, c)) in ["geodesics", "eigensolve", "residual"].iter().zip(best) {
+        println!("{name}: {w:.3} s wall, {c:.2} s CPU (fastest of {repeat})");
+    }
+    println!("{} nodes, {products} products, rv {rv:?}", g.node_count());
+}
+
 fn main() {
+    if let Ok(path) = std::env::var("MANIFOLD_STAGES") {
+        stages(&path);
+        return;
+    }
     if let Ok(path) = std::env::var("MANIFOLD_SOLVER") {
         solver_sweep(&path);
         return;

@@ -1,6 +1,7 @@
 //! Geodesic distances on the roadmap graph: shortest paths from every source (exact Isomap)
 //! or from landmarks (landmark Isomap: [`from_sources`] of uniformly drawn landmarks;
-//! [`maxmin_landmarks`] for a max-min choice), one Dijkstra per source.
+//! [`maxmin_landmarks`] for a max-min choice): Dijkstra per source, pruned by the rows
+//! already finished.
 
 use crate::graph::{Graph, NodeId};
 use rayon::prelude::*;
@@ -155,34 +156,41 @@ impl Adjacency {
     }
 }
 
-/// Where [`dijkstra_into`] stops: `None` for a full search; else the hub index of every
-/// node (`u32::MAX` for a non-hub) and the list that receives each settled hub (its hub
-/// index and distance), which is not expanded.
-pub(crate) type Stop<'a> = Option<(&'a [u32], &'a mut Vec<(NodeId, f32)>)>;
-
-/// Dijkstra from `source` writing every distance into `dist` (infinite when unreachable,
-/// or beyond the hubs with a [`Stop`]), reusing `heap`.
+/// Dijkstra from `source` writing every distance into `dist` (infinite when unreachable),
+/// reusing `heap`, pruned by the finished rows `done` (`done[u]`: the distances from `u` to
+/// every node, when known).
+///
+/// A settled node `u` with a finished row is not expanded: its row, offset by `d(s, u)`,
+/// bounds every node at once (`dist[t] = min(dist[t], d(s, u) + d(u, t))`, one vector pass),
+/// and a node whose bound is already below the key it is popped with is skipped (a path at
+/// least as short runs through a finished node). The search expands only the nodes whose
+/// shortest paths from `source` cross no finished node: a shortest path to `t` either
+/// crosses none (the search finds it) or has a first finished node `u`, and its part up to
+/// `u` crosses none, so `u` is settled at `d(s, u)` and its row gives `d(s, t)`. Exact up to
+/// the `f32` rounding of the other summation order. With no finished rows this is a plain
+/// Dijkstra.
 ///
 /// # Complexity
-/// O((n + m) log n) time.
+/// O((n' + m') log n' + f n) time for the n' nodes and m' arcs expanded and the f finished
+/// nodes settled.
 pub(crate) fn dijkstra_into(
     graph: &Adjacency,
     source: NodeId,
     dist: &mut [f32],
     heap: &mut Frontier,
-    stop: Stop<'_>,
+    done: &[Option<&[f32]>],
 ) {
     dist.fill(f32::INFINITY);
     heap.reset(dist.len());
     dist[source as usize] = 0.0;
     heap.push_or_decrease(0.0, source);
-    let mut stop = stop;
     while let Some((d, u)) = heap.pop() {
-        if let Some((hub_index, terminals)) = &mut stop
-            && hub_index[u as usize] != u32::MAX
-        {
-            terminals.push((hub_index[u as usize], d));
-            continue; // a terminal: its own row covers what lies beyond it
+        if d > dist[u as usize] {
+            continue; // covered by a finished row
+        }
+        if let Some(Some(row)) = done.get(u as usize) {
+            super::kernel::min_plus(dist, d, row);
+            continue;
         }
         for &(v, w) in graph.arcs(u) {
             let nd = d + w;
@@ -194,73 +202,37 @@ pub(crate) fn dijkstra_into(
     }
 }
 
-/// Largest cluster of [`all_pairs`]'s partition.
-pub const CLUSTER_CAP: usize = 16;
+/// Size of the first round of [`all_pairs`]: full Dijkstras (nothing is finished yet).
+pub const FIRST_ROUND: usize = 32;
 
 /// Shortest-path distances between all pairs of nodes: row `s` holds the distances from
 /// `s`. Rows are symmetrised (`min` of the two directions, equal up to rounding) so the
 /// matrix is exactly symmetric.
 ///
-/// The nodes are split into *hubs* and small *clusters* of at most [`CLUSTER_CAP`] nodes
-/// with no edge between two clusters ([`all_pairs_with`]). Each hub's row is one full
-/// Dijkstra (in parallel); a cluster node's row is a Dijkstra that stops at hubs (it
-/// settles its own cluster and the hubs around it, the *terminals*), then
-/// `d(s, t) = min(d_cluster(s, t), min_u d(s, u) + d(u, t))` over its terminals `u`: a
-/// shortest path either stays in the cluster or leaves it through a first hub, and its
-/// part up to that hub is inside the cluster. The min over terminal rows is a streaming
-/// pass, far cheaper than a Dijkstra's heap work.
+/// The sources run in rounds of doubling size ([`FIRST_ROUND`], then twice as many each
+/// round), in a fixed pseudo-random order of the nodes, the sources of one round in
+/// parallel. Each search is pruned by the rows of the rounds before ([`dijkstra_into`]):
+/// once a fair share of the rows is finished, a search expands only the few nodes nearer
+/// to its source than to any finished node and takes the rest from the rows of the
+/// finished nodes around them, one vector pass each. A row depends only on the rounds
+/// before it, so the result does not depend on the thread count.
 ///
 /// # Complexity
-/// O(h (n + m) log n + (n - h) t n) time for h hubs and t terminals per cluster, n^2 `f32`
-/// of memory (the hubs' rows are read in place).
+/// n searches, most of them over a few nodes, plus one O(n) pass per finished node a
+/// search settles; n^2 `f32` of memory (finished rows are read in place).
 pub fn all_pairs(graph: &Graph) -> DistanceMatrix {
-    all_pairs_with(graph, CLUSTER_CAP)
+    all_pairs_with(graph, FIRST_ROUND)
 }
 
-/// [`all_pairs`] with clusters of at most `cap` nodes (0: every node a hub, one full
-/// Dijkstra per source). The partition is greedy in node order: a node joins the cluster
-/// of its already placed neighbours when they are all in one cluster with room, starts a
-/// cluster when none of them is in one, and is a hub otherwise.
-pub fn all_pairs_with(graph: &Graph, cap: usize) -> DistanceMatrix {
+/// [`all_pairs`] with a first round of `first` sources (at least 1; `first >= n`: one
+/// round, every source a plain Dijkstra).
+pub fn all_pairs_with(graph: &Graph, first: usize) -> DistanceMatrix {
     let n = graph.node_count();
     let adj = &Adjacency::new(graph);
-    let hubs = partition(adj, cap);
-    let mut hub_index = vec![u32::MAX; n];
-    for (i, &h) in hubs.iter().enumerate() {
-        hub_index[h as usize] = i as u32;
-    }
     let mut data = vec![0f32; n * n];
     if n > 0 {
-        // The rows of the one matrix, split into the hubs' and the cluster nodes' (disjoint
-        // borrows): the hubs' are written first, then only read.
-        let mut hub_rows: Vec<&mut [f32]> = Vec::with_capacity(hubs.len());
-        let mut cluster_rows: Vec<(NodeId, &mut [f32])> = Vec::with_capacity(n - hubs.len());
-        for (s, row) in data.chunks_mut(n).enumerate() {
-            if hub_index[s] == u32::MAX {
-                cluster_rows.push((s as NodeId, row));
-            } else {
-                hub_rows.push(row);
-            }
-        }
-        hub_rows
-            .par_iter_mut()
-            .zip(hubs.par_iter())
-            .for_each_init(Frontier::default, |heap, (row, &h)| {
-                dijkstra_into(adj, h, row, heap, None)
-            });
-        let hub_rows: Vec<&[f32]> = hub_rows.into_iter().map(|r| &*r).collect();
-        cluster_rows.par_iter_mut().for_each_init(
-            || (Frontier::default(), Vec::new()),
-            |(heap, terminals), (s, row)| {
-                terminals.clear();
-                dijkstra_into(adj, *s, row, heap, Some((&hub_index, &mut *terminals)));
-                for &(h, du) in terminals.iter() {
-                    for (r, &q) in row.iter_mut().zip(hub_rows[h as usize]) {
-                        *r = r.min(du + q);
-                    }
-                }
-            },
-        );
+        let all: Vec<NodeId> = (0..n as NodeId).collect();
+        rounds(adj, &all, &spread_order(n), &mut data, n, first);
     }
     let mut m = DistanceMatrix {
         rows: n,
@@ -271,48 +243,85 @@ pub fn all_pairs_with(graph: &Graph, cap: usize) -> DistanceMatrix {
     m
 }
 
-/// How many of the graph's nodes are hubs (full Dijkstra rows) in [`all_pairs_with`]'s
-/// partition with clusters of at most `cap` nodes.
-pub fn hub_count(graph: &Graph, cap: usize) -> usize {
-    partition(&Adjacency::new(graph), cap).len()
+/// Fills row `k` of `data` (`n` columns) with the distances from `sources[k]`, in rounds
+/// of `first`, `2 first`, `4 first`, ... sources taken in the order `order` (a permutation
+/// of `0..sources.len()`), each search pruned by the rows of the rounds before.
+fn rounds(
+    adj: &Adjacency,
+    sources: &[NodeId],
+    order: &[usize],
+    data: &mut [f32],
+    n: usize,
+    first: usize,
+) {
+    let rank = bfs_rank(adj);
+    let mut pending: Vec<Option<&mut [f32]>> = data.chunks_mut(n).map(Some).collect();
+    // done[node]: the finished row of that node, when it is a source of an earlier round.
+    let mut done: Vec<Option<&[f32]>> = vec![None; n];
+    let mut start = 0;
+    let mut size = first.max(1);
+    while start < order.len() {
+        let end = (start + size).min(order.len());
+        let mut batch: Vec<(NodeId, &mut [f32])> = order[start..end]
+            .iter()
+            .map(|&k| (sources[k], pending[k].take().expect("each source once")))
+            .collect();
+        // Sources near each other in the graph next to each other (each thread takes a
+        // contiguous share): their searches settle many of the same finished nodes, whose
+        // rows are then still in the cache.
+        batch.sort_unstable_by_key(|(s, _)| rank[*s as usize]);
+        let finished = &done;
+        batch
+            .par_iter_mut()
+            .for_each_init(Frontier::default, |heap, (s, row)| {
+                dijkstra_into(adj, *s, row, heap, finished)
+            });
+        for (s, row) in batch {
+            done[s as usize] = Some(row);
+        }
+        start = end;
+        size = size.saturating_mul(2);
+    }
 }
 
-/// The hubs, ascending: the other nodes form clusters of at most `cap` nodes, and no edge
-/// joins two different clusters.
-fn partition(adj: &Adjacency, cap: usize) -> Vec<NodeId> {
-    const UNPLACED: u32 = u32::MAX - 1;
-    const HUB: u32 = u32::MAX;
+/// Each node's position in a breadth-first order of the graph (from node 0, then from the
+/// smallest unvisited node): nodes near each other in the graph get near positions.
+fn bfs_rank(adj: &Adjacency) -> Vec<u32> {
     let n = adj.offsets.len() - 1;
-    let mut cluster = vec![UNPLACED; n];
-    let mut sizes: Vec<usize> = Vec::new();
-    let mut hubs = Vec::new();
-    for v in 0..n {
-        let mut found = UNPLACED;
-        let mut join = cap > 0;
-        for &(u, _) in adj.arcs(v as NodeId) {
-            let c = cluster[u as usize];
-            if c == UNPLACED || c == HUB {
-                continue;
-            }
-            if found == UNPLACED {
-                found = c;
-            } else if found != c {
-                join = false;
-                break;
-            }
+    let mut rank = vec![u32::MAX; n];
+    let mut queue = Vec::with_capacity(n);
+    for root in 0..n {
+        if rank[root] != u32::MAX {
+            continue;
         }
-        if join && found == UNPLACED {
-            cluster[v] = sizes.len() as u32;
-            sizes.push(1);
-        } else if join && sizes[found as usize] < cap {
-            cluster[v] = found;
-            sizes[found as usize] += 1;
-        } else {
-            cluster[v] = HUB;
-            hubs.push(v as NodeId);
+        rank[root] = queue.len() as u32;
+        queue.push(root as NodeId);
+        let mut head = queue.len() - 1;
+        while head < queue.len() {
+            let u = queue[head];
+            head += 1;
+            for &(v, _) in adj.arcs(u) {
+                if rank[v as usize] == u32::MAX {
+                    rank[v as usize] = queue.len() as u32;
+                    queue.push(v);
+                }
+            }
         }
     }
-    hubs
+    rank
+}
+
+/// A fixed pseudo-random permutation of `0..n` (a seeded shuffle): the sources of each
+/// round of [`all_pairs`] spread evenly over the graph whatever its node order.
+fn spread_order(n: usize) -> Vec<usize> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x15_0A_A9);
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = rng.random_range(0..=i);
+        order.swap(i, j);
+    }
+    order
 }
 
 /// `d_ij = d_ji = min(d_ij, d_ji)`, in 64 x 64 tiles (a row-by-row pass strides through
@@ -334,20 +343,17 @@ fn symmetrise(m: &mut DistanceMatrix) {
 }
 
 /// Shortest-path distances from each of `sources` to every node: row `i` holds the
-/// distances from `sources[i]`. Sources run in parallel (rayon).
+/// distances from `sources[i]`. Sources run in rounds as in [`all_pairs`] (each search
+/// pruned by the rows of the sources of earlier rounds), each round in parallel (rayon).
 ///
 /// # Complexity
-/// `sources.len()` Dijkstra runs, O(sources.len() n) memory.
+/// `sources.len()` pruned Dijkstra runs, O(sources.len() n) memory.
 pub fn from_sources(graph: &Graph, sources: &[NodeId]) -> DistanceMatrix {
     let n = graph.node_count();
     let graph = &Adjacency::new(graph);
     let mut data = vec![0f32; sources.len() * n];
     if n > 0 {
-        data.par_chunks_mut(n)
-            .zip(sources.par_iter())
-            .for_each_init(Frontier::default, |heap, (row, &s)| {
-                dijkstra_into(graph, s, row, heap, None)
-            });
+        rounds(graph, sources, &spread_order(sources.len()), &mut data, n, FIRST_ROUND);
     }
     DistanceMatrix {
         rows: sources.len(),
@@ -378,7 +384,7 @@ pub fn maxmin_landmarks(
     for l in 0..count {
         landmarks.push(next);
         let row = &mut data[l * n..(l + 1) * n];
-        dijkstra_into(graph, next, row, &mut heap, None);
+        dijkstra_into(graph, next, row, &mut heap, &[]);
         let mut best = (f32::NEG_INFINITY, 0u32);
         for (j, (near, &d)) in nearest.iter_mut().zip(row.iter()).enumerate() {
             *near = near.min(d);
@@ -449,20 +455,34 @@ mod tests {
         }
         // Ten isolated nodes beyond n: unreachable, infinite.
         let g = Graph::from_edges(n as usize + 10, &edges).unwrap();
-        // Every node a hub (plain Dijkstra), the default clusters, single nodes, large ones.
-        for cap in [0, CLUSTER_CAP, 1, 3, 40] {
-            let d = all_pairs_with(&g, cap);
-            assert!(cap > 0 || hub_count(&g, cap) == g.node_count());
+        // One round of plain Dijkstras, the default rounds, rounds from a single source and
+        // from a few.
+        for first in [usize::MAX, FIRST_ROUND, 1, 3, 40] {
+            let d = all_pairs_with(&g, first);
             for s in (0..n + 10).step_by(7) {
                 let sp = g.shortest_paths(s, None);
                 for t in 0..n + 10 {
                     let (a, b) = (d.get(s as usize, t as usize), sp.distance(t));
                     assert!(
                         a == b || (a - b).abs() <= 1e-5 * b,
-                        "cap {cap}: {s} -> {t}: {a} vs {b}"
+                        "first round {first}: {s} -> {t}: {a} vs {b}"
                     );
                     assert_eq!(a, d.get(t as usize, s as usize), "symmetric");
                 }
+            }
+        }
+        // Landmark rows (pruned by the rows of earlier landmarks), unsorted, with an
+        // unreachable source.
+        let sources: Vec<NodeId> = (0..n + 10).rev().step_by(3).collect();
+        let d = from_sources(&g, &sources);
+        for (i, &s) in sources.iter().enumerate() {
+            let sp = g.shortest_paths(s, None);
+            for t in 0..n + 10 {
+                let (a, b) = (d.get(i, t as usize), sp.distance(t));
+                assert!(
+                    a == b || (a - b).abs() <= 1e-5 * b,
+                    "landmark {s} -> {t}: {a} vs {b}"
+                );
             }
         }
     }

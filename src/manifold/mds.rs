@@ -15,6 +15,7 @@
 //! faer's minimum of 64 on the office roadmap).
 
 use super::geodesic::DistanceMatrix;
+use super::kernel;
 use super::types::ManifoldError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::matrix_free::LinOp;
@@ -77,16 +78,9 @@ impl<'a> CentredGram<'a> {
 fn squared_product(d: &DistanceMatrix, x: &[f64], y: &mut [f64]) {
     let n = d.rows;
     let bounds = triangle_splits(n);
-    let arch = pulp::Arch::new();
     let parts: Vec<Vec<f64>> = bounds
         .par_windows(2)
-        .map(|w| {
-            arch.dispatch(UpperBlock {
-                d,
-                xc: x,
-                rows: w[0]..w[1],
-            })
-        })
+        .map(|w| kernel::upper_rows(&d.data, x, w[0]..w[1]))
         .collect();
     y.fill(0.0);
     for p in &parts {
@@ -114,75 +108,6 @@ fn triangle_splits(n: usize) -> Vec<usize> {
     }
     b.push(n);
     b
-}
-
-/// Rows `rows` of the upper triangle of `(D∘D) xc`: their full contributions, one
-/// accumulator of length n. Run through [`pulp::Arch::dispatch`], so the loops of
-/// [`upper_row`] (inlined) are compiled for the widest vector unit the CPU has (AVX-512,
-/// AVX2, else SSE2); the arithmetic (separate multiply and add, the same 8 partial sums) is
-/// the same on every path, so the result does not depend on the CPU.
-struct UpperBlock<'a> {
-    d: &'a DistanceMatrix,
-    xc: &'a [f64],
-    rows: std::ops::Range<usize>,
-}
-
-impl pulp::WithSimd for UpperBlock<'_> {
-    type Output = Vec<f64>;
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Vec<f64> {
-        let n = self.d.rows;
-        let mut acc = vec![0f64; n];
-        for i in self.rows {
-            let row = &self.d.row(i)[i + 1..];
-            let s = upper_row(row, &self.xc[i + 1..], self.xc[i], &mut acc[i + 1..]);
-            acc[i] += s;
-        }
-        acc
-    }
-}
-
-/// Lanes of the partial sums in [`upper_row`].
-const LANES: usize = 8;
-
-/// One row of the upper triangle: returns `sum_j q_j xs_j` and adds `q_j xi` to `acc_j`,
-/// with `q_j = row_j^2`.
-#[inline(always)]
-fn upper_row(row: &[f32], xs: &[f64], xi: f64, acc: &mut [f64]) -> f64 {
-    let mut s8 = [0f64; LANES];
-    let mut rc = row.chunks_exact(LANES);
-    let mut xcc = xs.chunks_exact(LANES);
-    let mut ac = acc.chunks_exact_mut(LANES);
-    for ((r, c), a) in (&mut rc).zip(&mut xcc).zip(&mut ac) {
-        // Local arrays: the loads, the f32 -> f64 widening and the products stay in vector
-        // registers (through slices the compiler keeps them scalar).
-        let r: [f32; LANES] = r.try_into().expect("a full chunk");
-        let c: [f64; LANES] = c.try_into().expect("a full chunk");
-        let mut a8: [f64; LANES] = (&*a).try_into().expect("a full chunk");
-        let q: [f64; LANES] = std::array::from_fn(|k| {
-            let d = r[k] as f64;
-            d * d
-        });
-        for k in 0..LANES {
-            s8[k] += q[k] * c[k];
-            a8[k] += q[k] * xi;
-        }
-        a.copy_from_slice(&a8);
-    }
-    let mut s = ((s8[0] + s8[1]) + (s8[2] + s8[3])) + ((s8[4] + s8[5]) + (s8[6] + s8[7]));
-    for ((r, c), a) in rc
-        .remainder()
-        .iter()
-        .zip(xcc.remainder())
-        .zip(ac.into_remainder())
-    {
-        let d = *r as f64;
-        let q = d * d;
-        s += q * c;
-        *a += q * xi;
-    }
-    s
 }
 
 impl LinOp<f64> for CentredGram<'_> {

@@ -28,6 +28,7 @@
 
 pub mod geodesic;
 pub mod isomap;
+mod kernel;
 pub mod mds;
 pub mod residual;
 mod types;
