@@ -202,6 +202,13 @@ pub(crate) fn dijkstra_into(
     }
 }
 
+/// Each round after the first takes `GROWTH_NUM / GROWTH_DEN` times as many sources as
+/// are finished before it.
+/// (A quarter: the last rounds run with most rows finished, where a search settles fewest
+/// finished nodes; office: 0.46 s CPU against 0.50 s for doubling rounds.)
+const GROWTH_NUM: usize = 1;
+const GROWTH_DEN: usize = 4;
+
 /// Size of the first round of [`all_pairs`]: full Dijkstras (nothing is finished yet).
 pub const FIRST_ROUND: usize = 32;
 
@@ -209,9 +216,10 @@ pub const FIRST_ROUND: usize = 32;
 /// `s`. Rows are symmetrised (`min` of the two directions, equal up to rounding) so the
 /// matrix is exactly symmetric.
 ///
-/// The sources run in rounds of doubling size ([`FIRST_ROUND`], then twice as many each
-/// round), in a fixed pseudo-random order of the nodes, the sources of one round in
-/// parallel. Each search is pruned by the rows of the rounds before ([`dijkstra_into`]):
+/// The sources run in rounds ([`FIRST_ROUND`], then each round a quarter as many sources
+/// as are finished before it), in a fixed pseudo-random order of the nodes, the sources of
+/// one round in parallel (in breadth-first order, so a thread's consecutive searches
+/// share finished rows in the cache). Each search is pruned by the rows of the rounds before ([`dijkstra_into`]):
 /// once a fair share of the rows is finished, a search expands only the few nodes nearer
 /// to its source than to any finished node and takes the rest from the rows of the
 /// finished nodes around them, one vector pass each. A row depends only on the rounds
@@ -244,8 +252,9 @@ pub fn all_pairs_with(graph: &Graph, first: usize) -> DistanceMatrix {
 }
 
 /// Fills row `k` of `data` (`n` columns) with the distances from `sources[k]`, in rounds
-/// of `first`, `2 first`, `4 first`, ... sources taken in the order `order` (a permutation
-/// of `0..sources.len()`), each search pruned by the rows of the rounds before.
+/// of sources taken in the order `order` (a permutation of `0..sources.len()`): `first`,
+/// then a quarter of those finished before each round; each search pruned by the rows of
+/// the rounds before.
 fn rounds(
     adj: &Adjacency,
     sources: &[NodeId],
@@ -280,7 +289,8 @@ fn rounds(
             done[s as usize] = Some(row);
         }
         start = end;
-        size = size.saturating_mul(2);
+        // Each round a fixed fraction of the sources finished so far.
+        size = (end * GROWTH_NUM / GROWTH_DEN).max(1);
     }
 }
 
@@ -353,7 +363,14 @@ pub fn from_sources(graph: &Graph, sources: &[NodeId]) -> DistanceMatrix {
     let graph = &Adjacency::new(graph);
     let mut data = vec![0f32; sources.len() * n];
     if n > 0 {
-        rounds(graph, sources, &spread_order(sources.len()), &mut data, n, FIRST_ROUND);
+        rounds(
+            graph,
+            sources,
+            &spread_order(sources.len()),
+            &mut data,
+            n,
+            FIRST_ROUND,
+        );
     }
     DistanceMatrix {
         rows: sources.len(),

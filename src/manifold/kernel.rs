@@ -75,7 +75,8 @@ impl pulp::NullaryFnOnce for Upper<'_> {
             let body = (n - j0) / 4 * 4;
             let (xc, xt) = pulp::as_arrays::<4, f64>(&x[j0..]);
             let (ac, at) = pulp::as_arrays_mut::<4, f64>(&mut acc[j0..]);
-            let rc: [&[[f32; 4]]; ROWS] = std::array::from_fn(|k| pulp::as_arrays::<4, f32>(&r[k][j0..]).0);
+            let rc: [&[[f32; 4]]; ROWS] =
+                std::array::from_fn(|k| pulp::as_arrays::<4, f32>(&r[k][j0..]).0);
             let xs: [f64x4; ROWS] = std::array::from_fn(|k| simd.splat_f64x4(xi[k]));
             let mut sv = [simd.splat_f64x4(0.0); ROWS];
             for (c, (xj, aj)) in xc.iter().zip(ac.iter_mut()).enumerate() {
@@ -198,12 +199,7 @@ pub(super) fn min_plus(dist: &mut [f32], d: f32, row: &[f32]) {
     assert_eq!(dist.len(), row.len(), "a row of the same length");
     #[cfg(target_arch = "x86_64")]
     if let Some(simd) = pulp::x86::V3::try_new() {
-        simd.vectorize(MinPlus {
-            simd,
-            dist,
-            d,
-            row,
-        });
+        simd.vectorize(MinPlus { simd, dist, d, row });
         return;
     }
     for (x, &r) in dist.iter_mut().zip(row) {
@@ -225,12 +221,7 @@ impl pulp::NullaryFnOnce for MinPlus<'_> {
 
     #[inline(always)]
     fn call(self) {
-        let MinPlus {
-            simd,
-            dist,
-            d,
-            row,
-        } = self;
+        let MinPlus { simd, dist, d, row } = self;
         let (dc, dt) = pulp::as_arrays_mut::<8, f32>(dist);
         let (rc, rt) = pulp::as_arrays::<8, f32>(row);
         let dv = simd.splat_f32x8(d);
@@ -283,8 +274,14 @@ mod tests {
                 let mut port = vec![0f64; n];
                 upper_portable(&data, &x, rows.clone(), &mut port);
                 for j in 0..n {
-                    assert!((got[j] - want[j]).abs() <= 1e-12 * scale, "n {n} {rows:?} {j}");
-                    assert!((port[j] - want[j]).abs() <= 1e-12 * scale, "n {n} {rows:?} {j}");
+                    assert!(
+                        (got[j] - want[j]).abs() <= 1e-12 * scale,
+                        "n {n} {rows:?} {j}"
+                    );
+                    assert!(
+                        (port[j] - want[j]).abs() <= 1e-12 * scale,
+                        "n {n} {rows:?} {j}"
+                    );
                 }
             }
         }

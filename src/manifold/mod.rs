@@ -10,13 +10,15 @@
 //!
 //! ```text
 //! roadmap graph ──► largest component ──► geodesics ──► classical MDS ──► embedding
-//!                                  (Dijkstra per source,   (faer partial       │
-//!                                   rayon; landmarks       eigensolver)        ▼
-//!                                   above 10,000 nodes)              residual variance, dof
+//!                                  (pruned Dijkstra per    (faer partial       │
+//!                                   source, in rounds;     eigensolver)        ▼
+//!                                   landmarks above                  residual variance, dof
+//!                                   10,000 nodes)
 //! ```
 //!
-//! - [`geodesic`]: all-pairs geodesics (one Dijkstra per source, in parallel), landmark
-//!   geodesics with a seeded uniform landmark draw.
+//! - [`geodesic`]: all-pairs geodesics (a Dijkstra per source, in rounds, each pruned by
+//!   the rows finished in the rounds before), landmark geodesics with a seeded uniform
+//!   landmark draw.
 //! - [`mds`]: classical MDS of squared distances (largest *algebraic* eigenpairs of the
 //!   double-centred matrix, matrix-free) and landmark MDS triangulation.
 //! - [`residual`]: residual variance per dimension and the elbow rule.
