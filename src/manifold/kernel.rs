@@ -2,10 +2,11 @@
 //! distance matrix `D` applied to a vector as `(D∘D) x`, in `f64`.
 //!
 //! Each entry `q = d_ij^2` (exact in `f64`: a 24-bit mantissa squared) adds `q x_j` to
-//! `y_i` and `q x_i` to `y_j`. Rows are taken [`ROWS`] at a time, so every load and store
-//! of `x_j` and `y_j` serves four entries, and the columns four at a time in `f64` lanes:
-//! with AVX2 and FMA (`pulp`'s `V3`, chosen at run time) one chunk of 4 columns x 4 rows is
-//! 4 `f32` loads, 4 widenings, 4 squares and 8 fused multiply-adds. Without them a portable
+//! `y_i` and `q x_i` to `y_j`. Rows are taken [`ROWS`] (8) at a time, so every load and
+//! store of `x_j` and `y_j` serves eight entries, and the columns four at a time in `f64`
+//! lanes: with AVX2 and FMA (`pulp`'s `V3`, chosen at run time) one chunk of 4 columns x 8
+//! rows is 8 `f32` loads, 8 widenings, 8 squares and 16 fused multiply-adds (office, 65
+//! products: 0.37 s CPU with 8 rows, 0.44 s with 4, 0.41 s with 16). Without them a portable
 //! loop does the same sums in the same order with a separate multiply and add, so its
 //! results may differ from the vector path's in the last bits (relative 1e-16 per sum).
 //!
@@ -14,7 +15,7 @@
 use pulp::{f32x4, f64x4};
 
 /// Rows processed together.
-pub(super) const ROWS: usize = 4;
+pub(super) const ROWS: usize = 8;
 
 /// Rows `rows` of the strict upper triangle of the symmetric `n x n` matrix `data`
 /// (row-major) applied to `x`: returns the length-`n` vector of their contributions,
@@ -157,8 +158,7 @@ fn upper_portable(data: &[f32], x: &[f64], rows: std::ops::Range<usize>, acc: &m
         let body = (n - j0) / 4 * 4;
         let mut sv = [[0f64; 4]; ROWS];
         for c in (j0..j0 + body).step_by(4) {
-            for l in 0..4 {
-                let j = c + l;
+            for (l, j) in (c..c + 4).enumerate() {
                 let mut a = acc[j];
                 for k in 0..ROWS {
                     let d = r[k][j] as f64;

@@ -75,7 +75,7 @@ impl<'a> CentredGram<'a> {
 /// upper triangle: each entry `q = d_ij^2` adds `q x_j` to `y_i` and `q x_i` to `y_j`. The
 /// rows are cut into [`SPLITS`] blocks of equal triangle area, summed in parallel into one
 /// accumulator each and added in block order (deterministic). The rows of a block go
-/// through the AVX2/FMA kernel of [`kernel::upper_rows`] (four rows at a time).
+/// through the AVX2/FMA kernel of [`kernel::upper_rows`] (eight rows at a time).
 fn squared_product(d: &DistanceMatrix, x: &[f64], y: &mut [f64]) {
     let n = d.rows;
     let bounds = triangle_splits(n);
