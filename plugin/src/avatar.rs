@@ -236,6 +236,13 @@ pub struct IdleHeadState {
     tracking: Option<Tracking>,
 }
 
+/// This frame's written yaw and pitch (degrees) of an avatar, `None` before its first step:
+/// the one per-frame field of the idle motion a rig reads ([`crate::AvatarRig`]), in a small
+/// component of its own (written beside [`IdleHeadState`] while that is hot), so the rig pass
+/// reads 12 bytes of its due avatars instead of their playback state.
+#[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct IdleGaze(pub(crate) Option<[f32; 2]>);
+
 /// What a [`LookAtTarget`] avatar remembers between frames.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Tracking {
@@ -487,7 +494,7 @@ pub(crate) fn bind_cursors(
             );
             commands
                 .entity(entity)
-                .remove::<IdleHeadState>()
+                .remove::<(IdleHeadState, IdleGaze)>()
                 .insert(NoIdleModel);
             continue;
         };
@@ -510,7 +517,7 @@ pub(crate) fn bind_cursors(
             tracking: None,
         };
         state.bind_axes(&motion, asset);
-        commands.entity(entity).insert(state);
+        commands.entity(entity).insert((state, IdleGaze(None)));
         ready.write(AvatarReady { entity });
         commands.trigger(AvatarReady { entity });
     }
@@ -906,13 +913,18 @@ pub(crate) fn advance_cursors(
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
     assets: Res<Assets<RoadmapAsset>>,
-    mut avatars: Query<(Entity, &IdleHeadMotion, &mut IdleHeadState)>,
+    mut avatars: Query<(
+        Entity,
+        &IdleHeadMotion,
+        &mut IdleHeadState,
+        Option<&mut IdleGaze>,
+    )>,
     mut shifted: MessageWriter<GazeShifted>,
 ) {
     let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
         return;
     };
-    for (entity, motion, mut state) in &mut avatars {
+    for (entity, motion, mut state, gaze) in &mut avatars {
         let Some(model) = model_of(&assets, state.asset) else {
             continue;
         };
@@ -948,6 +960,9 @@ pub(crate) fn advance_cursors(
         state.looking_at = sample.looking_at;
         if !sample.looking_at {
             state.look_at_clamped = false;
+        }
+        if let Some(mut gaze) = gaze {
+            gaze.0 = Some([state.yaw_deg, state.pitch_deg]);
         }
     }
 }

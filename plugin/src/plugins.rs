@@ -271,19 +271,6 @@ impl Plugin for AvatarRigPlugin {
                 ),
             );
     }
-
-    fn finish(&self, app: &mut App) {
-        // The idle gaze is read only beside the idle member (an app without it has no
-        // system touching the idle components).
-        if app.is_plugin_added::<IdleHeadMotionPlugin>() {
-            app.add_systems(
-                PostUpdate,
-                rig::take_idle_gaze
-                    .in_set(VisualRoadmapSystems::Rig)
-                    .before(rig::drive_rigs),
-            );
-        }
-    }
 }
 
 /// Robot path playback (thesis ch. 3-4): [`RobotPlayback`] robots get one core

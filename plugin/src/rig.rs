@@ -2,7 +2,7 @@
 //! eyes), through the core's eye-head coordination ([`visual_roadmap::eye_head`]), layered
 //! over animation clips, with a distance LOD for crowds.
 //!
-//! Each frame a rigged avatar's gaze (its [`IdleHeadState`]'s written yaw and pitch, or a
+//! Each frame a rigged avatar's gaze (its [`IdleHeadState`](crate::IdleHeadState)'s written yaw and pitch, or a
 //! fixed direction) goes through [`EyeHead::step`]: the eyes take the gaze first, the head
 //! follows, its turn shared by the chain's bones (spine -> neck -> head), the eyes
 //! counter-rotating (VOR) and the lids following the eyes' pitch. The rotations are made
@@ -17,7 +17,7 @@ use bevy::prelude::*;
 use visual_roadmap::eye_head::{EyeHead, EyeHeadConfig, EyeHeadPose};
 
 use crate::VisualRoadmapSettings;
-use crate::avatar::IdleHeadState;
+use crate::avatar::IdleGaze;
 
 /// The bone names of a skeleton (the `Name`s of the entities under the avatar, as a glTF
 /// scene spawns them). `head` is required; `None` leaves a bone out (its chain share goes to
@@ -131,7 +131,7 @@ pub enum RigMode {
 /// Where a rig's gaze comes from.
 #[derive(Reflect, Debug, Clone, Copy, Default, PartialEq)]
 pub enum RigGaze {
-    /// The avatar's idle motion: the written yaw and pitch of its [`IdleHeadState`] (the
+    /// The avatar's idle motion: the written yaw and pitch of its [`IdleHeadState`](crate::IdleHeadState) (the
     /// rig waits until the roadmap is loaded).
     #[default]
     Idle,
@@ -369,23 +369,109 @@ pub struct RigLodFocus;
 #[reflect(Component)]
 pub struct RigHidden;
 
-/// One bound bone.
-#[derive(Debug, Clone)]
+/// One bound bone: everything a rig step reads of it but its `Transform`, inline in the
+/// [`RigState`] (no pointer to follow per step).
+#[derive(Debug, Clone, Copy)]
 struct Bone {
     entity: Entity,
-    /// Its local rotation at bind time.
-    rest: Quat,
-    /// The bones between the previous bone of the chain (or the root) and this one, top
-    /// down: their current rotations are part of this bone's frame.
-    between: Vec<Entity>,
+    /// The entities between the previous bone of the chain (or the root) and this one, top
+    /// down, as a range of [`RigState::path`]: their current rotations are part of this
+    /// bone's frame.
+    between: [u16; 2],
+    /// Whether `written` holds a rotation the rig wrote.
+    has_written: bool,
     /// Its share of the head's turn (chain bones; normalised), 0 for eyes.
     share: f64,
+    /// Its local rotation at bind time.
+    rest: Quat,
     /// The rotation the rig wrote last (to tell a clip's new pose from our own).
-    written: Option<Quat>,
+    written: Quat,
     /// The pose under the rig: the clip's rotation, or the rest when nothing animates it.
     base: Quat,
     /// The last gaze rotation in the bone's frame (applied again on LOD-skipped frames).
     delta: Quat,
+}
+
+impl Bone {
+    fn new(entity: Entity, rest: Quat, between: [u16; 2], share: f64) -> Bone {
+        Bone {
+            entity,
+            between,
+            has_written: false,
+            share,
+            rest,
+            written: Quat::IDENTITY,
+            base: rest,
+            delta: Quat::IDENTITY,
+        }
+    }
+
+    /// Whether the rig wrote `current` last.
+    fn wrote(&self, current: Quat) -> bool {
+        self.has_written && self.written == current
+    }
+}
+
+impl Default for Bone {
+    fn default() -> Bone {
+        Bone::new(Entity::PLACEHOLDER, Quat::IDENTITY, [0, 0], 0.0)
+    }
+}
+
+/// Bones a rig holds inline: spine, neck, head and two eyes (a longer chain goes to the heap).
+const INLINE_BONES: usize = 5;
+
+/// Entities between the root and the bones a rig holds inline (e.g. an armature node, the
+/// hips and two spine bones above a Mixamo chain).
+const INLINE_PATH: usize = 6;
+
+/// A list of up to `N` items held inline (fixed-size storage in the record itself), or on the
+/// heap past `N`.
+#[derive(Debug, Clone)]
+enum Inline<T: Copy + Default, const N: usize> {
+    /// `len` items at the start of `items`.
+    Few { len: u8, items: [T; N] },
+    /// More than `N`.
+    Many(Vec<T>),
+}
+
+impl<T: Copy + Default, const N: usize> Inline<T, N> {
+    fn from_slice(v: &[T]) -> Inline<T, N> {
+        if v.len() <= N {
+            let mut items = [T::default(); N];
+            items[..v.len()].copy_from_slice(v);
+            Inline::Few {
+                len: v.len() as u8,
+                items,
+            }
+        } else {
+            Inline::Many(v.to_vec())
+        }
+    }
+
+    fn as_slice(&self) -> &[T] {
+        match self {
+            Inline::Few { len, items } => &items[..*len as usize],
+            Inline::Many(v) => v,
+        }
+    }
+
+    fn as_mut_slice(&mut self) -> &mut [T] {
+        match self {
+            Inline::Few { len, items } => &mut items[..*len as usize],
+            Inline::Many(v) => v,
+        }
+    }
+}
+
+/// An entity that fills the unused inline slots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct PathEntity(Entity);
+
+impl Default for PathEntity {
+    fn default() -> PathEntity {
+        PathEntity(Entity::PLACEHOLDER)
+    }
 }
 
 /// A role name and what a bone is looked up by.
@@ -423,30 +509,37 @@ impl BindKey {
 }
 
 /// A bound rig's state (inserted when the bones are found): the core's [`EyeHead`], the
-/// bones, the frame's pose.
+/// bones, the frame's pose. What a step reads is in this one record: the bones (entity, rest,
+/// share, the rotations written) and the entities between them inline, not behind pointers.
 #[derive(Component, Debug, Clone)]
+#[repr(C)]
 pub struct RigState {
-    key: BindKey,
     eye_head: EyeHead,
     pose: EyeHeadPose,
-    chain: Vec<Bone>,
-    eyes: [Option<Bone>; 2],
-    /// The root's descendants above the first chain bone, top down.
-    above: Vec<Entity>,
-    forward: Vec3,
     up: Vec3,
     right: Vec3,
     weight: f32,
     /// Whether the rig has stepped since it bound (the weight starts at its target).
     started: bool,
-    /// The LOD period (a copy of the slot's, written when it changes).
-    period: u32,
     /// Whether the rig stepped this frame.
     updated: bool,
+    /// How many of `bones` are the chain's (from the body up); the eyes found follow.
+    chain_len: u8,
+    /// Which eyes were found (left, right).
+    has_eyes: [bool; 2],
+    /// How many of `path` are above the chain (the root's descendants down to the first chain
+    /// bone, top down); each bone's `between` range follows.
+    above: u16,
+    /// The LOD period (a copy of the slot's, written when it changes).
+    period: u32,
+    bones: Inline<Bone, INLINE_BONES>,
+    path: Inline<PathEntity, INLINE_PATH>,
+    forward: Vec3,
+    key: BindKey,
 }
 
 /// The crowd LOD's per-avatar fields, the only ones the every-frame pass reads and writes of
-/// an avatar not due this frame (32 bytes, apart from the [`RigState`], whose fields and
+/// an avatar not due this frame (16 bytes, apart from the [`RigState`], whose fields and
 /// bones are read only on update frames).
 #[derive(Component, Debug, Clone, Copy)]
 pub(crate) struct RigLodSlot {
@@ -459,8 +552,6 @@ pub(crate) struct RigLodSlot {
     /// Whether something else (a clip) wrote a bone since the rig last did: skipped frames
     /// put the last gaze back over the clip's pose.
     animated: bool,
-    /// This frame's idle gaze (`[yaw, pitch]` degrees), when the avatar has idle motion.
-    idle_gaze: Option<[f32; 2]>,
 }
 
 impl Default for RigLodSlot {
@@ -470,7 +561,6 @@ impl Default for RigLodSlot {
             period: 1,
             updated: false,
             animated: false,
-            idle_gaze: None,
         }
     }
 }
@@ -499,15 +589,15 @@ impl RigState {
 
     /// The chain's bones from the body up (entity, share of the head's turn).
     pub fn chain(&self) -> impl Iterator<Item = (Entity, f64)> + '_ {
-        self.chain.iter().map(|b| (b.entity, b.share))
+        self.bones.as_slice()[..self.chain_len as usize]
+            .iter()
+            .map(|b| (b.entity, b.share))
     }
 
     /// The eye bones found (left, right).
     pub fn eyes(&self) -> [Option<Entity>; 2] {
-        [
-            self.eyes[0].as_ref().map(|b| b.entity),
-            self.eyes[1].as_ref().map(|b| b.entity),
-        ]
+        let mut eyes = self.bones.as_slice()[self.chain_len as usize..].iter();
+        self.has_eyes.map(|found| found.then(|| eyes.next().map(|b| b.entity)).flatten())
     }
 
     /// The body frame's rotation for `[yaw, pitch]` degrees: yaw about the avatar's up,
@@ -617,7 +707,7 @@ pub(crate) fn bind_rigs(
             out.warned.remove(&root);
             // Back to rest before the rest is captured again.
             if let Some(state) = state {
-                for b in state.chain.iter().chain(state.eyes.iter().flatten()) {
+                for b in state.bones.as_slice() {
                     if let Ok(mut t) = transforms.get_mut(b.entity) {
                         t.rotation = b.rest;
                     }
@@ -721,7 +811,24 @@ fn bind(
     let depth = |e: Entity| h.parents.iter_ancestors(e).count();
     links.sort_by_key(|l| depth(l.0));
     let total: f64 = links.iter().map(|l| l.1).sum();
-    let mut chain = Vec::with_capacity(links.len());
+    // The bones (the chain from the body up, then the eyes found) and the entities between
+    // them, one path: the entities above the chain first (the first chain bone's between),
+    // then each later bone's own between as a range of it.
+    let mut bones: Vec<Bone> = Vec::with_capacity(links.len() + 2);
+    let mut path: Vec<PathEntity> = Vec::new();
+    let push_between = |path: &mut Vec<PathEntity>, between: Vec<Entity>| {
+        let start = path.len();
+        path.extend(between.into_iter().map(PathEntity));
+        match (u16::try_from(start), u16::try_from(path.len())) {
+            (Ok(a), Ok(b)) => Ok([a, b]),
+            _ => Err(BindProblem::Invalid(format!(
+                "the rig's bones lie {} entities below the avatar; a rig spans at most {} \
+                 (bind it on an entity nearer the bones)",
+                path.len(),
+                u16::MAX
+            ))),
+        }
+    };
     let mut top = root;
     for (e, w) in links {
         let between = h.between(top, e).ok_or_else(|| {
@@ -732,20 +839,27 @@ fn bind(
                 name_of(h, top)
             ))
         })?;
+        let range = push_between(&mut path, between)?;
+        // The first chain bone's between is the path above the chain.
+        let range = if bones.is_empty() {
+            [range[1], range[1]]
+        } else {
+            range
+        };
         let rest = transforms.get(e).map_or(Quat::IDENTITY, |t| t.rotation);
-        chain.push(Bone {
-            entity: e,
-            rest,
-            between,
-            share: w / total,
-            written: None,
-            base: rest,
-            delta: Quat::IDENTITY,
-        });
+        bones.push(Bone::new(e, rest, range, w / total));
         top = e;
     }
+    let above = bones.first().map_or(0, |b| b.between[0]);
+    let chain_len = u8::try_from(bones.len()).map_err(|_| {
+        BindProblem::Invalid(format!(
+            "the rig's chain has {} bones; at most {} (fix the config's chain)",
+            bones.len(),
+            u8::MAX
+        ))
+    })?;
     let last = top;
-    let mut eyes = [None, None];
+    let mut has_eyes = [false, false];
     for (i, (role, name)) in [
         ("left eye", rig.bones.left_eye.as_deref()),
         ("right eye", rig.bones.right_eye.as_deref()),
@@ -765,36 +879,28 @@ fn bind(
                 name_of(h, last)
             )));
         };
+        let range = push_between(&mut path, between)?;
         let rest = transforms.get(e).map_or(Quat::IDENTITY, |t| t.rotation);
-        eyes[i] = Some(Bone {
-            entity: e,
-            rest,
-            between,
-            share: 0.0,
-            written: None,
-            base: rest,
-            delta: Quat::IDENTITY,
-        });
-    }
-    let above = chain.first().map(|b| b.between.clone()).unwrap_or_default();
-    if let Some(first) = chain.first_mut() {
-        first.between.clear();
+        bones.push(Bone::new(e, rest, range, 0.0));
+        has_eyes[i] = true;
     }
     Ok((
         RigState {
-            key: BindKey::of(rig),
             eye_head: EyeHead::new(),
             pose: EyeHeadPose::default(),
-            chain,
-            eyes,
-            above,
-            forward,
             up,
             right,
             weight: 0.0,
             started: false,
-            period: 1,
             updated: false,
+            chain_len,
+            has_eyes,
+            above,
+            period: 1,
+            bones: Inline::from_slice(&bones),
+            path: Inline::from_slice(&path),
+            forward,
+            key: BindKey::of(rig),
         },
         problems,
     ))
@@ -804,18 +910,6 @@ fn name_of(h: &Hierarchy, e: Entity) -> String {
     h.names
         .get(e)
         .map_or_else(|_| format!("entity {e}"), |n| format!("`{}`", n.as_str()))
-}
-
-/// Rig, first (only with the idle member, so that an app without it has no system touching
-/// the idle components): this frame's idle gaze of every rigged avatar, into its small
-/// LOD slot.
-pub(crate) fn take_idle_gaze(mut rigs: Query<(&mut RigLodSlot, &IdleHeadState)>) {
-    for (mut slot, idle) in &mut rigs {
-        slot.idle_gaze = idle.sample().is_some().then(|| {
-            let (y, p) = idle.angles_deg();
-            [y, p]
-        });
-    }
 }
 
 /// What `drive_rigs` reads per avatar: the LOD's slot, position and mark on every frame,
@@ -829,14 +923,16 @@ type RigItem = (
     &'static RigWeight,
     &'static mut RigState,
     &'static mut RigLids,
+    Option<&'static IdleGaze>,
 );
 
 /// Rig: steps every bound rig (or every few frames under the LOD) and writes its bones'
 /// rotations and lids. Runs after bevy's `AnimationSystems` (the clips' poses of this
-/// frame) and after `take_idle_gaze` (this frame's idle gaze), before
-/// transform propagation. An avatar not due this frame costs the pass its
-/// [`RigLodSlot`] and position; its rig state and bones are left alone (unless a clip
-/// animates them: then the last gaze goes back over the clip's pose).
+/// frame) and after the idle motion's `Writeback` (this frame's idle gaze, in its small
+/// [`IdleGaze`] component), before transform propagation. An avatar not due this frame
+/// costs the pass its [`RigLodSlot`] and position; its rig state, idle gaze and bones are
+/// left alone (unless a clip animates them: then the last gaze goes back over the clip's
+/// pose).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn drive_rigs(
     time: Res<Time>,
@@ -854,7 +950,7 @@ pub(crate) fn drive_rigs(
     *frame = frame.wrapping_add(1);
     let focus = focus.iter().next().map(|g| g.translation());
     let hidden_period = lod.max_period.max(1);
-    for (root, mut slot, global, hidden, rig, weight, mut state, mut lids) in &mut rigs {
+    for (root, mut slot, global, hidden, rig, weight, mut state, mut lids, idle) in &mut rigs {
         let slot = &mut *slot;
         slot.pending_dt += dt;
         let period = match (focus, global) {
@@ -870,7 +966,9 @@ pub(crate) fn drive_rigs(
         let gaze = if due {
             match rig.gaze {
                 RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
-                RigGaze::Idle => slot.idle_gaze.map(|[y, p]| [y as f64, p as f64]),
+                RigGaze::Idle => idle
+                    .and_then(|g| g.0)
+                    .map(|[y, p]| [y as f64, p as f64]),
             }
         } else {
             None
@@ -908,8 +1006,8 @@ pub(crate) fn drive_rigs(
 /// The pose under the rig for a bone: the clip's new rotation if something rewrote it since
 /// the rig did, else the one remembered.
 fn base_of(b: &mut Bone, current: Quat, animated: &mut bool) -> Quat {
-    if b.written != Some(current) {
-        if b.written.is_some() {
+    if !b.wrote(current) {
+        if b.has_written {
             *animated = true;
         }
         b.base = current;
@@ -957,18 +1055,20 @@ fn step_rig(
     };
     let (up, right) = (state.up, state.right);
     let rot = |a: [f64; 2]| body_rotation(up, right, [a[0] * scale, a[1] * scale]);
+    let path = state.path.as_slice();
+    let (chain, eyes) = state
+        .bones
+        .as_mut_slice()
+        .split_at_mut(state.chain_len as usize);
     // The frame above the chain: the root's descendants down to the first chain bone.
     let mut frame = Quat::IDENTITY;
-    for e in &state.above {
-        let Ok(t) = transforms.get(*e) else {
-            return None;
-        };
-        frame *= t.rotation;
+    for e in &path[..state.above as usize] {
+        frame *= transforms.get(e.0).ok()?.rotation;
     }
     let mut animated = false;
     let mut cum = [0.0f64; 2];
     let mut before = Quat::IDENTITY;
-    for b in &mut state.chain {
+    for b in chain {
         cum = [
             cum[0] + pose.head[0] * b.share,
             cum[1] + pose.head[1] * b.share,
@@ -976,46 +1076,45 @@ fn step_rig(
         let upto = rot(cum);
         let turn = before.inverse() * upto;
         before = upto;
-        if !turn_bone(rig.mode, w, b, &mut frame, turn, transforms, &mut animated) {
-            return None;
-        }
+        turn_bone(rig.mode, w, b, path, &mut frame, turn, transforms, &mut animated)?;
     }
     // Eyes: the whole gaze of each eye (head + eye angles) in the body frame, beyond what
     // the head carries.
-    for (i, slot) in state.eyes.iter_mut().enumerate() {
-        let Some(b) = slot else { continue };
+    let mut eyes = eyes.iter_mut();
+    for (i, found) in state.has_eyes.into_iter().enumerate() {
+        if !found {
+            continue;
+        }
+        let Some(b) = eyes.next() else {
+            continue;
+        };
         let e = pose.eyes[i];
         let turn = before.inverse() * rot([pose.head[0] + e.yaw, pose.head[1] + e.pitch]);
         let mut f = frame;
-        if !turn_bone(rig.mode, w, b, &mut f, turn, transforms, &mut animated) {
-            return None;
-        }
+        turn_bone(rig.mode, w, b, path, &mut f, turn, transforms, &mut animated)?;
     }
     Some(animated)
 }
 
 /// Writes bone `b` turned by `turn` (root-relative): `frame` (root-relative, down to the bone's
-/// parent in the chain) is carried through the bones between and the bone's own local
-/// rotation without the gaze, the turn expressed in that frame, and the result written over
-/// the clip's rotation (or the rest pose). `false` when a bone is gone.
+/// parent in the chain) is carried through the bones between (`b`'s range of `path`) and the
+/// bone's own local rotation without the gaze, the turn expressed in that frame, and the
+/// result written over the clip's rotation (or the rest pose). `None` when a bone is gone.
+#[allow(clippy::too_many_arguments)]
 fn turn_bone(
     mode: RigMode,
     w: f32,
     b: &mut Bone,
+    path: &[PathEntity],
     frame: &mut Quat,
     turn: Quat,
     transforms: &mut Query<&mut Transform>,
     animated: &mut bool,
-) -> bool {
-    for e in &b.between {
-        let Ok(t) = transforms.get(*e) else {
-            return false;
-        };
-        *frame *= t.rotation;
+) -> Option<()> {
+    for e in &path[b.between[0] as usize..b.between[1] as usize] {
+        *frame *= transforms.get(e.0).ok()?.rotation;
     }
-    let Ok(mut t) = transforms.get_mut(b.entity) else {
-        return false;
-    };
+    let mut t = transforms.get_mut(b.entity).ok()?;
     let base = base_of(b, t.rotation, animated);
     let local = match mode {
         RigMode::Override => b.rest,
@@ -1027,8 +1126,9 @@ fn turn_bone(
     if t.rotation != out {
         t.rotation = out;
     }
-    b.written = Some(out);
-    true
+    b.written = out;
+    b.has_written = true;
+    Some(())
 }
 
 /// The written rotation: additive is `base * delta` (the weight is in the angles); override
@@ -1051,15 +1151,9 @@ fn reapply(
 ) -> Option<bool> {
     let w = state.weight;
     let mut animated = false;
-    for b in state
-        .chain
-        .iter_mut()
-        .chain(state.eyes.iter_mut().flatten())
-    {
-        let Ok(mut t) = transforms.get_mut(b.entity) else {
-            return None;
-        };
-        if b.written == Some(t.rotation) {
+    for b in state.bones.as_mut_slice() {
+        let mut t = transforms.get_mut(b.entity).ok()?;
+        if b.wrote(t.rotation) {
             continue;
         }
         let base = base_of(b, t.rotation, &mut animated);
@@ -1069,7 +1163,8 @@ fn reapply(
         };
         let out = finish(mode, base, local * b.delta, w);
         t.rotation = out;
-        b.written = Some(out);
+        b.written = out;
+        b.has_written = true;
     }
     Some(animated)
 }
