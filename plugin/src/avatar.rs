@@ -96,6 +96,25 @@ struct AxisColumn {
     index: usize,
     kind: ParamKind,
     range: Option<(f32, f32)>,
+    /// The axis's sign and limits (written radians) when it was bound: the per-frame pass
+    /// reads them here, beside the cursor, instead of from the avatar's `IdleHeadMotion`
+    /// (a change to which rebinds).
+    sign: f32,
+    limits: (f32, f32),
+}
+
+impl AxisColumn {
+    /// [`GazeAxis::radians`] with the sign and limits bound here.
+    fn radians(&self, value: f64) -> (f32, bool) {
+        let rad = crate::to_radians(self.kind, value) as f32 * self.sign;
+        let (lo, hi) = self.limits;
+        if lo <= hi {
+            let c = rad.clamp(lo, hi);
+            (c, (c - rad).abs() > CLAMP_TOLERANCE_RAD)
+        } else {
+            (rad, false)
+        }
+    }
 }
 
 /// The column of `axis` in the roadmap, with the range of its written angle: the column's
@@ -123,7 +142,13 @@ fn axis_column(params: &[PoseParam], poses: Option<&[f64]>, axis: &GazeAxis) -> 
         );
         (a.min(b), a.max(b))
     });
-    Some(AxisColumn { index, kind, range })
+    Some(AxisColumn {
+        index,
+        kind,
+        range,
+        sign: axis.sign,
+        limits: axis.limits(range),
+    })
 }
 
 /// Idle "working at a desk" head motion on an avatar (thesis ch. 6).
@@ -311,6 +336,23 @@ impl IdleHeadState {
     pub fn angles(&self, motion: &IdleHeadMotion) -> (f32, f32) {
         let (yaw, pitch, _) = self.limited_angles(motion);
         (yaw, pitch)
+    }
+
+    /// The angles and whether a limit cut either, with the axes' sign and limits as bound
+    /// (what `limited_angles` gives for the motion the cursor was bound to, without reading
+    /// it: the per-frame pass).
+    fn bound_angles(&self) -> (f32, f32, bool) {
+        let Some(pose) = self.sample.as_ref().and_then(|s| s.pose) else {
+            return (0.0, 0.0, false);
+        };
+        let v = pose.as_slice();
+        let ang = |col: Option<AxisColumn>| match col {
+            Some(c) if c.index < v.len() => c.radians(v[c.index]),
+            _ => (0.0, false),
+        };
+        let (yaw, cy) = ang(self.yaw);
+        let (pitch, cp) = ang(self.pitch);
+        (yaw, pitch, cy || cp)
     }
 
     /// The angles and whether a limit cut either.
@@ -913,18 +955,13 @@ pub(crate) fn advance_cursors(
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
     assets: Res<Assets<RoadmapAsset>>,
-    mut avatars: Query<(
-        Entity,
-        &IdleHeadMotion,
-        &mut IdleHeadState,
-        Option<&mut IdleGaze>,
-    )>,
+    mut avatars: Query<(Entity, &mut IdleHeadState, Option<&mut IdleGaze>), With<IdleHeadMotion>>,
     mut shifted: MessageWriter<GazeShifted>,
 ) {
     let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
         return;
     };
-    for (entity, motion, mut state, gaze) in &mut avatars {
+    for (entity, mut state, gaze) in &mut avatars {
         let Some(model) = model_of(&assets, state.asset) else {
             continue;
         };
@@ -952,7 +989,7 @@ pub(crate) fn advance_cursors(
             state.category_name = name(sample.category);
         }
         state.sample = Some(sample);
-        let (yaw, pitch, clamped) = state.limited_angles(motion);
+        let (yaw, pitch, clamped) = state.bound_angles();
         state.node = sample.node;
         state.yaw_deg = yaw.to_degrees();
         state.pitch_deg = pitch.to_degrees();
