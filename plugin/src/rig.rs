@@ -597,7 +597,8 @@ impl RigState {
     /// The eye bones found (left, right).
     pub fn eyes(&self) -> [Option<Entity>; 2] {
         let mut eyes = self.bones.as_slice()[self.chain_len as usize..].iter();
-        self.has_eyes.map(|found| found.then(|| eyes.next().map(|b| b.entity)).flatten())
+        self.has_eyes
+            .map(|found| found.then(|| eyes.next().map(|b| b.entity)).flatten())
     }
 
     /// The body frame's rotation for `[yaw, pitch]` degrees: yaw about the avatar's up,
@@ -966,9 +967,7 @@ pub(crate) fn drive_rigs(
         let gaze = if due {
             match rig.gaze {
                 RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
-                RigGaze::Idle => idle
-                    .and_then(|g| g.0)
-                    .map(|[y, p]| [y as f64, p as f64]),
+                RigGaze::Idle => idle.and_then(|g| g.0).map(|[y, p]| [y as f64, p as f64]),
             }
         } else {
             None
@@ -1076,7 +1075,16 @@ fn step_rig(
         let upto = rot(cum);
         let turn = before.inverse() * upto;
         before = upto;
-        turn_bone(rig.mode, w, b, path, &mut frame, turn, transforms, &mut animated)?;
+        turn_bone(
+            rig.mode,
+            w,
+            b,
+            path,
+            &mut frame,
+            turn,
+            transforms,
+            &mut animated,
+        )?;
     }
     // Eyes: the whole gaze of each eye (head + eye angles) in the body frame, beyond what
     // the head carries.
@@ -1091,7 +1099,16 @@ fn step_rig(
         let e = pose.eyes[i];
         let turn = before.inverse() * rot([pose.head[0] + e.yaw, pose.head[1] + e.pitch]);
         let mut f = frame;
-        turn_bone(rig.mode, w, b, path, &mut f, turn, transforms, &mut animated)?;
+        turn_bone(
+            rig.mode,
+            w,
+            b,
+            path,
+            &mut f,
+            turn,
+            transforms,
+            &mut animated,
+        )?;
     }
     Some(animated)
 }
