@@ -428,6 +428,8 @@ const INLINE_PATH: usize = 6;
 /// A list of up to `N` items held inline (fixed-size storage in the record itself), or on the
 /// heap past `N`.
 #[derive(Debug, Clone)]
+// The inline variant is the large one on purpose: the items live in the record itself.
+#[allow(clippy::large_enum_variant)]
 enum Inline<T: Copy + Default, const N: usize> {
     /// `len` items at the start of `items`.
     Few { len: u8, items: [T; N] },
