@@ -96,6 +96,25 @@ struct AxisColumn {
     index: usize,
     kind: ParamKind,
     range: Option<(f32, f32)>,
+    /// The axis's sign and limits (written radians) when it was bound: the per-frame pass
+    /// reads them here, beside the cursor, instead of from the avatar's `IdleHeadMotion`
+    /// (a change to which rebinds).
+    sign: f32,
+    limits: (f32, f32),
+}
+
+impl AxisColumn {
+    /// [`GazeAxis::radians`] with the sign and limits bound here.
+    fn radians(&self, value: f64) -> (f32, bool) {
+        let rad = crate::to_radians(self.kind, value) as f32 * self.sign;
+        let (lo, hi) = self.limits;
+        if lo <= hi {
+            let c = rad.clamp(lo, hi);
+            (c, (c - rad).abs() > CLAMP_TOLERANCE_RAD)
+        } else {
+            (rad, false)
+        }
+    }
 }
 
 /// The column of `axis` in the roadmap, with the range of its written angle: the column's
@@ -123,7 +142,13 @@ fn axis_column(params: &[PoseParam], poses: Option<&[f64]>, axis: &GazeAxis) -> 
         );
         (a.min(b), a.max(b))
     });
-    Some(AxisColumn { index, kind, range })
+    Some(AxisColumn {
+        index,
+        kind,
+        range,
+        sign: axis.sign,
+        limits: axis.limits(range),
+    })
 }
 
 /// Idle "working at a desk" head motion on an avatar (thesis ch. 6).
@@ -236,6 +261,13 @@ pub struct IdleHeadState {
     tracking: Option<Tracking>,
 }
 
+/// This frame's written yaw and pitch (degrees) of an avatar, `None` before its first step:
+/// the one per-frame field of the idle motion a rig reads ([`crate::AvatarRig`]), in a small
+/// component of its own (written beside [`IdleHeadState`] while that is hot), so the rig pass
+/// reads 12 bytes of its due avatars instead of their playback state.
+#[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct IdleGaze(pub(crate) Option<[f32; 2]>);
+
 /// What a [`LookAtTarget`] avatar remembers between frames.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Tracking {
@@ -304,6 +336,23 @@ impl IdleHeadState {
     pub fn angles(&self, motion: &IdleHeadMotion) -> (f32, f32) {
         let (yaw, pitch, _) = self.limited_angles(motion);
         (yaw, pitch)
+    }
+
+    /// The angles and whether a limit cut either, with the axes' sign and limits as bound
+    /// (what `limited_angles` gives for the motion the cursor was bound to, without reading
+    /// it: the per-frame pass).
+    fn bound_angles(&self) -> (f32, f32, bool) {
+        let Some(pose) = self.sample.as_ref().and_then(|s| s.pose) else {
+            return (0.0, 0.0, false);
+        };
+        let v = pose.as_slice();
+        let ang = |col: Option<AxisColumn>| match col {
+            Some(c) if c.index < v.len() => c.radians(v[c.index]),
+            _ => (0.0, false),
+        };
+        let (yaw, cy) = ang(self.yaw);
+        let (pitch, cp) = ang(self.pitch);
+        (yaw, pitch, cy || cp)
     }
 
     /// The angles and whether a limit cut either.
@@ -487,7 +536,7 @@ pub(crate) fn bind_cursors(
             );
             commands
                 .entity(entity)
-                .remove::<IdleHeadState>()
+                .remove::<(IdleHeadState, IdleGaze)>()
                 .insert(NoIdleModel);
             continue;
         };
@@ -510,7 +559,7 @@ pub(crate) fn bind_cursors(
             tracking: None,
         };
         state.bind_axes(&motion, asset);
-        commands.entity(entity).insert(state);
+        commands.entity(entity).insert((state, IdleGaze(None)));
         ready.write(AvatarReady { entity });
         commands.trigger(AvatarReady { entity });
     }
@@ -906,13 +955,13 @@ pub(crate) fn advance_cursors(
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
     assets: Res<Assets<RoadmapAsset>>,
-    mut avatars: Query<(Entity, &IdleHeadMotion, &mut IdleHeadState)>,
+    mut avatars: Query<(Entity, &mut IdleHeadState, Option<&mut IdleGaze>), With<IdleHeadMotion>>,
     mut shifted: MessageWriter<GazeShifted>,
 ) {
     let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
         return;
     };
-    for (entity, motion, mut state) in &mut avatars {
+    for (entity, mut state, gaze) in &mut avatars {
         let Some(model) = model_of(&assets, state.asset) else {
             continue;
         };
@@ -940,7 +989,7 @@ pub(crate) fn advance_cursors(
             state.category_name = name(sample.category);
         }
         state.sample = Some(sample);
-        let (yaw, pitch, clamped) = state.limited_angles(motion);
+        let (yaw, pitch, clamped) = state.bound_angles();
         state.node = sample.node;
         state.yaw_deg = yaw.to_degrees();
         state.pitch_deg = pitch.to_degrees();
@@ -948,6 +997,9 @@ pub(crate) fn advance_cursors(
         state.looking_at = sample.looking_at;
         if !sample.looking_at {
             state.look_at_clamped = false;
+        }
+        if let Some(mut gaze) = gaze {
+            gaze.0 = Some([state.yaw_deg, state.pitch_deg]);
         }
     }
 }
