@@ -323,33 +323,46 @@ impl visual_roadmap::bake::Progress for StageNames {
 fn bake_progress_is_readable_while_it_runs_and_follows_the_cores_stages() {
     let dir = tempfile::tempdir().unwrap();
     write_set(dir.path());
-    let mut app = app(dir.path());
-    let handle: Handle<RoadmapAsset> = app
-        .world()
-        .resource::<AssetServer>()
-        .load("grid.imageset.ron");
-    let mut seen: Vec<BakeStatus> = Vec::new();
-    for _ in 0..20_000 {
-        app.update();
-        if let Some(s) = app
+    // The grid set bakes in about a frame, so a load may finish before any frame sees it
+    // running: load it in fresh apps until one does (the first almost always does; a
+    // status never readable while running fails all of them).
+    let mut attempts = Vec::new();
+    let (app, handle, seen) = loop {
+        let mut app = app(dir.path());
+        let handle: Handle<RoadmapAsset> = app
             .world()
-            .resource::<ImageSetBakes>()
-            .get("grid.imageset.ron")
-        {
-            seen.push(s);
+            .resource::<AssetServer>()
+            .load("grid.imageset.ron");
+        let mut seen: Vec<BakeStatus> = Vec::new();
+        for _ in 0..20_000 {
+            app.update();
+            if let Some(s) = app
+                .world()
+                .resource::<ImageSetBakes>()
+                .get("grid.imageset.ron")
+            {
+                seen.push(s);
+            }
+            let state = app.world().resource::<AssetServer>().load_state(&handle);
+            if matches!(state, LoadState::Loaded | LoadState::Failed(_)) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(1));
         }
-        let state = app.world().resource::<AssetServer>().load_state(&handle);
-        if matches!(state, LoadState::Loaded | LoadState::Failed(_)) {
-            break;
+        assert!(matches!(
+            app.world().resource::<AssetServer>().load_state(&handle),
+            LoadState::Loaded
+        ));
+        if seen.iter().any(|s| !s.finished) {
+            break (app, handle, seen);
         }
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    assert!(matches!(
-        app.world().resource::<AssetServer>().load_state(&handle),
-        LoadState::Loaded
-    ));
+        attempts.push(seen);
+        assert!(
+            attempts.len() < 20,
+            "no frame of 20 loads saw the bake running: {attempts:?}"
+        );
+    };
     // Readable while it ran: unfinished states, fractions in [0, 1] and never decreasing.
-    assert!(seen.iter().any(|s| !s.finished), "{seen:?}");
     for w in seen.windows(2) {
         assert!(w[1].fraction >= w[0].fraction, "{:?} -> {:?}", w[0], w[1]);
     }
