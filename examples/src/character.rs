@@ -778,21 +778,15 @@ pub fn spawn_character(
             _ => None,
         })
         .unwrap_or(0.013);
-    let (lid_mesh, _) = shared.mesh(
-        meshes,
-        &Shape::Ellipsoid {
-            center: [0.0; 3],
-            radii: [1.0; 3],
-        },
-    );
+    let lid_mesh = shared.mesh_with(meshes, "lid cap", || lid_cap_mesh(LID_RIM_DEG));
     let lid_material = shared.material(materials, colors.skin, false);
     for lid in h.lids {
         commands.spawn((
             Name::new("lid"),
             Mesh3d(lid_mesh.clone()),
             MeshMaterial3d(lid_material.clone()),
-            Transform::from_xyz(0.0, 1.2 * eye_radius, 0.0)
-                .with_scale(Vec3::splat(1.12 * eye_radius)),
+            // A thin shell just outside the eyeball, pivoting about the eye's centre.
+            Transform::from_scale(Vec3::splat(1.08 * eye_radius)),
             ChildOf(lid),
         ));
     }
@@ -874,6 +868,47 @@ pub fn apply_arm_pose(
         }
         pose.applied = true;
     }
+}
+
+/// Latitude (degrees above the eye's equator) of the upper lid's rim at rest: the lid covers
+/// the top of the iris, as a relaxed upper lid does.
+const LID_RIM_DEG: f32 = 22.0;
+
+/// A unit spherical cap around +Y, from the pole down to latitude `rim_deg`: the upper lid
+/// as a shell over the eyeball (a whole sphere above the eye reads as a bulge).
+fn lid_cap_mesh(rim_deg: f32) -> Mesh {
+    use bevy::asset::RenderAssetUsages;
+    use bevy::mesh::{Indices, PrimitiveTopology};
+    let (rings, segments) = (8u32, 24u32);
+    let polar_max = (90.0 - rim_deg).to_radians();
+    let mut positions = Vec::new();
+    let mut uvs = Vec::new();
+    for r in 0..=rings {
+        let polar = polar_max * r as f32 / rings as f32;
+        for k in 0..=segments {
+            let az = std::f32::consts::TAU * k as f32 / segments as f32;
+            positions.push([polar.sin() * az.cos(), polar.cos(), polar.sin() * az.sin()]);
+            uvs.push([k as f32 / segments as f32, r as f32 / rings as f32]);
+        }
+    }
+    let mut indices = Vec::new();
+    let row = segments + 1;
+    for r in 0..rings {
+        for k in 0..segments {
+            let (a, b) = (r * row + k, (r + 1) * row + k);
+            // Counter-clockwise seen from outside.
+            indices.extend_from_slice(&[a, a + 1, b, a + 1, b + 1, b]);
+        }
+    }
+    let normals = positions.clone();
+    Mesh::new(
+        PrimitiveTopology::TriangleList,
+        RenderAssetUsages::default(),
+    )
+    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+    .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, normals)
+    .with_inserted_attribute(Mesh::ATTRIBUTE_UV_0, uvs)
+    .with_inserted_indices(Indices::U32(indices))
 }
 
 /// Turns the lid pivots by the rig's lid pitch (negative: down).

@@ -170,6 +170,19 @@ impl SharedAssets {
         (handle, transform)
     }
 
+    /// A mesh made by `make`, shared under `key` by every caller naming that key.
+    pub fn mesh_with(
+        &mut self,
+        meshes: &mut Assets<Mesh>,
+        key: &str,
+        make: impl FnOnce() -> Mesh,
+    ) -> Handle<Mesh> {
+        self.meshes
+            .entry(key.to_string())
+            .or_insert_with(|| meshes.add(make()))
+            .clone()
+    }
+
     /// The material of an sRGB colour ([`material`]), shared by every object of that colour.
     pub fn material(
         &mut self,
