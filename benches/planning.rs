@@ -82,7 +82,7 @@ fn arm_mask(q: &[f32; 3]) -> RleMask {
     while i < SIDE * SIDE {
         if on[i as usize] {
             let start = i;
-            while i < SIDE * SIDE && on[i as usize] && (i == start || i % SIDE != 0) {
+            while i < SIDE * SIDE && on[i as usize] && (i == start || !i.is_multiple_of(SIDE)) {
                 i += 1;
             }
             runs.push((start, i));

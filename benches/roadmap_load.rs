@@ -28,7 +28,7 @@ fn sample() -> Roadmap {
             }
         }
     }
-    edges.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+    edges.sort_by_key(|a| (a.0, a.1));
     edges.dedup_by(|a, b| a.0 == b.0 && a.1 == b.1);
     let graph = Graph::from_edges(N, &edges).unwrap();
     let poses: Vec<f64> = (0..N * 3)

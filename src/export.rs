@@ -30,9 +30,9 @@ pub enum ExportError {
     ImageSet {
         /// The image-set folder.
         set: PathBuf,
-        /// The reader's error.
+        /// The reader's error (boxed: it is large, and rare).
         #[source]
-        source: ImageSetError,
+        source: Box<ImageSetError>,
     },
     /// The roadmap's image set no longer has the views the roadmap was baked from (a view
     /// gone, or its images or background of another size).
@@ -69,9 +69,9 @@ pub enum ExportError {
     Points {
         /// The set's `points/` folder.
         dir: PathBuf,
-        /// The reader's error.
+        /// The reader's error (boxed: it is large, and rare).
         #[source]
-        source: crate::features::PointsError,
+        source: Box<crate::features::PointsError>,
     },
     /// JNST's link colours could not be read.
     #[error("JNST needs the set's links.ron (one colour per link)")]
@@ -136,7 +136,7 @@ pub fn backgrounds(roadmap: &Roadmap) -> Result<Vec<RgbImage>, ExportError> {
     }
     let set = ImageSet::open(&set_path).map_err(|source| ExportError::ImageSet {
         set: set_path.clone(),
-        source,
+        source: Box::new(source),
     })?;
     roadmap
         .views()
@@ -365,7 +365,7 @@ pub fn local_planner(
             let points = TrackedPoints::read(&set, &views, &names).map_err(|source| {
                 ExportError::Points {
                     dir: set.join("points"),
-                    source,
+                    source: Box::new(source),
                 }
             })?;
             Some(Box::new(Itp::with_default_radius(

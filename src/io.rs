@@ -404,7 +404,7 @@ mod tests {
         fs::create_dir(&old).unwrap();
         fs::write(old.join("a"), "kept").unwrap();
         let done = remove_stale_temporaries(&set);
-        assert_eq!(done, [old.clone()]);
+        assert_eq!(done, std::slice::from_ref(&old));
         assert_eq!(fs::read(set.join("a")).unwrap(), b"kept");
         assert!(!old.exists());
         // Not a temporary name: never touched.

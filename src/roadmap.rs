@@ -795,7 +795,7 @@ fn parse_fast(text: &str) -> Option<RoadmapFile> {
             Vec::new()
         } else {
             list.split(", ")
-                .map(|v| parse_number::<f64>(v))
+                .map(parse_number::<f64>)
                 .collect::<Option<Vec<_>>>()?
         };
         nodes.push(NodeRecord {

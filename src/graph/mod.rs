@@ -390,7 +390,7 @@ mod tests {
             assert_eq!(g.as_csr(), (&o[..], &t[..], &w[..]), "n = {n}");
             // Sorted u < v input (a baked roadmap's) gives the same.
             let mut sorted: Vec<_> = g.edges().collect();
-            sorted.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+            sorted.sort_by_key(|a| (a.0, a.1));
             assert_eq!(Graph::from_edges(n, &sorted).unwrap(), g);
         }
     }

@@ -498,11 +498,10 @@ impl fmt::Display for IdleReport {
             // rather than printing a correlation of 0 as a pass.
             writeln!(
                 f,
-                "{:<44} {:>12} {:>14}  {}",
+                "{:<44} {:>12} {:>14}  not measured (needs 2 or more avatars)",
                 "|corr| between avatars",
                 "n/a",
                 format!("< {CORRELATION_BAR}"),
-                "not measured (needs 2 or more avatars)"
             )?;
         }
         for c in self.correlations.iter().filter(|_| self.avatars >= 2) {

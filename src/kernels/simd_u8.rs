@@ -254,7 +254,7 @@ fn micro(kernel: Kernel, r: &[u8], c: &[u8], lp: usize) -> [i32; 16] {
     let (lane, esize) = panel_geometry(kernel);
     let need = 4 * lp * esize;
     assert!(
-        lp % lane == 0 && r.len() >= need && c.len() >= need,
+        lp.is_multiple_of(lane) && r.len() >= need && c.len() >= need,
         "panels must hold 4 rows of {lp} elements padded to {lane}"
     );
     assert!(
