@@ -66,14 +66,9 @@ impl pulp::NullaryFnOnce for Upper<'_> {
             rows,
             acc,
         } = self;
-        let n = x.len();
         let mut i = rows.start;
         while i + ROWS <= rows.end {
-            let r: [&[f32]; ROWS] = std::array::from_fn(|k| &data[(i + k) * n..(i + k + 1) * n]);
-            let xi: [f64; ROWS] = std::array::from_fn(|k| x[i + k]);
-            let mut s = corner(&r, x, i, acc);
-            let j0 = i + ROWS;
-            let body = (n - j0) / 4 * 4;
+            let (r, xi, mut s, j0, body) = block(data, x, i, acc);
             let (xc, xt) = pulp::as_arrays::<4, f64>(&x[j0..]);
             let (ac, at) = pulp::as_arrays_mut::<4, f64>(&mut acc[j0..]);
             let rc: [&[[f32; 4]]; ROWS] =
@@ -110,6 +105,25 @@ impl pulp::NullaryFnOnce for Upper<'_> {
         }
         last_rows(data, x, i..rows.end, acc);
     }
+}
+
+/// The block of `ROWS` rows at `i`, as both paths start it: the rows, their entries of `x`,
+/// each row's partial sum over the entries among the rows ([`corner`], its column
+/// contributions added into `acc`), the first column after the block, and how many columns
+/// from there fill whole chunks of 4.
+#[inline(always)]
+fn block<'d>(
+    data: &'d [f32],
+    x: &[f64],
+    i: usize,
+    acc: &mut [f64],
+) -> ([&'d [f32]; ROWS], [f64; ROWS], [f64; ROWS], usize, usize) {
+    let n = x.len();
+    let r: [&[f32]; ROWS] = std::array::from_fn(|k| &data[(i + k) * n..(i + k + 1) * n]);
+    let xi = std::array::from_fn(|k| x[i + k]);
+    let s = corner(&r, x, i, acc);
+    let j0 = i + ROWS;
+    (r, xi, s, j0, (n - j0) / 4 * 4)
 }
 
 /// The entries among `ROWS` rows starting at `i` (columns `i + 1 .. i + ROWS`): added into
@@ -151,11 +165,7 @@ fn upper_portable(data: &[f32], x: &[f64], rows: std::ops::Range<usize>, acc: &m
     let n = x.len();
     let mut i = rows.start;
     while i + ROWS <= rows.end {
-        let r: [&[f32]; ROWS] = std::array::from_fn(|k| &data[(i + k) * n..(i + k + 1) * n]);
-        let xi: [f64; ROWS] = std::array::from_fn(|k| x[i + k]);
-        let mut s = corner(&r, x, i, acc);
-        let j0 = i + ROWS;
-        let body = (n - j0) / 4 * 4;
+        let (r, xi, mut s, j0, body) = block(data, x, i, acc);
         let mut sv = [[0f64; 4]; ROWS];
         for c in (j0..j0 + body).step_by(4) {
             for (l, j) in (c..c + 4).enumerate() {
