@@ -387,6 +387,18 @@ struct Worker {
 }
 
 impl Worker {
+    /// An arm on the body whose worker takes `jobs`, its bind job (rest node `rest`) sent;
+    /// `None` when that worker has stopped.
+    fn bind(body: BodyKey, jobs: Sender<Job>, rest: Option<NodeId>) -> Option<Worker> {
+        let (reply, rx) = mpsc::channel();
+        jobs.send(Job::Bind { rest, reply }).ok()?;
+        Some(Worker {
+            body,
+            jobs,
+            replies: Mutex::new(rx),
+        })
+    }
+
     /// Sends `job` (made with a fresh reply channel), which becomes the arm's job in flight;
     /// false when the body's worker has stopped.
     fn send(&mut self, job: impl FnOnce(Sender<Reply>) -> Job) -> bool {
@@ -666,15 +678,16 @@ pub(crate) fn bind_arms(
         if !unbound(&state) {
             continue;
         }
+        // The arm cannot reach at all: say why, once.
+        let mut broken = |state: &mut ReachState, reason: String| {
+            let ev = ReachFailed { entity, reason };
+            state.broken = Some(ev.reason.clone());
+            failed.write(ev.clone());
+            commands.trigger(ev);
+        };
         let Some(asset) = assets.get(&reach.roadmap) else {
             if let Some(LoadState::Failed(e)) = server.get_load_state(reach.roadmap.id()) {
-                let ev = ReachFailed {
-                    entity,
-                    reason: format!("the arm's roadmap did not load: {e}"),
-                };
-                state.broken = Some(ev.reason.clone());
-                failed.write(ev.clone());
-                commands.trigger(ev);
+                broken(&mut state, format!("the arm's roadmap did not load: {e}"));
             }
             continue;
         };
@@ -703,37 +716,15 @@ pub(crate) fn bind_arms(
                     })
             }
         };
-        let rest = reach.rest;
-        match jobs {
-            Ok(jobs) => {
-                let (tx, rx) = mpsc::channel();
-                let mut worker = Worker {
-                    body: key,
-                    jobs,
-                    replies: Mutex::new(rx),
-                };
-                drop(tx);
-                if worker.send(|reply| Job::Bind { rest, reply }) {
-                    state.worker = Some(worker);
-                } else {
-                    let ev = ReachFailed {
-                        entity,
-                        reason: "the arm's planning thread stopped".into(),
-                    };
-                    state.broken = Some(ev.reason.clone());
-                    failed.write(ev.clone());
-                    commands.trigger(ev);
-                }
-            }
-            Err(e) => {
-                let ev = ReachFailed {
-                    entity,
-                    reason: format!("cannot start the arm's planning thread: {e}"),
-                };
-                state.broken = Some(ev.reason.clone());
-                failed.write(ev.clone());
-                commands.trigger(ev);
-            }
+        let bound = jobs
+            .map_err(|e| format!("cannot start the arm's planning thread: {e}"))
+            .and_then(|jobs| {
+                Worker::bind(key, jobs, reach.rest)
+                    .ok_or_else(|| "the arm's planning thread stopped".to_string())
+            });
+        match bound {
+            Ok(worker) => state.worker = Some(worker),
+            Err(reason) => broken(&mut state, reason),
         }
     }
 }
