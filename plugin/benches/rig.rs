@@ -1,6 +1,7 @@
 //! Frame time of a headless app with 10,000 rigged avatars (a root, hips, neck, head and two
 //! eyes each: the neck and head share the head's turn, the eyes take the rest), with and
-//! without the crowd LOD, beside the same avatars without skeletons. The avatars stand on a
+//! without the crowd LOD (which thins both the idle motion's and the rigs' steps), beside
+//! the same avatars without skeletons. The avatars stand on a
 //! 100 x 100 grid 2 m apart; the LOD's focus (the camera) stands at the grid's centre, so
 //! most of the crowd is far (the plugin's systems plus `MinimalPlugins`' own per-frame work;
 //! no transform propagation, as in `avatars.rs`).
@@ -9,7 +10,7 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 use bevy_visual_roadmap::visual_roadmap::eye_head::EyeHeadConfig;
-use bevy_visual_roadmap::{AvatarRig, IdleHeadMotion, RigBones, RigGaze, RigLod, RigLodFocus};
+use bevy_visual_roadmap::{AvatarRig, CrowdLod, CrowdLodFocus, IdleHeadMotion, RigBones, RigGaze};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 mod common;
@@ -28,10 +29,10 @@ enum Crowd {
 
 fn app_with(dir: &std::path::Path, crowd: Crowd, lod: bool) -> App {
     let (mut app, handle) = common::crowd_app(dir);
-    app.world_mut().resource_mut::<RigLod>().enabled = lod;
+    app.world_mut().resource_mut::<CrowdLod>().enabled = lod;
     let focus = Transform::from_xyz(100.0, 1.6, 100.0);
     app.world_mut()
-        .spawn((focus, GlobalTransform::from(focus), RigLodFocus));
+        .spawn((focus, GlobalTransform::from(focus), CrowdLodFocus));
     let config = Arc::new(EyeHeadConfig::default());
     let bones = RigBones::default().with_spine(None);
     let world = app.world_mut();
@@ -83,6 +84,7 @@ fn frames(c: &mut Criterion) {
     group.sample_size(20);
     for (name, crowd, lod) in [
         ("idle_only", Crowd::IdleOnly, false),
+        ("idle_only_lod", Crowd::IdleOnly, true),
         ("rig_fixed_gaze", Crowd::RigFixed, false),
         ("rig_fixed_gaze_lod", Crowd::RigFixed, true),
         ("idle_rig", Crowd::IdleRig, false),

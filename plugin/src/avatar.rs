@@ -7,6 +7,7 @@ use visual_roadmap::imageset::pose::{ParamKind, PoseParam};
 
 use crate::VisualRoadmapSettings;
 use crate::loader::RoadmapAsset;
+use crate::lod::{CrowdHidden, CrowdLodFrame, LodSchedule};
 
 /// Which pose parameter drives one head angle, with its sign and limits.
 #[derive(Reflect, Debug, Clone, PartialEq)]
@@ -242,6 +243,10 @@ pub struct IdleHeadState {
     clamped: bool,
     looking_at: bool,
     look_at_clamped: bool,
+    /// The crowd LOD's update period (frames; 1: every frame).
+    period: u32,
+    /// Whether the cursor stepped this frame (false on a frame the crowd LOD skipped).
+    updated: bool,
     #[reflect(ignore)]
     cursor: IdleCursor,
     #[reflect(ignore)]
@@ -268,6 +273,37 @@ pub struct IdleHeadState {
 #[derive(Component, Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct IdleGaze(pub(crate) Option<[f32; 2]>);
 
+/// The crowd LOD's per-avatar fields of the idle motion, the only ones the every-frame pass
+/// reads of an avatar not due this frame, and the head rotation last written (the
+/// writeback's, so a skipped frame costs no trigonometry).
+#[derive(Component, Debug, Clone, Copy)]
+pub(crate) struct IdleLodSlot {
+    /// When the cursor steps next and last stepped.
+    schedule: LodSchedule,
+    /// Whether the cursor stepped this frame.
+    stepped: bool,
+    /// Whether something else (a clip) wrote the head since the writeback did: skipped
+    /// frames put the last rotation back.
+    animated: bool,
+    /// The head rotation last written, `None` before the first.
+    written: Option<Quat>,
+    /// The last step's head angles (yaw, pitch; radians, the limits applied), for the
+    /// writeback.
+    angles: (f32, f32),
+}
+
+impl Default for IdleLodSlot {
+    fn default() -> IdleLodSlot {
+        IdleLodSlot {
+            schedule: LodSchedule::default(),
+            stepped: false,
+            animated: false,
+            written: None,
+            angles: (0.0, 0.0),
+        }
+    }
+}
+
 /// What a [`LookAtTarget`] avatar remembers between frames.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Tracking {
@@ -282,6 +318,18 @@ struct Tracking {
 }
 
 impl IdleHeadState {
+    /// The crowd LOD's update period of this avatar (frames; 1: every frame; see
+    /// [`CrowdLod`](crate::CrowdLod)).
+    pub fn period(&self) -> u32 {
+        self.period
+    }
+
+    /// Whether the cursor stepped this frame (false on a frame the crowd LOD skipped: the
+    /// state, its sample and the head keep the last step's).
+    pub fn updated(&self) -> bool {
+        self.updated
+    }
+
     /// The core cursor (its stats, personality).
     pub fn cursor(&self) -> &IdleCursor {
         &self.cursor
@@ -536,7 +584,7 @@ pub(crate) fn bind_cursors(
             );
             commands
                 .entity(entity)
-                .remove::<(IdleHeadState, IdleGaze)>()
+                .remove::<(IdleHeadState, IdleGaze, IdleLodSlot)>()
                 .insert(NoIdleModel);
             continue;
         };
@@ -549,6 +597,8 @@ pub(crate) fn bind_cursors(
             clamped: false,
             looking_at: false,
             look_at_clamped: false,
+            period: 1,
+            updated: false,
             cursor: IdleCursor::new(model, motion.seed, motion.personality),
             asset: id,
             fingerprint: model.fingerprint(),
@@ -559,7 +609,9 @@ pub(crate) fn bind_cursors(
             tracking: None,
         };
         state.bind_axes(&motion, asset);
-        commands.entity(entity).insert((state, IdleGaze(None)));
+        commands
+            .entity(entity)
+            .insert((state, IdleGaze(None), IdleLodSlot::default()));
         ready.write(AvatarReady { entity });
         commands.trigger(AvatarReady { entity });
     }
@@ -948,25 +1000,53 @@ pub(crate) fn end_tracking(
     }
 }
 
-/// Step: advances every cursor by the frame time, mirrors the frame into the state and
-/// reports gaze shifts ([`GazeShifted`], message and entity event).
+/// What `advance_cursors` reads per avatar: the LOD's slot on every frame, the rest
+/// (position and mark included) only when the avatar is due (fetched lazily).
+type IdleItem = (
+    Entity,
+    &'static mut IdleLodSlot,
+    Option<&'static GlobalTransform>,
+    Has<CrowdHidden>,
+    &'static mut IdleHeadState,
+    Option<&'static mut IdleGaze>,
+);
+
+/// Step: advances every cursor by the frame time (or every few frames by the time since,
+/// under the crowd LOD), mirrors the frame into the state and reports gaze shifts
+/// ([`GazeShifted`], message and entity event).
 pub(crate) fn advance_cursors(
     mut commands: Commands,
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
+    lod: Res<CrowdLodFrame>,
     assets: Res<Assets<RoadmapAsset>>,
-    mut avatars: Query<(Entity, &mut IdleHeadState, Option<&mut IdleGaze>), With<IdleHeadMotion>>,
+    mut avatars: Query<IdleItem, With<IdleHeadMotion>>,
     mut shifted: MessageWriter<GazeShifted>,
 ) {
-    let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
+    if settings.frame_dt(time.delta_secs_f64()).is_none() {
         return;
-    };
-    for (entity, mut state, gaze) in &mut avatars {
+    }
+    for (entity, mut slot, global, hidden, mut state, gaze) in &mut avatars {
+        if !lod.is_due(&slot.schedule) {
+            // Read only, but for the frame after a step.
+            if slot.stepped {
+                slot.stepped = false;
+                state.updated = false;
+            }
+            continue;
+        }
         let Some(model) = model_of(&assets, state.asset) else {
             continue;
         };
+        let slot = &mut *slot;
+        let step = lod.take_step(&mut slot.schedule, entity, global, hidden);
+        if slot.schedule.period != state.period {
+            state.period = slot.schedule.period;
+        }
+        slot.stepped = true;
         let state = &mut *state;
-        let sample = state.cursor.advance(model, dt);
+        state.updated = true;
+        let sample = state.cursor.advance(model, step);
         state.fingerprint = model.fingerprint();
         let names = model.categories();
         let name = |c: u16| names.get(c as usize).cloned().unwrap_or_default();
@@ -990,6 +1070,7 @@ pub(crate) fn advance_cursors(
         }
         state.sample = Some(sample);
         let (yaw, pitch, clamped) = state.bound_angles();
+        slot.angles = (yaw, pitch);
         state.node = sample.node;
         state.yaw_deg = yaw.to_degrees();
         state.pitch_deg = pitch.to_degrees();
@@ -1005,18 +1086,35 @@ pub(crate) fn advance_cursors(
 }
 
 /// Writeback: head rotations from this frame's samples (not on rigged avatars: their
-/// bones carry the gaze, `crate::rig`).
+/// bones carry the gaze, `crate::rig`). On a frame the crowd LOD skipped, the head keeps
+/// the last rotation (put back only where something else, a clip, wrote it since).
 pub(crate) fn write_head_rotation(
-    avatars: Query<(Entity, &IdleHeadMotion, &IdleHeadState), Without<crate::rig::AvatarRig>>,
+    mut avatars: Query<(Entity, &IdleHeadMotion, &mut IdleLodSlot), Without<crate::rig::AvatarRig>>,
     mut transforms: Query<&mut Transform>,
 ) {
-    for (entity, motion, state) in &avatars {
-        if state.sample.is_none() {
+    for (entity, motion, mut slot) in &mut avatars {
+        if !slot.stepped && !slot.animated {
             continue;
         }
         let head = motion.head.unwrap_or(entity);
-        if let Ok(mut t) = transforms.get_mut(head) {
-            t.rotation = state.rotation(motion);
+        let Ok(mut t) = transforms.get_mut(head) else {
+            continue;
+        };
+        let slot = &mut *slot;
+        if slot.stepped {
+            if slot.written.is_some_and(|w| w != t.rotation) {
+                slot.animated = true;
+            }
+            // `state.rotation(motion)`, from the angles the step bound (no second pass
+            // over the axes' limits).
+            let (yaw, pitch) = slot.angles;
+            let rotation = motion.rest * Quat::from_euler(EulerRot::YXZ, yaw, pitch, 0.0);
+            t.rotation = rotation;
+            slot.written = Some(rotation);
+        } else if let Some(w) = slot.written
+            && t.rotation != w
+        {
+            t.rotation = w;
         }
     }
 }

@@ -37,7 +37,8 @@
 //!   requests (needs [`RoadmapAssetPlugin`]);
 //! - [`AvatarRigPlugin`]: skeletal rigs: an [`AvatarRig`] avatar's gaze on its spine,
 //!   neck, head and eyes (the core's eye-head coordination), override or additive over
-//!   animation clips, with a crowd LOD (`docs/rigs.md`);
+//!   animation clips (`docs/rigs.md`); the crowd LOD ([`CrowdLod`]) thins far avatars'
+//!   idle motion and rigs;
 //! - [`RobotPlaybackPlugin`]: path playback on [`RobotPlayback`] robots around
 //!   [`VisualObstacle`]s (needs [`RoadmapAssetPlugin`]);
 //! - [`ReachPlugin`]: [`Reach`] arms that reach with a body-schema roadmap (thesis ch. 5)
@@ -72,14 +73,16 @@
 //! (so the written rotations reach `GlobalTransform` in the same frame):
 //!
 //! ```text
-//!  Sync:      new / changed IdleHeadMotion -> IdleHeadState (one IdleCursor each);
+//!  Sync:      the crowd LOD's frame (frame count, clock, CrowdLodFocus position);
+//!             new / changed IdleHeadMotion -> IdleHeadState (one IdleCursor each);
 //!             AssetEvent::Modified (hot reload) -> cursors rebind to the new model;
 //!             new RobotPlayback -> RobotState (one DynamicPlanner each, edges by LTS);
 //!             AssetEvent::Modified -> robot planners rebuilt, goals re-requested;
 //!             changed / removed VisualObstacle -> set_obstacle / remove_obstacle
 //!  Step:      LookAtRequest messages -> IdleCursor::look_at_* (queued until bound);
 //!             LookAtTarget avatars re-aim once each shift ends; advance every cursor by
-//!             Time::delta_secs_f64() x time_scale; GazeShifted / TargetUnreachable messages;
+//!             Time::delta_secs_f64() x time_scale (far ones under the CrowdLod every few
+//!             frames, by the time since); GazeShifted / TargetUnreachable messages;
 //!             PlanRequest -> set_goal; joints move towards the next waypoint, the planner
 //!             steps at each; PathStarted / PathFinished / PathBlocked / Replanned / Waiting
 //!  Writeback: head Transform.rotation = rest * from_euler(YXZ, yaw, pitch, 0);
@@ -115,6 +118,7 @@ mod flipbook;
 mod gizmos;
 mod imageset;
 mod loader;
+mod lod;
 mod plugins;
 #[cfg(feature = "asset_processor")]
 mod processor;
@@ -139,6 +143,7 @@ pub use imageset::{
     ManifestWeights, READING_STAGE,
 };
 pub use loader::{RoadmapAsset, RoadmapLoader, RoadmapLoaderError, RoadmapLoaderSettings};
+pub use lod::{CrowdHidden, CrowdLod, CrowdLodFocus};
 #[cfg(feature = "gizmos")]
 pub use plugins::DebugGizmosPlugin;
 #[cfg(feature = "flipbook")]
@@ -154,8 +159,7 @@ pub use reach::{
     ReachStarted, ReachState, ReachTarget,
 };
 pub use rig::{
-    AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus, RigMode,
-    RigState, RigWeight,
+    AvatarRig, RigBoneMissing, RigBones, RigGaze, RigLids, RigMode, RigState, RigWeight,
 };
 pub use robot::{
     GoalPicker, JointKind, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest,
@@ -181,14 +185,14 @@ struct RigsGuide;
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
     pub use crate::{
-        AvatarReady, AvatarRig, BakeStatus, GazeAxis, GazeShifted, GazeTarget, IdleHeadMotion,
-        IdleHeadState, ImageSetBakes, ImageSetManifest, LookAtRequest, LookAtStarted, LookAtTarget,
-        NoIdleModel, PathBlocked, PathFinished, PathStarted, PlanGoal, PlanRequest, Reach,
-        ReachDone, ReachFailed, ReachPhase, ReachPose, ReachReady, ReachRequest, ReachStarted,
-        ReachState, ReachTarget, Replanned, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids,
-        RigLod, RigLodFocus, RigMode, RigState, RigWeight, RoadmapAsset, RobotJoint, RobotPlayback,
-        RobotState, TargetUnreachable, VisualObstacle, VisualRoadmapPlugin, VisualRoadmapPlugins,
-        VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
+        AvatarReady, AvatarRig, BakeStatus, CrowdHidden, CrowdLod, CrowdLodFocus, GazeAxis,
+        GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, ImageSetBakes, ImageSetManifest,
+        LookAtRequest, LookAtStarted, LookAtTarget, NoIdleModel, PathBlocked, PathFinished,
+        PathStarted, PlanGoal, PlanRequest, Reach, ReachDone, ReachFailed, ReachPhase, ReachPose,
+        ReachReady, ReachRequest, ReachStarted, ReachState, ReachTarget, Replanned, RigBoneMissing,
+        RigBones, RigGaze, RigLids, RigMode, RigState, RigWeight, RoadmapAsset, RobotJoint,
+        RobotPlayback, RobotState, TargetUnreachable, VisualObstacle, VisualRoadmapPlugin,
+        VisualRoadmapPlugins, VisualRoadmapSettings, VisualRoadmapSystems, Waiting,
     };
     #[cfg(feature = "flipbook")]
     pub use crate::{FlipBook, FlipBookAtlas, FlipBookFrame};

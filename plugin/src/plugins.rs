@@ -21,10 +21,8 @@ use crate::flipbook;
 use crate::gizmos;
 use crate::imageset::{ImageSetBakes, ImageSetLoader};
 use crate::loader::{RoadmapAsset, RoadmapLoader};
-use crate::rig::{
-    self, AvatarRig, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLids, RigLod, RigLodFocus,
-    RigMode, RigWeight,
-};
+use crate::lod::{self, CrowdHidden, CrowdLod, CrowdLodFocus, CrowdLodFrame};
+use crate::rig::{self, AvatarRig, RigBoneMissing, RigBones, RigGaze, RigLids, RigMode, RigWeight};
 use crate::robot::{
     self, JointKind, PathBlocked, PathFinished, PathStarted, PlanRequest, Replanned, RobotJoint,
     RobotLocalPlanner, RobotPlayback, Waiting,
@@ -235,7 +233,7 @@ impl Plugin for IdleHeadMotionPlugin {
 
 /// Skeletal rigs: [`AvatarRig`] avatars' bones (spine, neck, head, eyes) carry their gaze
 /// through the core's eye-head coordination, override or additive over animation clips,
-/// faded by [`RigWeight`], with the crowd LOD [`RigLod`]; [`RigBoneMissing`] out. Its system
+/// faded by [`RigWeight`], with the crowd LOD [`CrowdLod`]; [`RigBoneMissing`] out. Its system
 /// runs in [`VisualRoadmapSystems::Rig`]: after `Writeback` (this frame's idle gaze) and
 /// bevy's `AnimationSystems` (this frame's clip poses), before transform propagation. Needs
 /// nothing else; with [`IdleHeadMotionPlugin`] the idle motion drives the gaze.
@@ -251,10 +249,6 @@ impl Plugin for AvatarRigPlugin {
             .register_type::<RigGaze>()
             .register_type::<RigWeight>()
             .register_type::<RigLids>()
-            .register_type::<RigLod>()
-            .register_type::<RigLodFocus>()
-            .register_type::<RigHidden>()
-            .init_resource::<RigLod>()
             .add_message::<RigBoneMissing>()
             .configure_sets(
                 PostUpdate,
@@ -395,6 +389,12 @@ impl Plugin for SharedPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<VisualRoadmapSettings>()
             .register_type::<VisualRoadmapSettings>()
+            .init_resource::<CrowdLod>()
+            .init_resource::<CrowdLodFrame>()
+            .register_type::<CrowdLod>()
+            .register_type::<CrowdLodFocus>()
+            .register_type::<CrowdHidden>()
+            .add_systems(PostUpdate, lod::tick.in_set(VisualRoadmapSystems::Sync))
             .configure_sets(
                 PostUpdate,
                 (

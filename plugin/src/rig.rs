@@ -18,6 +18,7 @@ use visual_roadmap::eye_head::{EyeHead, EyeHeadConfig, EyeHeadPose};
 
 use crate::VisualRoadmapSettings;
 use crate::avatar::IdleGaze;
+use crate::lod::{CrowdHidden, CrowdLodFrame, LodSchedule};
 
 /// The bone names of a skeleton (the `Name`s of the entities under the avatar, as a glTF
 /// scene spawns them). `head` is required; `None` leaves a bone out (its chain share goes to
@@ -312,63 +313,6 @@ impl std::fmt::Display for RigBoneMissing {
     }
 }
 
-/// Crowd LOD: avatars far from the focus (an entity with [`RigLodFocus`], e.g. the camera)
-/// update their rig every few frames, the skipped frames' time accumulated into the next
-/// step (the core's follower is exact for any step, so the motion stays right). Within
-/// `full_rate_m` every frame; beyond it the period grows by one frame per `band_m`, up to
-/// `max_period`; an avatar marked [`RigHidden`] (out of view) at `max_period`. Without a
-/// focus entity, or `enabled: false`, every avatar updates every frame.
-#[derive(Resource, Reflect, Debug, Clone, PartialEq)]
-#[reflect(Resource)]
-pub struct RigLod {
-    /// Whether the LOD is applied. Default: `true`.
-    pub enabled: bool,
-    /// Distance (world units) within which avatars update every frame. Default: 10.
-    pub full_rate_m: f32,
-    /// Each further `band_m` adds a frame to the period. Default: 10.
-    pub band_m: f32,
-    /// Longest period, frames. Default: 8.
-    pub max_period: u32,
-}
-
-impl Default for RigLod {
-    fn default() -> RigLod {
-        RigLod {
-            enabled: true,
-            full_rate_m: 10.0,
-            band_m: 10.0,
-            max_period: 8,
-        }
-    }
-}
-
-impl RigLod {
-    /// The update period (frames) of an avatar at `distance` from the focus.
-    pub fn period(&self, distance: f32) -> u32 {
-        if !self.enabled || !distance.is_finite() || distance <= self.full_rate_m {
-            return 1;
-        }
-        let band = if self.band_m > 0.0 {
-            self.band_m
-        } else {
-            f32::INFINITY
-        };
-        let extra = ((distance - self.full_rate_m) / band).ceil();
-        (1.0 + extra).min(self.max_period.max(1) as f32) as u32
-    }
-}
-
-/// Marks the entity the crowd LOD measures distances from (the camera, or the player).
-#[derive(Component, Reflect, Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[reflect(Component)]
-pub struct RigLodFocus;
-
-/// Marks an avatar the game knows is out of view (e.g. from its camera's visibility): the
-/// LOD updates it at [`RigLod::max_period`] wherever it stands (while the LOD is enabled).
-#[derive(Component, Reflect, Debug, Clone, Copy, Default, PartialEq, Eq)]
-#[reflect(Component)]
-pub struct RigHidden;
-
 /// One bound bone: everything a rig step reads of it but its `Transform`, inline in the
 /// [`RigState`] (no pointer to follow per step).
 #[derive(Debug, Clone, Copy)]
@@ -540,15 +484,13 @@ pub struct RigState {
     key: BindKey,
 }
 
-/// The crowd LOD's per-avatar fields, the only ones the every-frame pass reads and writes of
-/// an avatar not due this frame (16 bytes, apart from the [`RigState`], whose fields and
-/// bones are read only on update frames).
+/// The crowd LOD's per-avatar fields, the only ones the every-frame pass reads of an avatar
+/// not due this frame (apart from the [`RigState`], whose fields and bones are read only on
+/// update frames).
 #[derive(Component, Debug, Clone, Copy)]
 pub(crate) struct RigLodSlot {
-    /// Frame time since the rig last stepped, seconds.
-    pending_dt: f64,
-    /// The update period, frames.
-    period: u32,
+    /// When the rig steps next and last stepped.
+    schedule: LodSchedule,
     /// Whether the rig stepped last frame (its [`RigState::updated`] is cleared this one).
     updated: bool,
     /// Whether something else (a clip) wrote a bone since the rig last did: skipped frames
@@ -559,8 +501,7 @@ pub(crate) struct RigLodSlot {
 impl Default for RigLodSlot {
     fn default() -> RigLodSlot {
         RigLodSlot {
-            pending_dt: 0.0,
-            period: 1,
+            schedule: LodSchedule::default(),
             updated: false,
             animated: false,
         }
@@ -915,13 +856,13 @@ fn name_of(h: &Hierarchy, e: Entity) -> String {
         .map_or_else(|_| format!("entity {e}"), |n| format!("`{}`", n.as_str()))
 }
 
-/// What `drive_rigs` reads per avatar: the LOD's slot, position and mark on every frame,
-/// the rest only when the avatar is due (the items are fetched lazily).
+/// What `drive_rigs` reads per avatar: the LOD's slot on every frame, the rest (position
+/// and mark included) only when the avatar is due (the items are fetched lazily).
 type RigItem = (
     Entity,
     &'static mut RigLodSlot,
     Option<&'static GlobalTransform>,
-    Has<RigHidden>,
+    Has<CrowdHidden>,
     &'static AvatarRig,
     &'static RigWeight,
     &'static mut RigState,
@@ -933,40 +874,23 @@ type RigItem = (
 /// rotations and lids. Runs after bevy's `AnimationSystems` (the clips' poses of this
 /// frame) and after the idle motion's `Writeback` (this frame's idle gaze, in its small
 /// [`IdleGaze`] component), before transform propagation. An avatar not due this frame
-/// costs the pass its [`RigLodSlot`] and position; its rig state, idle gaze and bones are
-/// left alone (unless a clip animates them: then the last gaze goes back over the clip's
+/// costs the pass a read of its [`RigLodSlot`]; its position, rig state, idle gaze and bones
+/// are left alone (unless a clip animates them: then the last gaze goes back over the clip's
 /// pose).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn drive_rigs(
     time: Res<Time>,
     settings: Res<VisualRoadmapSettings>,
-    lod: Res<RigLod>,
-    mut frame: Local<u32>,
-    focus: Query<&GlobalTransform, With<RigLodFocus>>,
+    lod: Res<CrowdLodFrame>,
     mut rigs: Query<RigItem>,
     mut transforms: Query<&mut Transform>,
     mut commands: Commands,
 ) {
-    let Some(dt) = settings.frame_dt(time.delta_secs_f64()) else {
+    if settings.frame_dt(time.delta_secs_f64()).is_none() {
         return;
-    };
-    *frame = frame.wrapping_add(1);
-    let focus = focus.iter().next().map(|g| g.translation());
-    let hidden_period = lod.max_period.max(1);
+    }
     for (root, mut slot, global, hidden, rig, weight, mut state, mut lids, idle) in &mut rigs {
-        let slot = &mut *slot;
-        slot.pending_dt += dt;
-        let period = match (focus, global) {
-            _ if hidden && lod.enabled => hidden_period,
-            (Some(f), Some(g)) if lod.enabled => lod.period(g.translation().distance(f)),
-            _ => 1,
-        };
-        if period != slot.period {
-            slot.period = period;
-            state.period = period;
-        }
-        let due = period <= 1 || (frame.wrapping_add(root.index_u32())) % period == 0;
-        let gaze = if due {
+        let gaze = if lod.is_due(&slot.schedule) {
             match rig.gaze {
                 RigGaze::Fixed { yaw_deg, pitch_deg } => Some([yaw_deg as f64, pitch_deg as f64]),
                 RigGaze::Idle => idle.and_then(|g| g.0).map(|[y, p]| [y as f64, p as f64]),
@@ -974,12 +898,19 @@ pub(crate) fn drive_rigs(
         } else {
             None
         };
+        if gaze.is_none() && !slot.updated && !slot.animated {
+            // Not due, and nothing to undo or put back: read only.
+            continue;
+        }
+        let slot = &mut *slot;
         let stepped_before = slot.updated;
         slot.updated = gaze.is_some();
         let ok = match gaze {
             Some(gaze) => {
-                let step = slot.pending_dt;
-                slot.pending_dt = 0.0;
+                let step = lod.take_step(&mut slot.schedule, root, global, hidden);
+                if slot.schedule.period != state.period {
+                    state.period = slot.schedule.period;
+                }
                 let state = &mut *state;
                 state.updated = true;
                 step_rig(rig, weight, state, gaze, step, &mut lids, &mut transforms)

@@ -10,8 +10,9 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap;
 use bevy_visual_roadmap::{
-    GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState, LookAtRequest, NoIdleModel,
-    RoadmapAsset, TargetUnreachable, VisualRoadmapPlugin, gaze_angles_towards,
+    CrowdHidden, CrowdLod, CrowdLodFocus, GazeShifted, GazeTarget, IdleHeadMotion, IdleHeadState,
+    LookAtRequest, NoIdleModel, RoadmapAsset, TargetUnreachable, VisualRoadmapPlugin,
+    gaze_angles_towards,
 };
 use visual_roadmap::idle::{BehaviourConfig, IdleCursor, Personality};
 use visual_roadmap::roadmap::Roadmap;
@@ -571,4 +572,84 @@ fn a_real_reload_through_the_asset_server_rebinds_avatars() {
         ((yaw - 1.5) / 3.0 - ((yaw - 1.5) / 3.0).round()).abs() < 1e-9,
         "node yaw {yaw}"
     );
+}
+
+#[test]
+fn far_avatars_step_their_idle_motion_less_often_on_the_same_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, handle) = loaded_app(&dir);
+    let model = app
+        .world()
+        .resource::<Assets<RoadmapAsset>>()
+        .get(&handle)
+        .unwrap()
+        .idle
+        .clone()
+        .unwrap();
+    app.world_mut()
+        .spawn((Transform::from_xyz(0.0, 1.6, 0.0), CrowdLodFocus));
+    let spawn = |app: &mut App, x: f32| {
+        app.world_mut()
+            .spawn((
+                Transform::from_xyz(x, 0.0, 0.0),
+                IdleHeadMotion::new(handle.clone(), 7),
+            ))
+            .id()
+    };
+    let (near, far, hidden) = (
+        spawn(&mut app, 1.0),
+        spawn(&mut app, 200.0),
+        spawn(&mut app, 0.5),
+    );
+    app.world_mut().entity_mut(hidden).insert(CrowdHidden);
+    let lod = app.world().resource::<CrowdLod>().clone();
+    // The oracle: the core cursor stepped every frame.
+    let mut oracle = IdleCursor::new(&model, 7, Personality::from_seed(7));
+    let rotation = |app: &App, e: Entity| app.world().get::<Transform>(e).unwrap().rotation;
+    let state = |app: &App, e: Entity| app.world().get::<IdleHeadState>(e).unwrap().clone();
+    let (mut updates, mut moved_while_skipped) = (0, 0);
+    let mut prev_far = None;
+    for frame in 0..480 {
+        app.update();
+        let s = oracle.advance(&model, dt(&app).min(0.25));
+        let want = expected(Quat::IDENTITY, s.pose.unwrap().as_slice());
+        assert!(
+            rotation(&app, near).abs_diff_eq(want, 1e-6),
+            "frame {frame}"
+        );
+        let (n, f, h) = (state(&app, near), state(&app, far), state(&app, hidden));
+        assert_eq!(n.period(), 1);
+        assert!(n.updated());
+        if frame > 2 {
+            assert_eq!(f.period(), lod.max_period);
+        }
+        // Out of view: the longest period though it stands at the focus.
+        assert_eq!(h.period(), lod.max_period);
+        let got = rotation(&app, far);
+        if f.updated() {
+            updates += 1;
+            // The skipped frames' time went into the step: the pose the every-frame
+            // cursor has now, not a late one.
+            assert!(
+                got.abs_diff_eq(want, 1e-5),
+                "frame {frame}: {got:?} vs {want:?}"
+            );
+            assert_eq!(f.sample().unwrap().node, s.node, "frame {frame}");
+        } else if let Some(p) = prev_far {
+            // A skipped frame leaves the head where the last step put it.
+            assert_eq!(got, p, "frame {frame}");
+            if !got.abs_diff_eq(want, 1e-6) {
+                moved_while_skipped += 1;
+            }
+        }
+        prev_far = Some(got);
+    }
+    // 480 frames at period 8 (the first frames at full rate, before the first transform
+    // propagation places the avatar).
+    assert!(
+        (58..=66).contains(&updates),
+        "{updates} updates in 480 frames"
+    );
+    // The motion went on meanwhile (the test would pass on a frozen head otherwise).
+    assert!(moved_while_skipped > 20, "{moved_while_skipped}");
 }

@@ -13,8 +13,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_visual_roadmap::visual_roadmap::eye_head::{EyeHeadConfig, OutOfReach};
 use bevy_visual_roadmap::{
-    AvatarRig, IdleHeadMotion, RigBoneMissing, RigBones, RigGaze, RigHidden, RigLod, RigLodFocus,
-    RigMode, RigState, RigWeight, RoadmapAsset, VisualRoadmapPlugin,
+    AvatarRig, CrowdHidden, CrowdLod, CrowdLodFocus, IdleHeadMotion, RigBoneMissing, RigBones,
+    RigGaze, RigMode, RigState, RigWeight, RoadmapAsset, VisualRoadmapPlugin,
 };
 
 mod common;
@@ -526,7 +526,7 @@ fn a_missing_bone_is_reported_once_with_the_names_there() {
 fn far_avatars_update_less_often_on_the_same_motion() {
     let mut app = app(None);
     app.world_mut()
-        .spawn((Transform::from_xyz(0.0, 1.6, 0.0), RigLodFocus));
+        .spawn((Transform::from_xyz(0.0, 1.6, 0.0), CrowdLodFocus));
     let near = spawn_rig(
         &mut app,
         AvatarRig::default().with_gaze(fixed(50.0, -20.0)),
@@ -548,8 +548,8 @@ fn far_avatars_update_less_often_on_the_same_motion() {
         0.5,
     )
     .0;
-    app.world_mut().entity_mut(hidden).insert(RigHidden);
-    let lod = app.world().resource::<RigLod>().clone();
+    app.world_mut().entity_mut(hidden).insert(CrowdHidden);
+    let lod = app.world().resource::<CrowdLod>().clone();
     let mut updates = 0;
     for frame in 0..240 {
         app.update();
