@@ -208,3 +208,66 @@ fn a_rejected_goal_offers_the_nearest_free_node_and_nearest_free_goal_plans_to_i
         }
     }
 }
+
+#[test]
+fn a_start_that_cannot_be_linked_says_how_many_free_nodes_were_tried() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let w = world(&mut rng, 300, 8);
+    let lp = SweptDisc { pos: w.pos.clone() };
+    let params = [PoseParam::from_name("x"), PoseParam::from_name("y")];
+    let poses: Vec<f64> = w
+        .pos
+        .iter()
+        .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
+        .collect();
+    // A start inside a solid 20 x 20 block: what is left of it once the start's own pixels
+    // (and the slack) are taken out still rings the start, so no link leaves it.
+    let s = (0..300u32)
+        .find(|&u| {
+            let (x, y) = w.pos[u as usize];
+            (12.0..W as f32 - 12.0).contains(&x) && (12.0..H as f32 - 12.0).contains(&y)
+        })
+        .unwrap();
+    let (x, y) = w.pos[s as usize];
+    let (x, y) = (x as u32, y as u32);
+    let obstacle = ObstacleMasks::new(vec![rect(x - 10, y - 10, x + 10, y + 10)]);
+    let free = free_space(&w.masks, std::slice::from_ref(&obstacle)).unwrap();
+    assert!(!free.is_free(s));
+    let mut planner = Planner::new(&w.graph)
+        .with_node_masks(&w.masks)
+        .unwrap()
+        .with_local_planner(&lp)
+        .with_poses(&params, &poses)
+        .with_motion_weights(true);
+    planner.set_obstacles(vec![obstacle]).unwrap();
+    let t = (0..300u32).find(|&u| free.is_free(u)).unwrap();
+    let got = planner.plan(&Endpoint::Node(s), &Endpoint::Node(t));
+    let Err(PlanError::NotConnected { which, tried }) = got else {
+        panic!("{got:?}");
+    };
+    assert_eq!(which, "start");
+    // Its 10 nearest free nodes by graph distance, then its 16 nearest free nodes by pose
+    // (brute force: 16 distinct ones), each counted once.
+    let mut by_pose: Vec<(f64, NodeId)> = (0..300u32)
+        .filter(|&u| free.is_free(u))
+        .map(|u| {
+            (
+                pose_distance(
+                    &params,
+                    &poses[2 * s as usize..][..2],
+                    &poses[2 * u as usize..][..2],
+                ),
+                u,
+            )
+        })
+        .collect();
+    by_pose.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(by_pose.len() >= 16);
+    assert!((16..=26).contains(&tried), "{tried} tried");
+    let text = PlanError::NotConnected { which, tried }.to_string();
+    assert!(text.starts_with("the start could not be linked"), "{text}");
+    assert!(
+        text.contains(&format!("{tried} nearest free nodes")),
+        "{text}"
+    );
+}

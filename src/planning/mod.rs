@@ -80,14 +80,16 @@ pub enum PlanError {
         /// The goal node.
         to: NodeId,
     },
-    /// A query image could not be linked to any free node by a safe edge.
+    /// An endpoint (a query image, or a start the image test rejects) could not be linked to
+    /// any free node by a safe edge.
     #[error(
-        "the {which} image could not be linked to the roadmap: none of its {tried} nearest free images is reachable by a safe edge"
+        "the {which} could not be linked to the roadmap: none of the {tried} nearest free nodes tried is reachable by a safe edge"
     )]
     NotConnected {
         /// `"start"` or `"goal"`.
         which: &'static str,
-        /// Free images tried.
+        /// Free nodes tried (by image distance, graph distance or pose, as the endpoint
+        /// allows; each counted once).
         tried: usize,
     },
     /// A pose endpoint was given but the roadmap has no poses.

@@ -464,13 +464,24 @@ impl<'a> Planner<'a> {
                     self.start_slack(),
                 );
                 if seeds.is_empty() {
-                    seeds = self.link_blocked_by_pose(masks, u);
-                }
-                if seeds.is_empty() {
-                    return Err(PlanError::NotConnected {
-                        which: "start",
-                        tried: self.link_k,
-                    });
+                    let (by_pose, pose_tried) = self.link_blocked_by_pose(masks, u);
+                    seeds = by_pose;
+                    if seeds.is_empty() {
+                        // Every candidate of both searches, once.
+                        let free = &self.free;
+                        let mut tried: Vec<NodeId> =
+                            nearest_by_graph(self.graph, u, self.link_k, |v| free.is_free(v))
+                                .into_iter()
+                                .map(|(v, _)| v)
+                                .chain(pose_tried)
+                                .collect();
+                        tried.sort_unstable();
+                        tried.dedup();
+                        return Err(PlanError::NotConnected {
+                            which: "start",
+                            tried: tried.len(),
+                        });
+                    }
                 }
                 Ok((seeds, Some(u)))
             }
@@ -655,10 +666,14 @@ impl Planner<'_> {
     /// nearest free nodes by pose joined by a joint-space segment (the shortcut test), judged
     /// against the obstacles less the start's own pixels (nodes near the start count as free
     /// when only those pixels block them). Empty without a local planner, poses or
-    /// joint-space weights.
-    fn link_blocked_by_pose(&mut self, masks: &NodeMasks, u: NodeId) -> Vec<(NodeId, f32)> {
+    /// joint-space weights. Also the candidates tried.
+    fn link_blocked_by_pose(
+        &mut self,
+        masks: &NodeMasks,
+        u: NodeId,
+    ) -> (Vec<(NodeId, f32)>, Vec<NodeId>) {
         let (Some(local), Some(union)) = (self.local, self.union.clone()) else {
-            return Vec::new();
+            return Default::default();
         };
         let options = self.shortcut;
         let link_k = self.link_k;
@@ -666,11 +681,11 @@ impl Planner<'_> {
         let graph = self.graph;
         let slack = self.start_slack();
         let Some(index) = self.joint_index() else {
-            return Vec::new();
+            return Default::default();
         };
         let reduced = union.without_near(masks.node(u), slack);
         let Ok(reduced_free) = free_space(masks, std::slice::from_ref(&reduced)) else {
-            return Vec::new();
+            return Default::default();
         };
         let at = index.pose(u).to_vec();
         let dist: Vec<f32> = (0..graph.node_count() as NodeId)
@@ -686,11 +701,13 @@ impl Planner<'_> {
             options,
         };
         let mut cache = EdgeCache::new(graph);
-        candidates
+        let tried = candidates.iter().map(|&(v, _)| v).collect();
+        let seeds = candidates
             .into_iter()
             .filter(|&(v, _)| can_connect(&ctx, &mut cache, u, v))
             .take(link_k)
-            .collect()
+            .collect();
+        (seeds, tried)
     }
 
     /// Shortens `path` in place (module [`super::shortcut`]) when shortcutting is on and a
