@@ -487,7 +487,7 @@ pub struct RigState {
 /// The crowd LOD's per-avatar fields, the only ones the every-frame pass reads of an avatar
 /// not due this frame (apart from the [`RigState`], whose fields and bones are read only on
 /// update frames).
-#[derive(Component, Debug, Clone, Copy)]
+#[derive(Component, Debug, Clone, Copy, Default)]
 pub(crate) struct RigLodSlot {
     /// When the rig steps next and last stepped.
     schedule: LodSchedule,
@@ -496,16 +496,6 @@ pub(crate) struct RigLodSlot {
     /// Whether something else (a clip) wrote a bone since the rig last did: skipped frames
     /// put the last gaze back over the clip's pose.
     animated: bool,
-}
-
-impl Default for RigLodSlot {
-    fn default() -> RigLodSlot {
-        RigLodSlot {
-            schedule: LodSchedule::default(),
-            updated: false,
-            animated: false,
-        }
-    }
 }
 
 impl RigState {
