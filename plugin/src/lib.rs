@@ -182,6 +182,12 @@ struct PluginReference;
 #[doc = include_str!("../../docs/rigs.md")]
 struct RigsGuide;
 
+// The README's windowed app (a block the core cannot compile: it has no Bevy), kept equal to
+// this file by `tests/readme.rs`.
+#[cfg(doctest)]
+#[doc = concat!("```rust,no_run\n", include_str!("../doc-snippets/readme-quickstart.rs"), "```")]
+struct ReadmeQuickstart;
+
 /// What a game needs in one import: `use bevy_visual_roadmap::prelude::*;`.
 pub mod prelude {
     pub use crate::{
