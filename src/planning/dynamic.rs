@@ -349,7 +349,7 @@ impl DynamicPlanner {
         let (start, prefix) = if free.is_free(self.current) {
             (vec![(self.current, 0.0)], None)
         } else {
-            let links = link_blocked_node(
+            let (links, _) = link_blocked_node(
                 &self.graph,
                 &self.masks,
                 free,

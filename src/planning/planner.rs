@@ -453,7 +453,7 @@ impl<'a> Planner<'a> {
                     node: Some(u),
                     overlap_px: self.overlap(masks.node(u)),
                 });
-                let mut seeds = link_blocked_node(
+                let (mut seeds, mut tried) = link_blocked_node(
                     self.graph,
                     masks,
                     &self.free,
@@ -468,13 +468,7 @@ impl<'a> Planner<'a> {
                     seeds = by_pose;
                     if seeds.is_empty() {
                         // Every candidate of both searches, once.
-                        let free = &self.free;
-                        let mut tried: Vec<NodeId> =
-                            nearest_by_graph(self.graph, u, self.link_k, |v| free.is_free(v))
-                                .into_iter()
-                                .map(|(v, _)| v)
-                                .chain(pose_tried)
-                                .collect();
+                        tried.extend(pose_tried);
                         tried.sort_unstable();
                         tried.dedup();
                         return Err(PlanError::NotConnected {
@@ -857,7 +851,7 @@ pub(crate) fn nearest_by_graph(
 /// nodes by graph distance, those whose link is safe against `obstacle` less the node's own
 /// pixels grown by `slack_px` ([`ObstacleMasks::without_near`]): roadmap edges by the local planner's edge test, farther nodes only when the local
 /// planner judges the image (without a local planner, node checks only: the superimposed
-/// image).
+/// image). Also the candidates tried.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn link_blocked_node(
     graph: &Graph,
@@ -868,14 +862,15 @@ pub(crate) fn link_blocked_node(
     u: NodeId,
     k: usize,
     slack_px: u32,
-) -> Vec<(NodeId, f32)> {
+) -> (Vec<(NodeId, f32)>, Vec<NodeId>) {
     let candidates = nearest_by_graph(graph, u, k, |v| free.is_free(v));
+    let tried = candidates.iter().map(|&(v, _)| v).collect();
     let Some(obstacle) = obstacle else {
-        return candidates;
+        return (candidates, tried);
     };
     let own = masks.node(u);
     let reduced = obstacle.without_near(own, slack_px);
-    candidates
+    let seeds = candidates
         .into_par_iter()
         .filter(|&(v, _)| match local {
             // A roadmap edge: the local planner's edge test.
@@ -885,5 +880,6 @@ pub(crate) fn link_blocked_node(
             Some(lp) => lp.image_edge_is_safe(own, v, &reduced) == Some(true),
             None => link_is_safe(None, masks, own, v, &reduced),
         })
-        .collect()
+        .collect();
+    (seeds, tried)
 }
