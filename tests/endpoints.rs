@@ -9,13 +9,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use visual_roadmap::collision::{LocalPlanner, ObstacleMasks, RleMask, free_space};
 use visual_roadmap::graph::NodeId;
-use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::imageset::pose::pose_distance;
 use visual_roadmap::planning::{Endpoint, GoalPolicy, PlanError, PlanNote, Planner, StartPolicy};
 
 #[path = "support/point_world.rs"]
 mod point_world;
-use point_world::{H, SweptDisc, W, rect, swept, world};
+use point_world::{H, SweptDisc, W, rect, swept, world, xy_poses};
 
 fn brute_overlap(a: &RleMask, b: &RleMask) -> u64 {
     a.to_bits()
@@ -134,12 +133,7 @@ fn a_rejected_goal_offers_the_nearest_free_node_and_nearest_free_goal_plans_to_i
     let wall = rect(20, 14, 36, 30);
     let obstacle = ObstacleMasks::new(vec![wall.clone()]);
     let free = free_space(&w.masks, std::slice::from_ref(&obstacle)).unwrap();
-    let params = [PoseParam::from_name("x"), PoseParam::from_name("y")];
-    let poses: Vec<f64> = w
-        .pos
-        .iter()
-        .flat_map(|&(x, y)| [x as f64, y as f64])
-        .collect();
+    let (params, poses) = xy_poses(&w.pos);
     let start = (0..300u32).find(|&u| free.is_free(u)).unwrap();
     let blocked: Vec<NodeId> = (0..300).filter(|&u| !free.is_free(u)).collect();
     assert!(blocked.len() >= 5);
@@ -214,12 +208,7 @@ fn a_start_that_cannot_be_linked_says_how_many_free_nodes_were_tried() {
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     let w = world(&mut rng, 300, 8);
     let lp = SweptDisc { pos: w.pos.clone() };
-    let params = [PoseParam::from_name("x"), PoseParam::from_name("y")];
-    let poses: Vec<f64> = w
-        .pos
-        .iter()
-        .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
-        .collect();
+    let (params, poses) = xy_poses(&w.pos);
     // A start inside a solid 20 x 20 block: what is left of it once the start's own pixels
     // (and the slack) are taken out still rings the start, so no link leaves it.
     let s = (0..300u32)

@@ -10,7 +10,6 @@ use visual_roadmap::collision::{
     CollisionError, LocalPlanner, NodeMasks, ObstacleMasks, free_space,
 };
 use visual_roadmap::graph::{Graph, NodeId, NodeMask};
-use visual_roadmap::imageset::PoseParam;
 use visual_roadmap::planning::render::for_each_boundary_pixel;
 use visual_roadmap::planning::{
     DynamicPlanner, Endpoint, ImageEndpoint, PlanError, Planner, StartPolicy, StepEvent, Strategy,
@@ -19,7 +18,7 @@ use visual_roadmap::planning::{
 
 #[path = "support/point_world.rs"]
 mod point_world;
-use point_world::{H, SweptDisc, W, disc, dist, rect, world};
+use point_world::{H, SweptDisc, W, disc, dist, rect, world, xy_poses};
 
 #[test]
 fn planner_matches_plain_dijkstra_on_the_free_mask() {
@@ -140,12 +139,7 @@ fn lazy_edge_checks_equal_a_search_without_unsafe_edges() {
 fn image_and_pose_endpoints_resolve_like_brute_force() {
     let mut rng = ChaCha8Rng::seed_from_u64(13);
     let w = world(&mut rng, 200, 6);
-    let params = [PoseParam::from_name("x"), PoseParam::from_name("y")];
-    let poses: Vec<f64> = w
-        .pos
-        .iter()
-        .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
-        .collect();
+    let (params, poses) = xy_poses(&w.pos);
     let mut planner = Planner::new(&w.graph)
         .with_node_masks(&w.masks)
         .unwrap()

@@ -35,11 +35,7 @@ fn motion_world(rng: &mut ChaCha8Rng, n: usize, k: usize) -> MotionWorld {
         );
         (dx.powi(2) + dy.powi(2)).sqrt() as f32
     });
-    let poses = w
-        .pos
-        .iter()
-        .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
-        .collect();
+    let (_, poses) = point_world::xy_poses(&w.pos);
     MotionWorld {
         pos: w.pos,
         poses,

@@ -94,14 +94,7 @@ fn dt(app: &App) -> f64 {
 fn head_rotation_follows_the_core_cursor_exactly_and_is_continuous() {
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let model = app
-        .world()
-        .resource::<Assets<RoadmapAsset>>()
-        .get(&handle)
-        .unwrap()
-        .idle
-        .clone()
-        .unwrap();
+    let model = common::idle_model(app.world(), &handle);
     let rest = Quat::from_rotation_y(0.3);
     let head = app.world_mut().spawn(Transform::default()).id();
     let mut motion = IdleHeadMotion::new(handle.clone(), 42);
@@ -480,14 +473,7 @@ fn settings_freeze_and_scale_time() {
     use bevy_visual_roadmap::VisualRoadmapSettings;
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let model = app
-        .world()
-        .resource::<Assets<RoadmapAsset>>()
-        .get(&handle)
-        .unwrap()
-        .idle
-        .clone()
-        .unwrap();
+    let model = common::idle_model(app.world(), &handle);
     let avatar = app
         .world_mut()
         .spawn((Transform::default(), IdleHeadMotion::new(handle, 21)))
@@ -578,14 +564,7 @@ fn a_real_reload_through_the_asset_server_rebinds_avatars() {
 fn far_avatars_step_their_idle_motion_less_often_on_the_same_motion() {
     let dir = tempfile::tempdir().unwrap();
     let (mut app, handle) = loaded_app(&dir);
-    let model = app
-        .world()
-        .resource::<Assets<RoadmapAsset>>()
-        .get(&handle)
-        .unwrap()
-        .idle
-        .clone()
-        .unwrap();
+    let model = common::idle_model(app.world(), &handle);
     app.world_mut()
         .spawn((Transform::from_xyz(0.0, 1.6, 0.0), CrowdLodFocus));
     let spawn = |app: &mut App, x: f32| {

@@ -89,13 +89,7 @@ fn builders_required_components_and_reflected_state() {
     }
     let world = app.world();
     let state = world.get::<IdleHeadState>(avatar).unwrap();
-    let model = world
-        .resource::<Assets<RoadmapAsset>>()
-        .get(&handle)
-        .unwrap()
-        .idle
-        .clone()
-        .unwrap();
+    let model = common::idle_model(world, &handle);
     let sample = *state.sample().unwrap();
     assert_eq!(state.node(), sample.node);
     assert_eq!(

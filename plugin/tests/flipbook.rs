@@ -111,14 +111,7 @@ fn frame_follows_the_cursor_node_and_shows_that_nodes_pixels() {
         wait(&mut app, ah.id().untyped()),
         LoadState::Loaded
     ));
-    let model = app
-        .world()
-        .resource::<Assets<RoadmapAsset>>()
-        .get(&rh)
-        .unwrap()
-        .idle
-        .clone()
-        .unwrap();
+    let model = common::idle_model(app.world(), &rh);
     let seed = 5;
     let avatar = app
         .world_mut()

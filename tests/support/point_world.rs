@@ -6,6 +6,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use visual_roadmap::collision::{LocalPlanner, NodeMasks, ObstacleMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
+use visual_roadmap::imageset::PoseParam;
 
 pub const W: u32 = 64;
 pub const H: u32 = 48;
@@ -74,6 +75,16 @@ pub fn world_weighted(
     )
     .unwrap();
     World { pos, graph, masks }
+}
+
+/// The positions as poses: parameters `x`, `y` and one row (x, y) per node.
+pub fn xy_poses(pos: &[(f32, f32)]) -> ([PoseParam; 2], Vec<f64>) {
+    let params = [PoseParam::from_name("x"), PoseParam::from_name("y")];
+    let poses = pos
+        .iter()
+        .flat_map(|&(x, y)| [f64::from(x), f64::from(y)])
+        .collect();
+    (params, poses)
 }
 
 /// Euclidean distance.

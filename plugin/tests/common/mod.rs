@@ -8,10 +8,11 @@ use std::time::Duration;
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use bevy_visual_roadmap::{VisualRoadmapPlugin, visual_roadmap};
+use bevy_visual_roadmap::{RoadmapAsset, VisualRoadmapPlugin, visual_roadmap};
 use image::{Rgb, RgbImage};
 use visual_roadmap::collision::{NodeMasks, RleMask};
 use visual_roadmap::graph::{Graph, NodeId};
+use visual_roadmap::idle::IdleModel;
 use visual_roadmap::imageset::pose::{PoseParam, pose_distance};
 use visual_roadmap::repr::{MetricSpec, PixelSpec};
 use visual_roadmap::roadmap::{BakeParams, Builder, MaskSource, Roadmap, ViewInfo};
@@ -199,4 +200,16 @@ pub fn write_grid_set(root: &Path) {
     }
     fs::write(root.join("poses.csv"), csv).unwrap();
     fs::write(root.join("exemplars.ron"), GRID_EXEMPLARS).unwrap();
+}
+
+/// The idle model of the loaded roadmap `handle` (panics when it is not loaded or has no
+/// semantics).
+pub fn idle_model(world: &World, handle: &Handle<RoadmapAsset>) -> IdleModel {
+    world
+        .resource::<Assets<RoadmapAsset>>()
+        .get(handle)
+        .expect("the roadmap is loaded")
+        .idle
+        .clone()
+        .expect("the roadmap has semantics")
 }
